@@ -1,0 +1,34 @@
+"""Exceptions raised by pgr for bad input.
+
+Every error that a user can cause (a bad parameter, a bad scenario file, a bad CLI argument) is a
+:class:`PgrError`; the CLI turns it into one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+__all__ = ["PgrError", "ParameterError", "ScenarioError"]
+
+
+class PgrError(Exception):
+    """Base class of every error caused by bad input."""
+
+
+class ParameterError(PgrError, ValueError):
+    """A parameter value is out of its allowed range or of the wrong type.
+
+    The message names the parameter, the value and the allowed range.
+    """
+
+    def __init__(self, name: str, value: object, allowed: str) -> None:
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{name} = {value!r} is not allowed (allowed: {allowed})")
+
+
+class ScenarioError(PgrError):
+    """A scenario file cannot be read or does not describe a valid run."""
+
+    def __init__(self, path: str, message: str) -> None:
+        self.path = path
+        super().__init__(f"{path}: {message}")

@@ -1,0 +1,104 @@
+"""Writers for run outputs: ``summary.json`` and ``trajectory.csv`` (no plotting here)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .errors import PgrError
+from .simulation import SimulationResult, wrap_angle
+
+__all__ = ["run_summary", "write_summary", "write_trajectory_csv", "ensure_out_dir", "json_ready"]
+
+
+def json_ready(obj: Any) -> Any:
+    """Convert numpy scalars/arrays and non-finite floats into JSON-safe values (None for NaN)."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, np.generic):
+        return json_ready(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def ensure_out_dir(path: str | Path) -> Path:
+    """Create the output folder (and parents); a clear error if that is impossible."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise PgrError(f"{p}: exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PgrError(f"{p}: cannot create the output folder ({exc.strerror or exc})") from None
+    return p
+
+
+def run_summary(result: SimulationResult, scenario=None, wall_seconds: float | None = None) -> dict:
+    """The content of ``summary.json`` for one run."""
+    x, y, th = result.final_pose
+    d: dict[str, Any] = {
+        "outcome": result.outcome,
+        "final_pose": [x, y, th],
+        "time": result.time,
+        "events": [e.to_dict() for e in result.events],
+        "message": result.message,
+        "event_counts": dict(result.event_counts),
+        "final_position_error_m": math.hypot(x, y),
+        "final_heading_error_rad": abs(wrap_angle(th)),
+        "steps": int(len(result.t) - 1),
+        "pgr_version": __version__,
+    }
+    if scenario is not None:
+        m = scenario.model
+        d = {
+            "name": scenario.name,
+            "scenario": scenario.source,
+            **d,
+            "robot": {
+                "model": m.kind,
+                **(
+                    {"wheelbase": m.wheelbase, "max_steer": m.max_steer}
+                    if m.kind == "car"
+                    else {}
+                ),
+            },
+            "controller": {
+                "law": scenario.law,
+                "n": scenario.gains.n,
+                "lambda": scenario.gains.lam,
+                "lambda1": scenario.gains.lam1,
+                "lambda2": scenario.gains.lam2,
+            },
+            "start": list(scenario.start),
+            "duration": scenario.duration,
+            "control_period": scenario.control_period,
+        }
+    if wall_seconds is not None:
+        d["wall_seconds"] = wall_seconds
+    return d
+
+
+def write_summary(path: str | Path, summary: dict) -> None:
+    Path(path).write_text(json.dumps(json_ready(summary), indent=2) + "\n", encoding="utf-8")
+
+
+def write_trajectory_csv(path: str | Path, result: SimulationResult) -> None:
+    """``t,x,y,theta,u1,u2,u2_command,lyapunov``: one row per control sample, full precision."""
+    cols = result.columns()
+    names = list(cols)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in zip(*(cols[n] for n in names), strict=True):
+            w.writerow([repr(float(v)) for v in row])

@@ -1,0 +1,131 @@
+"""Kinematic models of the dissertation and their exact zero-order-hold motion.
+
+Symbols (dissertation -> code):
+
+=====================  ==========================  ==========================================
+symbol                 name                        meaning
+=====================  ==========================  ==========================================
+x, y                   ``x``, ``y``                position of the reference point (m); for the
+                                                   car the midpoint of the rear axle
+theta (phi in Ch. 2)   ``theta``                   heading (rad), not wrapped: the PGR laws use
+                                                   its continuous value
+u1                     ``u1``                      translational velocity (m/s)
+u2                     ``u2``                      unicycle: turn rate theta-dot (rad/s) (2-3);
+                                                   car: front-wheel steering angle (rad) (4-3)
+L                      ``wheelbase``               distance rear axle - front axle (m)
+u2max                  ``max_steer``               steering limit, |u2| <= u2max (Ch. 6)
+=====================  ==========================  ==========================================
+
+Two-wheeled (unicycle) robot, (2-1)-(2-3)::
+
+    x' = u1 cos(theta),  y' = u1 sin(theta),  theta' = u2
+
+Car-like robot, (4-1)-(4-3)::
+
+    x' = u1 cos(theta),  y' = u1 sin(theta),  theta' = u1 tan(u2) / L
+
+Commands are held constant over each control period ``h`` (zero-order hold). For constant inputs
+both models move on an exact circular arc (or a straight line), so :func:`arc_step` integrates one
+period in closed form: the result depends on ``h`` only, never on integrator error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ._validate import in_open, positive
+
+__all__ = ["Unicycle", "Car", "arc_step", "THEORETICAL_MAX_STEER"]
+
+#: Steering limit of PGR-O without a mechanical limit (Section 4.1): pi/2.
+THEORETICAL_MAX_STEER = math.pi / 2
+
+
+def arc_step(x: float, y: float, theta: float, v: float, omega: float, h: float):
+    """Exact motion over ``h`` seconds at constant speed ``v`` and turn rate ``omega``.
+
+    Uses ``x += v h cos(theta + dtheta/2) sinc(dtheta/2)`` (and likewise for y), which is exact for
+    a circular arc and well conditioned as ``omega -> 0`` (a Taylor series is used there).
+    """
+    dth = omega * h
+    half = 0.5 * dth
+    if abs(half) < 1e-4:
+        h2 = half * half
+        sinc = 1.0 - h2 / 6.0 + h2 * h2 / 120.0
+    else:
+        sinc = math.sin(half) / half
+    ds = v * h * sinc
+    mid = theta + half
+    return x + ds * math.cos(mid), y + ds * math.sin(mid), theta + dth
+
+
+@dataclass(frozen=True)
+class Unicycle:
+    """Two-wheeled robot (2-1)-(2-3); ``u2`` is the turn rate."""
+
+    kind = "unicycle"
+
+    def turn_rate(self, u1: float, u2: float) -> float:
+        """theta-dot for the applied inputs (2-3)."""
+        return u2
+
+    def apply_limits(self, u2: float) -> float:
+        """The unicycle has no steering limit: ``u2`` is applied as commanded."""
+        return u2
+
+    def step(self, x: float, y: float, theta: float, u1: float, u2: float, h: float):
+        return arc_step(x, y, theta, u1, u2, h)
+
+
+@dataclass(frozen=True)
+class Car:
+    """Front-steer, rear-drive car-like robot (4-1)-(4-3).
+
+    Parameters
+    ----------
+    wheelbase:
+        L in metres, > 0.
+    max_steer:
+        u2max in radians, in (0, pi/2), or ``None`` for no mechanical limit, in which case the
+        theoretical pi/2 of Section 4.1 applies (the PGR-O steering command never exceeds it).
+    """
+
+    wheelbase: float
+    max_steer: float | None = None
+    kind = "car"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "wheelbase", positive("wheelbase", self.wheelbase, 1e3))
+        if self.max_steer is not None:
+            object.__setattr__(
+                self,
+                "max_steer",
+                in_open("max_steer", self.max_steer, 0.0, math.pi / 2, "0 < max_steer < pi/2"),
+            )
+
+    @property
+    def steer_limit(self) -> float:
+        """The steering limit in force: ``max_steer``, or pi/2 without one."""
+        return THEORETICAL_MAX_STEER if self.max_steer is None else self.max_steer
+
+    @property
+    def min_turning_radius(self) -> float:
+        """R = L / tan(u2max) (6-1); 0 without a steering limit."""
+        if self.max_steer is None:
+            return 0.0
+        return self.wheelbase / math.tan(self.max_steer)
+
+    def apply_limits(self, u2: float) -> float:
+        """Steering saturation: clip the commanded angle to [-u2max, u2max]."""
+        lim = self.steer_limit
+        return lim if u2 > lim else (-lim if u2 < -lim else u2)
+
+    def turn_rate(self, u1: float, u2: float) -> float:
+        """theta-dot = u1 tan(u2) / L (4-3); zero when u1 = 0 whatever the steering (4-6)."""
+        if u1 == 0.0:
+            return 0.0
+        return u1 * math.tan(u2) / self.wheelbase
+
+    def step(self, x: float, y: float, theta: float, u1: float, u2: float, h: float):
+        return arc_step(x, y, theta, u1, self.turn_rate(u1, u2), h)

@@ -1,0 +1,172 @@
+"""Figures in the dissertation's layout (imports matplotlib; never imported by the numerics).
+
+``trajectory_figure``: the x-y path with the start pose and heading arrows along it, event markers,
+and u1 and u2 over time, as in Figs. 2.4, 5.5, 6.12-6.19.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .simulation import SimulationResult  # noqa: E402
+
+__all__ = ["trajectory_figure", "multi_trajectory_figure", "save"]
+
+_EVENT_STYLE = {
+    "reversal": dict(marker="o", color="tab:orange", label="reversal (u1 changes sign)"),
+    "singular_stop": dict(marker="X", color="tab:red", label="singular stop"),
+    "y_axis_crossing": dict(marker="|", color="tab:purple", label="crosses the y-axis"),
+    "gain_switch": dict(marker="*", color="tab:green", label="gain switch"),
+}
+
+
+def _pose_arrow(ax, x, y, th, length, color, lw=1.5, zorder=5):
+    # an invisible point at the tip makes autoscaling keep the whole arrow in view
+    ax.plot([x + length * math.cos(th)], [y + length * math.sin(th)], alpha=0.0)
+    ax.annotate(
+        "",
+        xy=(x + length * math.cos(th), y + length * math.sin(th)),
+        xytext=(x, y),
+        arrowprops=dict(arrowstyle="-|>", color=color, lw=lw, mutation_scale=12),
+        zorder=zorder,
+    )
+
+
+def _scale(results: Sequence[SimulationResult]) -> float:
+    xs = np.concatenate([r.x for r in results] + [[0.0]])
+    ys = np.concatenate([r.y for r in results] + [[0.0]])
+    return max(float(np.ptp(xs)), float(np.ptp(ys)), 1e-3)
+
+
+def _draw_path(ax, r: SimulationResult, color, label=None, arrows=8, span=None):
+    span = span or _scale([r])
+    ax.plot(r.x, r.y, "-", color=color, lw=1.6, label=label)
+    L = 0.06 * span
+    _pose_arrow(ax, r.x[0], r.y[0], r.theta[0], L, "black", lw=2.2, zorder=6)
+    ax.plot(r.x[0], r.y[0], "s", color="black", ms=6, zorder=6)
+    # heading arrows spaced by arc length
+    seg = np.hypot(np.diff(r.x), np.diff(r.y))
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] > 0 and arrows > 0:
+        for target in np.linspace(0, s[-1], arrows + 2)[1:-1]:
+            i = int(np.searchsorted(s, target))
+            i = min(i, len(r.x) - 1)
+            _pose_arrow(ax, r.x[i], r.y[i], r.theta[i], 0.6 * L, color, lw=1.0)
+    _pose_arrow(ax, r.x[-1], r.y[-1], r.theta[-1], 0.6 * L, color, lw=1.0)
+
+
+def _events(ax, r: SimulationResult, seen: set):
+    for kind, style in _EVENT_STYLE.items():
+        evs = r.events_of(kind)
+        if not evs:
+            continue
+        lab = style["label"] if kind not in seen else None
+        seen.add(kind)
+        ax.plot(
+            [e.pose[0] for e in evs], [e.pose[1] for e in evs], linestyle="none",
+            marker=style["marker"], color=style["color"], ms=8, label=lab, zorder=7,
+        )
+
+
+def trajectory_figure(
+    r: SimulationResult,
+    title: str = "",
+    *,
+    u2_label: str = "u2",
+    length_unit: str = "m",
+    annotate: Sequence[tuple[float, float, str]] = (),
+):
+    """x-y path (start pose, heading arrows, events, goal) beside u1(t) and u2(t)."""
+    k = 1000.0 if length_unit == "mm" else 1.0
+    fig = plt.figure(figsize=(11, 5.2), layout="constrained")
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
+    ax = fig.add_subplot(gs[:, 0])
+    a1 = fig.add_subplot(gs[0, 1])
+    a2 = fig.add_subplot(gs[1, 1], sharex=a1)
+    rs = _scaled(r, k)
+    _draw_path(ax, rs, "tab:blue", label="path")
+    seen: set = set()
+    _events(ax, rs, seen)
+    ax.plot(0, 0, "+", color="black", ms=14, mew=2, label="goal (origin)", zorder=8)
+    for xa, ya, text in annotate:
+        ax.plot(xa * k, ya * k, "D", color="tab:red", mfc="none", ms=9, zorder=8)
+        ax.annotate(text, (xa * k, ya * k), textcoords="offset points", xytext=(8, -14),
+                    fontsize=9, color="tab:red")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"x [{length_unit}]")
+    ax.set_ylabel(f"y [{length_unit}]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title or "trajectory")
+    a1.plot(r.t, r.u1 * k, color="tab:blue")
+    a1.axhline(0, color="grey", lw=0.8)
+    a1.set_ylabel(f"u1 [{length_unit}/s]")
+    a1.grid(True, alpha=0.3)
+    a2.plot(r.t, r.u2, color="tab:green", label="applied")
+    if not np.allclose(r.u2, r.u2_command):
+        a2.plot(r.t, r.u2_command, color="tab:green", ls=":", lw=1, label="commanded")
+        a2.legend(fontsize=8, loc="best")
+    a2.axhline(0, color="grey", lw=0.8)
+    a2.set_ylabel(u2_label)
+    a2.set_xlabel("t [s]")
+    a2.grid(True, alpha=0.3)
+    plt.setp(a1.get_xticklabels(), visible=False)
+    fig.suptitle(f"outcome: {r.outcome} at t = {r.time:.2f} s", fontsize=10)
+    return fig
+
+
+def _scaled(r: SimulationResult, k: float) -> SimulationResult:
+    if k == 1.0:
+        return r
+    from dataclasses import replace
+
+    from .simulation import Event
+
+    evs = [Event(e.t, e.type, (e.pose[0] * k, e.pose[1] * k, e.pose[2]), e.data) for e in r.events]
+    return replace(r, x=r.x * k, y=r.y * k, events=evs)
+
+
+def multi_trajectory_figure(
+    results: Sequence[SimulationResult], labels: Sequence[str], title: str = ""
+):
+    """Several runs on one x-y plot (Fig. 2.2) beside their u1(t) and u2(t)."""
+    fig = plt.figure(figsize=(12, 5.6), layout="constrained")
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
+    ax = fig.add_subplot(gs[:, 0])
+    a1 = fig.add_subplot(gs[0, 1])
+    a2 = fig.add_subplot(gs[1, 1], sharex=a1)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    span = _scale(results)
+    seen: set = set()
+    for i, (r, lab) in enumerate(zip(results, labels, strict=True)):
+        c = colors[i % len(colors)]
+        _draw_path(ax, r, c, label=lab, arrows=5, span=span)
+        _events(ax, r, seen)
+        a1.plot(r.t, r.u1, color=c)
+        a2.plot(r.t, r.u2, color=c)
+    ax.plot(0, 0, "+", color="black", ms=14, mew=2, zorder=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(title)
+    for a, lab in ((a1, "u1 [m/s]"), (a2, "u2 [rad/s]")):
+        a.axhline(0, color="grey", lw=0.8)
+        a.set_ylabel(lab)
+        a.grid(True, alpha=0.3)
+    a2.set_xlabel("t [s]")
+    plt.setp(a1.get_xticklabels(), visible=False)
+    return fig
+
+
+def save(fig, path) -> None:
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

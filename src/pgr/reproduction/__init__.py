@@ -1,0 +1,80 @@
+"""``pgr reproduce``: every study pgr implements, regenerated into one folder with one report.
+
+Each chapter module has ``run(out: Path, quick: bool) -> Section``; a section carries Markdown text,
+its figures (already written into ``out``) and rows of the dissertation-versus-pgr table. This
+package sits at the edge with the CLI: it imports plotting, the numerics never import it.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..io import ensure_out_dir
+
+__all__ = ["Row", "Section", "reproduce"]
+
+
+@dataclass
+class Row:
+    """One line of the comparison table: a number of the dissertation beside ours."""
+
+    quantity: str
+    paper: str
+    ours: str
+    deviation: str
+    verdict: str = ""
+
+
+@dataclass
+class Section:
+    title: str
+    body: str
+    rows: list[Row] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def _table(rows: list[Row]) -> str:
+    out = ["| quantity | dissertation | pgr | deviation | verdict |", "|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r.quantity} | {r.paper} | {r.ours} | {r.deviation} | {r.verdict} |")
+    return "\n".join(out)
+
+
+def reproduce(out: str | Path, quick: bool = False) -> Path:
+    """Run every study into ``out``; return the path of ``report.md``."""
+    from . import ch2_origin, ch5_car
+
+    outp = ensure_out_dir(out)
+    (outp / "figures").mkdir(exist_ok=True)
+    sections: list[Section] = []
+    for mod in (ch2_origin, ch5_car):
+        t0 = time.perf_counter()
+        sec = mod.run(outp, quick)
+        sec.seconds = time.perf_counter() - t0
+        sections.append(sec)
+    from .. import __version__
+
+    rows = [r for s in sections for r in s.rows]
+    lines = [
+        "# pgr reproduction report",
+        "",
+        "J. Dai, *The Extended Path-generating Regulator for Control of Nonholonomic Mobile "
+        "Robots*, doctoral dissertation, Muroran Institute of Technology, 2015, reproduced by "
+        f"pgr {__version__}" + (" (quick mode: smaller grids)" if quick else "") + ".",
+        "",
+        f"Machine: {platform.machine()}, Python {platform.python_version()}, "
+        f"{platform.system()} {platform.release()}. Regenerate with `pgr reproduce {outp}`.",
+        "",
+        "## The dissertation's numbers beside ours",
+        "",
+        _table(rows),
+        "",
+    ]
+    for s in sections:
+        lines += [f"## {s.title}", "", s.body.strip(), "", f"*({s.seconds:.1f} s)*", ""]
+    path = outp / "report.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
