@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 
 from ..controllers import PGROriginGains
-from ..models import Car
 from ..plotting import save, trajectory_figure
 from ..scenarios import builtin_scenario_path, load_scenario, run_scenario
 from ..simulation import PGROrigin, Termination, simulate

@@ -1,0 +1,152 @@
+import math
+
+import pytest
+
+from pgr.errors import ScenarioError
+from pgr.scenarios import (
+    builtin_scenario_path,
+    builtin_scenarios,
+    load_scenario,
+    parse_scenario,
+    schema_table,
+)
+
+BASE = """
+name = "t"
+[robot]
+model = "car"
+wheelbase = 0.256
+max_steer = 0.5236
+[controller]
+law = "pgr-origin"
+n = 2
+lambda = 0.1
+lambda1 = 0.1
+lambda2 = 0.1
+[run]
+start = [-0.7, 0.3, 3.141592653589793]
+duration = 300.0
+control_period = 0.01
+"""
+
+
+def write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_issue_example_parses(tmp_path):
+    sc = load_scenario(write(tmp_path, BASE))
+    assert sc.model.wheelbase == 0.256 and sc.model.max_steer == 0.5236
+    assert sc.gains.lam == 0.1 and sc.start == (-0.7, 0.3, math.pi)
+    assert sc.termination.stop_speed == 1e-3
+
+
+def test_all_shipped_scenarios_load():
+    names = builtin_scenarios()
+    assert {"fig2-4", "fig5-5", "fig2-2-state1"} <= set(names)
+    for n in names:
+        load_scenario(builtin_scenario_path(n))
+
+
+def test_integers_are_accepted_for_numbers(tmp_path):
+    sc = load_scenario(write(tmp_path, BASE.replace("duration = 300.0", "duration = 300")))
+    assert sc.duration == 300.0
+
+
+def test_unicycle_without_wheelbase(tmp_path):
+    text = BASE.replace('model = "car"\nwheelbase = 0.256\nmax_steer = 0.5236', 'model = "unicycle"')
+    assert load_scenario(write(tmp_path, text)).model.kind == "unicycle"
+
+
+def test_car_without_max_steer_has_no_saturation(tmp_path):
+    sc = load_scenario(write(tmp_path, BASE.replace("max_steer = 0.5236\n", "")))
+    assert sc.model.max_steer is None
+
+
+def err(tmp_path, text) -> str:
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(write(tmp_path, text))
+    msg = str(exc.value)
+    assert "s.toml" in msg  # names the file
+    assert "\n" not in msg
+    return msg
+
+
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        ("lambda1 = 0.1", "lamda1 = 0.1", "unknown key 'lamda1' in [controller] (did you mean 'lambda1'?)"),
+        ("[run]", "[runn]", "unknown key 'runn' (did you mean 'run'?)"),
+        ("name = \"t\"", "nmae = \"t\"", "did you mean 'name'?"),
+        ("lambda = 0.1", "lambda = -0.1", "[controller] lambda = -0.1: out of range (allowed: 0 < lambda"),
+        ("lambda1 = 0.1", "lambda1 = 0", "[controller] lambda1 = 0: out of range"),
+        ("lambda2 = 0.1", "lambda2 = 0.0", "[controller] lambda2 = 0.0: out of range"),
+        ("n = 2", "n = 1", "[controller] n = 1: out of range (allowed: 1 < n <= 100)"),
+        ("n = 2", "n = \"two\"", "[controller] n = 'two': wrong type (expected a number)"),
+        ("wheelbase = 0.256", "wheelbase = 0", "[robot] wheelbase = 0: out of range (allowed: wheelbase > 0)"),
+        (
+            "max_steer = 0.5236", "max_steer = 1.6",
+            "[robot] max_steer = 1.6: out of range (allowed: 0 < max_steer < pi/2)",
+        ),
+        ("max_steer = 0.5236", "max_steer = 0", "max_steer = 0: out of range"),
+        ("start = [-0.7, 0.3, 3.141592653589793]", "start = [-0.7, nan, 0]", "[run] start"),
+        ("start = [-0.7, 0.3, 3.141592653589793]", "start = [-0.7, inf, 0]", "must be finite"),
+        ("start = [-0.7, 0.3, 3.141592653589793]", "start = [1, 2]", "expected [x, y, theta]"),
+        ("control_period = 0.01", "control_period = 0", "[run] control_period = 0: out of range"),
+        ("control_period = 0.01", "control_period = 400.0", "control_period <= duration"),
+        ("duration = 300.0", "duration = -1.0", "[run] duration = -1.0: out of range"),
+        ("model = \"car\"", "model = \"truck\"", "[robot] model = 'truck': unknown value"),
+        ("law = \"pgr-origin\"", "law = \"pgr-orgin\"", "did you mean 'pgr-origin'?"),
+        ("lambda = 0.1\n", "", "missing key [controller] lambda"),
+        ("wheelbase = 0.256\n", "", "missing key [robot] wheelbase"),
+        ("duration = 300.0", "duration = true", "wrong type"),
+    ],
+)
+def test_bad_values_are_named_with_range(tmp_path, old, new, expected):
+    assert old in BASE
+    assert expected in err(tmp_path, BASE.replace(old, new, 1))
+
+
+def test_car_keys_on_a_unicycle_are_rejected(tmp_path):
+    msg = err(tmp_path, BASE.replace('model = "car"', 'model = "unicycle"'))
+    assert "wheelbase is only for model = \"car\"" in msg
+
+
+def test_missing_table(tmp_path):
+    i = BASE.index("[run]")
+    assert "missing table [run]" in err(tmp_path, BASE[:i])
+
+
+def test_not_toml_and_unreadable(tmp_path):
+    assert "not valid TOML" in err(tmp_path, "this is = = not toml")
+    with pytest.raises(ScenarioError, match="no such file"):
+        load_scenario(tmp_path / "missing.toml")
+    with pytest.raises(ScenarioError, match="is a directory"):
+        load_scenario(tmp_path)
+    p = tmp_path / "bin.toml"
+    p.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ScenarioError, match="not a text file"):
+        load_scenario(p)
+
+
+def test_switching_block_defaults_and_checks(tmp_path):
+    sc = load_scenario(write(tmp_path, BASE + "[switching]\nstop_speed = 0.002\n"))
+    assert sc.termination.stop_speed == 0.002 and sc.strategy == "none"
+    assert "stop_speed = -1" in err(tmp_path, BASE + "[switching]\nstop_speed = -1\n")
+
+
+def test_parse_from_dict_and_schema_table():
+    import tomllib
+
+    sc = parse_scenario(tomllib.loads(BASE))
+    assert sc.name == "t"
+    table = schema_table()
+    for key in ("robot.model", "controller.lambda1", "run.control_period", "switching.stop_speed"):
+        assert f"`{key}`" in table
+
+
+def test_unknown_builtin_suggests():
+    with pytest.raises(ScenarioError, match="did you mean 'fig2-4'"):
+        builtin_scenario_path("fig2-44")
