@@ -1,8 +1,8 @@
 """Path function families of the Path-generating Regulator.
 
 PGR to the origin (Sections 2.1, 4.3) uses the family ``y = a x^n`` (2-15), (4-11), written
-``y = a |x|^n`` for real n, whose members all pass through the origin with zero slope. The target heading at a point is the tangent direction
-of the member through it (2-17), (4-13)::
+``y = a |x|^n`` for real n, whose members all pass through the origin with zero slope. The target
+heading at a point is the tangent direction of the member through it (2-17), (4-13)::
 
     theta_r(x, y) = atan(n y / x)
 
