@@ -96,3 +96,18 @@ def test_reproduce_quick_writes_report(tmp_path):
     assert "| Fig. 5.5: stop point P1 on S1 (mm)" in text
     for fig in ("fig2-2.png", "fig2-4.png", "fig5-5.png"):
         assert (tmp_path / "rep" / "figures" / fig).stat().st_size > 20000
+
+
+def test_readme_documents_every_scenario_key_and_ci_runs_its_test_command():
+    from pathlib import Path
+
+    from pgr.scenarios import SCHEMA
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    for table, keys in SCHEMA.items():
+        for k in keys:
+            assert f"`{table + '.' if table else ''}{k}`" in readme, k
+    ci = (root / ".ci" / "run").read_text()
+    cmd = 'pip install -e ".[test]" && python -m pytest -n 2'
+    assert cmd in ci and cmd in readme

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 from .errors import PgrError
 
@@ -23,22 +24,92 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def _figure_child(conn) -> None:
+    """Child process of :class:`_FigureWorker`: import matplotlib, wait for a run, draw it."""
+    try:
+        from .plotting import save, trajectory_figure
+
+        job = conn.recv()
+        if job is None:
+            return
+        result, title, u2_label, path = job
+        save(trajectory_figure(result, title, u2_label=u2_label), path)
+        conn.send("ok")
+    except BaseException as exc:  # reported to the parent, which exits with a clear message
+        conn.send(f"{type(exc).__name__}: {exc}")
+    finally:
+        conn.close()
+
+
+class _FigureWorker:
+    """Draw a run's figure in a forked process, so that importing matplotlib (about 1 s) overlaps
+    the simulation and the CSV writing instead of following them. Where fork is not the safe
+    default (not Linux) the figure is drawn in-process, after the run."""
+
+    def __init__(self) -> None:
+        self.proc = None
+        if sys.platform.startswith("linux"):
+            import multiprocessing as mp
+
+            ctx = mp.get_context("fork")
+            self.conn, child = ctx.Pipe()
+            self.proc = ctx.Process(target=_figure_child, args=(child,), daemon=True)
+            self.proc.start()
+            child.close()
+
+    def draw(self, result, title: str, u2_label: str, path: Path) -> None:
+        if self.proc is None:
+            from .plotting import save, trajectory_figure
+
+            save(trajectory_figure(result, title, u2_label=u2_label), path)
+        else:
+            self.conn.send((result, title, u2_label, str(path)))
+
+    def finish(self) -> None:
+        if self.proc is None:
+            return
+        try:
+            msg = self.conn.recv()
+        except EOFError:
+            msg = "the figure process ended without a result"
+        self.proc.join()
+        self.proc = None
+        if msg != "ok":
+            raise PgrError(f"could not draw the figure: {msg}")
+
+    def cancel(self) -> None:
+        if self.proc is not None:
+            try:
+                self.conn.send(None)
+            except OSError:  # pragma: no cover
+                pass
+            self.proc.join(timeout=5)
+            if self.proc.is_alive():  # pragma: no cover
+                self.proc.terminate()
+            self.proc = None
+
+
 def _cmd_run(args) -> int:
     from .io import ensure_out_dir, run_summary, write_summary, write_trajectory_csv
     from .scenarios import load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario)
     out = ensure_out_dir(args.out)
-    t0 = time.perf_counter()
-    result = run_scenario(scenario)
-    wall = time.perf_counter() - t0
-    write_summary(out / "summary.json", run_summary(result, scenario, wall))
-    write_trajectory_csv(out / "trajectory.csv", result)
-    if not args.no_figure:
-        from .plotting import save, trajectory_figure
-
-        u2_label = "u2 [rad]" if scenario.model.kind == "car" else "u2 [rad/s]"
-        save(trajectory_figure(result, scenario.name, u2_label=u2_label), out / "trajectory.png")
+    worker = None if args.no_figure else _FigureWorker()
+    try:
+        t0 = time.perf_counter()
+        result = run_scenario(scenario)
+        wall = time.perf_counter() - t0
+        if worker is not None:
+            u2_label = "u2 [rad]" if scenario.model.kind == "car" else "u2 [rad/s]"
+            worker.draw(result, scenario.name, u2_label, out / "trajectory.png")
+        write_summary(out / "summary.json", run_summary(result, scenario, wall))
+        write_trajectory_csv(out / "trajectory.csv", result)
+        if worker is not None:
+            worker.finish()
+    finally:
+        if worker is not None:
+            worker.cancel()
     x, y, th = result.final_pose
     print(
         f"{scenario.name}: {result.outcome} at t = {result.time:.2f} s, final pose "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -94,11 +93,10 @@ def write_summary(path: str | Path, summary: dict) -> None:
 
 
 def write_trajectory_csv(path: str | Path, result: SimulationResult) -> None:
-    """``t,x,y,theta,u1,u2,u2_command,lyapunov``: one row per control sample, full precision."""
+    """``t,x,y,theta,u1,u2,u2_command,lyapunov``: one row per control sample, 17 significant digits."""
+    import numpy as np
+
     cols = result.columns()
-    names = list(cols)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        for row in zip(*(cols[n] for n in names), strict=True):
-            w.writerow([repr(float(v)) for v in row])
+    data = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        np.savetxt(fh, data, fmt="%.17g", delimiter=",", header=",".join(cols), comments="")

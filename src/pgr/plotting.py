@@ -39,6 +39,33 @@ def _pose_arrow(ax, x, y, th, length, color, lw=1.5, zorder=5):
     )
 
 
+def _decimate(t: np.ndarray, v: np.ndarray, buckets: int = 1500):
+    """Keep a long series drawable: per bucket of samples keep the first, min, max and last.
+
+    The envelope of a chattering signal survives, and a figure of 30 000 samples renders in a
+    fraction of the time. Series shorter than 4 buckets' worth are returned unchanged.
+    """
+    n = len(t)
+    if n <= 4 * buckets:
+        return t, v
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    idx = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        seg = v[a:b]
+        idx.extend(sorted({a, a + int(np.argmin(seg)), a + int(np.argmax(seg)), b - 1}))
+    idx = np.asarray(idx)
+    return t[idx], v[idx]
+
+
+def _thin(*arrays, limit: int = 6000):
+    """Uniform stride so that at most ``limit`` points are drawn (the last point is kept)."""
+    n = len(arrays[0])
+    if n <= limit:
+        return arrays
+    idx = np.unique(np.concatenate([np.arange(0, n, int(np.ceil(n / limit))), [n - 1]]))
+    return tuple(a[idx] for a in arrays)
+
+
 def _scale(results: Sequence[SimulationResult]) -> float:
     xs = np.concatenate([r.x for r in results] + [[0.0]])
     ys = np.concatenate([r.y for r in results] + [[0.0]])
@@ -47,7 +74,7 @@ def _scale(results: Sequence[SimulationResult]) -> float:
 
 def _draw_path(ax, r: SimulationResult, color, label=None, arrows=8, span=None):
     span = span or _scale([r])
-    ax.plot(r.x, r.y, "-", color=color, lw=1.6, label=label)
+    ax.plot(*_thin(r.x, r.y), "-", color=color, lw=1.6, label=label)
     L = 0.06 * span
     _pose_arrow(ax, r.x[0], r.y[0], r.theta[0], L, "black", lw=2.2, zorder=6)
     ax.plot(r.x[0], r.y[0], "s", color="black", ms=6, zorder=6)
@@ -65,7 +92,7 @@ def _draw_path(ax, r: SimulationResult, color, label=None, arrows=8, span=None):
 def _events(ax, r: SimulationResult, seen: set):
     for kind, style in _EVENT_STYLE.items():
         evs = r.events_of(kind)
-        if not evs:
+        if not evs or len(evs) > 20:  # dense events (chatter) would hide the path
             continue
         lab = style["label"] if kind not in seen else None
         seen.add(kind)
@@ -85,7 +112,8 @@ def trajectory_figure(
 ):
     """x-y path (start pose, heading arrows, events, goal) beside u1(t) and u2(t)."""
     k = 1000.0 if length_unit == "mm" else 1.0
-    fig = plt.figure(figsize=(11, 5.2), layout="constrained")
+    fig = plt.figure(figsize=(11, 5.2))
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.9, wspace=0.22, hspace=0.08)
     gs = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
     ax = fig.add_subplot(gs[:, 0])
     a1 = fig.add_subplot(gs[0, 1])
@@ -105,13 +133,13 @@ def trajectory_figure(
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "trajectory")
-    a1.plot(r.t, r.u1 * k, color="tab:blue")
+    a1.plot(*_decimate(r.t, r.u1 * k), color="tab:blue")
     a1.axhline(0, color="grey", lw=0.8)
     a1.set_ylabel(f"u1 [{length_unit}/s]")
     a1.grid(True, alpha=0.3)
-    a2.plot(r.t, r.u2, color="tab:green", label="applied")
+    a2.plot(*_decimate(r.t, r.u2), color="tab:green", label="applied")
     if not np.allclose(r.u2, r.u2_command):
-        a2.plot(r.t, r.u2_command, color="tab:green", ls=":", lw=1, label="commanded")
+        a2.plot(*_decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label="commanded")
         a2.legend(fontsize=8, loc="best")
     a2.axhline(0, color="grey", lw=0.8)
     a2.set_ylabel(u2_label)
@@ -137,7 +165,8 @@ def multi_trajectory_figure(
     results: Sequence[SimulationResult], labels: Sequence[str], title: str = ""
 ):
     """Several runs on one x-y plot (Fig. 2.2) beside their u1(t) and u2(t)."""
-    fig = plt.figure(figsize=(12, 5.6), layout="constrained")
+    fig = plt.figure(figsize=(12, 6.2))
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.24, top=0.94, wspace=0.2, hspace=0.08)
     gs = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
     ax = fig.add_subplot(gs[:, 0])
     a1 = fig.add_subplot(gs[0, 1])
@@ -149,14 +178,14 @@ def multi_trajectory_figure(
         c = colors[i % len(colors)]
         _draw_path(ax, r, c, label=lab, arrows=5, span=span)
         _events(ax, r, seen)
-        a1.plot(r.t, r.u1, color=c)
-        a2.plot(r.t, r.u2, color=c)
+        a1.plot(*_decimate(r.t, r.u1), color=c)
+        a2.plot(*_decimate(r.t, r.u2), color=c)
     ax.plot(0, 0, "+", color="black", ms=14, mew=2, zorder=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.1), ncol=2, frameon=False)
     ax.set_title(title)
     for a, lab in ((a1, "u1 [m/s]"), (a2, "u2 [rad/s]")):
         a.axhline(0, color="grey", lw=0.8)
