@@ -133,8 +133,27 @@ def test_not_toml_and_unreadable(tmp_path):
 
 def test_switching_block_defaults_and_checks(tmp_path):
     sc = load_scenario(write(tmp_path, BASE + "[switching]\nstop_speed = 0.002\n"))
-    assert sc.termination.stop_speed == 0.002 and sc.strategy == "none"
+    assert sc.termination.stop_speed == 0.002 and sc.switching.strategy == "none"
     assert "stop_speed = -1" in err(tmp_path, BASE + "[switching]\nstop_speed = -1\n")
+    sc = load_scenario(write(tmp_path, BASE + '[switching]\nstrategy = "extended"\nrestart_speed = 0.03\n'
+                            "max_switches = 2\n"))
+    assert (sc.switching.strategy, sc.switching.restart_speed, sc.switching.max_switches) == (
+        "extended", 0.03, 2)
+
+
+@pytest.mark.parametrize(
+    "block, expected",
+    [
+        ("restart_speed = 0", "[switching] restart_speed = 0: out of range (allowed: 0 < restart_speed"),
+        ("restart_speed = -0.02", "[switching] restart_speed = -0.02: out of range"),
+        ('strategy = "lambda3"', "[switching] strategy = 'lambda3': unknown value (did you mean 'lambda2'?)"),
+        ("max_switches = -1", "[switching] max_switches = -1: out of range (allowed: 0 <= max_switches"),
+        ("max_switches = 1.5", "[switching] max_switches = 1.5: wrong type (expected an integer)"),
+        ("restart_sped = 0.1", "unknown key 'restart_sped' in [switching] (did you mean 'restart_speed'?)"),
+    ],
+)
+def test_bad_switching_blocks(tmp_path, block, expected):
+    assert expected in err(tmp_path, BASE + "[switching]\n" + block + "\n")
 
 
 def test_parse_from_dict_and_schema_table():

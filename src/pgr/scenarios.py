@@ -21,6 +21,7 @@ from .controllers import PGROriginGains
 from .errors import PgrError, ScenarioError
 from .models import Car, Unicycle
 from .simulation import PGROrigin, SimulationResult, Termination, simulate
+from .switching import SwitchingConfig
 
 __all__ = [
     "Scenario",
@@ -105,8 +106,18 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                  allowed="0 < heading_tolerance <= pi"),
     },
     "switching": {
-        "strategy": Key("string", "what to do at a singular stop", default="none",
-                        choices=("none",)),
+        "strategy": Key("string", "what to do at a singular stop: nothing, switch lambda2 (5-4), "
+                        "switch lambda1, or the extended switching of Section 6.7", default="none",
+                        choices=("none", "lambda2", "lambda1", "extended")),
+        "restart_speed": Key("number", "|u1'|, the restart speed after a switch (m/s); its sign is "
+                             "opposite to u1 before the stop", default=0.02,
+                             check=lambda v: 0.0 < v <= 1e3, allowed="0 < restart_speed <= 1e3"),
+        "max_switches": Key("integer", "the most switches in one run; the next stop ends the run",
+                            default=5, check=lambda v: 0 <= v <= 10_000,
+                            allowed="0 <= max_switches <= 10000"),
+        "extended_max_factor": Key("number", "extended: largest lambda1'/lambda1 tried", default=10.0,
+                                   check=lambda v: 1.0 < v <= 1000.0,
+                                   allowed="1 < extended_max_factor <= 1000"),
         "stop_speed": Key("number", "a stop is |u1| below this (m/s) away from the goal",
                           default=1e-3, check=lambda v: 0.0 < v <= 1e3,
                           allowed="0 < stop_speed <= 1e3"),
@@ -156,7 +167,8 @@ def _coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
         if k.kind == "integer":
             ok = isinstance(value, int) and not isinstance(value, bool)
         if not ok:
-            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected a {k.kind})")
+            expected = "an integer" if k.kind == "integer" else "a number"
+            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected {expected})")
         v = float(value) if k.kind == "number" else int(value)
         if not math.isfinite(v):
             raise ScenarioError(path, f"{label} = {value!r}: must be finite ({k.allowed})")
@@ -254,7 +266,7 @@ class Scenario:
     control_period: float
     termination: Termination
     law: str = "pgr-origin"
-    strategy: str = "none"
+    switching: SwitchingConfig = field(default_factory=SwitchingConfig)
     description: str = ""
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
@@ -284,6 +296,9 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
             run["position_tolerance"], run["heading_tolerance"], sw["stop_speed"],
             sw["stop_turn_rate"], sw["stop_ratio"],
         )
+        switching = SwitchingConfig(
+            sw["strategy"], sw["restart_speed"], sw["max_switches"], sw["extended_max_factor"]
+        )
     except PgrError as exc:  # pragma: no cover - the schema checks the same ranges first
         raise ScenarioError(path, str(exc)) from None
     name = t[""].get("name") or Path(path).stem
@@ -296,7 +311,7 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         control_period=run["control_period"],
         termination=term,
         law=ctl["law"],
-        strategy=sw["strategy"],
+        switching=switching,
         description=t[""].get("description", ""),
         source=path,
         raw=dict(data),
@@ -332,6 +347,7 @@ def run_scenario(scenario: Scenario) -> SimulationResult:
         duration=scenario.duration,
         control_period=scenario.control_period,
         termination=scenario.termination,
+        switching=scenario.switching,
     )
 
 

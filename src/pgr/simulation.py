@@ -16,6 +16,9 @@ Events (:class:`Event`), in the order they are checked at each sample:
                      approach, where u1 ~ lambda1 r is small only because r is). For the car this
                      is the stall on a singular surface S1/S2 (5-1) under steering saturation.
 ``timeout``          (terminal) the duration is reached.
+``gain_switch``      with a switching strategy, a singular stop is followed by new gains and a
+                     restart from the same pose and time (:mod:`pgr.switching`); the stop is then
+                     not terminal. ``switch_failed`` when the strategy cannot restart the robot.
 ``reversal``         u1 changed sign (the robot turned from backward to forward or back).
 ``y_axis_crossing``  x changed sign away from the origin: theta_r = atan(n y / x) jumps by pi.
 """
@@ -23,7 +26,7 @@ Events (:class:`Event`), in the order they are checked at each sample:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -151,6 +154,7 @@ class SimulationResult:
     events: list[Event]
     message: str = ""
     event_counts: dict[str, int] = field(default_factory=dict)
+    final_gains: dict = field(default_factory=dict)
 
     @property
     def final_pose(self) -> tuple[float, float, float]:
@@ -181,6 +185,13 @@ class SimulationResult:
         }
 
 
+def _gains_dict(law) -> dict:
+    g = getattr(law, "gains", None)
+    if g is None:
+        return {}
+    return {"n": g.n, "lambda": g.lam, "lambda1": g.lam1, "lambda2": g.lam2}
+
+
 def _check_pose(start) -> tuple[float, float, float]:
     try:
         vals = [float(v) for v in start]
@@ -199,11 +210,13 @@ def simulate(
     duration: float,
     control_period: float,
     termination: Termination | None = None,
+    switching=None,
 ) -> SimulationResult:
     """Run ``law`` on ``model`` from ``start`` = (x, y, theta) for at most ``duration`` seconds.
 
     Returns a :class:`SimulationResult` whose ``outcome`` is ``converged``, ``stopped`` or
-    ``timeout``.
+    ``timeout``. ``switching`` (a :class:`pgr.switching.SwitchingConfig`) restarts the robot at
+    singular stops with switched gains; ``law`` must then have ``gains`` (PGR-O).
     """
     x, y, th = _check_pose(start)
     duration = positive("duration", duration, 1e7)
@@ -237,6 +250,8 @@ def simulate(
     prev_u1_sign = 0.0
     outcome = "timeout"
     message = ""
+    switches = 0
+    strategy = getattr(switching, "strategy", "none")
 
     for k in range(n_steps + 1):
         t = k * h
@@ -263,10 +278,37 @@ def simulate(
             and abs(model.turn_rate(u1, u2)) < term.stop_turn_rate
             and (sing is None or sing(x, y, th) < term.stop_ratio)
         ):
-            outcome = "stopped"
-            note(Event(t, "singular_stop", pose, {"u1": u1}))
-            message = f"stuck at a singular point at t = {t:.2f} s"
-            break
+            note(Event(t, "singular_stop", pose, {"u1": u1, "gains": _gains_dict(law)}))
+            if strategy != "none" and switches < switching.max_switches:
+                from .switching import switch_gains
+
+                before = prev_u1_sign if prev_u1_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
+                dec = switch_gains(pose, law.gains, before, switching, model)
+                if dec.ok:
+                    switches += 1
+                    law = replace(law, gains=dec.gains)
+                    u1, u2c = law.command(x, y, th)
+                    u2 = model.apply_limits(u2c)
+                    u1s[-1], u2s[-1], u2cs[-1] = u1, u2, u2c
+                    lyap = getattr(law, "lyapunov", None)
+                    sing = getattr(law, "singular_index", None)
+                    vs[-1] = lyap(x, y, th) if lyap is not None else math.nan
+                    note(Event(t, "gain_switch", pose, {
+                        **_gains_dict(law), "u1_restart": u1, "strategy": strategy,
+                        "reason": dec.reason, **({"prediction": dec.prediction} if dec.prediction else {}),
+                    }))
+                    prev_u1_sign = 1.0 if u1 > 0 else -1.0
+                else:
+                    note(Event(t, "switch_failed", pose, {"reason": dec.reason}))
+                    outcome = "stopped"
+                    message = f"stuck at a singular point at t = {t:.2f} s; {dec.reason}"
+                    break
+            else:
+                outcome = "stopped"
+                message = f"stuck at a singular point at t = {t:.2f} s"
+                if strategy != "none":
+                    message += f" (after {switches} switches, the maximum)"
+                break
         if k == n_steps:
             note(Event(t, "timeout", pose))
             message = f"not converged after {t:.2f} s"
@@ -296,4 +338,5 @@ def simulate(
         events=events,
         message=message,
         event_counts=counts,
+        final_gains=_gains_dict(law),
     )

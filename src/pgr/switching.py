@@ -1,0 +1,145 @@
+"""Feedback gain switching at singular stops (Section 5.2) and its extension (Section 6.7).
+
+Symbols: u1' (``restart_speed``, signed at use) is the small restart speed whose sign is opposite
+to u1 before the stop; lambda1', lambda2' the switched gains.
+
+* ``lambda2`` (the dissertation's default), (5-4)::
+
+      lambda2' = (-u1' - lambda1 x cos(theta)) / (y sin(theta))
+
+* ``lambda1``, the same with the roles swapped::
+
+      lambda1' = (-u1' - lambda2 y sin(theta)) / (x cos(theta))
+
+  Both make u1 = u1' at the stop pose (5-3); the singular surfaces move to S1', S2' (5-5).
+* ``extended`` (Section 6.7): switch lambda2 as above; if the analysis of the restart
+  (:func:`pgr.analysis.analyze_restart`) predicts a second stop (extra roots of F(theta) between the
+  restart and the leaving point), raise lambda1 as well: the smallest lambda1' on a grid
+  lambda1 * (1.05, 1.10, ..., ``extended_max_factor``) for which, with lambda2' recomputed by (5-4)
+  so that the restart speed stays u1', the restart is predicted to converge. If none does, the
+  plain lambda2 switch is used and the decision says so. (The dissertation keeps lambda2' when it
+  raises lambda1 to 0.2; recomputing it keeps u1 = u1' at the restart, which (5-3) asks for.)
+
+A switch is infeasible when the new gain would not be a finite positive number (for example
+y sin(theta) = 0 for lambda2); the run then ends at the stop and the decision gives the reason.
+The switching state (gains in force, number of switches) is explicit: it lives in the simulator's
+loop, and :func:`switch_gains` is a pure function of the stop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ._validate import positive, real
+from .controllers import PGROriginGains
+from .errors import ParameterError
+from .models import Car, Unicycle
+
+__all__ = ["SwitchingConfig", "SwitchDecision", "switch_gains", "STRATEGIES"]
+
+STRATEGIES = ("none", "lambda2", "lambda1", "extended")
+
+_GAIN_MAX = 1e6
+
+
+@dataclass(frozen=True)
+class SwitchingConfig:
+    """What the simulator does at a singular stop."""
+
+    strategy: str = "none"
+    restart_speed: float = 0.02  # m/s, magnitude of u1'
+    max_switches: int = 5
+    extended_max_factor: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise ParameterError("strategy", self.strategy, " / ".join(STRATEGIES))
+        object.__setattr__(self, "restart_speed", positive("restart_speed", self.restart_speed, 1e3))
+        if isinstance(self.max_switches, bool) or not isinstance(self.max_switches, int) or not (
+            0 <= self.max_switches <= 10_000
+        ):
+            raise ParameterError("max_switches", self.max_switches, "an integer 0 <= max_switches <= 10000")
+        f = real("extended_max_factor", self.extended_max_factor)
+        if not (1.0 < f <= 1000.0):
+            raise ParameterError("extended_max_factor", self.extended_max_factor, "1 < value <= 1000")
+        object.__setattr__(self, "extended_max_factor", f)
+
+
+@dataclass(frozen=True)
+class SwitchDecision:
+    ok: bool
+    gains: PGROriginGains
+    restart_speed: float  # signed u1'
+    reason: str
+    prediction: str = ""  # of the restart analysis, where one was made
+
+
+def _lambda2_switch(x, y, th, g: PGROriginGains, u1p: float) -> float:
+    den = y * math.sin(th)
+    if den == 0.0:
+        return math.nan
+    return (-u1p - g.lam1 * x * math.cos(th)) / den
+
+
+def _lambda1_switch(x, y, th, g: PGROriginGains, u1p: float) -> float:
+    den = x * math.cos(th)
+    if den == 0.0:
+        return math.nan
+    return (-u1p - g.lam2 * y * math.sin(th)) / den
+
+
+def _ok(v: float) -> bool:
+    return math.isfinite(v) and 0.0 < v <= _GAIN_MAX
+
+
+def switch_gains(
+    pose, gains: PGROriginGains, u1_sign_before: float, config: SwitchingConfig, model: Car | Unicycle
+) -> SwitchDecision:
+    """The gains to restart with from a singular stop at ``pose`` (see the module docstring)."""
+    x, y, th = pose
+    sign = 1.0 if u1_sign_before > 0 else -1.0
+    u1p = -sign * config.restart_speed
+    strategy = config.strategy
+    if strategy == "none":
+        return SwitchDecision(False, gains, u1p, "no switching strategy")
+    if strategy == "lambda1":
+        l1 = _lambda1_switch(x, y, th, gains, u1p)
+        if not _ok(l1):
+            return SwitchDecision(False, gains, u1p, f"(5-4) for lambda1 gives {l1:.4g}, not a positive gain")
+        return SwitchDecision(True, gains.with_gains(lam1=l1), u1p, "lambda1 switched by (5-4)")
+    l2 = _lambda2_switch(x, y, th, gains, u1p)
+    if not _ok(l2):
+        return SwitchDecision(False, gains, u1p, f"(5-4) gives lambda2' = {l2:.4g}, not a positive gain")
+    new = gains.with_gains(lam2=l2)
+    if strategy == "lambda2" or not isinstance(model, Car) or model.max_steer is None:
+        why = "lambda2 switched by (5-4)"
+        if strategy == "extended":
+            why += " (no steering limit: nothing to extend)"
+        return SwitchDecision(True, new, u1p, why)
+    from .analysis import analyze_restart
+
+    first = analyze_restart(pose, new, model, u1p)
+    if first.prediction != "second_stop":
+        return SwitchDecision(True, new, u1p, f"lambda2 switched by (5-4); {first.reason}", first.prediction)
+    k = 1.05
+    while k <= config.extended_max_factor + 1e-12:
+        l1 = gains.lam1 * k
+        l2 = _lambda2_switch(x, y, th, gains.with_gains(lam1=l1), u1p)
+        if _ok(l2):
+            cand = gains.with_gains(lam1=l1, lam2=l2)
+            a = analyze_restart(pose, cand, model, u1p)
+            if a.prediction == "converges":
+                return SwitchDecision(
+                    True, cand, u1p,
+                    f"extended: lambda2 alone predicts a second stop ({first.reason}); lambda1' = {l1:.4g} "
+                    f"with lambda2' = {l2:.4g} removes it ({a.reason})",
+                    a.prediction,
+                )
+        k = round(k + 0.05, 10)
+    return SwitchDecision(
+        True, new, u1p,
+        f"extended: no lambda1' up to {config.extended_max_factor:g} x lambda1 removes the second stop; "
+        "lambda2 switched alone",
+        first.prediction,
+    )
