@@ -115,3 +115,50 @@ def test_readme_documents_every_scenario_key_and_ci_runs_its_test_command():
     ci = (root / ".ci" / "run").read_text()
     cmd = 'pip install -e ".[test]" && python -m pytest -n 2'
     assert cmd in ci and cmd in readme
+
+
+def test_analyze_restart_json_contract():
+    sc = str(builtin_scenario_path("fig5-5"))
+    r = run_cli("analyze", "restart", sc, "--at", "-1.6012", "-0.0885", "1.69", "--json")
+    assert r.returncode == 0, r.stderr
+    (line,) = r.stdout.strip().splitlines()
+    d = json.loads(line)
+    assert {"region", "roots", "prediction", "lambda1", "lambda2"} <= set(d)
+    assert d["region"] == "III3" and d["prediction"] in ("converges", "second_stop")
+    assert all(isinstance(v, float) for v in d["roots"])
+
+
+def test_analyze_outputs(tmp_path):
+    sc = str(builtin_scenario_path("fig5-5"))
+    assert main(["analyze", "ftheta", sc, "--centre", "-1.2", "-0.2", "--out", str(tmp_path / "f")]) == 0
+    f = json.loads((tmp_path / "f" / "ftheta.json").read_text())
+    assert f["region"] == "III3" and len(f["roots"]) >= 2
+    assert (tmp_path / "f" / "ftheta.csv").read_text().startswith("theta,F,u1\n")
+    assert main(["analyze", "regions", sc, "--out", str(tmp_path / "r"), "--mark", "-1.6", "-0.09", "1.69"]) == 0
+    assert json.loads((tmp_path / "r" / "regions.json").read_text())["marks"][0]["region"] == "III3"
+    assert main(["analyze", "surfaces", sc, "--out", str(tmp_path / "s"), "--starts", "8"]) == 0
+    s = json.loads((tmp_path / "s" / "surfaces.json").read_text())
+    assert s["starts"] == 8
+    assert main(["analyze", "restart", sc, "--at", "-1.6", "-0.09", "1.69", "--out", str(tmp_path / "q")]) == 0
+    q = json.loads((tmp_path / "q" / "restart.json").read_text())
+    assert q["simulated_outcome"] in ("converged", "stopped", "timeout")
+    for p in ("f/ftheta.png", "r/regions.png", "s/surfaces.png", "q/restart.png"):
+        assert (tmp_path / p).stat().st_size > 10000
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("analyze", "restart", "@fig2-4", "--at", "1", "1", "0", "--json"),  # unicycle: no turning circle
+        ("analyze", "ftheta", "@fig5-5", "--out", "/tmp/pgr-test-x"),  # neither --at nor --centre
+        ("analyze", "restart", "@fig5-5", "--at", "1", "x", "0"),
+        ("analyze", "restart", "@fig5-5", "--at", "-1.0", "0.0", "0.5", "--json"),  # y sin = 0: no switch
+        ("analyze",),
+    ],
+)
+def test_analyze_bad_input_is_one_line(args):
+    args = [str(builtin_scenario_path(a[1:])) if a.startswith("@") else a for a in args]
+    r = run_cli(*args)
+    assert r.returncode == 2, r.stdout
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "Traceback" not in r.stderr

@@ -270,11 +270,15 @@ def analyze_restart(
     model: Car,
     restart_speed: float,
     step: float = 1e-4,
+    stop_speed: float = 1e-3,
 ) -> RestartAnalysis:
     """Predict a restart at ``pose`` with the (already switched) ``gains`` and signed ``restart_speed``.
 
     ``restart_speed`` is the u1' of (5-3)-(5-4); the speed the gains give at the pose is used if it
     differs (a restart with gains not computed by (5-4), e.g. the dissertation's reported values).
+    ``stop_speed`` is the simulator's stop threshold: where |u1| falls below it on the circle the
+    robot stops in practice even if u1 does not vanish (a near-double root of F), so the prediction
+    uses the same criterion as the simulator.
     """
     x0, y0, th0 = (float(v) for v in pose)
     R = min_turning_radius(model)
@@ -314,13 +318,13 @@ def analyze_restart(
         th_next = th + direction * step
         px, py = position_on_circle(th_next, centre, R, side)
         u1, u2c = pgr_origin_car(float(px), float(py), th_next, gains, model.wheelbase)
-        if u1 * sign_u <= 0.0:
-            # a root of u1 (of F) before the leaving point: bisect for the heading
+        if u1 * sign_u < stop_speed:
+            # u1 vanishes (a root of F) or falls below the stop speed before the leaving point
             a, b = th, th_next
             for _ in range(60):
                 mid = 0.5 * (a + b)
                 um = float(speed_on_circle(mid, centre, R, gains, side))
-                if um * sign_u > 0:
+                if um * sign_u >= stop_speed:
                     a = mid
                 else:
                     b = mid
@@ -328,7 +332,10 @@ def analyze_restart(
             res.prediction = "second_stop"
             res.second_stop_theta = b
             res.second_stop_pose = (float(sx), float(sy), b)
-            res.reason = (f"driving on the {side} minimum turning circle the robot meets a root of F at "
+            root = any(abs(_wrap(b - r_)) < 0.05 for r_ in roots)
+            what = "meets a root of F" if root else (
+                f"slows below the stop speed ({stop_speed:g} m/s) without a root of F (a near-double root)")
+            res.reason = (f"driving on the {side} minimum turning circle the robot {what} at "
                           f"theta = {_wrap(b):.3f} rad before the steering command comes back inside "
                           "the limit")
             return res

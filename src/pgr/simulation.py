@@ -283,7 +283,7 @@ def simulate(
                 from .switching import switch_gains
 
                 before = prev_u1_sign if prev_u1_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
-                dec = switch_gains(pose, law.gains, before, switching, model)
+                dec = switch_gains(pose, law.gains, before, switching, model, term.stop_speed)
                 if dec.ok:
                     switches += 1
                     law = replace(law, gains=dec.gains)

@@ -16,7 +16,8 @@ to u1 before the stop; lambda1', lambda2' the switched gains.
   (:func:`pgr.analysis.analyze_restart`) predicts a second stop (extra roots of F(theta) between the
   restart and the leaving point), raise lambda1 as well: the smallest lambda1' on a grid
   lambda1 * (1.05, 1.10, ..., ``extended_max_factor``) for which, with lambda2' recomputed by (5-4)
-  so that the restart speed stays u1', the restart is predicted to converge. If none does, the
+  so that the restart speed stays u1', the restart is predicted to converge with a margin (u1 stays
+  above three times the stop speed on the circle until the leaving point). If none does, the
   plain lambda2 switch is used and the decision says so. (The dissertation keeps lambda2' when it
   raises lambda1 to 0.2; recomputing it keeps u1 = u1' at the restart, which (5-3) asks for.)
 
@@ -94,7 +95,12 @@ def _ok(v: float) -> bool:
 
 
 def switch_gains(
-    pose, gains: PGROriginGains, u1_sign_before: float, config: SwitchingConfig, model: Car | Unicycle
+    pose,
+    gains: PGROriginGains,
+    u1_sign_before: float,
+    config: SwitchingConfig,
+    model: Car | Unicycle,
+    stop_speed: float = 1e-3,
 ) -> SwitchDecision:
     """The gains to restart with from a singular stop at ``pose`` (see the module docstring)."""
     x, y, th = pose
@@ -119,7 +125,7 @@ def switch_gains(
         return SwitchDecision(True, new, u1p, why)
     from .analysis import analyze_restart
 
-    first = analyze_restart(pose, new, model, u1p)
+    first = analyze_restart(pose, new, model, u1p, stop_speed=stop_speed)
     if first.prediction != "second_stop":
         return SwitchDecision(True, new, u1p, f"lambda2 switched by (5-4); {first.reason}", first.prediction)
     k = 1.05
@@ -128,7 +134,7 @@ def switch_gains(
         l2 = _lambda2_switch(x, y, th, gains.with_gains(lam1=l1), u1p)
         if _ok(l2):
             cand = gains.with_gains(lam1=l1, lam2=l2)
-            a = analyze_restart(pose, cand, model, u1p)
+            a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
             if a.prediction == "converges":
                 return SwitchDecision(
                     True, cand, u1p,

@@ -1,4 +1,4 @@
-"""Figures in the dissertation's layout (imports matplotlib; never imported by the numerics).
+"""Trajectory figures in the dissertation's layout.
 
 ``trajectory_figure``: the x-y path with the start pose and heading arrows along it, event markers,
 and u1 and u2 over time, as in Figs. 2.4, 5.5, 6.12-6.19.
@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .simulation import SimulationResult  # noqa: E402
+from ..simulation import SimulationResult  # noqa: E402
 
 __all__ = ["trajectory_figure", "multi_trajectory_figure", "save"]
 
@@ -155,7 +155,7 @@ def _scaled(r: SimulationResult, k: float) -> SimulationResult:
         return r
     from dataclasses import replace
 
-    from .simulation import Event
+    from ..simulation import Event
 
     evs = [Event(e.t, e.type, (e.pose[0] * k, e.pose[1] * k, e.pose[2]), e.data) for e in r.events]
     return replace(r, x=r.x * k, y=r.y * k, events=evs)
