@@ -16,7 +16,6 @@ from ..analysis import (  # noqa: E402
     f_theta,
     position_on_circle,
     region_of_centre,
-    singular_surfaces,
 )
 from ..controllers import PGROriginGains  # noqa: E402
 
