@@ -269,7 +269,7 @@ def analyze_restart(
     gains: PGROriginGains,
     model: Car,
     restart_speed: float,
-    step: float = 1e-4,
+    step: float = 1e-3,
     stop_speed: float = 1e-3,
 ) -> RestartAnalysis:
     """Predict a restart at ``pose`` with the (already switched) ``gains`` and signed ``restart_speed``.
@@ -340,11 +340,22 @@ def analyze_restart(
                           "the limit")
             return res
         if not (abs(u2c) >= lim and u2c * sigma > 0):
+            # the command is back inside the limit: bisect for the leaving point P2
+            a, b = th, th_next
+            for _ in range(50):
+                mid = 0.5 * (a + b)
+                mx, my = position_on_circle(mid, centre, R, side)
+                _, uc = pgr_origin_car(float(mx), float(my), mid, gains, model.wheelbase)
+                if abs(uc) >= lim and uc * sigma > 0:
+                    a = mid
+                else:
+                    b = mid
+            px, py = position_on_circle(b, centre, R, side)
             res.prediction = "converges"
-            res.leave_theta = th_next
-            res.leave_pose = (float(px), float(py), th_next)
+            res.leave_theta = b
+            res.leave_pose = (float(px), float(py), b)
             res.reason = (f"the robot leaves the {side} minimum turning circle at theta = "
-                          f"{_wrap(th_next):.3f} rad before any root of F")
+                          f"{_wrap(b):.3f} rad before any root of F")
             return res
         th = th_next
     res.prediction = "circles"
