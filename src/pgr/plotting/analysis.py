@@ -126,7 +126,7 @@ def regions_figure(R: float, marks: Sequence[tuple[float, float, str]] = (), ext
                    title: str = ""):
     """Fig. 6.8: regions I-IV of a minimum-turning-circle centre, with quadrants as subscripts."""
     extent = extent or 3.0 * R
-    for xm, ym, _ in marks:
+    for xm, ym, *_ in marks:
         extent = max(extent, 1.15 * abs(xm), 1.15 * abs(ym))
     fig, ax = plt.subplots(figsize=(6.8, 6.8))
     colors = {"I": "#d9f0d3", "II": "#fde0c5", "III": "#c6dbef", "IV": "#f2c6c6"}
@@ -151,7 +151,8 @@ def regions_figure(R: float, marks: Sequence[tuple[float, float, str]] = (), ext
                         fontsize=13)
     for xm, ym, text in marks:
         ax.plot(xm, ym, "k*", ms=12)
-        ax.annotate(text, (xm, ym), textcoords="offset points", xytext=(6, 6), fontsize=9)
+        below = "(sim)" in text
+        ax.annotate(text, (xm, ym), textcoords="offset points", xytext=(6, -14 if below else 6), fontsize=9)
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_aspect("equal")
