@@ -58,9 +58,7 @@ def main() -> None:
     rows = []
 
     run_fig = _time_cmd([py, "-m", "pgr.cli", "run", str(sc), "--out", str(tmp / "o")], repeat)
-    run_nofig = _time_cmd(
-        [py, "-m", "pgr.cli", "run", str(sc), "--out", str(tmp / "o2"), "--no-figure"], repeat
-    )
+    run_nofig = _time_cmd([py, "-m", "pgr.cli", "run", str(sc), "--out", str(tmp / "o2"), "--no-figure"], repeat)
     steps = json.loads((tmp / "o" / "summary.json").read_text())["steps"]
     rows.append(("pgr run, 300 s at 10 ms, with figure (s)", statistics.median(run_fig)))
     rows.append(("pgr run, 300 s at 10 ms, no figure (s)", statistics.median(run_nofig)))

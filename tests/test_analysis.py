@@ -72,15 +72,26 @@ def test_turning_circles_and_radius():
 
 @pytest.mark.parametrize(
     "centre, label",
-    [((-1.0, -1.0), "I3"), ((-0.2, -1.0), "II3"), ((-1.0, -0.2), "III3"), ((-0.2, -0.2), "IV3"),
-     ((1.0, 1.0), "I1"), ((-0.2, 1.0), "II2"), ((1.0, -0.2), "III4"), ((0.2, 0.2), "IV1")],
+    [
+        ((-1.0, -1.0), "I3"),
+        ((-0.2, -1.0), "II3"),
+        ((-1.0, -0.2), "III3"),
+        ((-0.2, -0.2), "IV3"),
+        ((1.0, 1.0), "I1"),
+        ((-0.2, 1.0), "II2"),
+        ((1.0, -0.2), "III4"),
+        ((0.2, 0.2), "IV1"),
+    ],
 )
 def test_regions(centre, label):
     assert region_of_centre(*centre, R) == label
 
 
 @given(
-    st.floats(-3, 3), st.floats(-3, 3), st.floats(0.02, 1.0), st.floats(0.02, 1.0),
+    st.floats(-3, 3),
+    st.floats(-3, 3),
+    st.floats(0.02, 1.0),
+    st.floats(0.02, 1.0),
     st.sampled_from(["right", "left"]),
 )
 def test_circle_roots_are_exact_and_complete(xc, yc, l1, l2, side):
@@ -103,8 +114,9 @@ def test_speed_on_circle_is_the_law_on_the_circle_and_f_is_its_scaled_form(xc, y
     u = float(speed_on_circle(th, (xc, yc), R, g, "right"))
     assert u == pytest.approx(pgr_origin_car(float(px), float(py), th, g, CAR.wheelbase)[0], abs=1e-12)
     if abs(math.sin(th) * math.cos(th)) > 1e-3:
-        assert float(f_theta(th, (xc, yc), R, g)) == pytest.approx(-u / (math.sin(th) * math.cos(th)),
-                                                                    rel=1e-9, abs=1e-9)
+        assert float(f_theta(th, (xc, yc), R, g)) == pytest.approx(
+            -u / (math.sin(th) * math.cos(th)), rel=1e-9, abs=1e-9
+        )
 
 
 def test_region_i3_has_one_root_in_each_half():
@@ -121,8 +133,10 @@ def test_condition_3_paper_gains_second_stop_and_extended_fix():
     """Figs. 6.21-6.23: lambda1 = 0.1, lambda2' = 0.5346: extra roots in (0, pi), a second stop;
     lambda1' = 0.2: they vanish (f < 0) and the robot converges. Prediction and simulation agree."""
     p = (-1.6012, -0.0885, 1.69)
-    for lam1, expected, roots_pos, sim_outcome in ((0.1, "second_stop", 3, "stopped"),
-                                                    (0.2, "converges", 1, "converged")):
+    for lam1, expected, roots_pos, sim_outcome in (
+        (0.1, "second_stop", 3, "stopped"),
+        (0.2, "converges", 1, "converged"),
+    ):
         g = PGROriginGains(2, 0.5, lam1, 0.5346)
         a = analyze_restart(p, g, CAR, 0.02)
         assert a.region == "III3"

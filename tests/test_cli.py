@@ -10,9 +10,7 @@ from pgr.scenarios import builtin_scenario_path
 
 
 def run_cli(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "pgr.cli", *args], capture_output=True, text=True, timeout=120
-    )
+    return subprocess.run([sys.executable, "-m", "pgr.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 def test_run_writes_summary_csv_and_figure(tmp_path):
@@ -34,9 +32,7 @@ def test_run_writes_summary_csv_and_figure(tmp_path):
 
 def test_bad_scenario_exits_2_with_one_line(tmp_path):
     p = tmp_path / "bad.toml"
-    p.write_text(
-        builtin_scenario_path("fig2-4").read_text().replace("lambda1 = 0.1", "lambda1 = -3")
-    )
+    p.write_text(builtin_scenario_path("fig2-4").read_text().replace("lambda1 = 0.1", "lambda1 = -3"))
     r = run_cli("run", str(p), "--out", str(tmp_path / "o"))
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
@@ -47,8 +43,7 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path):
 
 @pytest.mark.parametrize(
     "args",
-    [("run", "/nonexistent.toml", "--out", "/tmp/x"), ("run",), ("frobnicate",),
-     ("run", "x.toml")],
+    [("run", "/nonexistent.toml", "--out", "/tmp/x"), ("run",), ("frobnicate",), ("run", "x.toml")],
 )
 def test_usage_errors_are_one_line(args):
     r = run_cli(*args)
@@ -82,10 +77,7 @@ def test_scenarios_verbs(capsys):
 
 
 def test_import_pgr_is_light():
-    code = (
-        "import sys, pgr; bad = [m for m in ('matplotlib', 'scipy') if m in sys.modules]; "
-        "print(','.join(bad))"
-    )
+    code = "import sys, pgr; bad = [m for m in ('matplotlib', 'scipy') if m in sys.modules]; print(','.join(bad))"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == ""
 
@@ -162,3 +154,28 @@ def test_analyze_bad_input_is_one_line(args):
     assert r.returncode == 2, r.stdout
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_passage_run_summary_contract(tmp_path):
+    out = tmp_path / "p"
+    assert main(["run", str(builtin_scenario_path("table3-4-disturbance")), "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    for key in (
+        "cross_track_rmse_m",
+        "cross_track_max_m",
+        "inside_walls",
+        "u1_fluctuation",
+        "u2_fluctuation",
+        "outcome",
+        "final_pose",
+        "time",
+        "events",
+        "band_entry_s",
+        "settle_time_s",
+    ):
+        assert key in s, key
+    assert s["outcome"] == "timeout" and s["inside_walls"] is True and s["cross_track_max_m"] < 0.05
+    assert s["disturbance"]["seed"] == 1
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[:6] == ["t", "x", "y", "theta", "u1", "u2"] and "cross_track" in header
+    assert (out / "trajectory.png").stat().st_size > 20000

@@ -22,9 +22,7 @@ G = PGROriginGains(n=2, lam=0.7, lam1=0.3, lam2=0.2)
 def naive_unicycle(x, y, th, n, lam, lam1, lam2):
     """(2-18), (2-19) typed in as printed."""
     u1 = -(lam1 * x * math.cos(th) + lam2 * y * math.sin(th))
-    u2 = -lam * (th - math.atan(n * y / x)) + n * (x * math.sin(th) - y * math.cos(th)) / (
-        x**2 + n**2 * y**2
-    ) * u1
+    u2 = -lam * (th - math.atan(n * y / x)) + n * (x * math.sin(th) - y * math.cos(th)) / (x**2 + n**2 * y**2) * u1
     return u1, u2
 
 
@@ -48,14 +46,16 @@ poses = st.tuples(
 @given(poses, st.sampled_from([2.0, 3.0, 1.5]))
 def test_unicycle_law_matches_the_printed_equations(p, n):
     g = PGROriginGains(n, 0.7, 0.3, 0.2)
-    assert pgr_origin_unicycle(*p, g) == pytest.approx(naive_unicycle(*p, n, 0.7, 0.3, 0.2),
-                                                         rel=1e-9, abs=1e-12)
+    assert pgr_origin_unicycle(*p, g) == pytest.approx(naive_unicycle(*p, n, 0.7, 0.3, 0.2), rel=1e-9, abs=1e-12)
 
 
 @given(poses)
 def test_car_law_matches_the_printed_equations(p):
-    u1_ref, u2_ref = naive_car(*p, 2.0, 0.7, 0.3, 0.2, 0.256) if abs(
-        -(0.3 * p[0] * math.cos(p[2]) + 0.2 * p[1] * math.sin(p[2]))) > 1e-9 else (None, None)
+    u1_ref, u2_ref = (
+        naive_car(*p, 2.0, 0.7, 0.3, 0.2, 0.256)
+        if abs(-(0.3 * p[0] * math.cos(p[2]) + 0.2 * p[1] * math.sin(p[2]))) > 1e-9
+        else (None, None)
+    )
     assume(u1_ref is not None)
     u1, u2 = pgr_origin_car(*p, G, 0.256)
     assert u1 == pytest.approx(u1_ref, rel=1e-12, abs=1e-15)
@@ -149,8 +149,15 @@ def test_singular_index_is_zero_on_s1_and_one_along_the_gradient():
 
 @pytest.mark.parametrize(
     "kw, name",
-    [(dict(n=1.0), "n"), (dict(n=0.5), "n"), (dict(lam=0.0), "lambda"), (dict(lam1=-1), "lambda1"),
-     (dict(lam2=0), "lambda2"), (dict(lam=float("inf")), "lambda"), (dict(n="2"), "n")],
+    [
+        (dict(n=1.0), "n"),
+        (dict(n=0.5), "n"),
+        (dict(lam=0.0), "lambda"),
+        (dict(lam1=-1), "lambda1"),
+        (dict(lam2=0), "lambda2"),
+        (dict(lam=float("inf")), "lambda"),
+        (dict(n="2"), "n"),
+    ],
 )
 def test_gains_are_validated(kw, name):
     with pytest.raises(ParameterError) as exc:

@@ -13,7 +13,11 @@ from pgr.models import Car, Unicycle, arc_step
 def _ivp(pose, v, w, h):
     sol = solve_ivp(
         lambda t, q: [v * math.cos(q[2]), v * math.sin(q[2]), w],
-        (0, h), pose, method="DOP853", rtol=1e-12, atol=1e-14,
+        (0, h),
+        pose,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
     )
     return sol.y[:, -1]
 
@@ -61,9 +65,15 @@ def test_car_without_limit_uses_theoretical_half_pi():
 
 @pytest.mark.parametrize(
     "kw",
-    [dict(wheelbase=0.0), dict(wheelbase=-1), dict(wheelbase=float("nan")),
-     dict(wheelbase=0.2, max_steer=0.0), dict(wheelbase=0.2, max_steer=math.pi / 2),
-     dict(wheelbase=0.2, max_steer=2.0), dict(wheelbase="a")],
+    [
+        dict(wheelbase=0.0),
+        dict(wheelbase=-1),
+        dict(wheelbase=float("nan")),
+        dict(wheelbase=0.2, max_steer=0.0),
+        dict(wheelbase=0.2, max_steer=math.pi / 2),
+        dict(wheelbase=0.2, max_steer=2.0),
+        dict(wheelbase="a"),
+    ],
 )
 def test_car_rejects_bad_parameters(kw):
     with pytest.raises(ParameterError):

@@ -79,15 +79,16 @@ def err(tmp_path, text) -> str:
     [
         ("lambda1 = 0.1", "lamda1 = 0.1", "unknown key 'lamda1' in [controller] (did you mean 'lambda1'?)"),
         ("[run]", "[runn]", "unknown key 'runn' (did you mean 'run'?)"),
-        ("name = \"t\"", "nmae = \"t\"", "did you mean 'name'?"),
+        ('name = "t"', 'nmae = "t"', "did you mean 'name'?"),
         ("lambda = 0.1", "lambda = -0.1", "[controller] lambda = -0.1: out of range (allowed: 0 < lambda"),
         ("lambda1 = 0.1", "lambda1 = 0", "[controller] lambda1 = 0: out of range"),
         ("lambda2 = 0.1", "lambda2 = 0.0", "[controller] lambda2 = 0.0: out of range"),
         ("n = 2", "n = 1", "[controller] n = 1: out of range (allowed: 1 < n <= 100)"),
-        ("n = 2", "n = \"two\"", "[controller] n = 'two': wrong type (expected a number)"),
+        ("n = 2", 'n = "two"', "[controller] n = 'two': wrong type (expected a number)"),
         ("wheelbase = 0.256", "wheelbase = 0", "[robot] wheelbase = 0: out of range (allowed: wheelbase > 0)"),
         (
-            "max_steer = 0.5236", "max_steer = 1.6",
+            "max_steer = 0.5236",
+            "max_steer = 1.6",
             "[robot] max_steer = 1.6: out of range (allowed: 0 < max_steer < pi/2)",
         ),
         ("max_steer = 0.5236", "max_steer = 0", "max_steer = 0: out of range"),
@@ -97,8 +98,8 @@ def err(tmp_path, text) -> str:
         ("control_period = 0.01", "control_period = 0", "[run] control_period = 0: out of range"),
         ("control_period = 0.01", "control_period = 400.0", "control_period <= duration"),
         ("duration = 300.0", "duration = -1.0", "[run] duration = -1.0: out of range"),
-        ("model = \"car\"", "model = \"truck\"", "[robot] model = 'truck': unknown value"),
-        ("law = \"pgr-origin\"", "law = \"pgr-orgin\"", "did you mean 'pgr-origin'?"),
+        ('model = "car"', 'model = "truck"', "[robot] model = 'truck': unknown value"),
+        ('law = "pgr-origin"', 'law = "pgr-orgin"', "did you mean 'pgr-origin'?"),
         ("lambda = 0.1\n", "", "missing key [controller] lambda"),
         ("wheelbase = 0.256\n", "", "missing key [robot] wheelbase"),
         ("duration = 300.0", "duration = true", "wrong type"),
@@ -111,7 +112,7 @@ def test_bad_values_are_named_with_range(tmp_path, old, new, expected):
 
 def test_car_keys_on_a_unicycle_are_rejected(tmp_path):
     msg = err(tmp_path, BASE.replace('model = "car"', 'model = "unicycle"'))
-    assert "wheelbase is only for model = \"car\"" in msg
+    assert 'wheelbase is only for model = "car"' in msg
 
 
 def test_missing_table(tmp_path):
@@ -135,10 +136,10 @@ def test_switching_block_defaults_and_checks(tmp_path):
     sc = load_scenario(write(tmp_path, BASE + "[switching]\nstop_speed = 0.002\n"))
     assert sc.termination.stop_speed == 0.002 and sc.switching.strategy == "none"
     assert "stop_speed = -1" in err(tmp_path, BASE + "[switching]\nstop_speed = -1\n")
-    sc = load_scenario(write(tmp_path, BASE + '[switching]\nstrategy = "extended"\nrestart_speed = 0.03\n'
-                            "max_switches = 2\n"))
-    assert (sc.switching.strategy, sc.switching.restart_speed, sc.switching.max_switches) == (
-        "extended", 0.03, 2)
+    sc = load_scenario(
+        write(tmp_path, BASE + '[switching]\nstrategy = "extended"\nrestart_speed = 0.03\nmax_switches = 2\n')
+    )
+    assert (sc.switching.strategy, sc.switching.restart_speed, sc.switching.max_switches) == ("extended", 0.03, 2)
 
 
 @pytest.mark.parametrize(
@@ -169,3 +170,82 @@ def test_parse_from_dict_and_schema_table():
 def test_unknown_builtin_suggests():
     with pytest.raises(ScenarioError, match="did you mean 'fig2-4'"):
         builtin_scenario_path("fig2-44")
+
+
+ARC = """
+[robot]
+model = "unicycle"
+[controller]
+law = "pgr-arc-lookahead"
+lambda = 0.5
+[path]
+type = "arc"
+center = [0.0, 4.0]
+radius = 4.0
+direction = "ccw"
+[run]
+start = [0.0, -1.0, -0.785]
+duration = 10.0
+control_period = 0.01
+"""
+
+ROUTE = ARC.replace(
+    '[path]\ntype = "arc"\ncenter = [0.0, 4.0]\nradius = 4.0\ndirection = "ccw"\n',
+    '[path]\ntype = "route"\n[[path.pieces]]\ntype = "line"\nstart = [0.0, 0.0]\nend = [5.0, 0.0]\n'
+    '[[path.pieces]]\ntype = "arc"\ncenter = [5.0, 3.0]\nradius = 3.0\ndirection = "ccw"\ngamma = -1.5707963267948966\n'
+    "central_angle = 1.5\n",
+)
+
+
+def test_passage_scenarios_parse_with_table_3_1_defaults(tmp_path):
+    sc = load_scenario(write(tmp_path, ARC))
+    p = sc.passage.tracker.params
+    assert (p.W1, p.W2, p.a, p.epsilon, p.V_m, p.c, p.c_m, p.K_m, p.lam) == (
+        2.5,
+        2.5,
+        1.0,
+        0.001,
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        0.5,
+    )
+    assert sc.passage.tracker.frame_interval == 0.1 and sc.gains is None
+    assert len(load_scenario(write(tmp_path, ROUTE, "r.toml")).passage.tracker.route.pieces) == 2
+
+
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        ("lambda = 0.5", "lambda = 0.5\nW1 = 4.0", "below the arc radius 4 m (W1 < r)"),
+        ("lambda = 0.5", "lambda = 0.5\nW2 = 0", "[controller] W2 = 0: out of range"),
+        ("radius = 4.0", "radius = -4.0", "[path] radius = -4.0: out of range"),
+        ("lambda = 0.5", "lambda = 0.5\nframe_interval = 0", "frame_interval = 0: out of range"),
+        ("lambda = 0.5", "lambda = 0.5\nframe_interval = 0.005", "frame_interval >= control_period"),
+        ('direction = "ccw"', 'direction = "clockwise"', "[path] direction = 'clockwise': unknown value"),
+        ("lambda = 0.5", "lambda = 0.5\nn = 2", '[controller] n is only for law = "pgr-origin"'),
+        ('type = "arc"', 'type = "circle"', "[path] type = 'circle': unknown value"),
+        ('[path]\ntype = "arc"', '[path]\ntype = "line"', 'is not a key of type = "line"'),
+        ("[run]", '[switching]\nstrategy = "lambda2"\n[run]', '[switching] is only for law = "pgr-origin"'),
+        ("[run]", "[disturbance]\nu1 = [0.1, -0.1]\n[run]", "low is above high"),
+    ],
+)
+def test_bad_passage_scenarios(tmp_path, old, new, expected):
+    assert old in ARC
+    assert expected in err(tmp_path, ARC.replace(old, new, 1))
+
+
+def test_bad_routes(tmp_path):
+    assert "unknown piece type (did you mean 'arc'?)" in err(
+        tmp_path, ROUTE.replace('type = "arc"\ncenter', 'type = "arcc"\ncenter')
+    )
+    assert "pieces must join" in err(tmp_path, ROUTE.replace("center = [5.0, 3.0]", "center = [6.0, 3.0]"))
+    assert "missing key [path.pieces[2]] radius" in err(tmp_path, ROUTE.replace("radius = 3.0\n", ""))
+    assert "unknown key 'lenght' in [path.pieces[1]]" in err(
+        tmp_path, ROUTE.replace("end = [5.0, 0.0]", "end = [5.0, 0.0]\nlenght = 5")
+    )
+
+
+def test_path_on_pgr_origin_is_rejected(tmp_path):
+    assert "[path] is only for the passage laws" in err(tmp_path, BASE + '[path]\ntype = "arc"\n')

@@ -47,10 +47,10 @@ def test_fig_2_2_states_all_converge():
 def test_simulator_matches_solve_ivp_reference(name):
     sc = load_scenario(builtin_scenario_path(name))
     dur = 10.0
-    r = simulate(sc.model, sc.controller(), sc.start, duration=dur,
-                 control_period=sc.control_period, termination=sc.termination)
-    ref = reference_simulate(sc.model, sc.controller(), sc.start, duration=r.time,
-                             control_period=sc.control_period)
+    r = simulate(
+        sc.model, sc.controller(), sc.start, duration=dur, control_period=sc.control_period, termination=sc.termination
+    )
+    ref = reference_simulate(sc.model, sc.controller(), sc.start, duration=r.time, control_period=sc.control_period)
     assert np.allclose(np.column_stack([r.x, r.y, r.theta]), ref[: len(r.x)], atol=1e-9)
 
 
@@ -78,14 +78,15 @@ def lyapunov_excess(r, h):
 
 
 @given(
-    st.floats(-2, 2), st.floats(-2, 2), st.floats(-math.pi, math.pi),
+    st.floats(-2, 2),
+    st.floats(-2, 2),
+    st.floats(-math.pi, math.pi),
     st.sampled_from([(2, 0.1, 0.1, 0.1), (2, 4, 2, 1), (3, 1, 0.5, 2)]),
 )
 def test_lyapunov_does_not_increase_beyond_discretisation_error(x, y, th, gains):
     """(2-11) along two-wheeled runs: dV/dt = -lambda e^2 - u1^2 <= 0."""
     g = PGROriginGains(*gains)
-    r = simulate(Unicycle(), PGROrigin(g, Unicycle()), (x, y, th), duration=8.0,
-                 control_period=0.01)
+    r = simulate(Unicycle(), PGROrigin(g, Unicycle()), (x, y, th), duration=8.0, control_period=0.01)
     assert lyapunov_excess(r, 0.01) <= 0.0
 
 
@@ -113,8 +114,7 @@ def test_events_and_outcomes():
 
 def test_y_axis_oscillation_is_reported_not_hidden():
     u = Unicycle()
-    r = simulate(u, PGROrigin(PGROriginGains(2, 4, 2, 1), u), (0.0, 1.0, 0.0), duration=5.0,
-                 control_period=0.01)
+    r = simulate(u, PGROrigin(PGROriginGains(2, 4, 2, 1), u), (0.0, 1.0, 0.0), duration=5.0, control_period=0.01)
     assert r.outcome == "timeout"
     assert r.event_counts["y_axis_crossing"] > 20
     assert len(r.events_of("y_axis_crossing")) <= 100  # capped list, full count kept
@@ -129,8 +129,7 @@ def test_slow_final_approach_is_not_a_singular_stop():
 
 def test_saturated_car_stall_is_a_singular_stop_with_its_pose():
     car = Car(0.256, math.pi / 6)
-    r = simulate(car, PGROrigin(FIG24, car), (-4.0, 3.0, 5 * math.pi / 6), duration=60,
-                 control_period=0.01)
+    r = simulate(car, PGROrigin(FIG24, car), (-4.0, 3.0, 5 * math.pi / 6), duration=60, control_period=0.01)
     assert r.outcome == "stopped"
     ev = r.events[-1]
     assert ev.type == "singular_stop" and ev.pose == r.final_pose
@@ -143,9 +142,7 @@ def test_deterministic():
     assert np.array_equal(a.x, b.x) and np.array_equal(a.u2, b.u2)
 
 
-@pytest.mark.parametrize(
-    "start", [(0, 0), (0, 0, float("nan")), (1, 2, float("inf")), "abc", None]
-)
+@pytest.mark.parametrize("start", [(0, 0), (0, 0, float("nan")), (1, 2, float("inf")), "abc", None])
 def test_bad_start_is_rejected(start):
     u = Unicycle()
     with pytest.raises(ParameterError):

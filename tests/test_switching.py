@@ -55,8 +55,14 @@ def test_fig_5_5_with_switching_converges():
 
 
 def test_max_switches_zero_means_stop():
-    r = simulate(CAR, PGROrigin(G, CAR), (-4.0, 3.0, 5 * math.pi / 6), duration=60, control_period=0.01,
-                 switching=SwitchingConfig("lambda2", 0.03, max_switches=0))
+    r = simulate(
+        CAR,
+        PGROrigin(G, CAR),
+        (-4.0, 3.0, 5 * math.pi / 6),
+        duration=60,
+        control_period=0.01,
+        switching=SwitchingConfig("lambda2", 0.03, max_switches=0),
+    )
     assert r.outcome == "stopped" and "maximum" in r.message
 
 
@@ -76,8 +82,15 @@ def test_switching_on_a_unicycle_or_unsaturated_car_is_plain_lambda2():
 
 
 @pytest.mark.parametrize(
-    "kw", [dict(strategy="lambda3"), dict(restart_speed=0.0), dict(restart_speed=-0.1),
-           dict(max_switches=-1), dict(max_switches=1.5), dict(extended_max_factor=1.0)],
+    "kw",
+    [
+        dict(strategy="lambda3"),
+        dict(restart_speed=0.0),
+        dict(restart_speed=-0.1),
+        dict(max_switches=-1),
+        dict(max_switches=1.5),
+        dict(extended_max_factor=1.0),
+    ],
 )
 def test_config_is_validated(kw):
     with pytest.raises(ParameterError):

@@ -123,9 +123,7 @@ def region_of_centre(xc: float, yc: float, R: float) -> str:
     on the positive side (x = 0 counts as x > 0, y = 0 as y > 0), and |x| = R counts as |x| < R.
     """
     big_x, big_y = abs(xc) > R, abs(yc) > R
-    region = {(True, True): "I", (False, True): "II", (True, False): "III", (False, False): "IV"}[
-        (big_x, big_y)
-    ]
+    region = {(True, True): "I", (False, True): "II", (True, False): "III", (False, False): "IV"}[(big_x, big_y)]
     if xc >= 0:
         quadrant = 1 if yc >= 0 else 4
     else:
@@ -296,19 +294,33 @@ def analyze_restart(
     region_driven = region_of_centre(*centre, R)
     direction = 1.0 if u1_0 * sigma > 0 else -1.0
     res = RestartAnalysis(
-        pose=(x0, y0, th0), lambda1=gains.lam1, lambda2=gains.lam2, restart_speed=u1_0,
-        side=side, centre=tuple(centre), right_centre=tuple(right_c), region=region,
-        region_of_circle_driven=region_driven, roots=roots,
-        roots_negative=[r for r in roots if -math.pi < r < 0], roots_positive=[r for r in roots if 0 < r < math.pi],
-        saturated_at_restart=saturated, direction=direction, prediction="", reason="",
-        region_rule="converges (region I)" if region[:-1] == "I"
+        pose=(x0, y0, th0),
+        lambda1=gains.lam1,
+        lambda2=gains.lam2,
+        restart_speed=u1_0,
+        side=side,
+        centre=tuple(centre),
+        right_centre=tuple(right_c),
+        region=region,
+        region_of_circle_driven=region_driven,
+        roots=roots,
+        roots_negative=[r for r in roots if -math.pi < r < 0],
+        roots_positive=[r for r in roots if 0 < r < math.pi],
+        saturated_at_restart=saturated,
+        direction=direction,
+        prediction="",
+        reason="",
+        region_rule="converges (region I)"
+        if region[:-1] == "I"
         else "might stop at a second singular point (regions II-IV)",
         landmarks=f_theta_landmarks(right_c, R, gains) if side == "right" else {},
     )
     if not saturated:
         res.prediction = "converges"
-        res.reason = (f"the steering command {u2c_0:.3f} rad is inside the limit at the restart: the robot "
-                      "does not drive on the minimum turning circle")
+        res.reason = (
+            f"the steering command {u2c_0:.3f} rad is inside the limit at the restart: the robot "
+            "does not drive on the minimum turning circle"
+        )
         return res
     # march along the circle in the direction of travel
     sign_u = 1.0 if u1_0 > 0 else -1.0
@@ -333,11 +345,16 @@ def analyze_restart(
             res.second_stop_theta = b
             res.second_stop_pose = (float(sx), float(sy), b)
             root = any(abs(_wrap(b - r_)) < 0.05 for r_ in roots)
-            what = "meets a root of F" if root else (
-                f"slows below the stop speed ({stop_speed:g} m/s) without a root of F (a near-double root)")
-            res.reason = (f"driving on the {side} minimum turning circle the robot {what} at "
-                          f"theta = {_wrap(b):.3f} rad before the steering command comes back inside "
-                          "the limit")
+            what = (
+                "meets a root of F"
+                if root
+                else (f"slows below the stop speed ({stop_speed:g} m/s) without a root of F (a near-double root)")
+            )
+            res.reason = (
+                f"driving on the {side} minimum turning circle the robot {what} at "
+                f"theta = {_wrap(b):.3f} rad before the steering command comes back inside "
+                "the limit"
+            )
             return res
         if not (abs(u2c) >= lim and u2c * sigma > 0):
             # the command is back inside the limit: bisect for the leaving point P2
@@ -354,8 +371,9 @@ def analyze_restart(
             res.prediction = "converges"
             res.leave_theta = b
             res.leave_pose = (float(px), float(py), b)
-            res.reason = (f"the robot leaves the {side} minimum turning circle at theta = "
-                          f"{_wrap(b):.3f} rad before any root of F")
+            res.reason = (
+                f"the robot leaves the {side} minimum turning circle at theta = {_wrap(b):.3f} rad before any root of F"
+            )
             return res
         th = th_next
     res.prediction = "circles"

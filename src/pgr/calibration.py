@@ -65,11 +65,16 @@ def starts_reaching(
                 continue
             r = simulate(model, law, (x, y, th), duration=300.0, control_period=h, termination=termination)
             fx, fy, fth = r.final_pose
-            out.append(Candidate(
-                start=(x, y, th), stop=(fx, fy, fth), position_error=math.hypot(fx - x1, fy - y1),
-                heading_error=abs(math.remainder(fth - th1, 2 * math.pi)),
-                start_region=region_of_centre(*turning_circles(x, y, th, R)[1], R) if R > 0 else "",
-                backward_time=k * h, outcome=r.outcome,
-            ))
+            out.append(
+                Candidate(
+                    start=(x, y, th),
+                    stop=(fx, fy, fth),
+                    position_error=math.hypot(fx - x1, fy - y1),
+                    heading_error=abs(math.remainder(fth - th1, 2 * math.pi)),
+                    start_region=region_of_centre(*turning_circles(x, y, th, R)[1], R) if R > 0 else "",
+                    backward_time=k * h,
+                    outcome=r.outcome,
+                )
+            )
     out.sort(key=lambda c: (c.outcome != "stopped", c.position_error))
     return out

@@ -24,16 +24,37 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def _draw_run(result, title: str, u2_label: str, path, scenario) -> None:
+    from .plotting import save
+
+    if scenario is not None and scenario.passage is not None:
+        from .plotting.passage import passage_figure
+
+        tr = scenario.passage.tracker
+        fig = passage_figure(
+            [(result, f"{scenario.law}: {result.outcome}")],
+            tr.route,
+            [tr.widths(p) for p in tr.route.pieces],
+            title,
+            u2_label,
+        )
+    else:
+        from .plotting import trajectory_figure
+
+        fig = trajectory_figure(result, title, u2_label=u2_label)
+    save(fig, path)
+
+
 def _figure_child(conn) -> None:
     """Child process of :class:`_FigureWorker`: import matplotlib, wait for a run, draw it."""
     try:
-        from .plotting import save, trajectory_figure
+        import pgr.plotting  # noqa: F401  (the slow import, overlapped with the run)
 
         job = conn.recv()
         if job is None:
             return
-        result, title, u2_label, path = job
-        save(trajectory_figure(result, title, u2_label=u2_label), path)
+        result, title, u2_label, path, scenario = job
+        _draw_run(result, title, u2_label, path, scenario)
         conn.send("ok")
     except BaseException as exc:  # reported to the parent, which exits with a clear message
         conn.send(f"{type(exc).__name__}: {exc}")
@@ -57,13 +78,11 @@ class _FigureWorker:
             self.proc.start()
             child.close()
 
-    def draw(self, result, title: str, u2_label: str, path: Path) -> None:
+    def draw(self, result, title: str, u2_label: str, path: Path, scenario=None) -> None:
         if self.proc is None:
-            from .plotting import save, trajectory_figure
-
-            save(trajectory_figure(result, title, u2_label=u2_label), path)
+            _draw_run(result, title, u2_label, path, scenario)
         else:
-            self.conn.send((result, title, u2_label, str(path)))
+            self.conn.send((result, title, u2_label, str(path), scenario))
 
     def finish(self) -> None:
         if self.proc is None:
@@ -102,7 +121,7 @@ def _cmd_run(args) -> int:
         wall = time.perf_counter() - t0
         if worker is not None:
             u2_label = "u2 [rad]" if scenario.model.kind == "car" else "u2 [rad/s]"
-            worker.draw(result, scenario.name, u2_label, out / "trajectory.png")
+            worker.draw(result, scenario.name, u2_label, out / "trajectory.png", scenario)
         write_summary(out / "summary.json", run_summary(result, scenario, wall))
         write_trajectory_csv(out / "trajectory.csv", result)
         if worker is not None:
@@ -111,9 +130,18 @@ def _cmd_run(args) -> int:
         if worker is not None:
             worker.cancel()
     x, y, th = result.final_pose
+    extra = ""
+    if scenario.passage is not None:
+        import json as _json
+
+        s = _json.loads((out / "summary.json").read_text())
+        extra = (
+            f", cross-track RMS {s['cross_track_rmse_m']:.4f} m, max {s['cross_track_max_m']:.4f} m"
+            f" after {s['settle_time_s']:g} s, inside walls: {s['inside_walls']}"
+        )
     print(
         f"{scenario.name}: {result.outcome} at t = {result.time:.2f} s, final pose "
-        f"({x:.4f} m, {y:.4f} m, {th:.4f} rad); wrote {out}/"
+        f"({x:.4f} m, {y:.4f} m, {th:.4f} rad){extra}; wrote {out}/"
     )
     return 0
 
@@ -130,8 +158,7 @@ def _cmd_scenarios(args) -> int:
         if not args.name:
             raise PgrError(f"'pgr scenarios {args.action}' needs a scenario name")
         p = builtin_scenario_path(args.name)
-        print(p if args.action == "path" else p.read_text(encoding="utf-8"), end="\n"
-              if args.action == "path" else "")
+        print(p if args.action == "path" else p.read_text(encoding="utf-8"), end="\n" if args.action == "path" else "")
     return 0
 
 
@@ -141,8 +168,7 @@ def _car_with_limit(scenario):
     m = scenario.model
     if not isinstance(m, Car) or m.max_steer is None:
         raise PgrError(
-            f"{scenario.source}: this analysis needs a car with a steering limit "
-            "([robot] model = \"car\" and max_steer)"
+            f'{scenario.source}: this analysis needs a car with a steering limit ([robot] model = "car" and max_steer)'
         )
     return m
 
@@ -164,8 +190,7 @@ def _restart_analysis(scenario, pose, u1_before: str):
             break
     if decision is None or not decision.ok:
         raise PgrError(f"no restart possible at {tuple(pose)}: {decision.reason if decision else ''}")
-    a = analyze_restart(pose, decision.gains, car, decision.restart_speed,
-                        stop_speed=scenario.termination.stop_speed)
+    a = analyze_restart(pose, decision.gains, car, decision.restart_speed, stop_speed=scenario.termination.stop_speed)
     return a, decision, strategy, car
 
 
@@ -181,20 +206,28 @@ def _cmd_analyze(args) -> int:
     if what == "restart":
         a, dec, strategy, car = _restart_analysis(scenario, args.at, args.u1_before)
         d = a.to_dict()
-        d.update({
-            "strategy": strategy if scenario.switching.strategy != "none" else "lambda2 (scenario: none)",
-            "switch_reason": dec.reason,
-            "gains_before": {"lambda1": scenario.gains.lam1, "lambda2": scenario.gains.lam2},
-            "min_turning_radius": car.min_turning_radius,
-        })
+        d.update(
+            {
+                "strategy": strategy if scenario.switching.strategy != "none" else "lambda2 (scenario: none)",
+                "switch_reason": dec.reason,
+                "gains_before": {"lambda1": scenario.gains.lam1, "lambda2": scenario.gains.lam2},
+                "min_turning_radius": car.min_turning_radius,
+            }
+        )
         if args.out:
             from .plotting import save
             from .plotting.analysis import restart_figure
             from .simulation import PGROrigin, simulate
 
             out = ensure_out_dir(args.out)
-            sim = simulate(car, PGROrigin(dec.gains, car), args.at, duration=scenario.duration,
-                           control_period=scenario.control_period, termination=scenario.termination)
+            sim = simulate(
+                car,
+                PGROrigin(dec.gains, car),
+                args.at,
+                duration=scenario.duration,
+                control_period=scenario.control_period,
+                termination=scenario.termination,
+            )
             d["simulated_outcome"] = sim.outcome
             d["simulated_final_pose"] = list(sim.final_pose)
             write_summary(out / "restart.json", d)
@@ -216,13 +249,24 @@ def _cmd_analyze(args) -> int:
 
         rng = np.random.default_rng(args.seed)
         e = args.extent
-        starts = np.column_stack([rng.uniform(-e, e, args.starts), rng.uniform(-e, e, args.starts),
-                                  rng.uniform(-math.pi, math.pi, args.starts)])
+        starts = np.column_stack(
+            [
+                rng.uniform(-e, e, args.starts),
+                rng.uniform(-e, e, args.starts),
+                rng.uniform(-math.pi, math.pi, args.starts),
+            ]
+        )
         law = scenario.controller()
         rows = []
         for s in starts:
-            r = simulate(scenario.model, law, s, duration=scenario.duration,
-                         control_period=scenario.control_period, termination=scenario.termination)
+            r = simulate(
+                scenario.model,
+                law,
+                s,
+                duration=scenario.duration,
+                control_period=scenario.control_period,
+                termination=scenario.termination,
+            )
             rows.append((*s, classify_pose(*s, scenario.gains), r.outcome, *r.final_pose))
         stopped = np.array([row[4] == "stopped" for row in rows])
         save(surfaces_figure(scenario.gains, e, starts, stopped, scenario.name), out / "surfaces.png")
@@ -234,11 +278,18 @@ def _cmd_analyze(args) -> int:
         for row in rows:
             counts.setdefault(row[3], {}).setdefault(row[4], 0)
             counts[row[3]][row[4]] += 1
-        write_summary(out / "surfaces.json", {
-            "gains": {"lambda1": scenario.gains.lam1, "lambda2": scenario.gains.lam2},
-            "S1": "theta = atan2(-lambda1 x, lambda2 y)", "S2": "theta = atan2(lambda1 x, -lambda2 y)",
-            "starts": len(rows), "seed": args.seed, "extent_m": e, "outcomes_by_class": counts,
-        })
+        write_summary(
+            out / "surfaces.json",
+            {
+                "gains": {"lambda1": scenario.gains.lam1, "lambda2": scenario.gains.lam2},
+                "S1": "theta = atan2(-lambda1 x, lambda2 y)",
+                "S2": "theta = atan2(lambda1 x, -lambda2 y)",
+                "starts": len(rows),
+                "seed": args.seed,
+                "extent_m": e,
+                "outcomes_by_class": counts,
+            },
+        )
         print(f"{len(rows)} starts: {int(stopped.sum())} stop on a singular surface; wrote {out}/")
         return 0
     car = _car_with_limit(scenario)
@@ -269,13 +320,23 @@ def _cmd_analyze(args) -> int:
         th = np.linspace(-math.pi, math.pi, 3601)
         with open(out / "ftheta.csv", "w", encoding="utf-8") as fh:
             fh.write("theta,F,u1\n")
-            for t_, f_, u_ in zip(th, f_theta(th, centre, R, gains, args.side),
-                                  speed_on_circle(th, centre, R, gains, args.side), strict=True):
+            for t_, f_, u_ in zip(
+                th,
+                f_theta(th, centre, R, gains, args.side),
+                speed_on_circle(th, centre, R, gains, args.side),
+                strict=True,
+            ):
                 fh.write(f"{t_!r},{f_!r},{u_!r}\n")
         d = {
-            "centre": list(centre), "side": args.side, "region": region_of_centre(*centre, R),
-            "min_turning_radius": R, "lambda1": gains.lam1, "lambda2": gains.lam2, "roots": roots,
-            "roots_negative": [r for r in roots if r < 0], "roots_positive": [r for r in roots if r > 0],
+            "centre": list(centre),
+            "side": args.side,
+            "region": region_of_centre(*centre, R),
+            "min_turning_radius": R,
+            "lambda1": gains.lam1,
+            "lambda2": gains.lam2,
+            "roots": roots,
+            "roots_negative": [r for r in roots if r < 0],
+            "roots_positive": [r for r in roots if r > 0],
         }
         if args.side == "right":
             d["landmarks"] = f_theta_landmarks(centre, R, gains)
@@ -289,16 +350,29 @@ def _cmd_analyze(args) -> int:
 
         marks = []
         for i in range(0, len(args.mark or []), 3):
-            x, y, t = args.mark[i:i + 3]
+            x, y, t = args.mark[i : i + 3]
             marks.append(turning_circles(x, y, t, R)[1] + (f"({x:g}, {y:g}, {t:g})",))
         save(regions_figure(R, marks), out / "regions.png")
-        write_summary(out / "regions.json", {
-            "min_turning_radius": R,
-            "definition": {"I": "|x| > R and |y| > R", "II": "|x| < R and |y| > R",
-                           "III": "|x| > R and |y| < R", "IV": "|x| < R and |y| < R"},
-            "marks": [{"pose": list(args.mark[3 * i:3 * i + 3]), "right_centre": [m[0], m[1]],
-                       "region": region_of_centre(m[0], m[1], R)} for i, m in enumerate(marks)],
-        })
+        write_summary(
+            out / "regions.json",
+            {
+                "min_turning_radius": R,
+                "definition": {
+                    "I": "|x| > R and |y| > R",
+                    "II": "|x| < R and |y| > R",
+                    "III": "|x| > R and |y| < R",
+                    "IV": "|x| < R and |y| < R",
+                },
+                "marks": [
+                    {
+                        "pose": list(args.mark[3 * i : 3 * i + 3]),
+                        "right_centre": [m[0], m[1]],
+                        "region": region_of_centre(m[0], m[1], R),
+                    }
+                    for i, m in enumerate(marks)
+                ],
+            },
+        )
         print(f"R = {R:.4f} m; wrote {out}/")
         return 0
     raise AssertionError(what)  # pragma: no cover
@@ -354,41 +428,62 @@ def build_parser() -> argparse.ArgumentParser:
         "and machine-readable output (JSON/CSV) into --out; 'restart --json' prints one JSON object.",
     )
     asub = an.add_subparsers(dest="what", metavar="ANALYSIS", parser_class=_Parser, required=True)
-    pa = asub.add_parser("surfaces", help="S1, S2 in x-y-theta space with starts that reach them (Figs. 5.1, 5.2)",
-                         description="Draw S1 and S2 (5-1) and simulate random starts without switching: "
-                         "which stop on a surface. Writes surfaces.png, surfaces.json, starts.csv.")
+    pa = asub.add_parser(
+        "surfaces",
+        help="S1, S2 in x-y-theta space with starts that reach them (Figs. 5.1, 5.2)",
+        description="Draw S1 and S2 (5-1) and simulate random starts without switching: "
+        "which stop on a surface. Writes surfaces.png, surfaces.json, starts.csv.",
+    )
     pa.add_argument("scenario")
     pa.add_argument("--out", required=True, metavar="DIR")
     pa.add_argument("--extent", type=float, default=5.0, help="half-width of the x-y square (m)")
     pa.add_argument("--starts", type=int, default=200, help="number of random starts")
     pa.add_argument("--seed", type=int, default=1)
-    pf = asub.add_parser("ftheta", help="F(theta) (6-7) and its roots for a stop or a circle centre",
-                         description="F(theta) on the minimum turning circle at a stop (--at, with the gains "
-                         "the scenario's switching strategy gives there) or for a circle centre (--centre, with the "
-                         "scenario's gains). Writes ftheta.png, ftheta.json, ftheta.csv.")
+    pf = asub.add_parser(
+        "ftheta",
+        help="F(theta) (6-7) and its roots for a stop or a circle centre",
+        description="F(theta) on the minimum turning circle at a stop (--at, with the gains "
+        "the scenario's switching strategy gives there) or for a circle centre (--centre, with the "
+        "scenario's gains). Writes ftheta.png, ftheta.json, ftheta.csv.",
+    )
     pf.add_argument("scenario")
     pf.add_argument("--out", required=True, metavar="DIR")
     pf.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "THETA"))
     pf.add_argument("--centre", type=float, nargs=2, metavar=("XC", "YC"))
     pf.add_argument("--side", choices=("right", "left"), default="right")
     pf.add_argument("--u1-before", choices=("negative", "positive", "auto"), default="auto")
-    pr = asub.add_parser("regions", help="the region map I-IV of Fig. 6.8",
-                         description="Draw regions I-IV (with quadrants) of a minimum-turning-circle centre; "
-                         "--mark X Y THETA places the right-circle centre of a pose. Writes regions.png/json.")
+    pr = asub.add_parser(
+        "regions",
+        help="the region map I-IV of Fig. 6.8",
+        description="Draw regions I-IV (with quadrants) of a minimum-turning-circle centre; "
+        "--mark X Y THETA places the right-circle centre of a pose. Writes regions.png/json.",
+    )
     pr.add_argument("scenario")
     pr.add_argument("--out", required=True, metavar="DIR")
-    pr.add_argument("--mark", type=float, nargs="+", metavar="X Y THETA",
-                    help="poses (three numbers each) whose right-circle centres to mark")
-    ps = asub.add_parser("restart", help="will a restart from this stop reach the origin?",
-                         description="Switch the gains at the stop as the scenario's [switching] strategy would "
-                         "(lambda2 if 'none'), then predict the restart from the roots of F(theta): region, roots, "
-                         "prediction and the gains used. --json prints one JSON object; --out also simulates the "
-                         "restart and writes restart.png and restart.json.")
+    pr.add_argument(
+        "--mark",
+        type=float,
+        nargs="+",
+        metavar="X Y THETA",
+        help="poses (three numbers each) whose right-circle centres to mark",
+    )
+    ps = asub.add_parser(
+        "restart",
+        help="will a restart from this stop reach the origin?",
+        description="Switch the gains at the stop as the scenario's [switching] strategy would "
+        "(lambda2 if 'none'), then predict the restart from the roots of F(theta): region, roots, "
+        "prediction and the gains used. --json prints one JSON object; --out also simulates the "
+        "restart and writes restart.png and restart.json.",
+    )
     ps.add_argument("scenario")
     ps.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "THETA"), required=True)
-    ps.add_argument("--u1-before", choices=("negative", "positive", "auto"), default="auto",
-                    help="sign of u1 before the stop (the restart speed has the other sign); auto: the first "
-                    "of negative, positive that gives a positive gain")
+    ps.add_argument(
+        "--u1-before",
+        choices=("negative", "positive", "auto"),
+        default="auto",
+        help="sign of u1 before the stop (the restart speed has the other sign); auto: the first "
+        "of negative, positive that gives a positive gain",
+    )
     ps.add_argument("--json", action="store_true", help="print one JSON object")
     ps.add_argument("--out", metavar="DIR")
     an.set_defaults(func=_cmd_analyze)

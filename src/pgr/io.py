@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import __version__
 from .errors import PgrError
 from .simulation import SimulationResult, wrap_angle
@@ -60,40 +62,82 @@ def run_summary(result: SimulationResult, scenario=None, wall_seconds: float | N
     }
     if scenario is not None:
         m = scenario.model
-        d = {
-            "name": scenario.name,
-            "scenario": scenario.source,
-            **d,
-            "robot": {
-                "model": m.kind,
-                **(
-                    {"wheelbase": m.wheelbase, "max_steer": m.max_steer}
-                    if m.kind == "car"
-                    else {}
-                ),
-            },
-            "controller": {
-                "law": scenario.law,
-                "n": scenario.gains.n,
-                "lambda": scenario.gains.lam,
-                "lambda1": scenario.gains.lam1,
-                "lambda2": scenario.gains.lam2,
-            },
-            "switching": {
-                "strategy": scenario.switching.strategy,
-                "restart_speed": scenario.switching.restart_speed,
-                "max_switches": scenario.switching.max_switches,
-                "stop_speed": scenario.termination.stop_speed,
-            },
-            "switches": result.event_counts.get("gain_switch", 0),
-            "final_gains": result.final_gains,
+        robot = {"model": m.kind, **({"wheelbase": m.wheelbase, "max_steer": m.max_steer} if m.kind == "car" else {})}
+        head = {"name": scenario.name, "scenario": scenario.source}
+        common = {
+            "robot": robot,
             "start": list(scenario.start),
             "duration": scenario.duration,
             "control_period": scenario.control_period,
         }
+        if scenario.passage is None:
+            d = {
+                **head,
+                **d,
+                **common,
+                "controller": {
+                    "law": scenario.law,
+                    "n": scenario.gains.n,
+                    "lambda": scenario.gains.lam,
+                    "lambda1": scenario.gains.lam1,
+                    "lambda2": scenario.gains.lam2,
+                },
+                "switching": {
+                    "strategy": scenario.switching.strategy,
+                    "restart_speed": scenario.switching.restart_speed,
+                    "max_switches": scenario.switching.max_switches,
+                    "stop_speed": scenario.termination.stop_speed,
+                },
+                "switches": result.event_counts.get("gain_switch", 0),
+                "final_gains": result.final_gains,
+            }
+        else:
+            from dataclasses import asdict
+
+            from .tracking import passage_metrics
+
+            ps = scenario.passage
+            met = passage_metrics(result, ps.settle_time, ps.band)
+            e = np.abs(result.extra["cross_track"])
+            last = result.t >= result.t[-1] - 10.0
+            met["converged_to_path"] = bool(e[last].max() <= ps.convergence_tolerance)
+            met["convergence_tolerance_m"] = ps.convergence_tolerance
+            params = asdict(ps.tracker.params)
+            params["lambda"] = params.pop("lam")
+            d = {
+                **head,
+                **d,
+                **met,
+                **common,
+                "controller": {"law": scenario.law, **params, "frame_interval": ps.tracker.frame_interval},
+                "path": _route_dict(ps.tracker.route, ps.tracker.width_convention),
+                "disturbance": asdict(ps.disturbance) if ps.disturbance else None,
+            }
+            d.pop("final_position_error_m", None)
+            d.pop("final_heading_error_rad", None)
     if wall_seconds is not None:
         d["wall_seconds"] = wall_seconds
     return d
+
+
+def _route_dict(route, convention: str) -> dict:
+    pieces = []
+    for p in route.pieces:
+        if p.kind == "line":
+            pieces.append({"type": "line", "start": list(p.start), "end": list(p.end), "length": p.length})
+        else:
+            pieces.append(
+                {
+                    "type": "arc",
+                    "center": list(p.center),
+                    "radius": p.radius,
+                    "direction": p.direction,
+                    "gamma": p.gamma,
+                    "central_angle": p.central_angle,
+                    "length": p.length,
+                }
+            )
+    return {"pieces": pieces, "length": route.length, "width_convention": convention}
 
 
 def write_summary(path: str | Path, summary: dict) -> None:

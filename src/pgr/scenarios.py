@@ -20,8 +20,11 @@ from typing import Any
 from .controllers import PGROriginGains
 from .errors import PgrError, ScenarioError
 from .models import Car, Unicycle
+from .passages import Arc, Line, Route, s_shaped_passage
 from .simulation import PGROrigin, SimulationResult, Termination, simulate
+from .straight import PGRSParams
 from .switching import SwitchingConfig
+from .tracking import Disturbance, PassageTracker, simulate_passage
 
 __all__ = [
     "Scenario",
@@ -63,6 +66,9 @@ def _open(lo: float, hi: float) -> Callable[[float], bool]:
 
 
 _CAR_ONLY = ("robot", "model", ("car",))
+_ORIGIN = ("controller", "law", ("pgr-origin",))
+_PASSAGE = ("controller", "law", ("pgr-straight", "pgr-arc", "pgr-arc-lookahead"))
+_ARC_LAWS = ("controller", "law", ("pgr-arc", "pgr-arc-lookahead"))
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "": {
@@ -72,61 +78,269 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "robot": {
         "model": Key("string", "kinematic model", required=True, choices=("unicycle", "car")),
         "wheelbase": Key(
-            "number", "L, rear axle to front axle (m), car only", check=_gt(0.0),
-            allowed="wheelbase > 0", only_for=_CAR_ONLY,
+            "number",
+            "L, rear axle to front axle (m), car only",
+            check=_gt(0.0),
+            allowed="wheelbase > 0",
+            only_for=_CAR_ONLY,
         ),
         "max_steer": Key(
-            "number", "u2max, steering limit (rad), car only; absent = no saturation (pi/2)",
-            check=_open(0.0, math.pi / 2), allowed="0 < max_steer < pi/2", only_for=_CAR_ONLY,
+            "number",
+            "u2max, steering limit (rad), car only; absent = no saturation (pi/2)",
+            check=_open(0.0, math.pi / 2),
+            allowed="0 < max_steer < pi/2",
+            only_for=_CAR_ONLY,
         ),
     },
     "controller": {
-        "law": Key("string", "control law", required=True, choices=("pgr-origin",)),
-        "n": Key("number", "exponent of the path family y = a x^n", required=True,
-                 check=lambda v: 1.0 < v <= 100.0, allowed="1 < n <= 100"),
-        "lambda": Key("number", "lambda, heading-error gain (1/s)", required=True,
-                      check=lambda v: 0.0 < v <= 1e6, allowed="0 < lambda <= 1e6"),
-        "lambda1": Key("number", "lambda1, weight of x^2 in V (2-11)", required=True,
-                       check=lambda v: 0.0 < v <= 1e6, allowed="0 < lambda1 <= 1e6"),
-        "lambda2": Key("number", "lambda2, weight of y^2 in V (2-11)", required=True,
-                       check=lambda v: 0.0 < v <= 1e6, allowed="0 < lambda2 <= 1e6"),
+        "law": Key(
+            "string",
+            "control law: PGR-O to the origin, PGR-S along a straight passage, PGR-A "
+            "along arcs and routes, or PGR-A with the adjustable look-ahead",
+            required=True,
+            choices=("pgr-origin", "pgr-straight", "pgr-arc", "pgr-arc-lookahead"),
+        ),
+        "lambda": Key(
+            "number",
+            "lambda, heading-error gain (1/s)",
+            required=True,
+            check=lambda v: 0.0 < v <= 1e6,
+            allowed="0 < lambda <= 1e6",
+        ),
+        "n": Key(
+            "number",
+            "exponent of the path family y = a x^n (pgr-origin)",
+            required=True,
+            check=lambda v: 1.0 < v <= 100.0,
+            allowed="1 < n <= 100",
+            only_for=_ORIGIN,
+        ),
+        "lambda1": Key(
+            "number",
+            "lambda1, weight of x^2 in V (2-11) (pgr-origin)",
+            required=True,
+            check=lambda v: 0.0 < v <= 1e6,
+            allowed="0 < lambda1 <= 1e6",
+            only_for=_ORIGIN,
+        ),
+        "lambda2": Key(
+            "number",
+            "lambda2, weight of y^2 in V (2-11) (pgr-origin)",
+            required=True,
+            check=lambda v: 0.0 < v <= 1e6,
+            allowed="0 < lambda2 <= 1e6",
+            only_for=_ORIGIN,
+        ),
+        "W1": Key(
+            "number",
+            "half-width (m): inside of a single arc; left of travel on lines and routes",
+            default=2.5,
+            check=_gt(0.0),
+            allowed="W1 > 0 (and W1 < r on arcs)",
+            only_for=_PASSAGE,
+        ),
+        "W2": Key(
+            "number",
+            "half-width (m): outside of a single arc; right of travel on lines and routes",
+            default=2.5,
+            check=_gt(0.0),
+            allowed="W2 > 0",
+            only_for=_PASSAGE,
+        ),
+        "a": Key(
+            "number",
+            "slope of the path family (2-20) (1/m)",
+            default=1.0,
+            check=_gt(0.0),
+            allowed="a > 0",
+            only_for=_PASSAGE,
+        ),
+        "b": Key(
+            "number", "translation of the path family (2-20); does not enter the law", default=0.0, only_for=_PASSAGE
+        ),
+        "epsilon": Key(
+            "number",
+            "band (m) kept away from y = 0, W1, -W2 in (2-25)",
+            default=0.001,
+            check=_gt(0.0),
+            allowed="0 < epsilon < min(W1, W2)/2",
+            only_for=_PASSAGE,
+        ),
+        "V_m": Key(
+            "number", "speed scale of (2-28) (m/s)", default=1.0, check=_gt(0.0), allowed="V_m > 0", only_for=_PASSAGE
+        ),
+        "c": Key(
+            "number",
+            "gain of the stabilising tanh part of (2-28)",
+            default=1.0,
+            check=_gt(0.0),
+            allowed="c > 0",
+            only_for=_PASSAGE,
+        ),
+        "c_m": Key(
+            "number",
+            "width of the weight e^(-c_m y^2) in (2-28) (1/m^2)",
+            default=1.0,
+            check=_gt(0.0),
+            allowed="c_m > 0",
+            only_for=_PASSAGE,
+        ),
+        "K_m": Key(
+            "number",
+            "weight of the advance-near-the-axis part of (2-28)",
+            default=1.0,
+            check=lambda v: 0.0 <= v <= 1.0,
+            allowed="0 <= K_m <= 1",
+            only_for=_PASSAGE,
+        ),
+        "frame_interval": Key(
+            "number",
+            "d_t (s): the local frame is re-established this often (arc laws)",
+            default=0.1,
+            check=_gt(0.0),
+            allowed="control_period <= frame_interval",
+            only_for=_ARC_LAWS,
+        ),
+    },
+    "path": {
+        "type": Key(
+            "string",
+            "the passage: a straight line, one arc, an S-shape (Section 3.3.4) or a route of pieces",
+            choices=("line", "arc", "s-shape", "route"),
+        ),
+        "start": Key("point", "line: first point [x, y] (m)"),
+        "end": Key("point", "line: last point [x, y] (m)"),
+        "center": Key("point", "arc: centre [x0, y0] (m)"),
+        "radius": Key("number", "arc: radius r (m)", check=_gt(0.0), allowed="radius > 0"),
+        "direction": Key("string", "arc: sigma, direction of travel", choices=("ccw", "cw")),
+        "gamma": Key("number", "arc: angle (rad) of the start point seen from the centre (3-1)"),
+        "central_angle": Key(
+            "number",
+            "arc: theta, angle swept (rad); 2 pi = the whole circle",
+            check=lambda v: 0.0 < v <= 2 * math.pi + 1e-9,
+            allowed="0 < central_angle <= 2 pi",
+        ),
+        "center1": Key("point", "s-shape: centre o1 of the first (ccw) arc"),
+        "center2": Key("point", "s-shape: centre o2 of the second (cw) arc"),
+        "gamma1": Key("number", "s-shape: start angle on the first arc (rad)"),
+        "central_angle2": Key(
+            "number",
+            "s-shape: angle swept on the second arc (rad); default pi; 2 pi: the robot keeps circling o2",
+            check=lambda v: 0.0 < v <= 2 * math.pi + 1e-9,
+            allowed="0 < central_angle2 <= 2 pi",
+        ),
+        "pieces": Key(
+            "pieces",
+            "route: an array of tables [[path.pieces]], each a line (type, start, end) or "
+            "an arc (type, center, radius, direction, gamma, central_angle); they must join",
+        ),
+    },
+    "disturbance": {
+        "u1": Key("range", "[low, high]: uniform noise added to u1 every control period (m/s)", default=[0.0, 0.0]),
+        "u2": Key("range", "[low, high]: uniform noise added to u2 (rad/s, or rad for a car)", default=[0.0, 0.0]),
+        "seed": Key("integer", "seed of the noise", default=0, check=lambda v: 0 <= v, allowed="seed >= 0"),
+    },
+    "metrics": {
+        "settle_time": Key(
+            "number",
+            "tracking metrics are taken after this time (s)",
+            default=5.0,
+            check=lambda v: v >= 0.0,
+            allowed="settle_time >= 0",
+        ),
+        "band": Key(
+            "number",
+            "half-width (m) of the band around the path for band_entry_s / band_settle_s",
+            default=0.1,
+            check=_gt(0.0),
+            allowed="band > 0",
+        ),
+        "convergence_tolerance": Key(
+            "number",
+            "converged_to_path when |offset| stays below this (m) over the last 10 s",
+            default=0.01,
+            check=_gt(0.0),
+            allowed="convergence_tolerance > 0",
+        ),
     },
     "run": {
         "start": Key("pose", "initial pose [x m, y m, theta rad]", required=True),
-        "duration": Key("number", "time-out (s)", required=True,
-                        check=lambda v: 0.0 < v <= 1e7, allowed="0 < duration <= 1e7"),
-        "control_period": Key("number", "control period h (s); commands are held over it",
-                              required=True, check=lambda v: 0.0 < v <= 1e3,
-                              allowed="0 < control_period <= duration"),
-        "position_tolerance": Key("number", "converged when |(x, y)| <= this (m)", default=0.01,
-                                  check=lambda v: 0.0 < v <= 1e6,
-                                  allowed="0 < position_tolerance <= 1e6"),
-        "heading_tolerance": Key("number", "and |wrap(theta)| <= this (rad)", default=0.05,
-                                 check=lambda v: 0.0 < v <= math.pi,
-                                 allowed="0 < heading_tolerance <= pi"),
+        "duration": Key(
+            "number", "time-out (s)", required=True, check=lambda v: 0.0 < v <= 1e7, allowed="0 < duration <= 1e7"
+        ),
+        "control_period": Key(
+            "number",
+            "control period h (s); commands are held over it",
+            required=True,
+            check=lambda v: 0.0 < v <= 1e3,
+            allowed="0 < control_period <= duration",
+        ),
+        "position_tolerance": Key(
+            "number",
+            "converged when |(x, y)| <= this (m)",
+            default=0.01,
+            check=lambda v: 0.0 < v <= 1e6,
+            allowed="0 < position_tolerance <= 1e6",
+        ),
+        "heading_tolerance": Key(
+            "number",
+            "and |wrap(theta)| <= this (rad)",
+            default=0.05,
+            check=lambda v: 0.0 < v <= math.pi,
+            allowed="0 < heading_tolerance <= pi",
+        ),
     },
     "switching": {
-        "strategy": Key("string", "what to do at a singular stop: nothing, switch lambda2 (5-4), "
-                        "switch lambda1, or the extended switching of Section 6.7", default="none",
-                        choices=("none", "lambda2", "lambda1", "extended")),
-        "restart_speed": Key("number", "|u1'|, the restart speed after a switch (m/s); its sign is "
-                             "opposite to u1 before the stop", default=0.02,
-                             check=lambda v: 0.0 < v <= 1e3, allowed="0 < restart_speed <= 1e3"),
-        "max_switches": Key("integer", "the most switches in one run; the next stop ends the run",
-                            default=5, check=lambda v: 0 <= v <= 10_000,
-                            allowed="0 <= max_switches <= 10000"),
-        "extended_max_factor": Key("number", "extended: largest lambda1'/lambda1 tried", default=10.0,
-                                   check=lambda v: 1.0 < v <= 1000.0,
-                                   allowed="1 < extended_max_factor <= 1000"),
-        "stop_speed": Key("number", "a stop is |u1| below this (m/s) away from the goal",
-                          default=1e-3, check=lambda v: 0.0 < v <= 1e3,
-                          allowed="0 < stop_speed <= 1e3"),
-        "stop_turn_rate": Key("number", "and |theta'| below this (rad/s)", default=1e-2,
-                              check=lambda v: 0.0 < v <= 1e3,
-                              allowed="0 < stop_turn_rate <= 1e3"),
-        "stop_ratio": Key("number", "and the singular index |u1|/|(lambda1 x, lambda2 y)| below "
-                          "this (tells a stall on S1/S2 from a slow final approach)", default=0.2,
-                          check=lambda v: 0.0 < v <= 1.0, allowed="0 < stop_ratio <= 1"),
+        "strategy": Key(
+            "string",
+            "what to do at a singular stop: nothing, switch lambda2 (5-4), "
+            "switch lambda1, or the extended switching of Section 6.7",
+            default="none",
+            choices=("none", "lambda2", "lambda1", "extended"),
+        ),
+        "restart_speed": Key(
+            "number",
+            "|u1'|, the restart speed after a switch (m/s); its sign is opposite to u1 before the stop",
+            default=0.02,
+            check=lambda v: 0.0 < v <= 1e3,
+            allowed="0 < restart_speed <= 1e3",
+        ),
+        "max_switches": Key(
+            "integer",
+            "the most switches in one run; the next stop ends the run",
+            default=5,
+            check=lambda v: 0 <= v <= 10_000,
+            allowed="0 <= max_switches <= 10000",
+        ),
+        "extended_max_factor": Key(
+            "number",
+            "extended: largest lambda1'/lambda1 tried",
+            default=10.0,
+            check=lambda v: 1.0 < v <= 1000.0,
+            allowed="1 < extended_max_factor <= 1000",
+        ),
+        "stop_speed": Key(
+            "number",
+            "a stop is |u1| below this (m/s) away from the goal",
+            default=1e-3,
+            check=lambda v: 0.0 < v <= 1e3,
+            allowed="0 < stop_speed <= 1e3",
+        ),
+        "stop_turn_rate": Key(
+            "number",
+            "and |theta'| below this (rad/s)",
+            default=1e-2,
+            check=lambda v: 0.0 < v <= 1e3,
+            allowed="0 < stop_turn_rate <= 1e3",
+        ),
+        "stop_ratio": Key(
+            "number",
+            "and the singular index |u1|/|(lambda1 x, lambda2 y)| below "
+            "this (tells a stall on S1/S2 from a slow final approach)",
+            default=0.2,
+            check=lambda v: 0.0 < v <= 1.0,
+            allowed="0 < stop_ratio <= 1",
+        ),
     },
 }
 
@@ -181,8 +395,7 @@ def _coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
         if k.choices and value not in k.choices:
             opts = ", ".join(f'"{c}"' for c in k.choices)
             raise ScenarioError(
-                path, f"{label} = {value!r}: unknown value{_nearest(value, k.choices)} "
-                f"(allowed: {opts})"
+                path, f"{label} = {value!r}: unknown value{_nearest(value, k.choices)} (allowed: {opts})"
             )
         return value
     if k.kind == "bool":
@@ -195,14 +408,79 @@ def _coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
             or len(value) != 3
             or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
         ):
-            raise ScenarioError(
-                path, f"{label} = {value!r}: wrong type (expected [x, y, theta], three numbers)"
-            )
+            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected [x, y, theta], three numbers)")
         vals = [float(v) for v in value]
         if not all(math.isfinite(v) for v in vals):
             raise ScenarioError(path, f"{label} = {value!r}: must be finite numbers")
         return vals
+    if k.kind in ("point", "range"):
+        if (
+            not isinstance(value, list)
+            or len(value) != 2
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        ):
+            what = "[x, y]" if k.kind == "point" else "[low, high]"
+            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected {what}, two numbers)")
+        vals = [float(v) for v in value]
+        if not all(math.isfinite(v) for v in vals):
+            raise ScenarioError(path, f"{label} = {value!r}: must be finite numbers")
+        if k.kind == "range" and vals[0] > vals[1]:
+            raise ScenarioError(path, f"{label} = {value!r}: low is above high (expected [low, high])")
+        return vals
+    if k.kind == "pieces":
+        if not isinstance(value, list) or not value or not all(isinstance(v, dict) for v in value):
+            raise ScenarioError(path, f"{label}: expected an array of tables [[path.pieces]] with at least one piece")
+        out = []
+        for i, piece in enumerate(value):
+            out.append(_coerce_piece(path, i, piece))
+        return out
     raise AssertionError(k.kind)  # pragma: no cover
+
+
+_PIECE_KEYS = {
+    "line": {
+        "type": Key("string", ""),
+        "start": Key("point", "", required=True),
+        "end": Key("point", "", required=True),
+    },
+    "arc": {
+        "type": Key("string", ""),
+        "center": Key("point", "", required=True),
+        "radius": Key("number", "", required=True, check=_gt(0.0), allowed="radius > 0"),
+        "direction": Key("string", "", required=True, choices=("ccw", "cw")),
+        "gamma": Key("number", "", required=True),
+        "central_angle": Key(
+            "number",
+            "",
+            required=True,
+            check=lambda v: 0.0 < v <= 2 * math.pi + 1e-9,
+            allowed="0 < central_angle <= 2 pi",
+        ),
+    },
+}
+
+
+def _coerce_piece(path: str, i: int, piece: dict) -> dict:
+    label = f"path.pieces[{i + 1}]"
+    kind = piece.get("type")
+    if kind not in _PIECE_KEYS:
+        raise ScenarioError(
+            path,
+            f'[{label}] type = {kind!r}: unknown piece type{_nearest(str(kind), _PIECE_KEYS)} (allowed: "line", "arc")',
+        )
+    keys = _PIECE_KEYS[kind]
+    out = {}
+    for name, value in piece.items():
+        if name not in keys:
+            raise ScenarioError(
+                path,
+                f"unknown key '{name}' in [{label}] ({kind}){_nearest(name, keys)}; valid keys: " + ", ".join(keys),
+            )
+        out[name] = _coerce(path, label, name, keys[name], value) if name != "type" else value
+    for name, k in keys.items():
+        if k.required and name not in out:
+            raise ScenarioError(path, f"missing key [{label}] {name} (a {kind} piece needs it)")
+    return out
 
 
 def validate_tables(path: str, data: Mapping[str, Any], schema=SCHEMA) -> dict[str, dict]:
@@ -228,9 +506,7 @@ def validate_tables(path: str, data: Mapping[str, Any], schema=SCHEMA) -> dict[s
             if name not in schema[table]:
                 hint = _nearest(name, schema[table])
                 valid = ", ".join(schema[table])
-                raise ScenarioError(
-                    path, f"unknown key '{name}' in [{table}]{hint}; valid keys: {valid}"
-                )
+                raise ScenarioError(path, f"unknown key '{name}' in [{table}]{hint}; valid keys: {valid}")
             out[table][name] = _coerce(path, table, name, schema[table][name], value)
     for table in schema:
         for name, k in schema[table].items():
@@ -240,11 +516,12 @@ def validate_tables(path: str, data: Mapping[str, Any], schema=SCHEMA) -> dict[s
                 applies = out.get(t2, {}).get(k2) in values
                 if present and not applies:
                     raise ScenarioError(
-                        path, f"{_label(table, name)} is only for {k2} = "
-                        + " or ".join(f'"{v}"' for v in values)
+                        path, f"{_label(table, name)} is only for {k2} = " + " or ".join(f'"{v}"' for v in values)
                     )
                 if k.required and applies and not present:
-                    raise ScenarioError(path, f"missing key {_label(table, name)}")
+                    raise ScenarioError(path, f"missing key {_label(table, name)} ({k.doc})")
+                if applies and not present and k.default is not None:
+                    out[table][name] = k.default
                 continue
             if not present:
                 if k.required:
@@ -255,51 +532,183 @@ def validate_tables(path: str, data: Mapping[str, Any], schema=SCHEMA) -> dict[s
 
 
 @dataclass(frozen=True)
+class PassageSpec:
+    """What a passage-tracking run needs beyond the robot: the tracker, the noise, the metrics."""
+
+    tracker: PassageTracker
+    disturbance: Disturbance | None = None
+    settle_time: float = 5.0
+    band: float = 0.1
+    convergence_tolerance: float = 0.01
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario: everything one run needs."""
 
     name: str
     model: Unicycle | Car
-    gains: PGROriginGains
+    gains: PGROriginGains | None
     start: tuple[float, float, float]
     duration: float
     control_period: float
     termination: Termination
     law: str = "pgr-origin"
     switching: SwitchingConfig = field(default_factory=SwitchingConfig)
+    passage: PassageSpec | None = None
     description: str = ""
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 
     def controller(self) -> PGROrigin:
+        if self.gains is None:
+            raise PgrError(f"{self.source}: law {self.law!r} is not PGR-O to the origin")
         return PGROrigin(self.gains, self.model)
+
+
+_METHOD = {"pgr-straight": "straight", "pgr-arc": "arc", "pgr-arc-lookahead": "lookahead"}
+
+
+def _build_route(path: str, law: str, p: dict) -> tuple[Route, str]:
+    """The route of the [path] table and its width convention ("inside" for one arc)."""
+    kind = p.get("type")
+    if law == "pgr-straight":
+        if kind is None:
+            return Route((Line((-1e4, 0.0), (1e4, 0.0)),)), "left"
+        if kind != "line":
+            raise ScenarioError(
+                path,
+                f'[path] type = "{kind}": law "pgr-straight" follows a line '
+                '(use "pgr-arc" or "pgr-arc-lookahead" for arcs and routes)',
+            )
+    elif kind is None:
+        raise ScenarioError(path, f'missing table [path] (law "{law}" needs an arc, an s-shape or a route)')
+    allowed = {
+        "line": {"type", "start", "end"},
+        "arc": {"type", "center", "radius", "direction", "gamma", "central_angle"},
+        "s-shape": {"type", "center1", "center2", "gamma1", "central_angle2"},
+        "route": {"type", "pieces"},
+    }[kind]
+    for key in p:
+        if key not in allowed:
+            raise ScenarioError(
+                path, f'[path] {key} is not a key of type = "{kind}" (keys: ' + ", ".join(sorted(allowed)) + ")"
+            )
+    try:
+        if kind == "line":
+            for key in ("start", "end"):
+                if key not in p:
+                    raise ScenarioError(path, f'missing key [path] {key} (type = "line")')
+            return Route((Line(tuple(p["start"]), tuple(p["end"])),)), "left"
+        if kind == "arc":
+            for key in ("center", "radius"):
+                if key not in p:
+                    raise ScenarioError(path, f'missing key [path] {key} (type = "arc")')
+            arc = Arc(
+                tuple(p["center"]),
+                p["radius"],
+                p.get("direction", "ccw"),
+                p.get("gamma", 0.0),
+                p.get("central_angle", 2 * math.pi),
+            )
+            return Route((arc,)), "inside"
+        if kind == "s-shape":
+            for key in ("center1", "center2", "gamma1"):
+                if key not in p:
+                    raise ScenarioError(path, f'missing key [path] {key} (type = "s-shape")')
+            return s_shaped_passage(
+                p["center1"], p["center2"], p["gamma1"], central_angle2=p.get("central_angle2", math.pi)
+            ), "left"
+        if "pieces" not in p:
+            raise ScenarioError(path, 'missing key [path] pieces (type = "route": [[path.pieces]] tables)')
+        pieces = []
+        for q in p["pieces"]:
+            if q["type"] == "line":
+                pieces.append(Line(tuple(q["start"]), tuple(q["end"])))
+            else:
+                pieces.append(Arc(tuple(q["center"]), q["radius"], q["direction"], q["gamma"], q["central_angle"]))
+        return Route(tuple(pieces)), "left"
+    except ScenarioError:
+        raise
+    except PgrError as exc:
+        raise ScenarioError(path, f"[path] {exc}") from None
 
 
 def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenario:
     """Build a :class:`Scenario` from a parsed TOML document (a dict)."""
     t = validate_tables(path, data)
     robot, ctl, run, sw = t["robot"], t["controller"], t["run"], t["switching"]
+    law = ctl["law"]
     if robot["model"] == "car":
         if "wheelbase" not in robot:
-            raise ScenarioError(path, "missing key [robot] wheelbase (required for model = \"car\")")
+            raise ScenarioError(path, 'missing key [robot] wheelbase (required for model = "car")')
         model: Unicycle | Car = Car(robot["wheelbase"], robot.get("max_steer"))
     else:
         model = Unicycle()
     if run["control_period"] > run["duration"]:
         raise ScenarioError(
-            path, f"[run] control_period = {run['control_period']!r}: out of range "
-            f"(allowed: 0 < control_period <= duration = {run['duration']!r})"
+            path,
+            f"[run] control_period = {run['control_period']!r}: out of range "
+            f"(allowed: 0 < control_period <= duration = {run['duration']!r})",
         )
+    given = {k for k in data if isinstance(data.get(k), dict)}
+    if law == "pgr-origin":
+        for table in ("path", "disturbance", "metrics"):
+            if table in given:
+                raise ScenarioError(
+                    path,
+                    f"[{table}] is only for the passage laws (pgr-straight, pgr-arc, "
+                    'pgr-arc-lookahead), not for law = "pgr-origin"',
+                )
+    elif "switching" in given:
+        raise ScenarioError(path, f'[switching] is only for law = "pgr-origin", not for "{law}"')
     try:
-        gains = PGROriginGains(ctl["n"], ctl["lambda"], ctl["lambda1"], ctl["lambda2"])
         term = Termination(
-            run["position_tolerance"], run["heading_tolerance"], sw["stop_speed"],
-            sw["stop_turn_rate"], sw["stop_ratio"],
+            run["position_tolerance"],
+            run["heading_tolerance"],
+            sw["stop_speed"],
+            sw["stop_turn_rate"],
+            sw["stop_ratio"],
         )
-        switching = SwitchingConfig(
-            sw["strategy"], sw["restart_speed"], sw["max_switches"], sw["extended_max_factor"]
-        )
-    except PgrError as exc:  # pragma: no cover - the schema checks the same ranges first
+        switching = SwitchingConfig(sw["strategy"], sw["restart_speed"], sw["max_switches"], sw["extended_max_factor"])
+        gains = None
+        passage = None
+        if law == "pgr-origin":
+            gains = PGROriginGains(ctl["n"], ctl["lambda"], ctl["lambda1"], ctl["lambda2"])
+        else:
+            params = PGRSParams(
+                ctl["W1"],
+                ctl["W2"],
+                ctl["a"],
+                ctl["b"],
+                ctl["epsilon"],
+                ctl["V_m"],
+                ctl["c"],
+                ctl["c_m"],
+                ctl["K_m"],
+                ctl["lambda"],
+            )
+            dt = ctl.get("frame_interval", run["control_period"])
+            if dt < run["control_period"] - 1e-12:
+                raise ScenarioError(
+                    path,
+                    f"[controller] frame_interval = {dt!r}: out of range (allowed: "
+                    f"frame_interval >= control_period = {run['control_period']!r})",
+                )
+            route, convention = _build_route(path, law, t["path"])
+            try:
+                tracker = PassageTracker(route, params, _METHOD[law], dt, convention)
+            except PgrError as exc:
+                raise ScenarioError(path, f"[controller] {exc}") from None
+            dist = None
+            if "disturbance" in given:
+                d = t["disturbance"]
+                dist = Disturbance(tuple(d["u1"]), tuple(d["u2"]), d["seed"])
+            m = t["metrics"]
+            passage = PassageSpec(tracker, dist, m["settle_time"], m["band"], m["convergence_tolerance"])
+    except ScenarioError:
+        raise
+    except PgrError as exc:
         raise ScenarioError(path, str(exc)) from None
     name = t[""].get("name") or Path(path).stem
     return Scenario(
@@ -310,8 +719,9 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         duration=run["duration"],
         control_period=run["control_period"],
         termination=term,
-        law=ctl["law"],
+        law=law,
         switching=switching,
+        passage=passage,
         description=t[""].get("description", ""),
         source=path,
         raw=dict(data),
@@ -340,6 +750,15 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def run_scenario(scenario: Scenario) -> SimulationResult:
     """Simulate a scenario."""
+    if scenario.passage is not None:
+        return simulate_passage(
+            scenario.model,
+            scenario.passage.tracker,
+            scenario.start,
+            duration=scenario.duration,
+            control_period=scenario.control_period,
+            disturbance=scenario.passage.disturbance,
+        )
     return simulate(
         scenario.model,
         scenario.controller(),

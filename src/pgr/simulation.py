@@ -103,9 +103,7 @@ class Termination:
     stop_ratio: float = 0.2
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "position_tolerance", positive("position_tolerance", self.position_tolerance)
-        )
+        object.__setattr__(self, "position_tolerance", positive("position_tolerance", self.position_tolerance))
         ht = real("heading_tolerance", self.heading_tolerance)
         if not (0.0 < ht <= math.pi):
             raise ParameterError("heading_tolerance", self.heading_tolerance, "0 < value <= pi")
@@ -155,6 +153,7 @@ class SimulationResult:
     message: str = ""
     event_counts: dict[str, int] = field(default_factory=dict)
     final_gains: dict = field(default_factory=dict)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def final_pose(self) -> tuple[float, float, float]:
@@ -182,6 +181,7 @@ class SimulationResult:
             "u2": self.u2,
             "u2_command": self.u2_command,
             "lyapunov": self.lyapunov,
+            **self.extra,
         }
 
 
@@ -293,10 +293,20 @@ def simulate(
                     lyap = getattr(law, "lyapunov", None)
                     sing = getattr(law, "singular_index", None)
                     vs[-1] = lyap(x, y, th) if lyap is not None else math.nan
-                    note(Event(t, "gain_switch", pose, {
-                        **_gains_dict(law), "u1_restart": u1, "strategy": strategy,
-                        "reason": dec.reason, **({"prediction": dec.prediction} if dec.prediction else {}),
-                    }))
+                    note(
+                        Event(
+                            t,
+                            "gain_switch",
+                            pose,
+                            {
+                                **_gains_dict(law),
+                                "u1_restart": u1,
+                                "strategy": strategy,
+                                "reason": dec.reason,
+                                **({"prediction": dec.prediction} if dec.prediction else {}),
+                            },
+                        )
+                    )
                     prev_u1_sign = 1.0 if u1 > 0 else -1.0
                 else:
                     note(Event(t, "switch_failed", pose, {"reason": dec.reason}))

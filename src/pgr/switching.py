@@ -57,8 +57,10 @@ class SwitchingConfig:
         if self.strategy not in STRATEGIES:
             raise ParameterError("strategy", self.strategy, " / ".join(STRATEGIES))
         object.__setattr__(self, "restart_speed", positive("restart_speed", self.restart_speed, 1e3))
-        if isinstance(self.max_switches, bool) or not isinstance(self.max_switches, int) or not (
-            0 <= self.max_switches <= 10_000
+        if (
+            isinstance(self.max_switches, bool)
+            or not isinstance(self.max_switches, int)
+            or not (0 <= self.max_switches <= 10_000)
         ):
             raise ParameterError("max_switches", self.max_switches, "an integer 0 <= max_switches <= 10000")
         f = real("extended_max_factor", self.extended_max_factor)
@@ -137,14 +139,18 @@ def switch_gains(
             a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
             if a.prediction == "converges":
                 return SwitchDecision(
-                    True, cand, u1p,
+                    True,
+                    cand,
+                    u1p,
                     f"extended: lambda2 alone predicts a second stop ({first.reason}); lambda1' = {l1:.4g} "
                     f"with lambda2' = {l2:.4g} removes it ({a.reason})",
                     a.prediction,
                 )
         k = round(k + 0.05, 10)
     return SwitchDecision(
-        True, new, u1p,
+        True,
+        new,
+        u1p,
         f"extended: no lambda1' up to {config.extended_max_factor:g} x lambda1 removes the second stop; "
         "lambda2 switched alone",
         first.prediction,

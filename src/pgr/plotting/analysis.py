@@ -56,8 +56,15 @@ def surfaces_figure(
     if starts is not None and stopped is not None:
         ok = ~stopped
         ax.scatter(starts[ok, 0], starts[ok, 1], starts[ok, 2], c="tab:green", s=10, label="converges")
-        ax.scatter(starts[stopped, 0], starts[stopped, 1], starts[stopped, 2], c="black", s=10, marker="x",
-                   label="stops on S1/S2")
+        ax.scatter(
+            starts[stopped, 0],
+            starts[stopped, 1],
+            starts[stopped, 2],
+            c="black",
+            s=10,
+            marker="x",
+            label="stops on S1/S2",
+        )
         ax.legend(loc="upper left", fontsize=8)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -85,8 +92,15 @@ def surfaces_figure(
     return fig
 
 
-def ftheta_figure(centre, R: float, gains: PGROriginGains, roots: Sequence[float], title: str = "",
-                  side: str = "right", clip: float | None = None):
+def ftheta_figure(
+    centre,
+    R: float,
+    gains: PGROriginGains,
+    roots: Sequence[float],
+    title: str = "",
+    side: str = "right",
+    clip: float | None = None,
+):
     """F(theta) (6-7) on (-pi, pi) with F1, F2, the roots (singular points) and the poles."""
     th = np.linspace(-math.pi, math.pi, 8001)
     k = 1.0 if side == "right" else -1.0
@@ -96,6 +110,7 @@ def ftheta_figure(centre, R: float, gains: PGROriginGains, roots: Sequence[float
         F2 = gains.lam2 * (centre[1] / np.cos(th) + k * R)
     finite = np.abs(F[np.isfinite(F)])
     clip = clip or max(4 * float(np.median(finite)), 1e-3)
+
     def _cut(v):
         v = np.where(np.abs(v) > clip, np.nan, v)
         return v
@@ -122,8 +137,9 @@ def ftheta_figure(centre, R: float, gains: PGROriginGains, roots: Sequence[float
     return fig
 
 
-def regions_figure(R: float, marks: Sequence[tuple[float, float, str]] = (), extent: float | None = None,
-                   title: str = ""):
+def regions_figure(
+    R: float, marks: Sequence[tuple[float, float, str]] = (), extent: float | None = None, title: str = ""
+):
     """Fig. 6.8: regions I-IV of a minimum-turning-circle centre, with quadrants as subscripts."""
     extent = extent or 3.0 * R
     for xm, ym, *_ in marks:
@@ -135,8 +151,15 @@ def regions_figure(R: float, marks: Sequence[tuple[float, float, str]] = (), ext
     code = np.where(np.abs(X) > R, 1, 0) + np.where(np.abs(Y) > R, 2, 0)  # 3: I, 2: II, 1: III, 0: IV
     from matplotlib.colors import ListedColormap
 
-    ax.pcolormesh(X, Y, code, cmap=ListedColormap([colors["IV"], colors["III"], colors["II"], colors["I"]]),
-                  shading="auto", vmin=-0.5, vmax=3.5)
+    ax.pcolormesh(
+        X,
+        Y,
+        code,
+        cmap=ListedColormap([colors["IV"], colors["III"], colors["II"], colors["I"]]),
+        shading="auto",
+        vmin=-0.5,
+        vmax=3.5,
+    )
     for v in (-R, R):
         ax.axvline(v, color="black", lw=1)
         ax.axhline(v, color="black", lw=1)
@@ -144,11 +167,14 @@ def regions_figure(R: float, marks: Sequence[tuple[float, float, str]] = (), ext
     ax.axhline(0, color="black", lw=0.6, ls="--")
     for sx in (-1, 1):
         for sy in (-1, 1):
-            for cx, cy in ((0.5 * R, 0.5 * R), ((R + extent) / 2, 0.5 * R), (0.5 * R, (R + extent) / 2),
-                           ((R + extent) / 2, (R + extent) / 2)):
+            for cx, cy in (
+                (0.5 * R, 0.5 * R),
+                ((R + extent) / 2, 0.5 * R),
+                (0.5 * R, (R + extent) / 2),
+                ((R + extent) / 2, (R + extent) / 2),
+            ):
                 lab = region_of_centre(sx * cx, sy * cy, R)
-                ax.text(sx * cx, sy * cy, lab[:-1] + "$_" + lab[-1] + "$", ha="center", va="center",
-                        fontsize=13)
+                ax.text(sx * cx, sy * cy, lab[:-1] + "$_" + lab[-1] + "$", ha="center", va="center", fontsize=13)
     for xm, ym, text in marks:
         ax.plot(xm, ym, "k*", ms=12)
         below = "(sim)" in text
@@ -174,11 +200,14 @@ def restart_figure(a: RestartAnalysis, R: float, sim=None, title: str = ""):
     x0, y0, t0 = a.pose
     ax.plot(x0, y0, "X", color="black", ms=10, label="stop / restart")
     L = 0.3 * R
-    ax.annotate("", xy=(x0 + L * math.cos(t0), y0 + L * math.sin(t0)), xytext=(x0, y0),
-                arrowprops=dict(arrowstyle="-|>", color="black"))
+    ax.annotate(
+        "",
+        xy=(x0 + L * math.cos(t0), y0 + L * math.sin(t0)),
+        xytext=(x0, y0),
+        arrowprops=dict(arrowstyle="-|>", color="black"),
+    )
     if a.second_stop_pose:
-        ax.plot(a.second_stop_pose[0], a.second_stop_pose[1], "s", color="tab:red", ms=9,
-                label="predicted second stop")
+        ax.plot(a.second_stop_pose[0], a.second_stop_pose[1], "s", color="tab:red", ms=9, label="predicted second stop")
     if a.leave_pose:
         ax.plot(a.leave_pose[0], a.leave_pose[1], "D", color="tab:green", ms=8, label="predicted leaving point P2")
     if sim is not None:

@@ -97,8 +97,14 @@ def _events(ax, r: SimulationResult, seen: set):
         lab = style["label"] if kind not in seen else None
         seen.add(kind)
         ax.plot(
-            [e.pose[0] for e in evs], [e.pose[1] for e in evs], linestyle="none",
-            marker=style["marker"], color=style["color"], ms=8, label=lab, zorder=7,
+            [e.pose[0] for e in evs],
+            [e.pose[1] for e in evs],
+            linestyle="none",
+            marker=style["marker"],
+            color=style["color"],
+            ms=8,
+            label=lab,
+            zorder=7,
         )
 
 
@@ -125,8 +131,7 @@ def trajectory_figure(
     ax.plot(0, 0, "+", color="black", ms=14, mew=2, label="goal (origin)", zorder=8)
     for xa, ya, text in annotate:
         ax.plot(xa * k, ya * k, "D", color="tab:red", mfc="none", ms=9, zorder=8)
-        ax.annotate(text, (xa * k, ya * k), textcoords="offset points", xytext=(8, -14),
-                    fontsize=9, color="tab:red")
+        ax.annotate(text, (xa * k, ya * k), textcoords="offset points", xytext=(8, -14), fontsize=9, color="tab:red")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel(f"x [{length_unit}]")
     ax.set_ylabel(f"y [{length_unit}]")
@@ -161,9 +166,7 @@ def _scaled(r: SimulationResult, k: float) -> SimulationResult:
     return replace(r, x=r.x * k, y=r.y * k, events=evs)
 
 
-def multi_trajectory_figure(
-    results: Sequence[SimulationResult], labels: Sequence[str], title: str = ""
-):
+def multi_trajectory_figure(results: Sequence[SimulationResult], labels: Sequence[str], title: str = ""):
     """Several runs on one x-y plot (Fig. 2.2) beside their u1(t) and u2(t)."""
     fig = plt.figure(figsize=(12, 6.2))
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.24, top=0.94, wspace=0.2, hspace=0.08)

@@ -62,13 +62,10 @@ def integration_check(scenario_name: str) -> dict:
     """Max distance between pgr's exact-arc run and the solve_ivp reference, over the run."""
     sc = load_scenario(builtin_scenario_path(scenario_name))
     r = run_scenario(sc)
-    ref = reference_simulate(
-        sc.model, sc.controller(), sc.start, duration=r.time, control_period=sc.control_period
-    )
+    ref = reference_simulate(sc.model, sc.controller(), sc.start, duration=r.time, control_period=sc.control_period)
     pos = np.hypot(r.x - ref[: len(r.x), 0], r.y - ref[: len(r.x), 1])
     head = np.abs(r.theta - ref[: len(r.x), 2])
-    return {"steps": len(r.x) - 1, "max_position_m": float(pos.max()),
-            "max_heading_rad": float(head.max())}
+    return {"steps": len(r.x) - 1, "max_position_m": float(pos.max()), "max_heading_rad": float(head.max())}
 
 
 def _random_starts(n: int, seed: int, span: float) -> np.ndarray:
@@ -91,16 +88,21 @@ def run(out: Path, quick: bool) -> Section:
         f"state {i + 1}: start ({s.start[0]:g}, {s.start[1]:g}, {s.start[2]:.2f}), n = {s.gains.n:g}"
         for i, s in enumerate(scs)
     ]
-    save(multi_trajectory_figure(res, labels, "Fig. 2.2: two-wheeled PGR-O, lambda = 4, "
-                                 "lambda1 = 2, lambda2 = 1"), fig_dir / "fig2-2.png")
+    save(
+        multi_trajectory_figure(res, labels, "Fig. 2.2: two-wheeled PGR-O, lambda = 4, lambda1 = 2, lambda2 = 1"),
+        fig_dir / "fig2-2.png",
+    )
     conv = sum(r.outcome == "converged" for r in res)
-    fwd_back = [
-        i + 1 for i, r in enumerate(res)
-        if r.u1[0] > 0 and r.events_of("reversal")
-    ]
-    rows.append(Row("Fig. 2.2: starts that converge", "all", f"{conv} of {len(res)}",
-                    "none" if conv == len(res) else f"{len(res) - conv} do not",
-                    "agrees" if conv == len(res) else "differs"))
+    fwd_back = [i + 1 for i, r in enumerate(res) if r.u1[0] > 0 and r.events_of("reversal")]
+    rows.append(
+        Row(
+            "Fig. 2.2: starts that converge",
+            "all",
+            f"{conv} of {len(res)}",
+            "none" if conv == len(res) else f"{len(res) - conv} do not",
+            "agrees" if conv == len(res) else "differs",
+        )
+    )
     body += [
         "### Fig. 2.2: two-wheeled PGR-O from several starts",
         "",
@@ -123,15 +125,31 @@ def run(out: Path, quick: bool) -> Section:
     sc = load_scenario(builtin_scenario_path("fig2-4"))
     r = run_scenario(sc)
     rev = r.events_of("reversal")
-    save(trajectory_figure(r, "Fig. 2.4: start (-0.7 m, 0.3 m, pi), n = 2, "
-                           "lambda = lambda1 = lambda2 = 0.1", u2_label="u2 [rad/s]"),
-         fig_dir / "fig2-4.png")
+    save(
+        trajectory_figure(
+            r, "Fig. 2.4: start (-0.7 m, 0.3 m, pi), n = 2, lambda = lambda1 = lambda2 = 0.1", u2_label="u2 [rad/s]"
+        ),
+        fig_dir / "fig2-4.png",
+    )
     turn_x = rev[0].pose[0] if rev else float("nan")
-    rows.append(Row("Fig. 2.4: x where the robot stops backing up (m)", "about -0.5",
-                    f"{turn_x:.4f}", f"{abs(turn_x + 0.5):.4f} m",
-                    "agrees (< 0.05 m)" if abs(turn_x + 0.5) < 0.05 else "differs"))
-    rows.append(Row("Fig. 2.4: converges to the origin", "yes",
-                    f"{r.outcome} at t = {r.time:.1f} s", "", "agrees" if r.success else "differs"))
+    rows.append(
+        Row(
+            "Fig. 2.4: x where the robot stops backing up (m)",
+            "about -0.5",
+            f"{turn_x:.4f}",
+            f"{abs(turn_x + 0.5):.4f} m",
+            "agrees (< 0.05 m)" if abs(turn_x + 0.5) < 0.05 else "differs",
+        )
+    )
+    rows.append(
+        Row(
+            "Fig. 2.4: converges to the origin",
+            "yes",
+            f"{r.outcome} at t = {r.time:.1f} s",
+            "",
+            "agrees" if r.success else "differs",
+        )
+    )
     body += [
         "### Fig. 2.4: the experiment's start",
         "",
@@ -139,7 +157,8 @@ def run(out: Path, quick: bool) -> Section:
         f"({rev[0].pose[0]:.4f} m, {rev[0].pose[1]:.4f} m), where u1 changes sign, then drives "
         f"forward and {r.outcome} at t = {r.time:.2f} s (tolerances "
         f"{sc.termination.position_tolerance} m, {sc.termination.heading_tolerance} rad)."
-        if rev else "No reversal found.",
+        if rev
+        else "No reversal found.",
         "",
         "![Fig. 2.4](figures/fig2-4.png)",
         "",
@@ -149,8 +168,7 @@ def run(out: Path, quick: bool) -> Section:
     n_starts = 40 if quick else 200
     starts = _random_starts(n_starts, seed=1, span=2.0)
     lyap = {}
-    for label, g, dur in (("Fig. 2.4 gains", sc.gains, 120.0),
-                          ("Fig. 2.2 gains", scs[0].gains, 20.0)):
+    for label, g, dur in (("Fig. 2.4 gains", sc.gains, 120.0), ("Fig. 2.2 gains", scs[0].gains, 20.0)):
         lyap[label] = [lyapunov_study(g, starts, h, dur) for h in (0.02, 0.01)]
     body += [
         "### The Lyapunov function (2-11) along two-wheeled runs",
@@ -179,11 +197,11 @@ def run(out: Path, quick: bool) -> Section:
         if r02 <= 0 and r01 <= 0:
             texts.append(f"with the {k} V never rose at all")
         elif r01 <= 0:
-            texts.append(f"with the {k} V rose by at most {r02:.1e} at h = 0.02 s and never at "
-                         "h = 0.01 s")
+            texts.append(f"with the {k} V rose by at most {r02:.1e} at h = 0.02 s and never at h = 0.01 s")
         else:
-            texts.append(f"with the {k} the largest rise shrinks by a factor of "
-                         f"{r02 / max(r01, 1e-300):.1f} when h is halved")
+            texts.append(
+                f"with the {k} the largest rise shrinks by a factor of {r02 / max(r01, 1e-300):.1f} when h is halved"
+            )
     body += [
         "",
         "Away from the y-axis, " + "; ".join(texts) + ": what rise there is comes from sampling "
@@ -205,8 +223,7 @@ def run(out: Path, quick: bool) -> Section:
         "|---|---|---|---|",
     ]
     for n, c in checks.items():
-        body.append(f"| {n} | {c['steps']} | {c['max_position_m']:.1e} | "
-                    f"{c['max_heading_rad']:.1e} |")
+        body.append(f"| {n} | {c['steps']} | {c['max_position_m']:.1e} | {c['max_heading_rad']:.1e} |")
     body.append("")
 
     # ---- the y-axis ----------------------------------------------------------------------------
@@ -216,8 +233,12 @@ def run(out: Path, quick: bool) -> Section:
     for h in (0.01, 0.001):
         ry = simulate(u, PGROrigin(g22, u), (0.0, 1.0, 0.0), duration=30.0, control_period=h)
         ys.append((h, ry))
-    save(trajectory_figure(ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s",
-                           u2_label="u2 [rad/s]"), fig_dir / "yaxis-sliding.png")
+    save(
+        trajectory_figure(
+            ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s", u2_label="u2 [rad/s]"
+        ),
+        fig_dir / "yaxis-sliding.png",
+    )
     # convergence statistics over random starts
     n_rand = 50 if quick else 200
     rs_starts = _random_starts(n_rand, seed=2, span=2.0)
@@ -249,8 +270,9 @@ def run(out: Path, quick: bool) -> Section:
         "|---|---|---|---|---|",
     ]
     for h, ry in ys:
-        body.append(f"| {h} | (0, 1, 0) | {ry.outcome} | {ry.y[-1]:.3f} | "
-                    f"{ry.event_counts.get('y_axis_crossing', 0)} |")
+        body.append(
+            f"| {h} | (0, 1, 0) | {ry.outcome} | {ry.y[-1]:.3f} | {ry.event_counts.get('y_axis_crossing', 0)} |"
+        )
     body += [
         "",
         f"Random starts (seed 2, {n_rand} in [-2, 2] m x [-2, 2] m x [-pi, pi], h = 0.01 s):",

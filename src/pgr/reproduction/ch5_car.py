@@ -18,8 +18,14 @@ PAPER_P1 = (-3.8345, 2.3999, 1.1)
 
 
 def _stop(car, gains, start, h=0.01, stop_speed=1e-3):
-    r = simulate(car, PGROrigin(gains, car), start, duration=300.0, control_period=h,
-                 termination=Termination(stop_speed=stop_speed))
+    r = simulate(
+        car,
+        PGROrigin(gains, car),
+        start,
+        duration=300.0,
+        control_period=h,
+        termination=Termination(stop_speed=stop_speed),
+    )
     return r
 
 
@@ -31,19 +37,24 @@ def run(out: Path, quick: bool) -> Section:
     d = math.hypot(x - PAPER_P1[0], y - PAPER_P1[1])
     save(
         trajectory_figure(
-            r, "Fig. 5.5: car, L = 256 mm, u2max = pi/6, from (-4000 mm, 3000 mm, 5pi/6)",
-            u2_label="u2 [rad]", length_unit="mm",
+            r,
+            "Fig. 5.5: car, L = 256 mm, u2max = pi/6, from (-4000 mm, 3000 mm, 5pi/6)",
+            u2_label="u2 [rad]",
+            length_unit="mm",
             annotate=[(PAPER_P1[0], PAPER_P1[1], "paper's P1")],
         ),
         fig_dir / "fig5-5.png",
     )
     s1_theta = math.atan2(-sc.gains.lam1 * x, sc.gains.lam2 * y)
     rows = [
-        Row("Fig. 5.5: stop point P1 on S1 (mm)", "(-3834.5, 2399.9)",
-            f"({x * 1e3:.1f}, {y * 1e3:.1f})", f"{d * 1e3:.1f} mm",
-            "agrees (< 50 mm)" if d < 0.05 else "differs"),
-        Row("Fig. 5.5: heading at P1 (rad)", "1.1", f"{th:.3f}", f"{abs(th - 1.1):.3f} rad",
-            "see text"),
+        Row(
+            "Fig. 5.5: stop point P1 on S1 (mm)",
+            "(-3834.5, 2399.9)",
+            f"({x * 1e3:.1f}, {y * 1e3:.1f})",
+            f"{d * 1e3:.1f} mm",
+            "agrees (< 50 mm)" if d < 0.05 else "differs",
+        ),
+        Row("Fig. 5.5: heading at P1 (rad)", "1.1", f"{th:.3f}", f"{abs(th - 1.1):.3f} rad", "see text"),
     ]
     # sensitivity and calibration
     car = sc.model
@@ -57,8 +68,7 @@ def run(out: Path, quick: bool) -> Section:
             g = PGROriginGains(2, lam, lam1, 0.1)
             rr = _stop(car, g, sc.start)
             px, py, pth = rr.final_pose
-            calib.append((lam1, lam, rr.outcome, px, py, pth,
-                          math.hypot(px - PAPER_P1[0], py - PAPER_P1[1])))
+            calib.append((lam1, lam, rr.outcome, px, py, pth, math.hypot(px - PAPER_P1[0], py - PAPER_P1[1])))
     best = min(calib, key=lambda c: c[6])
     sens = []
     for h in (0.02, 0.01, 0.005):
@@ -84,16 +94,13 @@ def run(out: Path, quick: bool) -> Section:
         "",
         "![Fig. 5.5](figures/fig5-5.png)",
         "",
-        "**Calibration of the unstated gains** (n = 2, lambda2 = 0.1): distance of the stop "
-        "from the paper's P1.",
+        "**Calibration of the unstated gains** (n = 2, lambda2 = 0.1): distance of the stop from the paper's P1.",
         "",
-        "| lambda1 | lambda | outcome | stop x (mm) | stop y (mm) | stop theta (rad) | "
-        "distance to P1 (mm) |",
+        "| lambda1 | lambda | outcome | stop x (mm) | stop y (mm) | stop theta (rad) | distance to P1 (mm) |",
         "|---|---|---|---|---|---|---|",
     ]
     for lam1, lam, oc, px, py, pth, dd in calib:
-        body.append(f"| {lam1} | {lam} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.3f} | "
-                    f"{dd * 1e3:.1f} |")
+        body.append(f"| {lam1} | {lam} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.3f} | {dd * 1e3:.1f} |")
     body += [
         "",
         f"Best fit: lambda1 = {best[0]}, lambda = {best[1]} ({best[6] * 1e3:.1f} mm). For lambda "
@@ -109,8 +116,6 @@ def run(out: Path, quick: bool) -> Section:
         "|---|---|---|---|---|---|---|",
     ]
     for h, ss, oc, px, py, pth, tt in sens:
-        body.append(f"| {h} | {ss:g} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.4f} | "
-                    f"{tt:.2f} |")
+        body.append(f"| {h} | {ss:g} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.4f} | {tt:.2f} |")
     body.append("")
-    return Section("Chapters 4-5: PGR-O for the car-like robot, the singular stop", "\n".join(body),
-                   rows)
+    return Section("Chapters 4-5: PGR-O for the car-like robot, the singular stop", "\n".join(body), rows)

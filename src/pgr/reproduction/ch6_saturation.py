@@ -74,8 +74,7 @@ def _mm2(p):
 
 
 def _sim(gains, start, duration=300.0, switching=None):
-    return simulate(CAR, PGROrigin(gains, CAR), start, duration=duration, control_period=0.01,
-                    switching=switching)
+    return simulate(CAR, PGROrigin(gains, CAR), start, duration=duration, control_period=0.01, switching=switching)
 
 
 def _cls(r):
@@ -87,8 +86,9 @@ def _cls(r):
         if crossed:
             from ..analysis import classify_pose as cp
 
-            surf = cp(*r.final_pose, PGROriginGains(2, 0.5, r.final_gains["lambda1"], r.final_gains["lambda2"]),
-                      tol=0.05)
+            surf = cp(
+                *r.final_pose, PGROriginGains(2, 0.5, r.final_gains["lambda1"], r.final_gains["lambda2"]), tol=0.05
+            )
             return f"crosses the y-axis, stops on {surf}" if surf in ("S1", "S2") else "crosses the y-axis, stops"
         return "second stop"
     return r.outcome
@@ -124,12 +124,25 @@ def _restart_table(conds: dict, label: str, fig_dir: Path, rows: list[Row]) -> l
         if second is not None and r.outcome == "stopped":
             dd = math.hypot(r.final_pose[0] - second[0], r.final_pose[1] - second[1])
             dist = f"{dd * 1e3:.1f}"
-            rows.append(Row(f"{label} condition {c}: second stop (mm)", _mm2(second),
-                            _mm2(r.final_pose), f"{dd * 1e3:.1f} mm",
-                            "agrees" if dd < 0.05 else ("close" if dd < 0.1 else "differs")))
+            rows.append(
+                Row(
+                    f"{label} condition {c}: second stop (mm)",
+                    _mm2(second),
+                    _mm2(r.final_pose),
+                    f"{dd * 1e3:.1f} mm",
+                    "agrees" if dd < 0.05 else ("close" if dd < 0.1 else "differs"),
+                )
+            )
         agree = ours.startswith(OUTCOME_TEXT[c][:11]) or ours == OUTCOME_TEXT[c]
-        rows.append(Row(f"{label} condition {c}: outcome of the restart", OUTCOME_TEXT[c], ours, "",
-                        "agrees" if agree else "differs"))
+        rows.append(
+            Row(
+                f"{label} condition {c}: outcome of the restart",
+                OUTCOME_TEXT[c],
+                ours,
+                "",
+                "agrees" if agree else "differs",
+            )
+        )
         body.append(
             f"| {c} | {_mm(p)}{note} | {reg} / {LABELS[c]} | {d54.gains.lam2:.4f} / {lam2p} | {ours} | "
             f"{OUTCOME_TEXT[c]} | {_mm(r.final_pose) if r.outcome == 'stopped' else '-'} | "
@@ -138,8 +151,9 @@ def _restart_table(conds: dict, label: str, fig_dir: Path, rows: list[Row]) -> l
         ax.plot(r.x * 1e3, r.y * 1e3, color="tab:blue", lw=1.5, label=f"ours: {ours}")
         ax.plot(p[0] * 1e3, p[1] * 1e3, "X", color="black", ms=9, label="first stop (text)")
         if second:
-            ax.plot(second[0] * 1e3, second[1] * 1e3, "s", mfc="none", color="tab:red", ms=10,
-                    label="second stop (text)")
+            ax.plot(
+                second[0] * 1e3, second[1] * 1e3, "s", mfc="none", color="tab:red", ms=10, label="second stop (text)"
+            )
         ax.plot(r.x[-1] * 1e3, r.y[-1] * 1e3, "*", color="tab:blue", ms=12)
         ax.plot(0, 0, "+", color="black", ms=12, mew=2)
         ax.axvline(0, color="grey", lw=0.6, ls=":")
@@ -149,8 +163,10 @@ def _restart_table(conds: dict, label: str, fig_dir: Path, rows: list[Row]) -> l
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[have[0]].set_ylabel("y [mm]")
-    fig.suptitle(f"{label}: restart from the reported first singular point with the reported lambda2' "
-                 f"(lambda1 = 0.1, u2max = pi/6)")
+    fig.suptitle(
+        f"{label}: restart from the reported first singular point with the reported lambda2' "
+        f"(lambda1 = 0.1, u2max = pi/6)"
+    )
     fig.tight_layout()
     name = f"fig6-conditions-{label.lower()}.png"
     save(fig, fig_dir / name)
@@ -194,8 +210,10 @@ def _why(a, r) -> str:
         return f"time-out: oscillates across the y-axis ({crossed} crossings)" if crossed > 10 else "time-out"
     if a.prediction == "converges" and r.outcome == "stopped":
         if crossed:
-            return ("left the circle as predicted, then crossed the y-axis: theta_r jumps by pi and the robot "
-                    "stops on the other surface (condition 4's mechanism), which the circle analysis cannot see")
+            return (
+                "left the circle as predicted, then crossed the y-axis: theta_r jumps by pi and the robot "
+                "stops on the other surface (condition 4's mechanism), which the circle analysis cannot see"
+            )
         return "left the circle as predicted, then met a singular surface off the circle"
     if a.prediction == "second_stop" and r.outcome == "converged":
         return "sampling: the root is grazed (a near-double root) and the sampled robot steps over it"
@@ -215,12 +233,33 @@ def run(out: Path, quick: bool) -> Section:
     stop = r55.events_of("singular_stop")[0].pose
     lam2p = ev.data["lambda2"]
     on_paper = 0.1 - 0.03 / (2.3999 * math.sin(math.atan2(0.38345, 0.23999)))
-    save(trajectory_figure(r55, "Fig. 5.5 with switching: u1' = 30 mm/s, lambda2 = 0.1 -> lambda2'",
-                           u2_label="u2 [rad]", length_unit="mm"), fig_dir / "fig5-5-switching.png")
-    rows.append(Row("Fig. 5.5: lambda2' by (5-4) at the stop", "0.0701", f"{lam2p:.4f}",
-                    f"{abs(lam2p - 0.0701):.4f}", "differs (see text)"))
-    rows.append(Row("Fig. 5.5: after the switch", "converges", f"{r55.outcome} at t = {r55.time:.1f} s", "",
-                    "agrees" if r55.success else "differs"))
+    save(
+        trajectory_figure(
+            r55,
+            "Fig. 5.5 with switching: u1' = 30 mm/s, lambda2 = 0.1 -> lambda2'",
+            u2_label="u2 [rad]",
+            length_unit="mm",
+        ),
+        fig_dir / "fig5-5-switching.png",
+    )
+    rows.append(
+        Row(
+            "Fig. 5.5: lambda2' by (5-4) at the stop",
+            "0.0701",
+            f"{lam2p:.4f}",
+            f"{abs(lam2p - 0.0701):.4f}",
+            "differs (see text)",
+        )
+    )
+    rows.append(
+        Row(
+            "Fig. 5.5: after the switch",
+            "converges",
+            f"{r55.outcome} at t = {r55.time:.1f} s",
+            "",
+            "agrees" if r55.success else "differs",
+        )
+    )
     body += [
         "### Fig. 5.5 with the feedback gain switching strategy",
         "",
@@ -239,8 +278,12 @@ def run(out: Path, quick: bool) -> Section:
     import matplotlib.pyplot as plt
 
     starts_d1 = [(-4.0, 3.0, 5 * math.pi / 6), (-3.0, -2.0, -2.0), (-4.0, 1.0, 2.8), (-2.0, 3.5, 2.2)]
-    starts_d2 = [(3.0, 2.5, 0.6 - math.pi), (4.0, -2.0, -0.4 + math.pi), (2.5, -3.5, -0.9 + math.pi),
-                 (3.5, 1.0, 0.2 - math.pi)]
+    starts_d2 = [
+        (3.0, 2.5, 0.6 - math.pi),
+        (4.0, -2.0, -0.4 + math.pi),
+        (2.5, -3.5, -0.9 + math.pi),
+        (3.5, 1.0, 0.2 - math.pi),
+    ]
     fig, axes = plt.subplots(1, 2, figsize=(13, 6))
     tab = ["| start (m, m, rad) | class | without switching | with lambda2 switching |", "|---|---|---|---|"]
     n_stop = n_conv = total = 0
@@ -256,15 +299,23 @@ def run(out: Path, quick: bool) -> Section:
             ax.plot(r0.x, r0.y, color="black", lw=2.5, alpha=0.5)
             ax.plot(*r0.final_pose[:2], "X", color="tab:red", ms=9)
             ax.plot(s[0], s[1], "s", color=c, ms=7)
-            ax.annotate("", xy=(s[0] + 0.4 * math.cos(s[2]), s[1] + 0.4 * math.sin(s[2])), xytext=s[:2],
-                        arrowprops=dict(arrowstyle="-|>", color=c))
+            ax.annotate(
+                "",
+                xy=(s[0] + 0.4 * math.cos(s[2]), s[1] + 0.4 * math.sin(s[2])),
+                xytext=s[:2],
+                arrowprops=dict(arrowstyle="-|>", color=c),
+            )
             extra = ""
             if r1.outcome == "stopped":
-                extra = (f" at {math.hypot(*r1.final_pose[:2]) * 1e3:.1f} mm from the goal"
-                         f" ({r1.events[-1].data.get('reason', r1.message)})")
-            tab.append(f"| ({s[0]:g}, {s[1]:g}, {s[2]:.2f}) | {classify_pose(*s, GAINS)} | {r0.outcome} at "
-                       f"{_mm(r0.final_pose)} | {r1.outcome}, {r1.event_counts.get('gain_switch', 0)} switch(es)"
-                       f"{extra} |")
+                extra = (
+                    f" at {math.hypot(*r1.final_pose[:2]) * 1e3:.1f} mm from the goal"
+                    f" ({r1.events[-1].data.get('reason', r1.message)})"
+                )
+            tab.append(
+                f"| ({s[0]:g}, {s[1]:g}, {s[2]:.2f}) | {classify_pose(*s, GAINS)} | {r0.outcome} at "
+                f"{_mm(r0.final_pose)} | {r1.outcome}, {r1.event_counts.get('gain_switch', 0)} switch(es)"
+                f"{extra} |"
+            )
         ax.plot(0, 0, "+", color="black", ms=14, mew=2)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
@@ -273,10 +324,24 @@ def run(out: Path, quick: bool) -> Section:
     axes[0].set_ylabel("y [m]")
     fig.tight_layout()
     save(fig, fig_dir / "fig5-3-5-7.png")
-    rows.append(Row("Figs. 5.3/5.4: starts outside D1/D2 stop without switching", "all", f"{n_stop} of {total}",
-                    "", "agrees" if n_stop == total else "differs"))
-    rows.append(Row("Figs. 5.6/5.7: the same starts converge with switching", "all", f"{n_conv} of {total}", "",
-                    "agrees" if n_conv == total else "differs"))
+    rows.append(
+        Row(
+            "Figs. 5.3/5.4: starts outside D1/D2 stop without switching",
+            "all",
+            f"{n_stop} of {total}",
+            "",
+            "agrees" if n_stop == total else "differs",
+        )
+    )
+    rows.append(
+        Row(
+            "Figs. 5.6/5.7: the same starts converge with switching",
+            "all",
+            f"{n_conv} of {total}",
+            "",
+            "agrees" if n_conv == total else "differs",
+        )
+    )
     body += [
         "### Figs. 5.3, 5.4, 5.6, 5.7: starts outside D1 and D2, without and with switching",
         "",
@@ -301,8 +366,10 @@ def run(out: Path, quick: bool) -> Section:
     stopped = np.array([_sim(GAINS, s, duration=200.0).outcome == "stopped" for s in S])
     cls = [classify_pose(*s, GAINS) for s in S]
     in_d = np.array([c in ("D1", "D2") for c in cls])
-    save(surfaces_figure(GAINS, 5.0, S, stopped, "Figs. 5.1, 5.2: singular surfaces, lambda1 = lambda2 = 0.1"),
-         fig_dir / "fig5-1.png")
+    save(
+        surfaces_figure(GAINS, 5.0, S, stopped, "Figs. 5.1, 5.2: singular surfaces, lambda1 = lambda2 = 0.1"),
+        fig_dir / "fig5-1.png",
+    )
     body += [
         "### Figs. 5.1, 5.2: the singular surfaces and the starts that reach them",
         "",
@@ -355,8 +422,12 @@ def run(out: Path, quick: bool) -> Section:
     ]
 
     # ---- conditions (b): recovered initial poses ------------------------------------------------------
-    targets = {1: CONDITIONS_EXP[1][0], 2: (_x_from_54(-0.3277, 2.21, 0.2416), -0.3277, 2.21),
-               3: CONDITIONS_SIM[3][0], 4: CONDITIONS_SIM[4][0]}
+    targets = {
+        1: CONDITIONS_EXP[1][0],
+        2: (_x_from_54(-0.3277, 2.21, 0.2416), -0.3277, 2.21),
+        3: CONDITIONS_SIM[3][0],
+        4: CONDITIONS_SIM[4][0],
+    }
     body += [
         "### Chapter 6, conditions 1-4 (b): recovering the lost initial poses (Table 6.2)",
         "",
@@ -387,9 +458,15 @@ def run(out: Path, quick: bool) -> Section:
             f"| {c} | {_mm(best.start)} | {best.start_region} / {LABELS[c]} | {_mm(best.stop)} | "
             f"{best.position_error * 1e3:.1f} | {_cls(full)} | {lam2s} |"
         )
-        rows.append(Row(f"Condition {c}: first stop from the recovered start (mm)", _mm2(tgt),
-                        _mm2(best.stop), f"{best.position_error * 1e3:.1f} mm",
-                        "agrees" if best.position_error < 0.05 else "differs"))
+        rows.append(
+            Row(
+                f"Condition {c}: first stop from the recovered start (mm)",
+                _mm2(tgt),
+                _mm2(best.stop),
+                f"{best.position_error * 1e3:.1f} mm",
+                "agrees" if best.position_error < 0.05 else "differs",
+            )
+        )
     body += [
         "",
         "Every reported first stop is reached within a few millimetres. The region labels of the text hold "
@@ -404,10 +481,12 @@ def run(out: Path, quick: bool) -> Section:
 
     # ---- F(theta) figures ------------------------------------------------------------------------------
     g_an = PGROriginGains(2, 0.5, 0.1, 0.5)
-    cases = [("fig6-4", (-2 * R, -2 * R), "x_r < -R, y_r < -R", "one in each of (-pi, 0), (0, pi)"),
-             ("fig6-5", (-0.5 * R, -0.3 * R), "-R < x_r < 0, -R < y_r < 0", "one or three in each"),
-             ("fig6-6", (-2 * R, -0.1 * R), "x_r < -R, -R < y_r < 0", "one or three in (0, pi), one in (-pi, 0)"),
-             ("fig6-7", (-0.3 * R, -2 * R), "-R < x_r < 0, y_r < -R", "one or three in (-pi, 0), one in (0, pi)")]
+    cases = [
+        ("fig6-4", (-2 * R, -2 * R), "x_r < -R, y_r < -R", "one in each of (-pi, 0), (0, pi)"),
+        ("fig6-5", (-0.5 * R, -0.3 * R), "-R < x_r < 0, -R < y_r < 0", "one or three in each"),
+        ("fig6-6", (-2 * R, -0.1 * R), "x_r < -R, -R < y_r < 0", "one or three in (0, pi), one in (-pi, 0)"),
+        ("fig6-7", (-0.3 * R, -2 * R), "-R < x_r < 0, y_r < -R", "one or three in (-pi, 0), one in (0, pi)"),
+    ]
     body += [
         "### F(theta): Figs. 6.3-6.7, 6.21, 6.22",
         "",
@@ -421,25 +500,59 @@ def run(out: Path, quick: bool) -> Section:
     for name, c, case, text in cases:
         roots = circle_singular_points(c, R, g_an)
         lm = f_theta_landmarks(c, R, g_an)
-        save(ftheta_figure(c, R, g_an, roots, title=f"{name}: {case}, centre ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) mm"),
-             fig_dir / f"{name}.png")
-        body.append(f"| {name} | ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) | {case} | {sum(r < 0 for r in roots)} | "
-                    f"{sum(r > 0 for r in roots)} | {text} | {lm['e']:.3f} | {lm['f']:.3f} |")
+        save(
+            ftheta_figure(c, R, g_an, roots, title=f"{name}: {case}, centre ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) mm"),
+            fig_dir / f"{name}.png",
+        )
+        body.append(
+            f"| {name} | ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) | {case} | {sum(r < 0 for r in roots)} | "
+            f"{sum(r > 0 for r in roots)} | {text} | {lm['e']:.3f} | {lm['f']:.3f} |"
+        )
     p3 = CONDITIONS_SIM[3][0]
     c3 = turning_circles(*p3, R)[1]
     r21 = circle_singular_points(c3, R, PGROriginGains(2, 0.5, 0.1, 0.5346))
     r22 = circle_singular_points(c3, R, PGROriginGains(2, 0.5, 0.2, 0.5346))
     f21 = f_theta_landmarks(c3, R, PGROriginGains(2, 0.5, 0.1, 0.5346))["f"]
     f22 = f_theta_landmarks(c3, R, PGROriginGains(2, 0.5, 0.2, 0.5346))["f"]
-    save(ftheta_figure(c3, R, PGROriginGains(2, 0.5, 0.1, 0.5346), r21,
-                       title="Fig. 6.21: condition 3, lambda1 = 0.1, lambda2' = 0.5346"), fig_dir / "fig6-21.png")
-    save(ftheta_figure(c3, R, PGROriginGains(2, 0.5, 0.2, 0.5346), r22,
-                       title="Fig. 6.22: condition 3, lambda1' = 0.2, lambda2' = 0.5346"), fig_dir / "fig6-22.png")
+    save(
+        ftheta_figure(
+            c3,
+            R,
+            PGROriginGains(2, 0.5, 0.1, 0.5346),
+            r21,
+            title="Fig. 6.21: condition 3, lambda1 = 0.1, lambda2' = 0.5346",
+        ),
+        fig_dir / "fig6-21.png",
+    )
+    save(
+        ftheta_figure(
+            c3,
+            R,
+            PGROriginGains(2, 0.5, 0.2, 0.5346),
+            r22,
+            title="Fig. 6.22: condition 3, lambda1' = 0.2, lambda2' = 0.5346",
+        ),
+        fig_dir / "fig6-22.png",
+    )
     n21, n22 = sum(r > 0 for r in r21), sum(r > 0 for r in r22)
-    rows.append(Row("Fig. 6.21: roots of F in (0, pi), lambda1 = 0.1", "three (f > 0)", f"{n21} (f = {f21:.3f})",
-                    "", "agrees" if n21 == 3 else "differs"))
-    rows.append(Row("Fig. 6.22: roots of F in (0, pi), lambda1' = 0.2", "one (f < 0)", f"{n22} (f = {f22:.3f})",
-                    "", "agrees" if n22 == 1 else "differs"))
+    rows.append(
+        Row(
+            "Fig. 6.21: roots of F in (0, pi), lambda1 = 0.1",
+            "three (f > 0)",
+            f"{n21} (f = {f21:.3f})",
+            "",
+            "agrees" if n21 == 3 else "differs",
+        )
+    )
+    rows.append(
+        Row(
+            "Fig. 6.22: roots of F in (0, pi), lambda1' = 0.2",
+            "one (f < 0)",
+            f"{n22} (f = {f22:.3f})",
+            "",
+            "agrees" if n22 == 1 else "differs",
+        )
+    )
     body += [
         "",
         "![Fig. 6.4](figures/fig6-4.png) ![Fig. 6.5](figures/fig6-5.png)",
@@ -462,8 +575,10 @@ def run(out: Path, quick: bool) -> Section:
         marks.append((*turning_circles(*p, R)[1], f"cond. {c} (sim)"))
     for c, (p, _l, _s) in CONDITIONS_EXP.items():
         marks.append((*turning_circles(*p, R)[1], f"cond. {c} (exp)"))
-    save(regions_figure(R, marks, title="Fig. 6.8 with the right-circle centres at the conditions' first stops"),
-         fig_dir / "fig6-8.png")
+    save(
+        regions_figure(R, marks, title="Fig. 6.8 with the right-circle centres at the conditions' first stops"),
+        fig_dir / "fig6-8.png",
+    )
     body += ["### Fig. 6.8: the region division", "", "![Fig. 6.8](figures/fig6-8.png)", ""]
 
     # ---- agreement ---------------------------------------------------------------------------------------
@@ -485,8 +600,15 @@ def run(out: Path, quick: bool) -> Section:
     n_stop_pred = sum(a.prediction != "converges" for *_, a, _r in grid)
     ok_stop_pred = sum(a.prediction != "converges" and _agrees(a, r) for *_, a, r in grid)
     ok_conv_pred = sum(a.prediction == "converges" and _agrees(a, r) for *_, a, r in grid)
-    rows.append(Row("Prediction from the roots of F vs simulation (restart situations)", "(not in the text)",
-                    f"{agree} of {n_g} agree ({100 * rate:.1f} %)", "", ""))
+    rows.append(
+        Row(
+            "Prediction from the roots of F vs simulation (restart situations)",
+            "(not in the text)",
+            f"{agree} of {n_g} agree ({100 * rate:.1f} %)",
+            "",
+            "",
+        )
+    )
     fig, ax = plt.subplots(figsize=(7.5, 7))
     slot: dict[tuple[float, float], int] = {}
     off = 0.12 * R
@@ -495,16 +617,25 @@ def run(out: Path, quick: bool) -> Section:
         i = slot.get(c, 0)
         slot[c] = i + 1
         dx, dy = ((-off, -off), (off, -off), (-off, off), (off, off))[i % 4]
-        ax.plot(c[0] + dx, c[1] + dy, "o" if a.prediction == "converges" else "s",
-                color="tab:green" if ok else "tab:red", mfc="none" if ok else "tab:red", ms=6)
+        ax.plot(
+            c[0] + dx,
+            c[1] + dy,
+            "o" if a.prediction == "converges" else "s",
+            color="tab:green" if ok else "tab:red",
+            mfc="none" if ok else "tab:red",
+            ms=6,
+        )
     for v in (-R, R):
         ax.axvline(v, color="black", lw=0.8)
         ax.axhline(v, color="black", lw=0.8)
     ax.set_aspect("equal")
     ax.set_xlabel("x of the right-circle centre [m]")
     ax.set_ylabel("y of the right-circle centre [m]")
-    ax.set_title(f"prediction vs simulation: {agree}/{n_g} agree\n(circle: predicted to converge, square: second "
-                 "stop; filled red = disagreement;\nthe situations of one centre are drawn around it)", fontsize=10)
+    ax.set_title(
+        f"prediction vs simulation: {agree}/{n_g} agree\n(circle: predicted to converge, square: second "
+        "stop; filled red = disagreement;\nthe situations of one centre are drawn around it)",
+        fontsize=10,
+    )
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     save(fig, fig_dir / "agreement.png")
@@ -544,15 +675,20 @@ def run(out: Path, quick: bool) -> Section:
         "",
     ]
     if dis:
-        body += ["A few disagreements in detail:", "",
-                 "| stop (mm, mm, rad) | region | prediction | simulated | cause |", "|---|---|---|---|---|"]
+        body += [
+            "A few disagreements in detail:",
+            "",
+            "| stop (mm, mm, rad) | region | prediction | simulated | cause |",
+            "|---|---|---|---|---|",
+        ]
         for a, r, w in dis[:8]:
-            body.append(f"| {_mm(a.pose)} | {a.region} | {a.prediction} | {r.outcome} at {_mm(r.final_pose)} | "
-                        f"{w} |")
+            body.append(f"| {_mm(a.pose)} | {a.region} | {a.prediction} | {r.outcome} at {_mm(r.final_pose)} | {w} |")
         body.append("")
         a0, r0, _w = dis[0]
-        save(restart_figure(a0, R, r0, title=f"a disagreement: predicted {a0.prediction}, simulated {r0.outcome}"),
-             fig_dir / "agreement-example.png")
+        save(
+            restart_figure(a0, R, r0, title=f"a disagreement: predicted {a0.prediction}, simulated {r0.outcome}"),
+            fig_dir / "agreement-example.png",
+        )
         body += ["![a disagreement](figures/agreement-example.png)", ""]
 
     # ---- extended switching, condition 3 -------------------------------------------------------------
@@ -566,17 +702,34 @@ def run(out: Path, quick: bool) -> Section:
         dec_auto[lab] = (d2, _sim(d2.gains, p), de, _sim(de.gains, p))
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
     for ax, (lab, (d2, r2, de, re)) in zip(axes, dec_auto.items(), strict=True):
-        for r_, col, lw, txt in ((r2, "tab:red", 4.0, f"lambda2 by (5-4) only ({d2.gains.lam2:.4f}): {r2.outcome}"),
-                                 (re, "tab:green", 1.6, f"automatic extended: lambda1' = {de.gains.lam1:.3f}, "
-                                  f"lambda2' = {de.gains.lam2:.4f}: {re.outcome}")):
+        for r_, col, lw, txt in (
+            (r2, "tab:red", 4.0, f"lambda2 by (5-4) only ({d2.gains.lam2:.4f}): {r2.outcome}"),
+            (
+                re,
+                "tab:green",
+                1.6,
+                f"automatic extended: lambda1' = {de.gains.lam1:.3f}, lambda2' = {de.gains.lam2:.4f}: {re.outcome}",
+            ),
+        ):
             ax.plot(r_.x * 1e3, r_.y * 1e3, color=col, lw=lw, alpha=0.6 if lw > 2 else 1.0, label=txt)
             ax.plot(r_.x[-1] * 1e3, r_.y[-1] * 1e3, "*", color=col, ms=13)
         if lab == "simulation stop":
-            ax.plot(r_paper0.x * 1e3, r_paper0.y * 1e3, ":", color="black", lw=2,
-                    label=f"text's lambda1 = 0.1, lambda2' = 0.5346: {r_paper0.outcome}")
+            ax.plot(
+                r_paper0.x * 1e3,
+                r_paper0.y * 1e3,
+                ":",
+                color="black",
+                lw=2,
+                label=f"text's lambda1 = 0.1, lambda2' = 0.5346: {r_paper0.outcome}",
+            )
             ax.plot(r_paper0.x[-1] * 1e3, r_paper0.y[-1] * 1e3, "X", color="black", ms=10)
-            ax.plot(r_paper.x * 1e3, r_paper.y * 1e3, "--", color="tab:blue",
-                    label=f"text's lambda1' = 0.2, lambda2' = 0.5346: {r_paper.outcome}")
+            ax.plot(
+                r_paper.x * 1e3,
+                r_paper.y * 1e3,
+                "--",
+                color="tab:blue",
+                label=f"text's lambda1' = 0.2, lambda2' = 0.5346: {r_paper.outcome}",
+            )
         ax.plot(0, 0, "+", color="black", ms=12, mew=2)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
@@ -586,12 +739,25 @@ def run(out: Path, quick: bool) -> Section:
     axes[0].set_ylabel("y [mm]")
     fig.tight_layout()
     save(fig, fig_dir / "fig6-23.png")
-    rows.append(Row("Fig. 6.23: condition 3, lambda1' = 0.2, lambda2' = 0.5346", "converges",
-                    r_paper.outcome, "", "agrees" if r_paper.success else "differs"))
+    rows.append(
+        Row(
+            "Fig. 6.23: condition 3, lambda1' = 0.2, lambda2' = 0.5346",
+            "converges",
+            r_paper.outcome,
+            "",
+            "agrees" if r_paper.success else "differs",
+        )
+    )
     d2, r2, de, re = dec_auto["experiment stop"]
-    rows.append(Row("Condition 3 (experiment stop): automatic extended switching", "(converges with lambda1' = 0.2)",
-                    f"lambda1' = {de.gains.lam1:.3f}, lambda2' = {de.gains.lam2:.4f}: {re.outcome}", "",
-                    "agrees" if re.success else "differs"))
+    rows.append(
+        Row(
+            "Condition 3 (experiment stop): automatic extended switching",
+            "(converges with lambda1' = 0.2)",
+            f"lambda1' = {de.gains.lam1:.3f}, lambda2' = {de.gains.lam2:.4f}: {re.outcome}",
+            "",
+            "agrees" if re.success else "differs",
+        )
+    )
     body += [
         "### Condition 3 with the extended switching strategy (Section 6.7, Fig. 6.23)",
         "",
@@ -599,14 +765,17 @@ def run(out: Path, quick: bool) -> Section:
         f"{r_paper0.outcome} ({_cls(r_paper0)}); the text's extension lambda1' = 0.2, lambda2' = 0.5346 -> "
         f"**{r_paper.outcome}**.",
         "",
-        "The automatic choice (`strategy = \"extended\"`: lambda2' by (5-4); if the roots of F predict a second "
+        'The automatic choice (`strategy = "extended"`: lambda2\' by (5-4); if the roots of F predict a second '
         "stop, the smallest lambda1' on a 5 % grid, with lambda2' recomputed by (5-4), whose restart is "
         "predicted to converge with a margin):",
         "",
         "| restart from | lambda2 only | outcome | extended: lambda1', lambda2' | outcome |",
         "|---|---|---|---|---|",
-        *[f"| {lab} | {d2_.gains.lam2:.4f} | {r2_.outcome} | {de_.gains.lam1:.3f}, {de_.gains.lam2:.4f} | "
-          f"{re_.outcome} |" for lab, (d2_, r2_, de_, re_) in dec_auto.items()],
+        *[
+            f"| {lab} | {d2_.gains.lam2:.4f} | {r2_.outcome} | {de_.gains.lam1:.3f}, {de_.gains.lam2:.4f} | "
+            f"{re_.outcome} |"
+            for lab, (d2_, r2_, de_, re_) in dec_auto.items()
+        ],
         "",
         "At the simulation stop, (5-4) with lambda1 = 0.1 gives lambda2' = "
         f"{dec_auto['simulation stop'][0].gains.lam2:.4f} (text: 0.5754): F then has no extra roots and plain "
