@@ -74,6 +74,14 @@ def passage_figure(
     ax.legend(fontsize=8, loc="best")
     ax.set_title(title, fontsize=10)
     a1.set_ylabel("u1 [m/s]")
+    # spikes (the frame re-set puts the robot where d phi_r/dy is singular) would flatten the plot:
+    # show the 0.5-99.5 % range and say when values are cut off
+    allu2 = np.concatenate([r.u2 for r, _ in runs])
+    lo, hi = np.percentile(allu2, [0.5, 99.5])
+    pad = 0.15 * max(hi - lo, 1e-3)
+    if allu2.min() < lo - pad or allu2.max() > hi + pad:
+        a2.set_ylim(lo - pad, hi + pad)
+        u2_label += f"\n(peaks to {allu2.min():.1f} / {allu2.max():.1f} cut off)"
     a2.set_ylabel(u2_label)
     a2.set_xlabel("t [s]")
     for a in (a1, a2):
