@@ -231,6 +231,25 @@ def circle_singular_points(centre, R: float, gains: PGROriginGains, side: str = 
     return out
 
 
+def _car_command_np(x, y, th, g: PGROriginGains, L: float):
+    """(u1, u2 command) of (4-14), (4-15) for arrays, the same formulas as pgr.controllers."""
+    c, s = np.cos(th), np.sin(th)
+    u1 = -(g.lam1 * x * c + g.lam2 * y * s)
+    sc = np.maximum(np.abs(x), g.n * np.abs(y))
+    origin = sc == 0
+    scs = np.where(origin, 1.0, sc)
+    xs, ys = x / scs, y / scs
+    den = np.where(origin, 1.0, xs * xs + (g.n * ys) ** 2)
+    ff = np.where(origin, 0.0, g.n * (xs * s - ys * c) * (-(g.lam1 * xs * c + g.lam2 * ys * s)) / den)
+    x0 = x == 0
+    thr = np.where(
+        x0, np.where(y > 0, math.pi / 2, np.where(y < 0, -math.pi / 2, 0.0)), np.arctan(g.n * y / np.where(x0, 1.0, x))
+    )
+    num = L * (-g.lam * (th - thr) + ff)
+    sign = np.where(u1 < 0, -1.0, 1.0)
+    return u1, np.arctan2(num * sign, np.abs(u1))
+
+
 @dataclass
 class RestartAnalysis:
     """What a restart from a singular stop will do, and why (``pgr analyze restart``)."""
@@ -322,60 +341,60 @@ def analyze_restart(
             "does not drive on the minimum turning circle"
         )
         return res
-    # march along the circle in the direction of travel
+    # march along the circle in the direction of travel: vectorised over the headings of one turn,
+    # then the first event is refined by bisection with the scalar law
     sign_u = 1.0 if u1_0 > 0 else -1.0
-    th = th0
     n = int(math.ceil(_TWO_PI / step))
-    for _ in range(n):
-        th_next = th + direction * step
-        px, py = position_on_circle(th_next, centre, R, side)
-        u1, u2c = pgr_origin_car(float(px), float(py), th_next, gains, model.wheelbase)
-        if u1 * sign_u < stop_speed:
-            # u1 vanishes (a root of F) or falls below the stop speed before the leaving point
-            a, b = th, th_next
-            for _ in range(60):
-                mid = 0.5 * (a + b)
-                um = float(speed_on_circle(mid, centre, R, gains, side))
-                if um * sign_u >= stop_speed:
-                    a = mid
-                else:
-                    b = mid
-            sx, sy = position_on_circle(b, centre, R, side)
-            res.prediction = "second_stop"
-            res.second_stop_theta = b
-            res.second_stop_pose = (float(sx), float(sy), b)
-            root = any(abs(_wrap(b - r_)) < 0.05 for r_ in roots)
-            what = (
-                "meets a root of F"
-                if root
-                else (f"slows below the stop speed ({stop_speed:g} m/s) without a root of F (a near-double root)")
-            )
-            res.reason = (
-                f"driving on the {side} minimum turning circle the robot {what} at "
-                f"theta = {_wrap(b):.3f} rad before the steering command comes back inside "
-                "the limit"
-            )
-            return res
-        if not (abs(u2c) >= lim and u2c * sigma > 0):
-            # the command is back inside the limit: bisect for the leaving point P2
-            a, b = th, th_next
-            for _ in range(50):
-                mid = 0.5 * (a + b)
-                mx, my = position_on_circle(mid, centre, R, side)
-                _, uc = pgr_origin_car(float(mx), float(my), mid, gains, model.wheelbase)
-                if abs(uc) >= lim and uc * sigma > 0:
-                    a = mid
-                else:
-                    b = mid
-            px, py = position_on_circle(b, centre, R, side)
-            res.prediction = "converges"
-            res.leave_theta = b
-            res.leave_pose = (float(px), float(py), b)
-            res.reason = (
-                f"the robot leaves the {side} minimum turning circle at theta = {_wrap(b):.3f} rad before any root of F"
-            )
-            return res
-        th = th_next
+    ths = th0 + direction * step * np.arange(1, n + 1)
+    px, py = position_on_circle(ths, centre, R, side)
+    u1s, u2cs = _car_command_np(px, py, ths, gains, model.wheelbase)
+    slow = u1s * sign_u < stop_speed
+    leave = ~((np.abs(u2cs) >= lim) & (u2cs * sigma > 0))
+    k_slow = int(np.argmax(slow)) if slow.any() else n
+    k_leave = int(np.argmax(leave)) if leave.any() else n
+    if k_slow < n and k_slow <= k_leave:
+        a, b = (th0 if k_slow == 0 else ths[k_slow - 1]), ths[k_slow]
+        for _ in range(60):
+            mid = 0.5 * (a + b)
+            um = float(speed_on_circle(mid, centre, R, gains, side))
+            if um * sign_u >= stop_speed:
+                a = mid
+            else:
+                b = mid
+        sx, sy = position_on_circle(b, centre, R, side)
+        res.prediction = "second_stop"
+        res.second_stop_theta = float(b)
+        res.second_stop_pose = (float(sx), float(sy), float(b))
+        root = any(abs(_wrap(b - r_)) < 0.05 for r_ in roots)
+        what = (
+            "meets a root of F"
+            if root
+            else (f"slows below the stop speed ({stop_speed:g} m/s) without a root of F (a near-double root)")
+        )
+        res.reason = (
+            f"driving on the {side} minimum turning circle the robot {what} at "
+            f"theta = {_wrap(b):.3f} rad before the steering command comes back inside "
+            "the limit"
+        )
+        return res
+    if k_leave < n:
+        a, b = (th0 if k_leave == 0 else ths[k_leave - 1]), ths[k_leave]
+        for _ in range(50):
+            mid = 0.5 * (a + b)
+            mx, my = position_on_circle(mid, centre, R, side)
+            _, uc = pgr_origin_car(float(mx), float(my), mid, gains, model.wheelbase)
+            if abs(uc) >= lim and uc * sigma > 0:
+                a = mid
+            else:
+                b = mid
+        px_, py_ = position_on_circle(b, centre, R, side)
+        res.prediction = "converges"
+        res.leave_theta = float(b)
+        res.leave_pose = (float(px_), float(py_), float(b))
+        res.reason = (
+            f"the robot leaves the {side} minimum turning circle at theta = {_wrap(b):.3f} rad before any root of F"
+        )
+        return res
     res.prediction = "circles"
     res.reason = "the robot stays on the minimum turning circle for a full turn"
     return res

@@ -378,6 +378,213 @@ def _cmd_analyze(args) -> int:
     raise AssertionError(what)  # pragma: no cover
 
 
+def _progress_printer(enabled: bool):
+    """A one-line progress bar with the time left, on stderr (when it is a terminal, or when asked)."""
+    if not enabled:
+        return None
+
+    def show(done: int, total: int, elapsed: float) -> None:
+        frac = done / max(total, 1)
+        left = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac)
+        end = "\n" if done >= total else ""
+        sys.stderr.write(
+            f"\r[{bar:<30}] {100 * frac:5.1f} %  {done:,}/{total:,} starts  "
+            f"{elapsed:6.1f} s, about {left:6.1f} s left{end}"
+        )
+        sys.stderr.flush()
+
+    return show
+
+
+def _cmd_atlas(args) -> int:
+    import json
+    import math
+
+    import numpy as np
+
+    from .atlas import Grid, run_atlas, save_atlas
+    from .io import ensure_out_dir, write_summary
+    from .scenarios import load_scenario
+    from .switching import SwitchingConfig
+
+    sc = load_scenario(args.scenario)
+    if sc.law != "pgr-origin":
+        raise PgrError(f'{sc.source}: pgr atlas needs law = "pgr-origin"')
+    if not sc.atlas or not all(k in sc.atlas for k in ("x", "y", "theta")):
+        raise PgrError(f"{sc.source}: pgr atlas needs an [atlas] block with x, y and theta = [min, max, count]")
+    a = sc.atlas
+    grid = Grid(tuple(a["x"]), tuple(a["y"]), tuple(a["theta"]))
+    from .atlas import check_memory
+
+    check_memory(grid.size)
+    executor = None
+    if args.scheduler:
+        from .cluster import DaskExecutor
+
+        executor = DaskExecutor(args.scheduler, timeout=args.connect_timeout)
+    out = ensure_out_dir(args.out)
+    engine = args.engine or a.get("engine", "auto")
+    prog = _progress_printer(args.progress or sys.stderr.isatty())
+    try:
+        atlas = run_atlas(
+            sc.model,
+            sc.gains,
+            grid,
+            duration=sc.duration,
+            control_period=sc.control_period,
+            termination=sc.termination,
+            switching=sc.switching,
+            engine=engine,
+            threads=args.threads,
+            chunk_starts=args.chunk_starts,
+            progress=prog,
+            executor=executor,
+        )
+    finally:
+        if executor is not None:
+            executor.close()
+    m = sc.model
+    atlas.params = {
+        "scenario": sc.source,
+        "name": sc.name,
+        "robot": {"model": m.kind, **({"wheelbase": m.wheelbase, "max_steer": m.max_steer} if m.kind == "car" else {})},
+        "gains": {"n": sc.gains.n, "lambda": sc.gains.lam, "lambda1": sc.gains.lam1, "lambda2": sc.gains.lam2},
+        "switching": {
+            "strategy": sc.switching.strategy,
+            "restart_speed": sc.switching.restart_speed,
+            "max_switches": sc.switching.max_switches,
+        },
+        "duration": sc.duration,
+        "control_period": sc.control_period,
+        "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
+    }
+    save_atlas(out / "atlas.npz", atlas)
+    xs, ys, ts = grid.axes()
+    summary = {
+        "starts": atlas.starts,
+        "converged_fraction": atlas.fraction(1),
+        "stopped_fraction": atlas.fraction(2),
+        "timeout_fraction": atlas.fraction(3),
+        "seconds": atlas.seconds,
+        "robot_steps": atlas.robot_steps,
+        "robot_steps_per_second": atlas.robot_steps / atlas.seconds if atlas.seconds > 0 else None,
+        "engine": atlas.engine,
+        "threads": args.threads,
+        "scheduler": args.scheduler,
+        "mean_switches": float(atlas.switches.mean()) if atlas.starts else 0.0,
+        **atlas.params,
+    }
+    if not args.no_figures:
+        from .plotting import save
+        from .plotting.atlas import comparison_figure, fraction_vs_heading, outcome_maps
+
+        lab = f"{sc.switching.strategy} switching" if sc.switching.strategy != "none" else "no switching"
+        save(
+            outcome_maps(
+                atlas.outcome,
+                xs,
+                ys,
+                ts,
+                sc.gains.lam1,
+                sc.gains.lam2,
+                a.get("headings", 4),
+                f"{sc.name}: outcome by start ({lab}, {grid.size:,} starts)",
+            ),
+            out / "outcome_maps.png",
+        )
+        series = {lab: np.mean(atlas.outcome == 1, axis=(0, 1))}
+        compare = []
+        if not args.no_compare and isinstance(m, Car):
+            # strategies and steering limits on a coarse sub-grid (at most 24 points an axis)
+            sub = tuple(
+                np.unique(np.linspace(0, len(v) - 1, min(len(v), 24)).round().astype(int)) for v in (xs, ys, ts)
+            )
+            cg = Grid(
+                (xs[sub[0]][0], xs[sub[0]][-1], len(sub[0])),
+                (ys[sub[1]][0], ys[sub[1]][-1], len(sub[1])),
+                (ts[sub[2]][0], ts[sub[2]][-1], len(sub[2])),
+            )
+            cts = cg.axes()[2]
+            strat = []
+            for st in ("none", "lambda2", "extended"):
+                cfg = SwitchingConfig(
+                    st, sc.switching.restart_speed, sc.switching.max_switches, sc.switching.extended_max_factor
+                )
+                r = run_atlas(
+                    m,
+                    sc.gains,
+                    cg,
+                    duration=sc.duration,
+                    control_period=sc.control_period,
+                    termination=sc.termination,
+                    switching=cfg,
+                    engine=engine,
+                    threads=args.threads,
+                )
+                strat.append((st, r.fraction(1), r.fraction(2), r.fraction(3)))
+                series[f"{st} (coarse grid)"] = np.interp(ts, cts, np.mean(r.outcome == 1, axis=(0, 1)))
+            steer = []
+            from .models import Car as _Car
+
+            for lim in (math.pi / 6, math.pi / 4, math.pi / 3, None):
+                car = _Car(m.wheelbase, lim)
+                r = run_atlas(
+                    car,
+                    sc.gains,
+                    cg,
+                    duration=sc.duration,
+                    control_period=sc.control_period,
+                    termination=sc.termination,
+                    switching=sc.switching,
+                    engine=engine,
+                    threads=args.threads,
+                )
+                name = "no limit" if lim is None else f"u2max = {lim:.3f}"
+                steer.append((name, r.fraction(1), r.fraction(2), r.fraction(3)))
+            save(comparison_figure(strat, f"strategies, {cg.size:,} starts"), out / "compare_strategies.png")
+            save(
+                comparison_figure(steer, f"steering limits ({sc.switching.strategy}), {cg.size:,} starts"),
+                out / "compare_steering.png",
+            )
+            compare = {
+                "grid": {"x": list(cg.x), "y": list(cg.y), "theta": list(cg.theta)},
+                "strategies": [
+                    dict(zip(("strategy", "converged", "stopped", "timeout"), r, strict=True)) for r in strat
+                ],
+                "steering": [dict(zip(("limit", "converged", "stopped", "timeout"), r, strict=True)) for r in steer],
+            }
+            summary["comparison"] = compare
+        save(
+            fraction_vs_heading(ts, series, f"{sc.name}: converged fraction against heading"),
+            out / "fraction_vs_heading.png",
+        )
+    write_summary(out / "summary.json", summary)
+    print(
+        f"{sc.name}: {atlas.starts:,} starts, {100 * summary['converged_fraction']:.1f} % converge, "
+        f"{100 * summary['stopped_fraction']:.1f} % stop, {atlas.seconds:.1f} s "
+        f"({summary['robot_steps_per_second'] / 1e6:.1f} M robot-steps/s, {atlas.engine}); wrote {out}/"
+    )
+    del json
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    import json
+
+    from .bench import run_bench
+
+    res = run_bench(starts=args.starts, horizon=args.horizon, threads=args.threads)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"machine: {res['machine']}")
+        for k in ("engine", "numpy", "single"):
+            print(f"{k:>8}: {res[k] / 1e6:10.2f} M robot-steps/s")
+        print(f"engine / numpy: {res['ratio_engine_numpy']:.1f}x; engine / single: {res['ratio_engine_single']:.0f}x")
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .reproduction import reproduce
 
@@ -487,6 +694,42 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--json", action="store_true", help="print one JSON object")
     ps.add_argument("--out", metavar="DIR")
     an.set_defaults(func=_cmd_analyze)
+
+    at = sub.add_parser(
+        "atlas",
+        help="simulate a grid of starts with the batch engine: outcome maps and fractions",
+        description="Run PGR-O from every start of the scenario's [atlas] grid (x, y, theta = [min, max, count]) "
+        "with the full hybrid behaviour (saturation, stops, switching) and write DIR/atlas.npz (per-start "
+        "outcome, time, stops, switches, final pose, with the axes and parameters), DIR/summary.json and figures.",
+    )
+    at.add_argument("scenario")
+    at.add_argument("--out", required=True, metavar="DIR")
+    at.add_argument("--threads", type=int, default=None, help="threads of the C engine (default: all cores)")
+    at.add_argument("--engine", choices=("auto", "c", "numpy"), default=None, help="overrides [atlas] engine")
+    at.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a Dask distributed scheduler (tcp://host:port): chunks of starts become tasks there",
+    )
+    at.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to wait for the scheduler")
+    at.add_argument("--chunk-starts", type=int, default=262_144, help="starts per chunk (memory per worker)")
+    at.add_argument("--progress", action="store_true", help="progress bar even when stderr is not a terminal")
+    at.add_argument("--no-figures", action="store_true")
+    at.add_argument("--no-compare", action="store_true", help="skip the strategy and steering-limit comparisons")
+    at.set_defaults(func=_cmd_atlas)
+
+    be = sub.add_parser(
+        "bench",
+        help="robot-steps per second of the batch engine, plain NumPy and the single-run simulator",
+        description="Measure, in one run on the same starts, the robot-steps per second of the batch engine (full "
+        "hybrid behaviour), a plain NumPy-vectorised car-like PGR-O step with saturation (one thread, no events) "
+        "and the single-run simulator.",
+    )
+    be.add_argument("--json", action="store_true", help="print one JSON object")
+    be.add_argument("--starts", type=int, default=200_000)
+    be.add_argument("--horizon", type=float, default=20.0, help="seconds simulated per start")
+    be.add_argument("--threads", type=int, default=None)
+    be.set_defaults(func=_cmd_bench)
 
     rep = sub.add_parser(
         "reproduce",

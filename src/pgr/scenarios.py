@@ -240,6 +240,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "u2": Key("range", "[low, high]: uniform noise added to u2 (rad/s, or rad for a car)", default=[0.0, 0.0]),
         "seed": Key("integer", "seed of the noise", default=0, check=lambda v: 0 <= v, allowed="seed >= 0"),
     },
+    "atlas": {
+        "x": Key("axis", "start grid in x: [min, max, count] (m)"),
+        "y": Key("axis", "start grid in y: [min, max, count] (m)"),
+        "theta": Key("axis", "start grid in theta: [min, max, count] (rad)"),
+        "engine": Key(
+            "string",
+            "batch engine: the compiled SIMD kernel, NumPy, or the first that works",
+            default="auto",
+            choices=("auto", "c", "numpy"),
+        ),
+        "headings": Key(
+            "integer",
+            "number of headings drawn as x-y outcome maps",
+            default=4,
+            check=lambda v: 1 <= v <= 16,
+            allowed="1 <= headings <= 16",
+        ),
+    },
     "metrics": {
         "settle_time": Key(
             "number",
@@ -427,6 +445,25 @@ def _coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
         if k.kind == "range" and vals[0] > vals[1]:
             raise ScenarioError(path, f"{label} = {value!r}: low is above high (expected [low, high])")
         return vals
+    if k.kind == "axis":
+        if (
+            not isinstance(value, list)
+            or len(value) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value[:2])
+            or isinstance(value[2], bool)
+            or not isinstance(value[2], int)
+        ):
+            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected [min, max, count], count an integer)")
+        lo, hi, n = float(value[0]), float(value[1]), int(value[2])
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ScenarioError(path, f"{label} = {value!r}: min and max must be finite")
+        if n < 1:
+            raise ScenarioError(path, f"{label} = {value!r}: empty grid (allowed: count >= 1)")
+        if hi < lo:
+            raise ScenarioError(path, f"{label} = {value!r}: inverted grid (allowed: min <= max)")
+        if n > 1 and hi == lo:
+            raise ScenarioError(path, f"{label} = {value!r}: zero resolution (min = max with count = {n} > 1)")
+        return [lo, hi, n]
     if k.kind == "pieces":
         if not isinstance(value, list) or not value or not all(isinstance(v, dict) for v in value):
             raise ScenarioError(path, f"{label}: expected an array of tables [[path.pieces]] with at least one piece")
@@ -556,6 +593,7 @@ class Scenario:
     law: str = "pgr-origin"
     switching: SwitchingConfig = field(default_factory=SwitchingConfig)
     passage: PassageSpec | None = None
+    atlas: dict | None = None
     description: str = ""
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
@@ -652,6 +690,8 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
             f"(allowed: 0 < control_period <= duration = {run['duration']!r})",
         )
     given = {k for k in data if isinstance(data.get(k), dict)}
+    if law != "pgr-origin" and "atlas" in given:
+        raise ScenarioError(path, '[atlas] is only for law = "pgr-origin"')
     if law == "pgr-origin":
         for table in ("path", "disturbance", "metrics"):
             if table in given:
@@ -722,6 +762,7 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         law=law,
         switching=switching,
         passage=passage,
+        atlas=dict(t["atlas"]) if "atlas" in given else None,
         description=t[""].get("description", ""),
         source=path,
         raw=dict(data),
