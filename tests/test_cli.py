@@ -179,3 +179,78 @@ def test_passage_run_summary_contract(tmp_path):
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert header[:6] == ["t", "x", "y", "theta", "u1", "u2"] and "cross_track" in header
     assert (out / "trajectory.png").stat().st_size > 20000
+
+
+ATLAS = """
+[robot]
+model = "car"
+wheelbase = 0.256
+max_steer = 0.5235987755982988
+[controller]
+law = "pgr-origin"
+n = 2
+lambda = 0.5
+lambda1 = 0.1
+lambda2 = 0.1
+[run]
+start = [-4.0, 3.0, 2.6]
+duration = 20.0
+control_period = 0.01
+[switching]
+strategy = "lambda2"
+[atlas]
+x = [-3.0, 3.0, 8]
+y = [-3.0, 3.0, 8]
+theta = [-3.0, 3.0, 6]
+"""
+
+
+def test_atlas_cli_contract(tmp_path):
+    sc = tmp_path / "a.toml"
+    sc.write_text(ATLAS)
+    out = tmp_path / "o"
+    assert main(["atlas", str(sc), "--out", str(out), "--no-compare"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("starts", "converged_fraction", "stopped_fraction", "seconds", "robot_steps_per_second"):
+        assert key in s
+    assert s["starts"] == 8 * 8 * 6
+    from pgr.atlas import load_atlas
+
+    d = load_atlas(out / "atlas.npz")
+    assert d["outcome"].shape == (8, 8, 6) and d["params"]["gains"]["lambda2"] == 0.1
+    for f in ("outcome_maps.png", "fraction_vs_heading.png"):
+        assert (out / f).stat().st_size > 10000
+
+
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        ("x = [-3.0, 3.0, 8]", "x = [3.0, -3.0, 8]", "inverted grid"),
+        ("x = [-3.0, 3.0, 8]", "x = [-3.0, 3.0, 0]", "empty grid"),
+        ("x = [-3.0, 3.0, 8]", "x = [1.0, 1.0, 8]", "zero resolution"),
+        ("x = [-3.0, 3.0, 8]", "x = [-3.0, 3.0, 800000000]", "GiB"),
+        ("[atlas]", "[atlass]", "did you mean 'atlas'?"),
+    ],
+)
+def test_atlas_bad_input_is_one_line(tmp_path, old, new, expected):
+    sc = tmp_path / "a.toml"
+    sc.write_text(ATLAS.replace(old, new))
+    r = run_cli("atlas", str(sc), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and expected in r.stderr, r.stderr
+
+
+def test_atlas_unreachable_scheduler_writes_nothing(tmp_path):
+    pytest.importorskip("distributed")
+    sc = tmp_path / "a.toml"
+    sc.write_text(ATLAS)
+    out = tmp_path / "never"
+    r = run_cli("atlas", str(sc), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "2")
+    assert r.returncode == 2 and "cannot reach the Dask scheduler" in r.stderr
+    assert not out.exists()
+
+
+def test_bench_json_contract():
+    r = run_cli("bench", "--json", "--starts", "4000", "--horizon", "2")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert {"engine", "numpy", "single"} <= set(d) and all(d[k] > 0 for k in ("engine", "numpy", "single"))

@@ -59,9 +59,12 @@ _FLAGS = [
     "-fno-associative-math",
     "-fno-reciprocal-math",
     "-fopenmp",
-    "-shared",
     "-fPIC",
 ]
+#: linked WITHOUT -ffast-math: with it, gcc links crtfastmath.o, whose constructor sets flush-to-zero /
+#: denormals-are-zero for the whole process when the library is loaded, silently changing every other
+#: floating-point computation of the program (subnormals vanish)
+_LINK = ["-shared", "-fopenmp"]
 _HALF_PI = math.pi / 2
 
 
@@ -113,7 +116,9 @@ def _load_kernel():
         cpu += hashlib.sha1(flags.encode()).hexdigest()[:8]
     except OSError:
         pass
-    key = hashlib.sha256(src + " ".join(_FLAGS).encode() + "".join(ver).encode() + cpu.encode()).hexdigest()[:16]
+    key = hashlib.sha256(src + " ".join(_FLAGS + _LINK).encode() + "".join(ver).encode() + cpu.encode()).hexdigest()[
+        :16
+    ]
     so = _cache_dir() / f"pgr_batch_{key}.so"
     if not so.exists():
         try:
@@ -122,9 +127,20 @@ def _load_kernel():
                 c_file = Path(td) / "batch.c"
                 c_file.write_bytes(src)
                 tmp_so = Path(td) / "batch.so"
+                obj = Path(td) / "batch.o"
                 r = subprocess.run(
-                    [cc, *_FLAGS, str(c_file), "-o", str(tmp_so), "-lm"], capture_output=True, text=True, timeout=120
+                    [cc, *_FLAGS, "-c", str(c_file), "-o", str(obj)], capture_output=True, text=True, timeout=120
                 )
+                if r.returncode == 0:
+                    for libs in (["-lmvec", "-lm"], ["-lm"]):  # libmvec is glibc's; elsewhere plain libm
+                        r = subprocess.run(
+                            [cc, *_LINK, str(obj), "-o", str(tmp_so), *libs],
+                            capture_output=True,
+                            text=True,
+                            timeout=120,
+                        )
+                        if r.returncode == 0:
+                            break
                 if r.returncode != 0:
                     _LIB_ERROR = f"the C kernel did not compile: {r.stderr.strip().splitlines()[-1:]}"
                     return None
@@ -189,6 +205,7 @@ class BatchResult:
     final_pose: np.ndarray  # (N, 3)
     final_lambda1: np.ndarray
     final_lambda2: np.ndarray
+    first_stop: np.ndarray  # (N, 3): pose of the first singular stop (NaN where none)
     steps: int  # robot-steps simulated in all
     seconds: float
     engine: str
@@ -332,6 +349,7 @@ def simulate_batch(
     u1_sign = np.zeros(N)
     stops = np.zeros(N, dtype=np.int32)
     switches = np.zeros(N, dtype=np.int32)
+    first_stop = np.full((N, 3), np.nan)
     out = {k: np.zeros(N) for k in ("x", "y", "th", "lam1", "lam2", "status", "steps", "crossings")}
     p = _params(model, gains, h, n_steps, term)
     t0 = time.perf_counter()
@@ -371,6 +389,8 @@ def simulate_batch(
             _numpy_chunk(p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign)
         st = np.flatnonzero(status == 2)
         if len(st):
+            new = st[stops[ids[st]] == 0]
+            first_stop[ids[new]] = np.column_stack([x[new], y[new], th[new]])
             stops[ids[st]] += 1
             sw_count = switches[ids[st]]
             _switch(st, x, y, th, lam1, lam2, status, sw_count, u1_at_stop, u1_sign, gains, sw, model, term)
@@ -396,6 +416,7 @@ def simulate_batch(
         final_pose=np.column_stack([out["x"], out["y"], out["th"]]),
         final_lambda1=out["lam1"],
         final_lambda2=out["lam2"],
+        first_stop=first_stop,
         steps=int(steps.sum()),
         seconds=seconds,
         engine=used,
@@ -429,8 +450,8 @@ def _switch(st, x, y, th, lam1, lam2, status, sw_count, u1_at_stop, u1_sign, gai
             else:
                 den = ys * np.sin(ts)
                 new = (-u1p - lam1[st] * xs * np.cos(ts)) / den
-        good = (den != 0) & np.isfinite(new) & (new > 0) & (new <= 1e6)
         target = lam1 if sw.strategy == "lambda1" else lam2
+        good = (den != 0) & np.isfinite(new) & (new > 0) & (new <= 1e6) & (new <= sw.max_gain_ratio * target[st])
         target[st[good]] = new[good]
         status[st[good]] = 0
         sw_count[pos[good]] += 1

@@ -181,7 +181,7 @@ def _restart_analysis(scenario, pose, u1_before: str):
     car = _car_with_limit(scenario)
     sw = scenario.switching
     strategy = sw.strategy if sw.strategy != "none" else "lambda2"
-    cfg = SwitchingConfig(strategy, sw.restart_speed, sw.max_switches, sw.extended_max_factor)
+    cfg = SwitchingConfig(strategy, sw.restart_speed, sw.max_switches, sw.extended_max_factor, sw.max_gain_ratio)
     signs = {"negative": [-1.0], "positive": [1.0], "auto": [-1.0, 1.0]}[u1_before]
     decision = None
     for sign in signs:
@@ -405,6 +405,7 @@ def _cmd_atlas(args) -> int:
 
     from .atlas import Grid, run_atlas, save_atlas
     from .io import ensure_out_dir, write_summary
+    from .models import Car
     from .scenarios import load_scenario
     from .switching import SwitchingConfig
 
@@ -509,7 +510,11 @@ def _cmd_atlas(args) -> int:
             strat = []
             for st in ("none", "lambda2", "extended"):
                 cfg = SwitchingConfig(
-                    st, sc.switching.restart_speed, sc.switching.max_switches, sc.switching.extended_max_factor
+                    st,
+                    sc.switching.restart_speed,
+                    sc.switching.max_switches,
+                    sc.switching.extended_max_factor,
+                    sc.switching.max_gain_ratio,
                 )
                 r = run_atlas(
                     m,

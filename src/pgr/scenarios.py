@@ -330,6 +330,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             check=lambda v: 0 <= v <= 10_000,
             allowed="0 <= max_switches <= 10000",
         ),
+        "max_gain_ratio": Key(
+            "number",
+            "a switch is refused when (5-4) gives a gain above this many times the gain it replaces "
+            "(near y sin(theta) = 0 it would be enormous)",
+            default=100.0,
+            check=lambda v: 1.0 < v <= 1e6,
+            allowed="1 < max_gain_ratio <= 1e6",
+        ),
         "extended_max_factor": Key(
             "number",
             "extended: largest lambda1'/lambda1 tried",

@@ -22,7 +22,10 @@ to u1 before the stop; lambda1', lambda2' the switched gains.
   raises lambda1 to 0.2; recomputing it keeps u1 = u1' at the restart, which (5-3) asks for.)
 
 A switch is infeasible when the new gain would not be a finite positive number (for example
-y sin(theta) = 0 for lambda2); the run then ends at the stop and the decision gives the reason.
+y sin(theta) = 0 for lambda2), or when it exceeds ``max_gain_ratio`` (default 100) times the gain it
+replaces: (5-4) divides by y sin(theta), so close to y sin(theta) = 0 it gives an enormous gain, and the
+restarted robot would run away at an enormous speed (u1 grows with the gain as soon as it moves). The
+run then ends at the stop and the decision gives the reason.
 The switching state (gains in force, number of switches) is explicit: it lives in the simulator's
 loop, and :func:`switch_gains` is a pure function of the stop.
 """
@@ -52,6 +55,7 @@ class SwitchingConfig:
     restart_speed: float = 0.02  # m/s, magnitude of u1'
     max_switches: int = 5
     extended_max_factor: float = 10.0
+    max_gain_ratio: float = 100.0
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
@@ -67,6 +71,10 @@ class SwitchingConfig:
         if not (1.0 < f <= 1000.0):
             raise ParameterError("extended_max_factor", self.extended_max_factor, "1 < value <= 1000")
         object.__setattr__(self, "extended_max_factor", f)
+        g = real("max_gain_ratio", self.max_gain_ratio)
+        if not (1.0 < g <= 1e6):
+            raise ParameterError("max_gain_ratio", self.max_gain_ratio, "1 < value <= 1e6")
+        object.__setattr__(self, "max_gain_ratio", g)
 
 
 @dataclass(frozen=True)
@@ -92,8 +100,8 @@ def _lambda1_switch(x, y, th, g: PGROriginGains, u1p: float) -> float:
     return (-u1p - g.lam2 * y * math.sin(th)) / den
 
 
-def _ok(v: float) -> bool:
-    return math.isfinite(v) and 0.0 < v <= _GAIN_MAX
+def _ok(v: float, old: float = math.inf, ratio: float = math.inf) -> bool:
+    return math.isfinite(v) and 0.0 < v <= _GAIN_MAX and v <= ratio * old
 
 
 def switch_gains(
@@ -113,12 +121,22 @@ def switch_gains(
         return SwitchDecision(False, gains, u1p, "no switching strategy")
     if strategy == "lambda1":
         l1 = _lambda1_switch(x, y, th, gains, u1p)
-        if not _ok(l1):
-            return SwitchDecision(False, gains, u1p, f"(5-4) for lambda1 gives {l1:.4g}, not a positive gain")
+        if not _ok(l1, gains.lam1, config.max_gain_ratio):
+            return SwitchDecision(
+                False,
+                gains,
+                u1p,
+                f"(5-4) for lambda1 gives {l1:.4g}, not a positive gain at most {config.max_gain_ratio:g} x lambda1",
+            )
         return SwitchDecision(True, gains.with_gains(lam1=l1), u1p, "lambda1 switched by (5-4)")
     l2 = _lambda2_switch(x, y, th, gains, u1p)
-    if not _ok(l2):
-        return SwitchDecision(False, gains, u1p, f"(5-4) gives lambda2' = {l2:.4g}, not a positive gain")
+    if not _ok(l2, gains.lam2, config.max_gain_ratio):
+        return SwitchDecision(
+            False,
+            gains,
+            u1p,
+            f"(5-4) gives lambda2' = {l2:.4g}, not a positive gain at most {config.max_gain_ratio:g} x lambda2",
+        )
     new = gains.with_gains(lam2=l2)
     if strategy == "lambda2" or not isinstance(model, Car) or model.max_steer is None:
         why = "lambda2 switched by (5-4)"
@@ -134,7 +152,7 @@ def switch_gains(
     while k <= config.extended_max_factor + 1e-12:
         l1 = gains.lam1 * k
         l2 = _lambda2_switch(x, y, th, gains.with_gains(lam1=l1), u1p)
-        if _ok(l2):
+        if _ok(l2, gains.lam2, config.max_gain_ratio):
             cand = gains.with_gains(lam1=l1, lam2=l2)
             a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
             if a.prediction == "converges":

@@ -13,6 +13,10 @@
 #include <math.h>
 #include <stdint.h>
 
+#ifndef PGR_BLOCK
+#define PGR_BLOCK 2048 /* robots per block: a block's arrays should stay in cache */
+#endif
+
 #define HALF_PI 1.57079632679489661923
 #define TWO_PI 6.28318530717958647692
 
@@ -104,7 +108,7 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
                      double *x, double *y, double *th, const double *lam1, const double *lam2,
                      double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign)
 {
-    const long block = 2048;
+    const long block = PGR_BLOCK;
     const long nblocks = (count + block - 1) / block;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
     for (long b = 0; b < nblocks; b++) {

@@ -50,7 +50,7 @@ def outcome_maps(outcome, xs, ys, ts, lam1: float, lam2: float, headings: int = 
         frameon=False,
     )
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.1, 1, 0.95))
     return fig
 
 

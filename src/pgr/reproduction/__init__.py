@@ -45,12 +45,12 @@ def _table(rows: list[Row]) -> str:
 
 def reproduce(out: str | Path, quick: bool = False) -> Path:
     """Run every study into ``out``; return the path of ``report.md``."""
-    from . import ch2_origin, ch3_passages, ch5_car, ch6_saturation
+    from . import ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch_atlas
 
     outp = ensure_out_dir(out)
     (outp / "figures").mkdir(exist_ok=True)
     sections: list[Section] = []
-    for mod in (ch2_origin, ch3_passages, ch5_car, ch6_saturation):
+    for mod in (ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch_atlas):
         t0 = time.perf_counter()
         sec = mod.run(outp, quick)
         sec.seconds = time.perf_counter() - t0

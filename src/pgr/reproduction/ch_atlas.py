@@ -1,0 +1,137 @@
+"""Fig. 5.2 and the region findings of Chapter 6 at scale, with the batch engine."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis import region_of_centre, turning_circles
+from ..atlas import Grid, run_atlas
+from ..batch import simulate_batch
+from ..controllers import PGROriginGains
+from ..models import Car
+from ..plotting import save
+from ..plotting.atlas import comparison_figure, fraction_vs_heading, outcome_maps
+from ..switching import SwitchingConfig
+from . import Row, Section
+
+__all__ = ["run"]
+
+CAR = Car(0.256, math.pi / 6)
+G = PGROriginGains(2, 0.5, 0.1, 0.1)
+
+
+def run(out: Path, quick: bool) -> Section:
+    fig_dir = out / "figures"
+    n_xy, n_th = (12, 12) if quick else (40, 36)
+    grid = Grid((-5.0, 5.0, n_xy), (-5.0, 5.0, n_xy), (-math.pi, math.pi * (1 - 2 / n_th), n_th))
+    xs, ys, ts = grid.axes()
+    res = {}
+    for st in ("none", "lambda2", "extended"):
+        res[st] = run_atlas(CAR, G, grid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
+    rows_cmp = [(k, a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in res.items()]
+    save(
+        comparison_figure(rows_cmp, f"robot car, u2max = pi/6, {grid.size:,} starts, 200 s"),
+        fig_dir / "atlas-strategies.png",
+    )
+    save(
+        outcome_maps(
+            res["none"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "Fig. 5.2 at scale: no switching (red: stops on S1/S2)"
+        ),
+        fig_dir / "atlas-none.png",
+    )
+    save(
+        outcome_maps(res["lambda2"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "with lambda2 switching"),
+        fig_dir / "atlas-lambda2.png",
+    )
+    save(
+        fraction_vs_heading(
+            ts,
+            {k: np.mean(a.outcome == 1, axis=(0, 1)) for k, a in res.items()},
+            "converged fraction against the start heading",
+        ),
+        fig_dir / "atlas-heading.png",
+    )
+    # the region findings: every first stop, its right-circle centre's region, the outcome after the restart
+    starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
+    b = simulate_batch(
+        CAR, G, starts, duration=200.0, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02, 1)
+    )
+    stopped_once = np.isfinite(b.first_stop[:, 0])
+    R = CAR.min_turning_radius
+    per: dict[str, list[int]] = {}
+    for pose, oc, nst in zip(b.first_stop[stopped_once], b.outcome[stopped_once], b.stops[stopped_once], strict=True):
+        reg = region_of_centre(*turning_circles(*pose, R)[1], R)[:-1]
+        c = per.setdefault(reg, [0, 0, 0, 0])
+        c[0] += 1
+        c[1] += oc == 1
+        c[2] += (oc == 2) & (nst >= 2)  # a second singular stop
+        c[3] += oc == 3
+    rows = [
+        Row(
+            "Fig. 5.2 at scale: starts that reach the origin without switching",
+            "(D1/D2 only)",
+            f"{100 * res['none'].fraction(1):.1f} %",
+            "",
+            "",
+        ),
+        Row(
+            "... with lambda2 switching / extended switching",
+            "(all, Section 5.2)",
+            f"{100 * res['lambda2'].fraction(1):.1f} % / {100 * res['extended'].fraction(1):.1f} %",
+            "",
+            "",
+        ),
+    ]
+    body = [
+        f"The robot car of Chapter 6 (L = 256 mm, u2max = pi/6), lambda1 = lambda2 = 0.1, from a grid of {n_xy} x "
+        f"{n_xy} positions in [-5, 5] m x [-5, 5] m and {n_th} headings ({grid.size:,} starts), 200 s, u1' = 20 mm/s, "
+        "at most 5 switches, with the batch engine (`pgr atlas`).",
+        "",
+        "| strategy | converged | stopped | time-out | mean switches | seconds | robot-steps / s |",
+        "|---|---|---|---|---|---|---|",
+        *[
+            f"| {k} | {100 * a.fraction(1):.1f} % | {100 * a.fraction(2):.1f} % | {100 * a.fraction(3):.1f} % | "
+            f"{a.switches.mean():.2f} | {a.seconds:.1f} | {a.robot_steps / a.seconds / 1e6:.1f} M |"
+            for k, a in res.items()
+        ],
+        "",
+        "![strategies](figures/atlas-strategies.png)",
+        "",
+        "![no switching](figures/atlas-none.png)",
+        "![lambda2](figures/atlas-lambda2.png)",
+        "![heading](figures/atlas-heading.png)",
+        "",
+        "Many runs end in a time-out rather than a stop: after a switch the robot restarts at 20 mm/s with a small "
+        "lambda2' and needs more than 200 s, and runs oscillating about the y-axis (Chapter 2 section) converge "
+        "slowly; the switching strategy turns stops into slow convergence, not always into arrival within the "
+        "horizon.",
+        "",
+        "**The region findings of Chapter 6 at scale.** Every start that stops once is restarted by one lambda2 "
+        "switch; the first stop's right minimum-turning-circle centre gives its region (6-4), (6-5):",
+        "",
+        "| region | first stops | converge after the restart | stop a second time | time-out |",
+        "|---|---|---|---|---|",
+        *[
+            f"| {k} | {v[0]} | {100 * v[1] / max(v[0], 1):.1f} % | {100 * v[2] / max(v[0], 1):.1f} % | "
+            f"{100 * v[3] / max(v[0], 1):.1f} % |"
+            for k, v in sorted(per.items())
+        ],
+        "",
+        "The text's summary (Section 6.7): from region I the restart converges; from II, III and IV it might stop at "
+        "a second singular point. The table shows how often each happens over the whole start space.",
+        "",
+    ]
+    if "I" in per and per["I"][0]:
+        rows.append(
+            Row(
+                "Region I: restarts that stop a second time",
+                "none (converges)",
+                f"{100 * per['I'][2] / per['I'][0]:.1f} %",
+                "",
+                "see text",
+            )
+        )
+    return Section("Fig. 5.2 and Chapter 6 at scale: the convergence atlas", "\n".join(body), rows)

@@ -1,0 +1,175 @@
+"""The batch engine against the single-run simulator: one semantics.
+
+Stated tolerance: the same outcome, the same number of gain switches and a final position within
+1e-9 m of :func:`pgr.simulation.simulate`, for every start (measured: within 3e-15 m).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from pgr import Car, PGROrigin, PGROriginGains, Unicycle, simulate
+from pgr.atlas import Grid, check_memory, load_atlas, run_atlas, save_atlas
+from pgr.batch import OUTCOME_CODES, kernel_available, simulate_batch
+from pgr.errors import PgrError
+from pgr.switching import SwitchingConfig
+
+CAR = Car(0.256, math.pi / 6)
+G = PGROriginGains(2, 0.5, 0.1, 0.1)
+TOL = 1e-9
+
+
+def _starts(n, seed, span=5.0):
+    rng = np.random.default_rng(seed)
+    return np.column_stack(
+        [rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-math.pi, math.pi, n)]
+    )
+
+
+def _compare(model, gains, starts, sw, duration, engine="auto"):
+    b = simulate_batch(model, gains, starts, duration=duration, control_period=0.01, switching=sw, engine=engine)
+    names = b.outcome_names()
+    for i, s in enumerate(starts):
+        r = simulate(
+            model,
+            PGROrigin(gains, model),
+            s,
+            duration=duration,
+            control_period=0.01,
+            switching=sw if sw.strategy != "none" else None,
+        )
+        assert r.outcome == names[i], (i, s, r.outcome, names[i])
+        assert r.event_counts.get("gain_switch", 0) == b.switches[i]
+        assert r.event_counts.get("y_axis_crossing", 0) == b.crossings[i]
+        assert math.hypot(r.final_pose[0] - b.final_pose[i, 0], r.final_pose[1] - b.final_pose[i, 1]) < TOL
+        assert abs(r.time - b.time[i]) < 1e-9
+    return b
+
+
+# a few thousand varied starts in all: 4 x 600 (car, no switching / lambda2 / extended) + 400 unicycle
+@pytest.mark.parametrize("seed, strategy", [(1, "none"), (2, "lambda2"), (3, "lambda2"), (4, "extended")])
+def test_engine_matches_single_run_car(seed, strategy):
+    b = _compare(CAR, G, _starts(600, seed), SwitchingConfig(strategy, 0.02), 60.0)
+    assert len(set(b.outcome.tolist())) >= 2  # the sample is varied: several outcomes
+
+
+def test_engine_matches_single_run_unicycle_and_unsaturated_car():
+    _compare(Unicycle(), PGROriginGains(2, 4, 2, 1), _starts(200, 5, 2.0), SwitchingConfig(), 20.0)
+    _compare(Car(0.256), G, _starts(200, 6), SwitchingConfig("lambda2", 0.02), 30.0)
+
+
+def test_numpy_engine_equals_c_engine():
+    if not kernel_available()[0]:
+        pytest.skip("no C compiler here: only the NumPy engine")
+    S = _starts(800, 7)
+    sw = SwitchingConfig("lambda2", 0.02)
+    a = simulate_batch(CAR, G, S, duration=60, control_period=0.01, switching=sw, engine="c")
+    b = simulate_batch(CAR, G, S, duration=60, control_period=0.01, switching=sw, engine="numpy")
+    assert a.engine == "c" and b.engine == "numpy"
+    assert np.array_equal(a.outcome, b.outcome) and np.array_equal(a.switches, b.switches)
+    assert np.abs(a.final_pose - b.final_pose).max() < 1e-9
+
+
+def test_result_fields_and_fractions():
+    b = simulate_batch(CAR, G, _starts(100, 8), duration=30, control_period=0.01)
+    assert set(np.unique(b.outcome)) <= set(OUTCOME_CODES)
+    assert math.isclose(sum(b.fraction(k) for k in ("converged", "stopped", "timeout")), 1.0)
+    assert b.final_pose.shape == (100, 3) and b.steps == int(round(b.time.sum() / 0.01))
+
+
+@pytest.mark.parametrize(
+    "starts, kw, match",
+    [
+        (np.zeros((3, 2)), {}, "shape"),
+        (np.full((2, 3), np.nan), {}, "finite"),
+        (np.zeros((2, 3)), {"engine": "gpu"}, "engine"),
+        (np.zeros((2, 3)), {"control_period": 0.0}, "control_period"),
+    ],
+)
+def test_bad_batch_input(starts, kw, match):
+    args = dict(duration=1.0, control_period=0.01)
+    args.update(kw)
+    with pytest.raises(PgrError, match=match):
+        simulate_batch(CAR, G, starts, **args)
+
+
+@pytest.mark.parametrize(
+    "axes, match",
+    [
+        (((0, 1, 0), (0, 1, 2), (0, 1, 2)), "count"),
+        (((1, 0, 3), (0, 1, 2), (0, 1, 2)), "inverted"),
+        (((1, 1, 3), (0, 1, 2), (0, 1, 2)), "zero resolution"),
+    ],
+)
+def test_bad_grids(axes, match):
+    with pytest.raises(PgrError, match=match):
+        Grid(*axes)
+
+
+def test_a_grid_too_large_for_memory_is_refused_with_its_size():
+    with pytest.raises(PgrError, match=r"GiB"):
+        check_memory(10**13)
+
+
+def test_atlas_roundtrip_and_chunking(tmp_path):
+    grid = Grid((-3, 3, 7), (-3, 3, 6), (-3, 3, 5))
+    a = run_atlas(
+        CAR, G, grid, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02), chunk_starts=37
+    )
+    b = run_atlas(CAR, G, grid, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02))
+    assert a.outcome.shape == (7, 6, 5) and np.array_equal(a.outcome, b.outcome)
+    assert np.allclose(a.final_pose, b.final_pose)
+    a.params = {"k": 1}
+    save_atlas(tmp_path / "a.npz", a)
+    d = load_atlas(tmp_path / "a.npz")
+    assert np.array_equal(d["outcome"], a.outcome) and d["params"] == {"k": 1} and len(d["theta"]) == 5
+    assert d["outcome_codes"][1] == "converged"
+    # the grid is laid out x, y, theta: a start's result is where its axes say
+    xs, ys, ts = grid.axes()
+    r = simulate(
+        CAR,
+        PGROrigin(G, CAR),
+        (xs[2], ys[4], ts[1]),
+        duration=30,
+        control_period=0.01,
+        switching=SwitchingConfig("lambda2", 0.02),
+    )
+    assert OUTCOME_CODES[int(a.outcome[2, 4, 1])] == r.outcome
+
+
+def test_atlas_on_a_local_dask_cluster_equals_the_local_run():
+    distributed = pytest.importorskip("distributed")
+    from pgr.cluster import DaskExecutor
+
+    grid = Grid((-3, 3, 6), (-3, 3, 6), (-3, 3, 4))
+    local = run_atlas(CAR, G, grid, duration=20, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc:
+        ex = DaskExecutor(lc.scheduler_address)
+        try:
+            remote = run_atlas(
+                CAR,
+                G,
+                grid,
+                duration=20,
+                control_period=0.01,
+                switching=SwitchingConfig("lambda2", 0.02),
+                chunk_starts=40,
+                executor=ex,
+            )
+        finally:
+            ex.close()
+    assert np.array_equal(local.outcome, remote.outcome)
+    assert np.array_equal(local.final_pose, remote.final_pose)
+
+
+def test_unreachable_scheduler_is_a_clear_error_after_a_bounded_wait():
+    pytest.importorskip("distributed")
+    import time
+
+    from pgr.cluster import DaskExecutor
+
+    t0 = time.perf_counter()
+    with pytest.raises(PgrError, match="cannot reach the Dask scheduler"):
+        DaskExecutor("tcp://127.0.0.1:9", timeout=2.0)
+    assert time.perf_counter() - t0 < 30
