@@ -174,8 +174,8 @@ def f_theta_landmarks(centre, R: float, gains: PGROriginGains) -> dict:
     b = gains.lam1 * (xr - R)
     c = gains.lam2 * (yr + R)
     d = gains.lam2 * (-yr + R)
-    th_e = np.linspace(-math.pi + 1e-6, -math.pi / 2 - 1e-6, 20001)
-    th_f = np.linspace(1e-6, math.pi / 2 - 1e-6, 20001)
+    th_e = np.linspace(-math.pi + 1e-6, -math.pi / 2 - 1e-6, 2001)
+    th_f = np.linspace(1e-6, math.pi / 2 - 1e-6, 2001)
     fe = f_theta(th_e, centre, R, gains)
     ff = f_theta(th_f, centre, R, gains)
     return {"a": a, "b": b, "c": c, "d": d, "e": float(fe.min()), "f": float(ff.max())}

@@ -14,10 +14,12 @@ to u1 before the stop; lambda1', lambda2' the switched gains.
   Both make u1 = u1' at the stop pose (5-3); the singular surfaces move to S1', S2' (5-5).
 * ``extended`` (Section 6.7): switch lambda2 as above; if the analysis of the restart
   (:func:`pgr.analysis.analyze_restart`) predicts a second stop (extra roots of F(theta) between the
-  restart and the leaving point), raise lambda1 as well: the smallest lambda1' on a grid
-  lambda1 * (1.05, 1.10, ..., ``extended_max_factor``) for which, with lambda2' recomputed by (5-4)
-  so that the restart speed stays u1', the restart is predicted to converge with a margin (u1 stays
-  above three times the stop speed on the circle until the leaving point). If none does, the
+  restart and the leaving point), raise lambda1 as well: lambda1' = k lambda1 for the first factor k
+  of the scan 1.1, 1.25, 1.5, 2, 3, 5, 10, ... (up to ``extended_max_factor``) whose restart, with
+  lambda2' recomputed by (5-4) so that the restart speed stays u1', is predicted to converge with a
+  margin (u1 stays above three times the stop speed on the circle until the leaving point); then the
+  smallest such k on a 5 % geometric grid between that factor and the one before (about 20 restart
+  analyses at most instead of a full 5 % scan). If none does, the
   plain lambda2 switch is used and the decision says so. (The dissertation keeps lambda2' when it
   raises lambda1 to 0.2; recomputing it keeps u1 = u1' at the restart, which (5-3) asks for.)
 
@@ -148,23 +150,40 @@ def switch_gains(
     first = analyze_restart(pose, new, model, u1p, stop_speed=stop_speed)
     if first.prediction != "second_stop":
         return SwitchDecision(True, new, u1p, f"lambda2 switched by (5-4); {first.reason}", first.prediction)
-    k = 1.05
-    while k <= config.extended_max_factor + 1e-12:
+    def converges(k: float):
         l1 = gains.lam1 * k
         l2 = _lambda2_switch(x, y, th, gains.with_gains(lam1=l1), u1p)
-        if _ok(l2, gains.lam2, config.max_gain_ratio):
-            cand = gains.with_gains(lam1=l1, lam2=l2)
-            a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
-            if a.prediction == "converges":
-                return SwitchDecision(
-                    True,
-                    cand,
-                    u1p,
-                    f"extended: lambda2 alone predicts a second stop ({first.reason}); lambda1' = {l1:.4g} "
-                    f"with lambda2' = {l2:.4g} removes it ({a.reason})",
-                    a.prediction,
-                )
-        k = round(k + 0.05, 10)
+        if not _ok(l2, gains.lam2, config.max_gain_ratio):
+            return None
+        cand = gains.with_gains(lam1=l1, lam2=l2)
+        a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
+        return (cand, a) if a.prediction == "converges" else None
+
+    # coarse-to-fine: scan a few factors, then the 5 % grid inside the first bracket that succeeds
+    coarse = [f for f in (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 30.0, 100.0) if f < config.extended_max_factor]
+    coarse.append(config.extended_max_factor)
+    lo = 1.0
+    for hi in coarse:
+        hit = converges(hi)
+        if hit is None:
+            lo = hi
+            continue
+        k = lo * 1.05
+        while k < hi - 1e-12:
+            fine = converges(k)
+            if fine is not None:
+                hit = fine
+                break
+            k *= 1.05
+        cand, a = hit
+        return SwitchDecision(
+            True,
+            cand,
+            u1p,
+            f"extended: lambda2 alone predicts a second stop ({first.reason}); lambda1' = {cand.lam1:.4g} "
+            f"with lambda2' = {cand.lam2:.4g} removes it ({a.reason})",
+            a.prediction,
+        )
     return SwitchDecision(
         True,
         new,

@@ -29,9 +29,20 @@ def run(out: Path, quick: bool) -> Section:
     grid = Grid((-5.0, 5.0, n_xy), (-5.0, 5.0, n_xy), (-math.pi, math.pi * (1 - 2 / n_th), n_th))
     xs, ys, ts = grid.axes()
     res = {}
-    for st in ("none", "lambda2", "extended"):
+    for st in ("none", "lambda2"):
         res[st] = run_atlas(CAR, G, grid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
+    # extended switching runs the restart analysis (Python) at every stop, and searches lambda1' where a second
+    # stop is predicted: it gets a coarser grid, and lambda2 switching is run on the same grid for comparison
+    n_c, n_tc = (8, 8) if quick else (20, 18)
+    cgrid = Grid((-5.0, 5.0, n_c), (-5.0, 5.0, n_c), (-math.pi, math.pi * (1 - 2 / n_tc), n_tc))
+    coarse = {
+        st: run_atlas(CAR, G, cgrid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
+        for st in ("lambda2", "extended")
+    }
     rows_cmp = [(k, a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in res.items()]
+    rows_cmp += [
+        (f"{k} ({cgrid.size:,} starts)", a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in coarse.items()
+    ]
     save(
         comparison_figure(rows_cmp, f"robot car, u2max = pi/6, {grid.size:,} starts, 200 s"),
         fig_dir / "atlas-strategies.png",
