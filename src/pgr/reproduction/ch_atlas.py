@@ -75,11 +75,12 @@ def run(out: Path, quick: bool) -> Section:
     per: dict[str, list[int]] = {}
     for pose, oc, nst in zip(b.first_stop[stopped_once], b.outcome[stopped_once], b.stops[stopped_once], strict=True):
         reg = region_of_centre(*turning_circles(*pose, R)[1], R)[:-1]
-        c = per.setdefault(reg, [0, 0, 0, 0])
+        c = per.setdefault(reg, [0, 0, 0, 0, 0])
         c[0] += 1
         c[1] += oc == 1
         c[2] += (oc == 2) & (nst >= 2)  # a second singular stop
         c[3] += oc == 3
+        c[4] += (oc == 2) & (nst == 1)  # the switch was refused (no positive gain within the ratio)
     rows = [
         Row(
             "Fig. 5.2 at scale: starts that reach the origin without switching",
@@ -88,10 +89,11 @@ def run(out: Path, quick: bool) -> Section:
             "",
             "",
         ),
+        Row("... with lambda2 switching", "(all, Section 5.2)", f"{100 * res['lambda2'].fraction(1):.1f} %", "", ""),
         Row(
-            "... with lambda2 switching / extended switching",
-            "(all, Section 5.2)",
-            f"{100 * res['lambda2'].fraction(1):.1f} % / {100 * res['extended'].fraction(1):.1f} %",
+            f"... lambda2 / extended switching on {cgrid.size:,} starts",
+            "(Section 6.7: extended fixes region III)",
+            f"{100 * coarse['lambda2'].fraction(1):.1f} % / {100 * coarse['extended'].fraction(1):.1f} %",
             "",
             "",
         ),
@@ -106,8 +108,12 @@ def run(out: Path, quick: bool) -> Section:
         *[
             f"| {k} | {100 * a.fraction(1):.1f} % | {100 * a.fraction(2):.1f} % | {100 * a.fraction(3):.1f} % | "
             f"{a.switches.mean():.2f} | {a.seconds:.1f} | {a.robot_steps / a.seconds / 1e6:.1f} M |"
-            for k, a in res.items()
+            for k, a in list(res.items()) + [(f"{k}, {cgrid.size:,} starts", a) for k, a in coarse.items()]
         ],
+        "",
+        "Extended switching runs the restart analysis at every stop and searches lambda1' where a second stop is "
+        "predicted (scalar Python, a few ms an analysis): it is compared with lambda2 switching on a coarser grid "
+        f"of {n_c} x {n_c} x {n_tc} starts.",
         "",
         "![strategies](figures/atlas-strategies.png)",
         "",
@@ -123,11 +129,11 @@ def run(out: Path, quick: bool) -> Section:
         "**The region findings of Chapter 6 at scale.** Every start that stops once is restarted by one lambda2 "
         "switch; the first stop's right minimum-turning-circle centre gives its region (6-4), (6-5):",
         "",
-        "| region | first stops | converge after the restart | stop a second time | time-out |",
-        "|---|---|---|---|---|",
+        "| region | first stops | converge after the restart | stop a second time | time-out | switch refused |",
+        "|---|---|---|---|---|---|",
         *[
             f"| {k} | {v[0]} | {100 * v[1] / max(v[0], 1):.1f} % | {100 * v[2] / max(v[0], 1):.1f} % | "
-            f"{100 * v[3] / max(v[0], 1):.1f} % |"
+            f"{100 * v[3] / max(v[0], 1):.1f} % | {100 * v[4] / max(v[0], 1):.1f} % |"
             for k, v in sorted(per.items())
         ],
         "",
