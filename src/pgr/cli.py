@@ -427,21 +427,24 @@ def _cmd_atlas(args) -> int:
     out = ensure_out_dir(args.out)
     engine = args.engine or a.get("engine", "auto")
     prog = _progress_printer(args.progress or sys.stderr.isatty())
-    try:
-        atlas = run_atlas(
-            sc.model,
+
+    def atlas_of(model, switching, g, **extra):
+        """The scenario's run on grid ``g`` with another model or switching block."""
+        return run_atlas(
+            model,
             sc.gains,
-            grid,
+            g,
             duration=sc.duration,
             control_period=sc.control_period,
             termination=sc.termination,
-            switching=sc.switching,
+            switching=switching,
             engine=engine,
             threads=args.threads,
-            chunk_starts=args.chunk_starts,
-            progress=prog,
-            executor=executor,
+            **extra,
         )
+
+    try:
+        atlas = atlas_of(sc.model, sc.switching, grid, chunk_starts=args.chunk_starts, progress=prog, executor=executor)
     finally:
         if executor is not None:
             executor.close()
@@ -516,17 +519,7 @@ def _cmd_atlas(args) -> int:
                     sc.switching.extended_max_factor,
                     sc.switching.max_gain_ratio,
                 )
-                r = run_atlas(
-                    m,
-                    sc.gains,
-                    cg,
-                    duration=sc.duration,
-                    control_period=sc.control_period,
-                    termination=sc.termination,
-                    switching=cfg,
-                    engine=engine,
-                    threads=args.threads,
-                )
+                r = atlas_of(m, cfg, cg)
                 strat.append((st, r.fraction(1), r.fraction(2), r.fraction(3)))
                 series[f"{st} (coarse grid)"] = np.interp(ts, cts, np.mean(r.outcome == 1, axis=(0, 1)))
             steer = []
@@ -534,17 +527,7 @@ def _cmd_atlas(args) -> int:
 
             for lim in (math.pi / 6, math.pi / 4, math.pi / 3, None):
                 car = _Car(m.wheelbase, lim)
-                r = run_atlas(
-                    car,
-                    sc.gains,
-                    cg,
-                    duration=sc.duration,
-                    control_period=sc.control_period,
-                    termination=sc.termination,
-                    switching=sc.switching,
-                    engine=engine,
-                    threads=args.threads,
-                )
+                r = atlas_of(car, sc.switching, cg)
                 name = "no limit" if lim is None else f"u2max = {lim:.3f}"
                 steer.append((name, r.fraction(1), r.fraction(2), r.fraction(3)))
             save(comparison_figure(strat, f"strategies, {cg.size:,} starts"), out / "compare_strategies.png")
