@@ -99,7 +99,11 @@ def _load_kernel():
     global _LIB, _LIB_ERROR
     if _LIB is not None or _LIB_ERROR:
         return _LIB
-    src = (resources.files("pgr") / "_kernels" / "batch.c").read_bytes()
+    try:
+        src = (resources.files("pgr") / "_kernels" / "batch.c").read_bytes()
+    except OSError as exc:
+        _LIB_ERROR = f"the kernel source is missing from the installed package ({exc})"
+        return None
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         _LIB_ERROR = "no C compiler (cc) found"
