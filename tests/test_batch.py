@@ -173,3 +173,26 @@ def test_unreachable_scheduler_is_a_clear_error_after_a_bounded_wait():
     with pytest.raises(PgrError, match="cannot reach the Dask scheduler"):
         DaskExecutor("tcp://127.0.0.1:9", timeout=2.0)
     assert time.perf_counter() - t0 < 30
+
+
+def test_without_a_compiler_the_numpy_engine_runs(tmp_path):
+    """No C compiler (CC=/bin/false, empty cache): engine 'auto' falls back to NumPy with the reason."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import math, numpy as np\n"
+        "from pgr import Car, PGROriginGains\n"
+        "from pgr.batch import kernel_available, simulate_batch\n"
+        "ok, why = kernel_available()\n"
+        "b = simulate_batch(Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), np.array([[-4.0, 3.0, 2.6]]),"
+        " duration=20, control_period=0.01)\n"
+        "print(ok, b.engine, b.outcome_names()[0])\n"
+        "print(why)\n"
+    )
+    env = dict(os.environ, CC="/bin/false", PGR_CACHE_DIR=str(tmp_path))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    first = r.stdout.splitlines()[0].split()
+    assert first == ["False", "numpy", "stopped"], r.stdout + r.stderr
+    assert "did not compile" in r.stdout
