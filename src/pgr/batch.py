@@ -66,6 +66,8 @@ _FLAGS = [
 #: floating-point computation of the program (subnormals vanish)
 _LINK = ["-shared", "-fopenmp"]
 _HALF_PI = math.pi / 2
+#: the working set is compacted when fewer than this share of its robots is still running
+_COMPACT_BELOW = 0.85
 
 
 class _Params(ctypes.Structure):
@@ -371,7 +373,7 @@ def simulate_batch(
         ):
             out[k][ids[sel]] = arr[sel]
 
-    while len(ids):
+    while True:
         if lib is not None:
             lib.pgr_batch_chunk(
                 len(ids),
@@ -400,7 +402,10 @@ def simulate_batch(
             _switch(st, x, y, th, lam1, lam2, status, sw_count, u1_at_stop, u1_sign, gains, sw, model, term)
             switches[ids[st]] = sw_count
         running = status == 0
-        if not running.all():
+        if not running.any():
+            write_back(running | True)
+            break
+        if running.mean() < _COMPACT_BELOW:  # compacting costs a copy: only when enough lanes are idle
             write_back(~running)
             ids = ids[running]
             x, y, th, lam1, lam2 = (np.ascontiguousarray(a[running]) for a in (x, y, th, lam1, lam2))
