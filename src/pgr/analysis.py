@@ -43,6 +43,7 @@ The prediction marches along the circle from the restart heading and reports whi
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -231,6 +232,17 @@ def circle_singular_points(centre, R: float, gains: PGROriginGains, side: str = 
     return out
 
 
+def _bisect(a: float, b: float, still: Callable[[float], bool], iterations: int = 60) -> float:
+    """The heading in [a, b] where ``still`` stops holding (true at a, false at b), to ~|b - a| 2^-60."""
+    for _ in range(iterations):
+        mid = 0.5 * (a + b)
+        if still(mid):
+            a = mid
+        else:
+            b = mid
+    return b
+
+
 def _car_command_np(x, y, th, g: PGROriginGains, L: float):
     """(u1, u2 command) of (4-14), (4-15) for arrays, the same formulas as pgr.controllers."""
     c, s = np.cos(th), np.sin(th)
@@ -353,14 +365,11 @@ def analyze_restart(
     k_slow = int(np.argmax(slow)) if slow.any() else n
     k_leave = int(np.argmax(leave)) if leave.any() else n
     if k_slow < n and k_slow <= k_leave:
-        a, b = (th0 if k_slow == 0 else ths[k_slow - 1]), ths[k_slow]
-        for _ in range(60):
-            mid = 0.5 * (a + b)
-            um = float(speed_on_circle(mid, centre, R, gains, side))
-            if um * sign_u >= stop_speed:
-                a = mid
-            else:
-                b = mid
+        b = _bisect(
+            th0 if k_slow == 0 else ths[k_slow - 1],
+            ths[k_slow],
+            lambda t: float(speed_on_circle(t, centre, R, gains, side)) * sign_u >= stop_speed,
+        )
         sx, sy = position_on_circle(b, centre, R, side)
         res.prediction = "second_stop"
         res.second_stop_theta = float(b)
@@ -378,15 +387,13 @@ def analyze_restart(
         )
         return res
     if k_leave < n:
-        a, b = (th0 if k_leave == 0 else ths[k_leave - 1]), ths[k_leave]
-        for _ in range(50):
-            mid = 0.5 * (a + b)
-            mx, my = position_on_circle(mid, centre, R, side)
-            _, uc = pgr_origin_car(float(mx), float(my), mid, gains, model.wheelbase)
-            if abs(uc) >= lim and uc * sigma > 0:
-                a = mid
-            else:
-                b = mid
+
+        def saturated(t: float) -> bool:
+            mx, my = position_on_circle(t, centre, R, side)
+            _, uc = pgr_origin_car(float(mx), float(my), t, gains, model.wheelbase)
+            return abs(uc) >= lim and uc * sigma > 0
+
+        b = _bisect(th0 if k_leave == 0 else ths[k_leave - 1], ths[k_leave], saturated)
         px_, py_ = position_on_circle(b, centre, R, side)
         res.prediction = "converges"
         res.leave_theta = float(b)

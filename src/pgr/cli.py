@@ -398,7 +398,6 @@ def _progress_printer(enabled: bool):
 
 
 def _cmd_atlas(args) -> int:
-    import json
     import math
 
     import numpy as np
@@ -553,7 +552,6 @@ def _cmd_atlas(args) -> int:
         f"{100 * summary['stopped_fraction']:.1f} % stop, {atlas.seconds:.1f} s "
         f"({summary['robot_steps_per_second'] / 1e6:.1f} M robot-steps/s, {atlas.engine}); wrote {out}/"
     )
-    del json
     return 0
 
 

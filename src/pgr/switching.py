@@ -150,6 +150,7 @@ def switch_gains(
     first = analyze_restart(pose, new, model, u1p, stop_speed=stop_speed)
     if first.prediction != "second_stop":
         return SwitchDecision(True, new, u1p, f"lambda2 switched by (5-4); {first.reason}", first.prediction)
+
     def converges(k: float):
         l1 = gains.lam1 * k
         l2 = _lambda2_switch(x, y, th, gains.with_gains(lam1=l1), u1p)

@@ -218,7 +218,6 @@ def simulate_passage(
     last_s = s0
     frame = tracker.frame(piece, x, y)
     lp = tracker.local_params(piece)
-    t_frame = 0.0
     n_steps = int(math.ceil(duration / h - 1e-9))
     every = max(1, int(round(tracker.frame_interval / h)))
     cols = {
@@ -235,7 +234,6 @@ def simulate_passage(
         t = k * h
         if k_since_frame >= every:
             frame = tracker.frame(piece, x, y)
-            t_frame = t
             k_since_frame = 0
         _, yl, pl = to_local(frame, x, y, th)
         u1, w = pgr_straight(yl, pl, lp)
@@ -315,7 +313,6 @@ def simulate_passage(
                 counts["route_completed"] = 1
                 message = f"completed the route at t = {t + h:.2f} s"
                 break
-    del t_frame
     arr = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
     return SimulationResult(
         t=arr["t"],
