@@ -571,6 +571,68 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def write_slam_outputs(run, out: Path, figure: bool = True, reference_label: str = "GPS") -> dict:
+    """summary.json, path.csv, map.csv and slam.png of a dataset run; returns the summary."""
+    import numpy as np
+
+    from .io import write_summary
+
+    m = run.metrics
+    summary = {
+        "dataset": run.dataset,
+        "position_rmse_m": m["position_rmse_m"],
+        "dead_reckoning_rmse_m": m["dead_reckoning_rmse_m"],
+        "landmarks": int(run.landmarks.shape[0]),
+        "steps": int(run.counts.get("predictions", 0)),
+        "odometry_records": int(run.t.size),
+        "scans": int(run.counts.get("scans", 0)),
+        "seconds": run.seconds,
+        **{k: v for k, v in m.items() if k not in ("position_rmse_m", "dead_reckoning_rmse_m")},
+        "alignment": run.alignment.get("method", ""),
+        "counts": run.counts,
+    }
+    write_summary(out / "summary.json", summary)
+    cols = np.column_stack([run.t, run.poses, run.dead_reckoning])
+    np.savetxt(out / "path.csv", cols, delimiter=",", header="t,x,y,phi,dr_x,dr_y,dr_phi", comments="", fmt="%.6f")
+    lm = run.landmarks
+    rows = [[str(lab), *(f"{v:.6f}" for v in lm[j]), *(f"{v:.6g}" for v in np.sqrt(np.diag(run.landmark_covs[j])))]
+            for j, lab in enumerate(run.labels)]
+    names = ["label", "x", "y"] + (["s"] if lm.shape[1] == 3 else [])
+    with open(out / "map.csv", "w") as f:
+        f.write(",".join(names + [f"std_{n}" for n in names[1:]]) + "\n")
+        for r in rows:
+            f.write(",".join(r) + "\n")
+    if figure:
+        from .plotting.slam import slam_figure
+
+        slam_figure(run, out / "slam.png", reference_label=reference_label)
+    return summary
+
+
+def _cmd_slam(args) -> int:
+    from .estimation.datasets import load_mrclam, load_victoria_park
+    from .estimation.runs import run_mrclam, run_victoria_park
+    from .io import ensure_out_dir
+
+    out = ensure_out_dir(args.out)
+    if args.dataset == "victoria-park":
+        run = run_victoria_park(load_victoria_park(args.data_dir))
+        label = "GPS"
+    else:
+        run = run_mrclam(load_mrclam(args.data_dir, args.robot), association=args.association)
+        label = "Vicon ground truth"
+    s = write_slam_outputs(run, out, figure=not args.no_figure, reference_label=label)
+    line = (
+        f"{run.dataset}: position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
+        f"{s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks, {s['steps']} steps in {s['seconds']:.1f} s"
+    )
+    if "landmark_rmse_m" in s:
+        line += f"; landmark RMS error {s['landmark_rmse_m']:.3f} m"
+    print(line)
+    print(f"wrote {out / 'summary.json'}")
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .reproduction import reproduce
 
@@ -716,6 +778,27 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--horizon", type=float, default=20.0, help="seconds simulated per start")
     be.add_argument("--threads", type=int, default=None)
     be.set_defaults(func=_cmd_bench)
+
+    sl = sub.add_parser(
+        "slam",
+        help="EKF-SLAM on a real dataset (Victoria Park, MRCLAM)",
+        description="Run pgr's EKF-SLAM over a dataset folder as shipped and write summary.json, "
+        "path.csv, map.csv and slam.png. The data are not part of pgr: pass their folder.",
+    )
+    ssub = sl.add_subparsers(dest="dataset", metavar="DATASET", parser_class=_Parser, required=True)
+    vp = ssub.add_parser("victoria-park", help="the ACFR Victoria Park run (car-like, tree detections)")
+    vp.add_argument("data_dir", metavar="DATA_DIR", help="folder with aa3_dr.mat, aa3_gpsx.mat, detections/")
+    vp.add_argument("--out", required=True, metavar="DIR")
+    vp.add_argument("--no-figure", action="store_true")
+    vp.set_defaults(func=_cmd_slam)
+    mr = ssub.add_parser("mrclam", help="one robot of an UTIAS MRCLAM dataset (unicycle, 15 landmarks)")
+    mr.add_argument("data_dir", metavar="DATA_DIR", help="an MRCLAM_Dataset folder (Robot*_*.dat, Barcodes.dat)")
+    mr.add_argument("--robot", type=int, required=True, metavar="K", help="robot number (1-5 in Dataset 6)")
+    mr.add_argument("--association", choices=("known", "unknown"), default="known",
+                    help="known: landmark identities from the barcodes; unknown: JCBB on the measurements")
+    mr.add_argument("--out", required=True, metavar="DIR")
+    mr.add_argument("--no-figure", action="store_true")
+    mr.set_defaults(func=_cmd_slam)
 
     rep = sub.add_parser(
         "reproduce",

@@ -1,0 +1,252 @@
+"""Data association for EKF-SLAM with unknown correspondences: gating, nearest neighbour and JCBB.
+
+Section 6.3.2 only says "associate, ignore fake features, add new ones". pgr makes that precise:
+
+1. **Gating.** Each feature i and mapped landmark j get the innovation ``nu_ij`` and its covariance
+   ``S_ij = H_j Sigma H_j^T + Q_i``; the pair is *individually compatible* when the Mahalanobis
+   distance ``D2_ij = nu^T S^-1 nu`` is below the chi-square quantile ``chi2(m, gate_probability)``.
+2. **Pairing.** ``nn``: greedy one-to-one nearest neighbour by D2. ``jcbb``: joint compatibility
+   branch and bound (Neira and Tardos, IEEE T-RA 2001), the hypothesis with the most pairings whose
+   *joint* innovation passes ``chi2(m p, gate_probability)``, ties broken by the smaller joint D2.
+   JCBB rejects pairings that are each plausible but together inconsistent (two features on one
+   landmark, a shifted scan); its search stops after ``max_nodes`` nodes and falls back to NN.
+3. **New or spurious.** An unpaired feature far from every landmark (all ``D2_ij`` above
+   ``chi2(m, new_landmark_probability)``) is a new-landmark candidate: it enters the map after
+   ``confirm_count`` sightings within ``confirm_window`` seconds (:class:`pgr.estimation.EKFSlam`).
+   An unpaired feature near a landmark is ambiguous and rejected (a fake feature).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from .._validate import positive, real
+from ..errors import ParameterError
+
+__all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
+
+METHODS = ("nn", "jcbb")
+
+
+@lru_cache(maxsize=64)
+def chi2_quantile(dof: int, probability: float) -> float:
+    """The chi-square quantile: P(X <= q) = probability for X ~ chi2(dof)."""
+    if dof == 2:
+        return -2.0 * math.log1p(-probability)
+    from scipy.special import chdtri
+
+    return float(chdtri(dof, 1.0 - probability))
+
+
+@dataclass(frozen=True)
+class AssociationConfig:
+    """How features are matched to landmarks when their identities are unknown."""
+
+    method: str = "jcbb"
+    gate_probability: float = 0.99
+    new_landmark_probability: float = 0.99999
+    confirm_count: int = 2
+    confirm_window: float = 5.0  # s
+    search_radius: float = 10.0  # m beyond the longest feature range: landmarks considered
+    max_nodes: int = 2000
+    known_gate: bool = True  # with known association, still reject readings outside the gate
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, " / ".join(METHODS))
+        for name in ("gate_probability", "new_landmark_probability"):
+            v = real(name, getattr(self, name))
+            if not (0.5 <= v < 1.0):
+                raise ParameterError(name, v, "0.5 <= value < 1")
+            object.__setattr__(self, name, v)
+        if self.new_landmark_probability < self.gate_probability:
+            raise ParameterError(
+                "new_landmark_probability",
+                self.new_landmark_probability,
+                f">= gate_probability ({self.gate_probability})",
+            )
+        c = self.confirm_count
+        if isinstance(c, bool) or not isinstance(c, int) or not (1 <= c <= 100):
+            raise ParameterError("confirm_count", c, "an integer 1 <= confirm_count <= 100")
+        object.__setattr__(self, "confirm_window", positive("confirm_window", self.confirm_window, 1e6))
+        object.__setattr__(self, "search_radius", positive("search_radius", self.search_radius, 1e6))
+        n = self.max_nodes
+        if isinstance(n, bool) or not isinstance(n, int) or not (1 <= n <= 10_000_000):
+            raise ParameterError("max_nodes", n, "an integer 1 <= max_nodes <= 1e7")
+
+
+@dataclass
+class AssociationResult:
+    pairs: list[tuple[int, int]] = field(default_factory=list)
+    unmatched: list[int] = field(default_factory=list)  # new-landmark candidates
+    rejected: list[int] = field(default_factory=list)  # ambiguous or jointly incompatible
+    d2: np.ndarray | None = None  # (k, Nc) individual Mahalanobis distances
+    candidates: np.ndarray | None = None  # landmark indices of the D2 columns
+    nodes: int = 0
+
+
+def _gather(ekf, cand: np.ndarray):
+    d = ekf.d
+    P = ekf.cov
+    idx = 3 + d * cand[:, None] + np.arange(d)[None, :]  # (Nc, d)
+    Prl = np.transpose(P[:3][:, idx], (1, 0, 2))  # (Nc, 3, d)
+    Pll = P[idx[:, :, None], idx[:, None, :]]  # (Nc, d, d)
+    return Prl, Pll
+
+
+def individual_d2(ekf, z: np.ndarray, R: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(k, Nc) Mahalanobis distances of every feature to every candidate landmark."""
+    from .ekf_slam import predict_measurement, wrap
+
+    pose = ekf.pose
+    zh, Hr, Hl = predict_measurement(pose, ekf.landmarks()[cand], ekf.signature)
+    Prr = ekf.pose_cov
+    Prl, Pll = _gather(ekf, cand)
+    cross = np.einsum("nij,njk,nlk->nil", Hr, Prl, Hl)
+    Sbar = (
+        np.einsum("nij,jk,nlk->nil", Hr, Prr, Hr)
+        + cross
+        + np.transpose(cross, (0, 2, 1))
+        + np.einsum("nij,njk,nlk->nil", Hl, Pll, Hl)
+    )
+    S = Sbar[None, :, :, :] + R[:, None, :, :]  # (k, Nc, m, m)
+    nu = z[:, None, :] - zh[None, :, :]
+    nu[..., 1] = wrap(nu[..., 1])
+    sol = np.linalg.solve(S, nu[..., None])[..., 0]
+    return np.einsum("knm,knm->kn", nu, sol)
+
+
+def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray) -> float:
+    """Joint Mahalanobis distance of a hypothesis (the pairs' stacked innovation)."""
+    from .ekf_slam import predict_measurement, wrap
+
+    if not pairs:
+        return 0.0
+    d = ekf.d
+    m = z.shape[1]
+    fi = np.array([p[0] for p in pairs])
+    lj = np.array([p[1] for p in pairs])
+    zh, Hr, Hl = predict_measurement(ekf.pose, ekf.landmarks()[lj], ekf.signature)
+    nu = (z[fi] - zh).copy()
+    nu[:, 1] = wrap(nu[:, 1])
+    p = len(pairs)
+    idx = np.concatenate([np.arange(3)] + [3 + d * j + np.arange(d) for j in lj])
+    Psub = ekf.cov[np.ix_(idx, idx)]
+    H = np.zeros((p * m, idx.size))
+    for a in range(p):
+        H[a * m : (a + 1) * m, :3] = Hr[a]
+        H[a * m : (a + 1) * m, 3 + a * d : 3 + (a + 1) * d] = Hl[a]
+    S = H @ Psub @ H.T
+    for a in range(p):
+        S[a * m : (a + 1) * m, a * m : (a + 1) * m] += R[fi[a]]
+    v = nu.reshape(-1)
+    try:
+        return float(v @ np.linalg.solve(S, v))
+    except np.linalg.LinAlgError:
+        return math.inf
+
+
+def _nearest_neighbour(d2: np.ndarray, gate: float) -> list[tuple[int, int]]:
+    k, nc = d2.shape
+    order = np.argsort(d2, axis=None)
+    used_f: set[int] = set()
+    used_l: set[int] = set()
+    pairs = []
+    for flat in order:
+        i, j = divmod(int(flat), nc)
+        if d2[i, j] >= gate:
+            break
+        if i in used_f or j in used_l:
+            continue
+        used_f.add(i)
+        used_l.add(j)
+        pairs.append((i, j))
+    return sorted(pairs)
+
+
+def _jcbb(ekf, z, R, d2, cand, gate_p: float, max_nodes: int):
+    k = d2.shape[0]
+    m = z.shape[1]
+    gate = chi2_quantile(m, gate_p)
+    options = [[int(j) for j in np.argsort(d2[i]) if d2[i, j] < gate] for i in range(k)]
+    best: list = [[], math.inf]
+    nodes = 0
+    budget_hit = False
+
+    def pairings(h):
+        return sum(1 for _, j in h if j is not None)
+
+    def rec(h: list, i: int, used: set, jd2: float) -> None:
+        nonlocal nodes, budget_hit
+        nodes += 1
+        if nodes > max_nodes:
+            budget_hit = True
+            return
+        if i == k:
+            p = pairings(h)
+            bp = pairings(best[0])
+            if p > bp or (p == bp and p > 0 and jd2 < best[1]):
+                best[0], best[1] = list(h), jd2
+            return
+        for j in options[i]:
+            if j in used:
+                continue
+            trial = [(f, int(cand[c])) for f, c in h if c is not None] + [(i, int(cand[j]))]
+            jd = joint_d2(ekf, trial, z, R)
+            if jd < chi2_quantile(m * len(trial), gate_p):
+                rec(h + [(i, j)], i + 1, used | {j}, jd)
+            if budget_hit:
+                return
+        if pairings(h) + (k - i - 1) >= max(pairings(best[0]), 1) or not best[0]:
+            rec(h + [(i, None)], i + 1, used, jd2)
+
+    rec([], 0, set(), 0.0)
+    if budget_hit:
+        return None, nodes
+    return sorted((f, c) for f, c in best[0] if c is not None), nodes
+
+
+def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> AssociationResult:
+    """Pair the features ``z`` (k, m) with the landmarks of ``ekf`` (see the module docstring)."""
+    k, m = z.shape
+    res = AssociationResult()
+    n = ekf.n_landmarks
+    if n == 0:
+        res.unmatched = list(range(k))
+        return res
+    lms = ekf.landmarks()
+    dist = np.hypot(lms[:, 0] - ekf.pose[0], lms[:, 1] - ekf.pose[1])
+    cand = np.flatnonzero(dist <= float(np.max(z[:, 0])) + cfg.search_radius)
+    if cand.size == 0:
+        res.unmatched = list(range(k))
+        return res
+    d2 = individual_d2(ekf, z, R, cand)
+    res.d2, res.candidates = d2, cand
+    gate = chi2_quantile(m, cfg.gate_probability)
+    pairs_c = None
+    if cfg.method == "jcbb":
+        compat = d2 < gate
+        nn = _nearest_neighbour(d2, gate)
+        unambiguous = bool(np.all(compat.sum(axis=0) <= 1) and np.all(compat.sum(axis=1) <= 1))
+        trial = [(i, int(cand[c])) for i, c in nn]
+        if unambiguous and joint_d2(ekf, trial, z, R) < chi2_quantile(m * max(len(trial), 1), cfg.gate_probability):
+            pairs_c = nn  # every feature has at most one candidate and together they agree: JCBB's answer
+        else:
+            pairs_c, res.nodes = _jcbb(ekf, z, R, d2, cand, cfg.gate_probability, cfg.max_nodes)
+    if pairs_c is None:
+        pairs_c = _nearest_neighbour(d2, gate)
+    res.pairs = [(i, int(cand[c])) for i, c in pairs_c]
+    paired = {i for i, _ in pairs_c}
+    new_t = chi2_quantile(m, cfg.new_landmark_probability)
+    for i in range(k):
+        if i in paired:
+            continue
+        if float(np.min(d2[i])) > new_t:
+            res.unmatched.append(i)
+        else:
+            res.rejected.append(i)
+    return res

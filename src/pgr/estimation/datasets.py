@@ -1,0 +1,243 @@
+"""Loaders of the two real datasets, read as shipped (their folder is an argument, never copied).
+
+* **Victoria Park** (ACFR, Guivant and Nebot 2001): ``aa3_dr.mat`` (time ms, speed m/s, steering
+  rad), ``aa3_gpsx.mat`` (timeGps ms, Lo_m, La_m) and the tree detections extracted from the laser
+  scans, ``detections/VictoriaParkSinSincronizar.mat`` (TLsr s, zt: per scan 3 x n of range m,
+  bearing rad in 0..pi with pi/2 ahead, diameter m). Bearings are converted to pgr's convention
+  (from the heading, counter-clockwise): ``bearing - pi/2``.
+* **MRCLAM Dataset 6** (UTIAS, Leung et al. 2011): per robot ``Robot{K}_Odometry.dat`` (t, v,
+  omega), ``Robot{K}_Measurement.dat`` (t, barcode, range, bearing), ``Robot{K}_Groundtruth.dat``
+  (t, x, y, theta), plus ``Barcodes.dat`` and ``Landmark_Groundtruth.dat``. Barcodes map to subjects;
+  subjects 1-5 are robots, 6-20 landmarks.
+
+Every failure a user can cause (a missing, truncated or foreign file, a robot that does not exist)
+is a :class:`DatasetError` naming the file and what is wrong. Single bad readings (non-finite or
+non-positive ranges, unknown barcodes) are skipped and counted in ``skipped``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PgrError
+
+__all__ = [
+    "DatasetError",
+    "VictoriaPark",
+    "MRCLAMRobot",
+    "load_victoria_park",
+    "load_mrclam",
+    "VICTORIA_PARK_VEHICLE",
+]
+
+#: info.txt: a = 0.95 m ahead of the front axle (3.78 m from the rear axle), b = 0.5 m, H = 0.76 m, L = 2.83 m.
+VICTORIA_PARK_VEHICLE = {"wheelbase": 2.83, "a": 0.95 + 2.83, "b": 0.5, "encoder_offset": 0.76}
+
+
+class DatasetError(PgrError):
+    """A dataset file is missing, unreadable or not in the expected format."""
+
+
+def _loadmat(path: Path, needed: tuple[str, ...]) -> dict:
+    if not path.is_file():
+        raise DatasetError(f"{path}: file not found")
+    from scipy.io import loadmat
+
+    try:
+        data = loadmat(str(path))
+    except Exception as exc:  # scipy raises ValueError, TypeError, OSError... for bad files
+        raise DatasetError(f"{path}: not a readable MAT file ({type(exc).__name__}: {exc})") from None
+    missing = [k for k in needed if k not in data]
+    if missing:
+        have = sorted(k for k in data if not k.startswith("__"))
+        raise DatasetError(f"{path}: missing variable(s) {', '.join(missing)} (found: {', '.join(have) or 'none'})")
+    return data
+
+
+def _vector(path: Path, data: dict, key: str) -> np.ndarray:
+    v = np.asarray(data[key])
+    if v.dtype == object or v.ndim > 2 or (v.ndim == 2 and min(v.shape) != 1):
+        raise DatasetError(f"{path}: variable {key} has shape {v.shape}, expected a vector")
+    return v.astype(float).reshape(-1)
+
+
+@dataclass
+class VictoriaPark:
+    """The Victoria Park run, in seconds, metres and radians (bearings from the heading)."""
+
+    odometry_time: np.ndarray  # (K,) s
+    speed: np.ndarray  # (K,) m/s, at the rear-left wheel encoder
+    steering: np.ndarray  # (K,) rad
+    scan_time: np.ndarray  # (S,) s
+    scans: list[np.ndarray]  # S arrays (n_k, 3): range m, bearing rad (from the heading), diameter m
+    gps_time: np.ndarray  # (G,) s
+    gps: np.ndarray  # (G, 2) m, east and north
+    skipped: dict[str, int] = field(default_factory=dict)
+    source: str = ""
+
+
+def load_victoria_park(data_dir) -> VictoriaPark:
+    """Read the Victoria Park folder as shipped (see the module docstring)."""
+    root = Path(data_dir)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: not a directory (expected the Victoria Park folder)")
+    p_dr = root / "aa3_dr.mat"
+    p_gps = root / "aa3_gpsx.mat"
+    p_det = root / "detections" / "VictoriaParkSinSincronizar.mat"
+    dr = _loadmat(p_dr, ("time", "speed", "steering"))
+    t = _vector(p_dr, dr, "time") / 1000.0
+    speed = _vector(p_dr, dr, "speed")
+    steer = _vector(p_dr, dr, "steering")
+    if not (t.size == speed.size == steer.size) or t.size < 2:
+        raise DatasetError(f"{p_dr}: time, speed and steering differ in length ({t.size}, {speed.size}, {steer.size})")
+    skipped = {
+        "odometry_nonfinite": 0,
+        "odometry_time_not_increasing": 0,
+        "gps_nonfinite": 0,
+        "detections_bad": 0,
+        "scans_bad_time": 0,
+    }
+    ok = np.isfinite(t) & np.isfinite(speed) & np.isfinite(steer) & (np.abs(steer) < math.pi / 2)
+    skipped["odometry_nonfinite"] = int((~ok).sum())
+    t, speed, steer = t[ok], speed[ok], steer[ok]
+    inc = np.concatenate([[True], np.diff(t) > 0])
+    skipped["odometry_time_not_increasing"] = int((~inc).sum())
+    t, speed, steer = t[inc], speed[inc], steer[inc]
+
+    gp = _loadmat(p_gps, ("timeGps", "Lo_m", "La_m"))
+    gt = _vector(p_gps, gp, "timeGps") / 1000.0
+    lo = _vector(p_gps, gp, "Lo_m")
+    la = _vector(p_gps, gp, "La_m")
+    if not (gt.size == lo.size == la.size):
+        raise DatasetError(f"{p_gps}: timeGps, Lo_m and La_m differ in length")
+    okg = np.isfinite(gt) & np.isfinite(lo) & np.isfinite(la)
+    skipped["gps_nonfinite"] = int((~okg).sum())
+    gps_t, gps = gt[okg], np.column_stack([lo[okg], la[okg]])
+
+    det = _loadmat(p_det, ("TLsr", "zt"))
+    ts = _vector(p_det, det, "TLsr")
+    zt = np.asarray(det["zt"])
+    if zt.dtype != object or zt.size != ts.size:
+        raise DatasetError(f"{p_det}: zt must be a cell array with one entry per TLsr time ({ts.size}), got {zt.shape}")
+    scans: list[np.ndarray] = []
+    keep_t: list[float] = []
+    for k, cell in enumerate(zt.reshape(-1)):
+        if not math.isfinite(ts[k]):
+            skipped["scans_bad_time"] += 1
+            continue
+        a = np.asarray(cell, dtype=float)
+        if a.size == 0:
+            z = np.empty((0, 3))
+        else:
+            if a.ndim != 2 or a.shape[0] != 3:
+                raise DatasetError(
+                    f"{p_det}: scan {k + 1} has shape {a.shape}, expected 3 x n (range, bearing, diameter)"
+                )
+            z = a.T.copy()
+            z[:, 1] -= math.pi / 2
+            good = np.all(np.isfinite(z), axis=1) & (z[:, 0] > 0) & (z[:, 2] > 0) & (np.abs(z[:, 1]) <= math.pi)
+            skipped["detections_bad"] += int((~good).sum())
+            z = z[good]
+        scans.append(z)
+        keep_t.append(float(ts[k]))
+    return VictoriaPark(t, speed, steer, np.asarray(keep_t), scans, gps_t, gps, skipped, str(root))
+
+
+# ---------------------------------------------------------------------------------------- MRCLAM
+def _load_table(path: Path, ncols: int, what: str) -> np.ndarray:
+    if not path.is_file():
+        raise DatasetError(f"{path}: file not found")
+    rows: list[list[float]] = []
+    bad = 0
+    try:
+        with open(path, encoding="ascii", errors="strict") as f:
+            for line in f:
+                s = line.strip()
+                if not s or s.startswith("#"):
+                    continue
+                parts = s.split()
+                if len(parts) != ncols:
+                    bad += 1
+                    continue
+                try:
+                    rows.append([float(p) for p in parts])
+                except ValueError:
+                    bad += 1
+    except UnicodeDecodeError:
+        raise DatasetError(f"{path}: not a text file (expected {what})") from None
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot be read ({exc.strerror})") from None
+    if not rows:
+        raise DatasetError(f"{path}: no rows of {ncols} numbers ({what})")
+    if bad > max(10, 0.01 * len(rows)):
+        raise DatasetError(f"{path}: {bad} lines are not {ncols} numbers ({what}): wrong file or format?")
+    arr = np.asarray(rows)
+    arr = arr[np.all(np.isfinite(arr), axis=1)]
+    return arr
+
+
+@dataclass
+class MRCLAMRobot:
+    """One robot of an MRCLAM run; times in seconds from the first odometry record."""
+
+    robot: int
+    t0: float  # absolute Unix time of the first odometry record
+    odometry: np.ndarray  # (K, 3): t, v, omega
+    measurements: np.ndarray  # (M, 4): t, subject, range, bearing (landmark subjects only)
+    groundtruth: np.ndarray  # (G, 4): t, x, y, theta
+    landmarks: dict[int, np.ndarray]  # subject -> (x, y)
+    skipped: dict[str, int] = field(default_factory=dict)
+    source: str = ""
+
+
+def mrclam_robots(data_dir) -> list[int]:
+    root = Path(data_dir)
+    return sorted(int(p.name[5:-13]) for p in root.glob("Robot*_Odometry.dat") if p.name[5:-13].isdigit())
+
+
+def load_mrclam(data_dir, robot: int) -> MRCLAMRobot:
+    """Read robot ``robot`` of an MRCLAM dataset folder (see the module docstring)."""
+    root = Path(data_dir)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: not a directory (expected an MRCLAM_Dataset folder)")
+    have = mrclam_robots(root)
+    if isinstance(robot, bool) or not isinstance(robot, int) or robot not in have:
+        avail = ", ".join(map(str, have)) if have else "none (no Robot*_Odometry.dat here)"
+        raise DatasetError(f"{root}: robot {robot!r} does not exist (robots: {avail})")
+    bc = _load_table(root / "Barcodes.dat", 2, "subject, barcode")
+    barcode_to_subject = {int(b): int(s) for s, b in bc}
+    lg = _load_table(root / "Landmark_Groundtruth.dat", 5, "subject, x, y, x std, y std")
+    landmarks = {int(r[0]): r[1:3].copy() for r in lg}
+    odo = _load_table(root / f"Robot{robot}_Odometry.dat", 3, "time, forward velocity, angular velocity")
+    meas = _load_table(root / f"Robot{robot}_Measurement.dat", 4, "time, barcode, range, bearing")
+    gt = _load_table(root / f"Robot{robot}_Groundtruth.dat", 4, "time, x, y, orientation")
+    skipped = {
+        "odometry_time_not_increasing": 0,
+        "measurements_of_robots": 0,
+        "measurements_unknown_barcode": 0,
+        "measurements_bad": 0,
+    }
+    order = np.argsort(odo[:, 0], kind="stable")
+    odo = odo[order]
+    inc = np.concatenate([[True], np.diff(odo[:, 0]) > 0])
+    skipped["odometry_time_not_increasing"] = int((~inc).sum())
+    odo = odo[inc]
+    t0 = float(odo[0, 0])
+    subj = np.array([barcode_to_subject.get(int(b), -1) for b in meas[:, 1]])
+    skipped["measurements_unknown_barcode"] = int((subj < 0).sum())
+    is_robot = (subj >= 1) & (subj <= 5)
+    skipped["measurements_of_robots"] = int(is_robot.sum())
+    good = (meas[:, 2] > 0) & (np.abs(meas[:, 3]) <= math.pi)
+    keep = (subj > 5) & np.isin(subj, list(landmarks)) & good
+    skipped["measurements_bad"] = int(((subj > 5) & ~good).sum())
+    m = np.column_stack([meas[keep, 0] - t0, subj[keep], meas[keep, 2], meas[keep, 3]])
+    m = m[np.argsort(m[:, 0], kind="stable")]
+    odo = odo.copy()
+    odo[:, 0] -= t0
+    gt = gt[np.argsort(gt[:, 0], kind="stable")].copy()
+    gt[:, 0] -= t0
+    return MRCLAMRobot(robot, t0, odo, m, gt, landmarks, skipped, str(root))

@@ -1,0 +1,159 @@
+"""A 2-D laser range finder cast against circular pipes and straight walls.
+
+Defaults are the Hokuyo URG-04LX of the dissertation's robot car (public datasheet): 240 deg field
+of view in 683 steps of 360/1024 deg, 20 mm to 4 m, accuracy +-10 mm up to 1 m and +-1 % beyond,
+100 ms per scan. pgr models the accuracy as Gaussian range noise with standard deviation
+``max(range_noise, range_noise_fraction * r)``; every figure is a parameter.
+
+Symbols: a beam ``i`` leaves the sensor at angle ``angle_min + i step`` from the sensor's x axis
+(counter-clockwise), the sensor sits at ``mount = (x, y, yaw)`` in the vehicle frame. A beam that
+hits nothing within ``range_max``, or drops out (probability ``dropout``), returns ``inf``: a scan
+never holds NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import positive, real
+from ..errors import ParameterError
+
+__all__ = ["LaserParams", "Site", "scan", "sensor_pose", "beam_angles", "URG_04LX"]
+
+
+@dataclass(frozen=True)
+class LaserParams:
+    """A planar laser scanner (defaults: Hokuyo URG-04LX)."""
+
+    fov: float = math.radians(240.0)
+    step: float = math.radians(360.0 / 1024.0)
+    range_min: float = 0.02
+    range_max: float = 4.0
+    range_noise: float = 0.01  # m, standard deviation floor
+    range_noise_fraction: float = 0.01  # of the range, beyond range_noise / fraction
+    scan_period: float = 0.1  # s
+    mount: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x, y, yaw in the vehicle frame
+    dropout: float = 0.0  # probability that a beam returns nothing
+
+    def __post_init__(self) -> None:
+        fov = real("fov", self.fov)
+        if not (0.0 < fov <= 2.0 * math.pi):
+            raise ParameterError("fov", self.fov, "0 < fov <= 2 pi rad")
+        object.__setattr__(self, "fov", fov)
+        st = real("step", self.step)
+        if not (0.0 < st <= fov):
+            raise ParameterError("step", self.step, f"0 < step <= fov ({fov:.4g} rad)")
+        object.__setattr__(self, "step", st)
+        if fov / st > 100_000:
+            raise ParameterError("step", self.step, "at most 100000 beams per scan")
+        rmin = real("range_min", self.range_min)
+        rmax = real("range_max", self.range_max)
+        if not (0.0 <= rmin < rmax <= 1e4):
+            raise ParameterError("range_max", self.range_max, f"range_min ({rmin:g}) < range_max <= 10000 m")
+        object.__setattr__(self, "range_min", rmin)
+        object.__setattr__(self, "range_max", rmax)
+        for name in ("range_noise", "range_noise_fraction"):
+            v = real(name, getattr(self, name))
+            if not (0.0 <= v <= 10.0):
+                raise ParameterError(name, v, "0 <= value <= 10")
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "scan_period", positive("scan_period", self.scan_period, 1e3))
+        try:
+            mnt = tuple(float(v) for v in self.mount)
+        except (TypeError, ValueError):
+            raise ParameterError("mount", self.mount, "[x, y, yaw] of finite numbers") from None
+        if len(mnt) != 3 or not all(math.isfinite(v) for v in mnt):
+            raise ParameterError("mount", self.mount, "[x, y, yaw] of finite numbers")
+        object.__setattr__(self, "mount", mnt)
+        d = real("dropout", self.dropout)
+        if not (0.0 <= d < 1.0):
+            raise ParameterError("dropout", self.dropout, "0 <= dropout < 1")
+        object.__setattr__(self, "dropout", d)
+
+    @property
+    def n_beams(self) -> int:
+        return int(math.floor(self.fov / self.step + 1e-9)) + 1
+
+    def range_std(self, r):
+        return np.maximum(self.range_noise, self.range_noise_fraction * np.asarray(r))
+
+
+URG_04LX = LaserParams()
+
+
+def beam_angles(p: LaserParams) -> np.ndarray:
+    """Beam directions in the sensor frame, centred on its x axis."""
+    n = p.n_beams
+    return -0.5 * (n - 1) * p.step + p.step * np.arange(n)
+
+
+@dataclass(frozen=True)
+class Site:
+    """What the laser sees: pipes (centre x, y and radius, m) and wall segments (x1, y1, x2, y2)."""
+
+    pipes: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+    walls: np.ndarray = field(default_factory=lambda: np.empty((0, 4)))
+
+    def __post_init__(self) -> None:
+        pipes = np.asarray(self.pipes, dtype=float).reshape(-1, 3) if np.size(self.pipes) else np.empty((0, 3))
+        walls = np.asarray(self.walls, dtype=float).reshape(-1, 4) if np.size(self.walls) else np.empty((0, 4))
+        if not (np.all(np.isfinite(pipes)) and np.all(np.isfinite(walls))):
+            raise ParameterError("site", "non-finite coordinates", "finite pipe and wall coordinates")
+        if pipes.size and np.any(pipes[:, 2] <= 0):
+            raise ParameterError("pipes", pipes[pipes[:, 2] <= 0][0].tolist(), "a radius > 0")
+        object.__setattr__(self, "pipes", pipes)
+        object.__setattr__(self, "walls", walls)
+
+
+def sensor_pose(vehicle_pose, p: LaserParams) -> np.ndarray:
+    """The sensor's pose in the map frame for a vehicle at ``vehicle_pose``."""
+    x, y, th = (float(v) for v in vehicle_pose)
+    mx, my, myaw = p.mount
+    c, s = math.cos(th), math.sin(th)
+    return np.array([x + c * mx - s * my, y + s * mx + c * my, th + myaw])
+
+
+def _cast(origin: np.ndarray, dirs: np.ndarray, site: Site) -> np.ndarray:
+    """Distance along each unit direction to the first pipe or wall (inf if none)."""
+    n = dirs.shape[0]
+    best = np.full(n, np.inf)
+    if site.pipes.size:
+        oc = origin[None, :2] - site.pipes[:, :2]  # (P, 2)
+        b = dirs @ oc.T  # (n, P): d . (o - c)
+        cc = np.sum(oc * oc, axis=1) - site.pipes[:, 2] ** 2  # (P,)
+        disc = b * b - cc[None, :]
+        with np.errstate(invalid="ignore"):
+            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+            t = -b - sq
+            t = np.where(cc[None, :] < 0, -b + sq, t)  # inside a pipe: the far wall
+        t = np.where((disc >= 0) & (t > 0), t, np.inf)
+        best = np.minimum(best, np.min(t, axis=1))
+    if site.walls.size:
+        p = site.walls[:, :2]
+        e = site.walls[:, 2:] - p  # (W, 2)
+        w = p - origin[None, :2]  # (W, 2)
+        den = dirs[:, 0:1] * e[None, :, 1] - dirs[:, 1:2] * e[None, :, 0]  # cross(d, e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (w[None, :, 0] * e[None, :, 1] - w[None, :, 1] * e[None, :, 0]) / den
+            s = (w[None, :, 0] * dirs[:, 1:2] - w[None, :, 1] * dirs[:, 0:1]) / den
+        ok = (np.abs(den) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1)
+        t = np.where(ok, t, np.inf)
+        best = np.minimum(best, np.min(t, axis=1))
+    return best
+
+
+def scan(vehicle_pose, site: Site, p: LaserParams = URG_04LX, rng: np.random.Generator | None = None) -> np.ndarray:
+    """One scan: ranges (m) of every beam, ``inf`` for no return. Noise and dropouts need ``rng``."""
+    sp = sensor_pose(vehicle_pose, p)
+    ang = sp[2] + beam_angles(p)
+    dirs = np.column_stack([np.cos(ang), np.sin(ang)])
+    r = _cast(sp, dirs, site)
+    if rng is not None:
+        hit = np.isfinite(r)
+        r = np.where(hit, r + rng.standard_normal(r.size) * p.range_std(np.where(hit, r, 0.0)), r)
+        if p.dropout > 0:
+            r = np.where(rng.random(r.size) < p.dropout, np.inf, r)
+    return np.where((r < p.range_min) | (r > p.range_max), np.inf, r)

@@ -1,0 +1,111 @@
+"""Motion models of the EKF-SLAM prediction step, with their Jacobians.
+
+Symbols (dissertation -> code):
+
+==============  =================  ==============================================================
+symbol          name               meaning
+==============  =================  ==============================================================
+x, y            ``pose[0:2]``      position of the sensor (laser) in the map frame (m)
+phi             ``pose[2]``        heading of the vehicle (rad)
+v               ``v``              speed of the rear-axle midpoint (m/s)
+alpha           ``steer``          front-wheel steering angle (rad)
+omega           ``omega``          turn rate (rad/s): ``v tan(alpha) / L`` for the car
+L               ``wheelbase``      rear axle - front axle (m)
+a               ``a``              sensor ahead of the rear axle, along the body axis (m)
+b               ``b``              sensor to the left of the body axis (m) (Victoria Park: 0.5)
+H               ``encoder_offset`` lateral offset of the speed encoder on the rear-left wheel (m)
+dt              ``dt``             length of the step (s)
+G_t             ``G``              d pose' / d pose (6-15)
+V_t             ``V``              d pose' / d (control): maps the control noise into the pose
+==============  =================  ==============================================================
+
+(6-10) moves the sensor point, which sits ``a`` ahead of the rear axle: the rear-axle midpoint
+moves at ``v`` along the heading and the body turns at ``omega``, so the sensor point moves at
+``v (cos phi, sin phi) + omega (-(a sin phi + b cos phi), a cos phi - b sin phi)``. With ``b = 0``
+this is (6-10) term by term, and its pose Jacobian is (6-15). The step is the paper's first-order
+(Euler) step; the models return ``(pose', G, V)`` and never touch a covariance.
+
+The Victoria Park vehicle measures its speed ``v_e`` on the rear-left wheel, ``H`` to the left of
+the centreline, so the centre speed is ``v = v_e / (1 - tan(alpha) H / L)`` (the dataset authors'
+model, Guivant and Nebot 2001).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["offset_point_motion", "car_motion", "unicycle_motion", "victoria_park_motion"]
+
+
+def offset_point_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0):
+    """One Euler step of a point ``(a, b)`` in the body frame of a body moving at ``(v, omega)``.
+
+    Returns ``(pose', G, V)`` with ``V`` the Jacobian with respect to ``(v, omega)``.
+    """
+    x, y, phi = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = math.cos(phi), math.sin(phi)
+    ox = a * s + b * c  # the point's offset, rotated, as it enters the velocity
+    oy = a * c - b * s
+    new = np.array([x + dt * (v * c - omega * ox), y + dt * (v * s + omega * oy), phi + dt * omega])
+    G = np.array(
+        [
+            [1.0, 0.0, dt * (-v * s - omega * oy)],
+            [0.0, 1.0, dt * (v * c - omega * ox)],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+    V = np.array([[dt * c, -dt * ox], [dt * s, dt * oy], [0.0, dt]])
+    return new, G, V
+
+
+def car_motion(pose, v: float, steer: float, dt: float, wheelbase: float, a: float = 0.0, b: float = 0.0):
+    """(6-10): the car-like model moving the sensor point ``a`` ahead (and ``b`` left) of the rear axle.
+
+    Returns ``(pose', G, V)``; ``G`` is (6-15) (for ``b = 0``) and ``V`` the Jacobian with respect to
+    ``(v, steer)``.
+    """
+    t = math.tan(steer)
+    omega = v * t / wheelbase
+    new, G, Vw = offset_point_motion(pose, v, omega, dt, a, b)
+    # chain rule: d omega / d v = tan / L, d omega / d steer = v (1 + tan^2) / L
+    dw_dv = t / wheelbase
+    dw_ds = v * (1.0 + t * t) / wheelbase
+    V = np.empty((3, 2))
+    V[:, 0] = Vw[:, 0] + Vw[:, 1] * dw_dv
+    V[:, 1] = Vw[:, 1] * dw_ds
+    return new, G, V
+
+
+def victoria_park_motion(
+    pose,
+    encoder_speed: float,
+    steer: float,
+    dt: float,
+    wheelbase: float = 2.83,
+    a: float = 3.78,
+    b: float = 0.5,
+    encoder_offset: float = 0.76,
+):
+    """The Victoria Park vehicle: (6-10) with the laser offsets ``a``, ``b`` and the encoder offset ``H``.
+
+    ``a`` is measured from the rear axle (info.txt gives 0.95 m ahead of the front axle, so
+    ``a = 0.95 + L = 3.78`` m). Returns ``(pose', G, V)`` with ``V`` with respect to
+    ``(encoder_speed, steer)``.
+    """
+    t = math.tan(steer)
+    den = 1.0 - t * encoder_offset / wheelbase
+    v = encoder_speed / den
+    new, G, Vc = car_motion(pose, v, steer, dt, wheelbase, a, b)
+    dv_de = 1.0 / den
+    dv_ds = encoder_speed * encoder_offset * (1.0 + t * t) / (wheelbase * den * den)
+    V = np.empty((3, 2))
+    V[:, 0] = Vc[:, 0] * dv_de
+    V[:, 1] = Vc[:, 1] + Vc[:, 0] * dv_ds
+    return new, G, V
+
+
+def unicycle_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0):
+    """The two-wheeled (unicycle) model driven by ``(v, omega)``, moving a sensor at ``(a, b)``."""
+    return offset_point_motion(pose, v, omega, dt, a, b)

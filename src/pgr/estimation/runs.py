@@ -1,0 +1,356 @@
+"""EKF-SLAM over the real datasets: the filter loop, dead reckoning, alignment and error metrics.
+
+The loop is event-driven: odometry record k holds its control from t_k to t_(k+1); a scan that
+falls inside that interval is preceded by a prediction to its time. Dead reckoning integrates the
+same motion model with the same controls and no updates, so the two are compared on equal terms.
+
+Alignments (what ``position_rmse_m`` means):
+
+* **Victoria Park** has no ground truth, only GPS in a local east-north frame, and the initial
+  heading is not recorded. The filter starts at the first GPS fix with heading 36 deg (the usual
+  choice); the errors are then taken after the **rigid 2-D alignment** (rotation and translation,
+  no scale; least squares over all GPS fixes in the run, Umeyama 1991) of the estimated path onto
+  the fixes. Dead reckoning is aligned the same way, by its own best fit. The errors in the start
+  frame without any fit are reported beside them (``*_anchored_m``).
+* **MRCLAM**: the filter starts at the Vicon pose at the first odometry time, so the map frame *is*
+  the ground-truth frame and no fit is made. Landmark errors compare each mapped landmark with its
+  surveyed position (by label with known association; by a one-to-one assignment within 1 m with
+  unknown association, the unmatched ones counted as spurious).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .association import AssociationConfig
+from .datasets import VICTORIA_PARK_VEHICLE, MRCLAMRobot, VictoriaPark
+from .ekf_slam import EKFSlam, MeasurementNoise, wrap
+from .motion import unicycle_motion, victoria_park_motion
+
+__all__ = [
+    "SlamRun",
+    "VictoriaParkConfig",
+    "MRCLAMConfig",
+    "run_victoria_park",
+    "run_mrclam",
+    "rigid_align",
+    "filter_loop",
+]
+
+
+@dataclass(frozen=True)
+class VictoriaParkConfig:
+    """Filter settings for Victoria Park (tuned once, documented in the README)."""
+
+    speed_std: float = 0.5  # m/s
+    steer_std: float = math.radians(3.0)
+    pose_rate_std: tuple[float, float, float] = (0.05, 0.05, math.radians(0.5))  # per sqrt(s)
+    noise: MeasurementNoise = MeasurementNoise(range_std=0.5, bearing_std=math.radians(2.0), signature_std=0.2)
+    signature: bool = False
+    max_range: float = 30.0  # m: detections farther than this are not used
+    initial_heading: float = math.radians(36.0)
+    association: AssociationConfig = AssociationConfig()
+
+
+@dataclass(frozen=True)
+class MRCLAMConfig:
+    """Filter settings for MRCLAM (chosen on Dataset 6 by a small grid, see BENCHMARKS.md/README)."""
+
+    speed_std: float = 0.1  # m/s
+    turn_rate_std: float = 0.3  # rad/s
+    # the odometry is the commanded velocity, which the robot follows with a lag: model the rest as
+    # an additive pose random walk per sqrt(s)
+    pose_rate_std: tuple[float, float, float] = (0.1, 0.1, math.radians(5.0))
+    noise: MeasurementNoise = MeasurementNoise(range_std=0.1, bearing_std=0.02)
+    association: AssociationConfig = AssociationConfig(
+        gate_probability=0.95,
+        new_landmark_probability=0.999999,
+        confirm_count=3,
+        confirm_window=10.0,
+        search_radius=3.0,
+    )
+
+
+@dataclass
+class SlamRun:
+    """What a dataset run produced."""
+
+    dataset: str
+    t: np.ndarray  # (K,) times of the recorded poses
+    poses: np.ndarray  # (K, 3) estimate
+    dead_reckoning: np.ndarray  # (K, 3)
+    landmarks: np.ndarray  # (N, d)
+    landmark_covs: np.ndarray  # (N, d, d)
+    labels: list
+    pose_covs: np.ndarray  # (E, 3, 3) at ``cov_t``
+    cov_t: np.ndarray
+    reference_t: np.ndarray
+    reference: np.ndarray  # (G, 2) GPS or ground truth
+    metrics: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)
+    alignment: dict = field(default_factory=dict)
+    seconds: float = 0.0
+    reference_landmarks: dict = field(default_factory=dict)
+
+
+def rigid_align(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation ``Rm`` and translation ``tv`` minimising sum |Rm src_i + tv - dst_i|^2 (no scale)."""
+    mu_s = src.mean(axis=0)
+    mu_d = dst.mean(axis=0)
+    C = (dst - mu_d).T @ (src - mu_s)
+    U, _, Vt = np.linalg.svd(C)
+    D = np.diag([1.0, np.sign(np.linalg.det(U @ Vt))])
+    Rm = U @ D @ Vt
+    return Rm, mu_d - Rm @ mu_s
+
+
+def _interp_xy(t: np.ndarray, poses: np.ndarray, tq: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.interp(tq, t, poses[:, 0]), np.interp(tq, t, poses[:, 1])])
+
+
+def _rmse(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1)))) if len(a) else math.nan
+
+
+def filter_loop(
+    ekf: EKFSlam,
+    odo_t: np.ndarray,
+    controls: np.ndarray,
+    motion,
+    M: np.ndarray,
+    Q_rate: np.ndarray,
+    scan_t: np.ndarray,
+    scans: list[np.ndarray],
+    R_of,
+    labels: list | None = None,
+    cov_every: int = 200,
+):
+    """Run predictions on every odometry interval and updates at every scan; returns the records."""
+    K = odo_t.size
+    poses = np.empty((K, 3))
+    dr = np.empty((K, 3))
+    poses[0] = ekf.pose
+    dr[0] = ekf.pose
+    dr_pose = ekf.pose.copy()
+    t_last = float(odo_t[0])
+    s = 0
+    S = scan_t.size
+    while s < S and scan_t[s] < t_last:  # scans before the first control: at the initial pose
+        z = scans[s]
+        if len(z):
+            ekf.update(z, R_of(z), labels=None if labels is None else labels[s], t=float(scan_t[s]))
+        s += 1
+    cov_t: list[float] = [t_last]
+    covs: list[np.ndarray] = [ekf.pose_cov.copy()]
+    scans_used = 0
+    for k in range(K - 1):
+        u0, u1 = float(controls[k, 0]), float(controls[k, 1])
+        t_next = float(odo_t[k + 1])
+        while s < S and scan_t[s] < t_next:
+            ts = float(scan_t[s])
+            dt = ts - t_last
+            if dt > 0:
+                new, G, V = motion(ekf.pose, u0, u1, dt)
+                ekf.predict(new, G, V, M, Q_rate * dt)
+                t_last = ts
+            z = scans[s]
+            if len(z):
+                ekf.update(z, R_of(z), labels=None if labels is None else labels[s], t=ts)
+                scans_used += 1
+            s += 1
+        dt = t_next - t_last
+        if dt > 0:
+            new, G, V = motion(ekf.pose, u0, u1, dt)
+            ekf.predict(new, G, V, M, Q_rate * dt)
+            t_last = t_next
+        ekf.pose[2] = float(wrap(ekf.pose[2]))
+        dt_dr = t_next - float(odo_t[k])
+        dr_pose = motion(dr_pose, u0, u1, dt_dr)[0]
+        poses[k + 1] = ekf.pose
+        dr[k + 1] = dr_pose
+        if (k + 1) % cov_every == 0:
+            cov_t.append(t_next)
+            covs.append(ekf.pose_cov.copy())
+    return poses, dr, np.asarray(cov_t), np.asarray(covs), scans_used
+
+
+def _landmark_arrays(ekf: EKFSlam):
+    n = ekf.n_landmarks
+    covs = np.array([ekf.landmark_cov(j) for j in range(n)]) if n else np.empty((0, ekf.d, ekf.d))
+    return ekf.landmarks().copy(), covs
+
+
+def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None) -> SlamRun:
+    """EKF-SLAM over the whole Victoria Park run (unknown association: trees have no identity)."""
+    cfg = cfg or VictoriaParkConfig()
+    start = _time.perf_counter()
+    x0 = np.array([data.gps[0, 0], data.gps[0, 1], cfg.initial_heading])
+    ekf = EKFSlam(x0, np.diag([1e-6, 1e-6, 1e-6]), signature=cfg.signature, association=cfg.association)
+    veh = VICTORIA_PARK_VEHICLE
+
+    def motion(pose, ve, steer, dt):
+        return victoria_park_motion(pose, ve, steer, dt, veh["wheelbase"], veh["a"], veh["b"], veh["encoder_offset"])
+
+    M = np.diag([cfg.speed_std**2, cfg.steer_std**2])
+    Q_rate = np.diag(np.square(cfg.pose_rate_std))
+    R = cfg.noise.matrix(cfg.signature)
+    cols = [0, 1, 2] if cfg.signature else [0, 1]
+    far = 0
+    scans = []
+    for z in data.scans:
+        keep = z[:, 0] <= cfg.max_range
+        far += int((~keep).sum())
+        scans.append(z[keep][:, cols])
+    controls = np.column_stack([data.speed, data.steering])
+    poses, dr, cov_t, covs, used = filter_loop(
+        ekf, data.odometry_time, controls, motion, M, Q_rate, data.scan_time, scans, lambda z: R
+    )
+    seconds = _time.perf_counter() - start
+    lms, lcovs = _landmark_arrays(ekf)
+    # metrics against GPS within the run's time span
+    t = data.odometry_time
+    inside = (data.gps_time >= t[0]) & (data.gps_time <= t[-1])
+    gt_t, gps = data.gps_time[inside], data.gps[inside]
+    est = _interp_xy(t, poses, gt_t)
+    drx = _interp_xy(t, dr, gt_t)
+    Rm, tv = rigid_align(est, gps)
+    Rd, td = rigid_align(drx, gps)
+    est_al = est @ Rm.T + tv
+    dr_al = drx @ Rd.T + td
+    err = np.linalg.norm(est_al - gps, axis=1)
+    metrics = {
+        "position_rmse_m": _rmse(est_al, gps),
+        "dead_reckoning_rmse_m": _rmse(dr_al, gps),
+        "position_rmse_anchored_m": _rmse(est, gps),
+        "dead_reckoning_rmse_anchored_m": _rmse(drx, gps),
+        "position_error_median_m": float(np.median(err)),
+        "position_error_p95_m": float(np.percentile(err, 95)),
+        "gps_fixes": int(gps.shape[0]),
+        "alignment_rotation_deg": math.degrees(math.atan2(Rm[1, 0], Rm[0, 0])),
+        "alignment_translation_m": [float(tv[0]), float(tv[1])],
+    }
+    metrics["improvement_over_dead_reckoning"] = metrics["dead_reckoning_rmse_m"] / metrics["position_rmse_m"]
+    counts = dict(ekf.counts)
+    counts.update(data.skipped)
+    counts["detections_beyond_max_range"] = far
+    counts["scans"] = int(data.scan_time.size)
+    counts["scans_with_features"] = used
+    return SlamRun(
+        "victoria-park",
+        t,
+        poses,
+        dr,
+        lms,
+        lcovs,
+        list(ekf.labels),
+        covs,
+        cov_t,
+        gt_t,
+        gps,
+        metrics,
+        counts,
+        {
+            "method": "rigid 2-D least squares of the path onto the GPS fixes",
+            "rotation": Rm.tolist(),
+            "translation": tv.tolist(),
+        },
+        seconds,
+    )
+
+
+def _match_landmarks(est: np.ndarray, ref: dict[int, np.ndarray], max_dist: float = 1.0):
+    from scipy.optimize import linear_sum_assignment
+
+    keys = sorted(ref)
+    R = np.array([ref[k] for k in keys])
+    if len(est) == 0:
+        return [], np.empty(0)
+    D = np.linalg.norm(est[:, None, :2] - R[None, :, :], axis=2)
+    ri, ci = linear_sum_assignment(D)
+    ok = D[ri, ci] <= max_dist
+    return [(int(i), keys[j]) for i, j in zip(ri[ok], ci[ok], strict=True)], D[ri[ok], ci[ok]]
+
+
+def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig | None = None) -> SlamRun:
+    """EKF-SLAM of one MRCLAM robot with ``association`` ``known`` (barcodes) or ``unknown``."""
+    from ..errors import ParameterError
+
+    if association not in ("known", "unknown"):
+        raise ParameterError("association", association, "known / unknown")
+    cfg = cfg or MRCLAMConfig()
+    start = _time.perf_counter()
+    gt = data.groundtruth
+    odo = data.odometry
+    x0 = np.array(
+        [
+            np.interp(0.0, gt[:, 0], gt[:, 1]),
+            np.interp(0.0, gt[:, 0], gt[:, 2]),
+            float(np.interp(0.0, gt[:, 0], np.unwrap(gt[:, 3]))),
+        ]
+    )
+    ekf = EKFSlam(x0, np.diag([1e-6, 1e-6, 1e-6]), signature=False, association=cfg.association)
+    M = np.diag([cfg.speed_std**2, cfg.turn_rate_std**2])
+    Q_rate = np.diag(np.square(cfg.pose_rate_std))
+    R = cfg.noise.matrix(False)
+    # group the measurements of one time stamp into one scan
+    m = data.measurements
+    if m.size:
+        brk = np.flatnonzero(np.diff(m[:, 0]) > 1e-6) + 1
+        groups = np.split(np.arange(m.shape[0]), brk)
+    else:
+        groups = []
+    scan_t = np.array([m[g[0], 0] for g in groups])
+    scans = [m[g][:, 2:4].copy() for g in groups]
+    labels = [[int(s) for s in m[g, 1]] for g in groups] if association == "known" else None
+    poses, dr, cov_t, covs, used = filter_loop(
+        ekf, odo[:, 0], odo[:, 1:3], unicycle_motion, M, Q_rate, scan_t, scans, lambda z: R, labels
+    )
+    seconds = _time.perf_counter() - start
+    lms, lcovs = _landmark_arrays(ekf)
+    t = odo[:, 0]
+    inside = (gt[:, 0] >= t[0]) & (gt[:, 0] <= t[-1])
+    gt_t, gxy = gt[inside, 0], gt[inside, 1:3]
+    est = _interp_xy(t, poses, gt_t)
+    drx = _interp_xy(t, dr, gt_t)
+    est_th = np.interp(gt_t, t, np.unwrap(poses[:, 2]))
+    head_err = wrap(est_th - gt[inside, 3])
+    if association == "known":
+        pairs = [(j, int(lab)) for j, lab in enumerate(ekf.labels) if int(lab) in data.landmarks]
+        dists = np.array([np.linalg.norm(lms[j, :2] - data.landmarks[s]) for j, s in pairs])
+    else:
+        pairs, dists = _match_landmarks(lms, data.landmarks)
+    metrics = {
+        "position_rmse_m": _rmse(est, gxy),
+        "dead_reckoning_rmse_m": _rmse(drx, gxy),
+        "heading_rmse_rad": float(np.sqrt(np.mean(head_err**2))) if head_err.size else math.nan,
+        "landmark_rmse_m": float(np.sqrt(np.mean(dists**2))) if len(dists) else math.nan,
+        "landmarks_matched": len(pairs),
+        "spurious_landmarks": int(lms.shape[0] - len(pairs)),
+        "groundtruth_samples": int(gxy.shape[0]),
+    }
+    counts = dict(ekf.counts)
+    counts.update(data.skipped)
+    counts["scans"] = len(scans)
+    counts["scans_with_features"] = used
+    return SlamRun(
+        f"mrclam-robot{data.robot}-{association}",
+        t,
+        poses,
+        dr,
+        lms,
+        lcovs,
+        list(ekf.labels),
+        covs,
+        cov_t,
+        gt_t,
+        gxy,
+        metrics,
+        counts,
+        {"method": "none: the filter starts at the Vicon pose, so the map frame is the ground-truth frame"},
+        seconds,
+        {int(k): v.tolist() for k, v in data.landmarks.items()},
+    )

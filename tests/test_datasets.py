@@ -1,0 +1,146 @@
+"""Dataset loaders and the dataset runs: bad input gives clear errors; the real runs beat dead reckoning.
+
+The real datasets are not part of the repository; tests that need them look in ``$PGR_DATA_DIR``
+(default: ``../shared/data`` next to the repository) and are skipped when they are absent.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pgr.cli import main
+from pgr.estimation.datasets import DatasetError, load_mrclam, load_victoria_park
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("PGR_DATA_DIR", ROOT.parent / "shared" / "data"))
+VP = DATA / "victoria_park"
+MR = DATA / "mrclam" / "MRCLAM_Dataset6"
+need_vp = pytest.mark.skipif(not (VP / "aa3_dr.mat").is_file(), reason="Victoria Park data not present")
+need_mr = pytest.mark.skipif(not (MR / "Barcodes.dat").is_file(), reason="MRCLAM Dataset 6 not present")
+
+
+def _copy_vp(tmp_path: Path) -> Path:
+    dst = tmp_path / "vp"
+    (dst / "detections").mkdir(parents=True)
+    for name in ("aa3_dr.mat", "aa3_gpsx.mat"):
+        shutil.copy(VP / name, dst / name)
+    shutil.copy(
+        VP / "detections" / "VictoriaParkSinSincronizar.mat", dst / "detections" / "VictoriaParkSinSincronizar.mat"
+    )
+    return dst
+
+
+@need_vp
+def test_victoria_park_loads_as_shipped():
+    d = load_victoria_park(VP)
+    assert d.odometry_time.size == 61945 and len(d.scans) == 7249
+    assert sum(len(z) for z in d.scans) == 52974
+    b = np.concatenate([z[:, 1] for z in d.scans if len(z)])
+    assert -np.pi / 2 - 1e-9 <= b.min() and b.max() <= np.pi / 2 + 1e-9  # 0..pi shifted to the heading
+    assert d.gps.shape == (4466, 2)
+
+
+@need_vp
+def test_victoria_park_bad_files(tmp_path):
+    with pytest.raises(DatasetError, match="not a directory"):
+        load_victoria_park(tmp_path / "nope")
+    dst = _copy_vp(tmp_path)
+    (dst / "aa3_gpsx.mat").unlink()
+    with pytest.raises(DatasetError, match="aa3_gpsx.mat: file not found"):
+        load_victoria_park(dst)
+    # truncated
+    data = (VP / "aa3_gpsx.mat").read_bytes()
+    (dst / "aa3_gpsx.mat").write_bytes(data[: len(data) // 3])
+    with pytest.raises(DatasetError, match="aa3_gpsx.mat: not a readable MAT file"):
+        load_victoria_park(dst)
+    # wrong format: a text file, and a MAT file of other variables
+    (dst / "aa3_gpsx.mat").write_text("time lon lat\n1 2 3\n")
+    with pytest.raises(DatasetError, match="not a readable MAT file"):
+        load_victoria_park(dst)
+    shutil.copy(VP / "aa3_dr.mat", dst / "aa3_gpsx.mat")
+    with pytest.raises(DatasetError, match="missing variable"):
+        load_victoria_park(dst)
+
+
+@need_vp
+def test_victoria_park_single_bad_readings_are_skipped_and_counted(tmp_path):
+    from scipy.io import loadmat, savemat
+
+    dst = _copy_vp(tmp_path)
+    p = dst / "detections" / "VictoriaParkSinSincronizar.mat"
+    m = loadmat(p)
+    zt = m["zt"]
+    cell = np.array(zt[0, 5], dtype=float)
+    cell[0, 0] = np.nan
+    zt[0, 5] = cell
+    zt[0, 6] = np.zeros((3, 0))  # an empty scan
+    savemat(p, {"TLsr": m["TLsr"], "zt": zt, "time": m["time"], "u": m["u"]})
+    d = load_victoria_park(dst)
+    assert d.skipped["detections_bad"] == 1
+    assert len(d.scans[5]) == zt[0, 5].shape[1] - 1 and len(d.scans[6]) == 0
+
+
+@need_mr
+def test_mrclam_loads_and_maps_barcodes():
+    d = load_mrclam(MR, 1)
+    assert d.odometry.shape == (61785, 3) and d.odometry[0, 0] == 0.0
+    assert set(np.unique(d.measurements[:, 1]).astype(int)) <= set(range(6, 21))
+    assert len(d.landmarks) == 15
+    assert d.skipped["measurements_of_robots"] > 0
+
+
+@need_mr
+def test_mrclam_bad_input(tmp_path):
+    with pytest.raises(DatasetError, match=r"robot 9 does not exist \(robots: 1, 2, 3, 4, 5\)"):
+        load_mrclam(MR, 9)
+    dst = tmp_path / "mr"
+    dst.mkdir()
+    for f in ("Barcodes.dat", "Landmark_Groundtruth.dat", "Robot1_Odometry.dat", "Robot1_Measurement.dat"):
+        shutil.copy(MR / f, dst / f)
+    with pytest.raises(DatasetError, match="Robot1_Groundtruth.dat: file not found"):
+        load_mrclam(dst, 1)
+    (dst / "Robot1_Groundtruth.dat").write_bytes(b"\x00\xff\x13binary")
+    with pytest.raises(DatasetError, match="not a text file|no rows"):
+        load_mrclam(dst, 1)
+    (dst / "Robot1_Groundtruth.dat").write_text("a b c\n" * 100)
+    with pytest.raises(DatasetError, match="no rows of 4 numbers"):
+        load_mrclam(dst, 1)
+    # truncated mid-line: the last partial line is skipped
+    text = (MR / "Robot1_Groundtruth.dat").read_text()
+    (dst / "Robot1_Groundtruth.dat").write_text(text[: len(text) // 2] + "1248444500.1 0.5")
+    assert load_mrclam(dst, 1).groundtruth.shape[1] == 4
+
+
+@need_mr
+def test_mrclam_known_association_beats_dead_reckoning():
+    from pgr.estimation.runs import run_mrclam
+
+    r = run_mrclam(load_mrclam(MR, 1), "known")
+    m = r.metrics
+    assert m["position_rmse_m"] < 0.7 < m["dead_reckoning_rmse_m"]
+    assert m["landmark_rmse_m"] < 0.6 and r.landmarks.shape[0] == 15
+
+
+@need_mr
+def test_cli_slam_mrclam(tmp_path, capsys):
+    import json
+
+    assert main(["slam", "mrclam", str(MR), "--robot", "1", "--out", str(tmp_path), "--no-figure"]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("position_rmse_m", "dead_reckoning_rmse_m", "landmarks", "steps", "seconds", "landmark_rmse_m"):
+        assert key in s
+    assert (tmp_path / "map.csv").read_text().startswith("label,x,y")
+
+
+def test_cli_slam_errors_are_one_line(tmp_path, capsys):
+    assert main(["slam", "victoria-park", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a directory" in err[0]
+    assert main(["slam", "mrclam", str(tmp_path), "--robot", "3", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "robot 3 does not exist" in err[0]

@@ -1,0 +1,282 @@
+"""EKF-SLAM: Jacobians against numerical differentiation, the O(N^2) update against the dense
+reference, consistency (NEES), data association, and never a NaN."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pgr.errors import ParameterError
+from pgr.estimation import AssociationConfig, EKFSlam, MeasurementNoise
+from pgr.estimation.association import associate, chi2_quantile
+from pgr.estimation.ekf_slam import _inverse_measurement, predict_measurement, wrap
+from pgr.estimation.motion import car_motion, unicycle_motion, victoria_park_motion
+from pgr.estimation.reference import dense_predict, dense_update
+
+
+def num_jac(f, x, eps=1e-6):
+    x = np.asarray(x, dtype=float)
+    f0 = np.asarray(f(x))
+    J = np.empty((f0.size, x.size))
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e[i] = eps
+        d = np.asarray(f(x + e)) - np.asarray(f(x - e))
+        J[:, i] = d.reshape(-1) / (2 * eps)
+    return J
+
+
+POSE = np.array([1.3, -0.7, 0.9])
+
+
+@pytest.mark.parametrize(
+    "motion, u, kw",
+    [
+        (car_motion, (1.2, 0.3), {"wheelbase": 0.256, "a": 0.1}),
+        (car_motion, (-0.8, -0.5), {"wheelbase": 2.83, "a": 3.78, "b": 0.5}),
+        (victoria_park_motion, (2.5, 0.2), {}),
+        (victoria_park_motion, (3.0, -0.45), {}),
+        (unicycle_motion, (0.4, 0.7), {"a": 0.05, "b": -0.02}),
+    ],
+)
+def test_motion_jacobians_match_numerical(motion, u, kw):
+    dt = 0.05
+    new, G, V = motion(POSE, u[0], u[1], dt, **kw)
+    Gn = num_jac(lambda p: motion(p, u[0], u[1], dt, **kw)[0], POSE)
+    Vn = num_jac(lambda q: motion(POSE, q[0], q[1], dt, **kw)[0], np.array(u, dtype=float))
+    np.testing.assert_allclose(G, Gn, atol=1e-8)
+    np.testing.assert_allclose(V, Vn, atol=1e-7)
+
+
+def test_car_motion_is_6_10_term_by_term():
+    v, al, dt, L, a = 0.7, 0.25, 0.1, 0.256, 0.12
+    x, y, ph = POSE
+    new, G, _ = car_motion(POSE, v, al, dt, L, a)
+    exp = [
+        x + dt * v * math.cos(ph) - dt * v / L * math.tan(al) * a * math.sin(ph),
+        y + dt * v * math.sin(ph) + dt * v / L * math.tan(al) * a * math.cos(ph),
+        ph + dt * v / L * math.tan(al),
+    ]
+    np.testing.assert_allclose(new, exp, rtol=0, atol=1e-15)
+    # (6-15)
+    assert G[0, 2] == pytest.approx(-dt * v * math.sin(ph) - dt * v / L * math.tan(al) * a * math.cos(ph))
+    assert G[1, 2] == pytest.approx(dt * v * math.cos(ph) - dt * v / L * math.tan(al) * a * math.sin(ph))
+
+
+@pytest.mark.parametrize("signature", [False, True])
+def test_measurement_jacobian_matches_numerical(signature):
+    lm = np.array([3.1, 1.4, 0.115]) if signature else np.array([3.1, 1.4])
+    d = lm.size
+
+    def h_of(state):
+        return predict_measurement(state[:3], state[3:][None, :], signature)[0][0]
+
+    z, Hr, Hl = predict_measurement(POSE, lm[None, :], signature)
+    J = num_jac(h_of, np.concatenate([POSE, lm]))
+    np.testing.assert_allclose(np.concatenate([Hr[0], Hl[0]], axis=1), J, atol=1e-8)
+    assert J.shape == (d, 3 + d)
+
+
+def test_printed_6_21_bearing_row_has_sign_slips():
+    """(6-21) prints [-dy/q, -dx/q, -1, dy/q, dx/q]; the numerical derivative disagrees."""
+    lm = np.array([3.1, 1.4])
+    dx, dy = lm - POSE[:2]
+    q = dx * dx + dy * dy
+    printed = np.array([-dy / q, -dx / q, -1.0, dy / q, dx / q])
+    J = num_jac(lambda s: predict_measurement(s[:3], s[3:][None, :], False)[0][0], np.concatenate([POSE, lm]))
+    assert not np.allclose(printed, J[1], atol=1e-3)
+    np.testing.assert_allclose(J[1], [dy / q, -dx / q, -1.0, -dy / q, dx / q], atol=1e-8)
+
+
+@pytest.mark.parametrize("signature", [False, True])
+def test_landmark_initialisation_round_trip_and_jacobians(signature):
+    z = np.array([2.3, -0.6, 0.12]) if signature else np.array([2.3, -0.6])
+    lm, Gr, Gz = _inverse_measurement(POSE, z, signature)
+    back = predict_measurement(POSE, lm[None, :], signature)[0][0]
+    np.testing.assert_allclose(back, z, atol=1e-12)
+    np.testing.assert_allclose(Gr, num_jac(lambda p: _inverse_measurement(p, z, signature)[0], POSE), atol=1e-8)
+    np.testing.assert_allclose(Gz, num_jac(lambda q: _inverse_measurement(POSE, q, signature)[0], z), atol=1e-8)
+
+
+def _random_filter(rng, n_lm, signature):
+    ekf = EKFSlam(POSE, np.diag([0.01, 0.02, 0.003]), signature=signature)
+    R = MeasurementNoise(0.05, 0.02, 0.01).matrix(signature)
+    for _ in range(n_lm):
+        r, b = rng.uniform(1, 6), rng.uniform(-2, 2)
+        z = [r, b, 0.115] if signature else [r, b]
+        ekf.update(np.array([z]), R, labels=[len(ekf.labels)])
+        new, G, V = car_motion(ekf.pose, 0.5, rng.uniform(-0.4, 0.4), 0.1, 0.256, 0.1)
+        ekf.predict(new, G, V, np.diag([0.01, 0.01]))
+    return ekf, R
+
+
+@pytest.mark.parametrize("signature", [False, True])
+def test_joint_update_equals_dense_joseph_form(signature):
+    rng = np.random.default_rng(3)
+    ekf, R = _random_filter(rng, 12, signature)
+    m = ekf.d
+    x0, P0 = ekf.mean.copy(), ekf.cov.copy()
+    lms = ekf.landmarks()
+    js = [2, 7, 11, 4]
+    zt = predict_measurement(ekf.pose, lms[js], signature)[0] + rng.normal(scale=0.03, size=(4, m))
+    Rk = np.broadcast_to(R, (4, m, m))
+    pairs = list(enumerate(js))
+    xd, Pd = dense_update(x0, P0, pairs, zt, Rk, signature)
+    ekf._joint_update(pairs, zt, Rk)
+    np.testing.assert_allclose(ekf.mean, xd, atol=1e-12)
+    np.testing.assert_allclose(ekf.cov, Pd, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(ekf.cov) > -1e-12)
+
+
+def test_prediction_equals_dense():
+    rng = np.random.default_rng(4)
+    ekf, _ = _random_filter(rng, 8, False)
+    x0, P0 = ekf.mean.copy(), ekf.cov.copy()
+    new, G, V = car_motion(ekf.pose, 0.9, 0.3, 0.1, 0.256, 0.1)
+    M = np.diag([0.02, 0.01])
+    Q = np.diag([1e-4, 1e-4, 1e-5])
+    xd, Pd = dense_predict(x0, P0, new, G, V, M, Q)
+    ekf.predict(new, G, V, M, Q)
+    np.testing.assert_allclose(ekf.mean, xd, atol=1e-14)
+    np.testing.assert_allclose(ekf.cov, Pd, atol=1e-14)
+
+
+def _simulate(seed, association, steps=1000, dt=0.05):
+    rng = np.random.default_rng(seed)
+    L = rng.uniform(-10, 10, (25, 2))
+    x = np.array([0.0, -5.0, 0.0])
+    ekf = EKFSlam(x.copy(), np.eye(3) * 1e-9, association=AssociationConfig())
+    sv, sw = 0.1, 0.05
+    R = MeasurementNoise(0.1, 0.01).matrix(False)
+    M = np.diag([sv**2, sw**2])
+    nees = []
+    for k in range(steps):
+        x = unicycle_motion(x, 1.0, 0.2, dt)[0]
+        new, G, V = unicycle_motion(ekf.pose, 1.0 + rng.normal() * sv, 0.2 + rng.normal() * sw, dt)
+        ekf.predict(new, G, V, M)
+        if k % 5 == 0:
+            z = predict_measurement(x, L, False)[0]
+            vis = (z[:, 0] < 8) & (np.abs(z[:, 1]) < 2)
+            zz = z[vis] + rng.normal(size=(int(vis.sum()), 2)) * [0.1, 0.01]
+            labels = list(np.flatnonzero(vis)) if association == "known" else None
+            ekf.update(zz, R, labels=labels, t=k * dt)
+        nees.append(ekf.pose_nees(x))
+    return np.array(nees), ekf, L
+
+
+def test_filter_is_consistent_nees():
+    """Average pose NEES over 12 Monte-Carlo runs lies in the two-sided 99 % chi-square band."""
+    runs = [_simulate(s, "known")[0] for s in range(12)]
+    N = np.array(runs)
+    mean_over_runs = N.mean(axis=0)[100:]  # after the first landmarks are in
+    from scipy.stats import chi2
+
+    lo, hi = chi2.ppf([0.005, 0.995], 3 * 12) / 12
+    inside = np.mean((mean_over_runs > lo) & (mean_over_runs < hi))
+    assert inside > 0.9, inside
+    assert 2.4 < mean_over_runs.mean() < 3.6
+
+
+def test_unknown_association_builds_the_same_map():
+    nees, ekf, L = _simulate(1, "unknown")
+    est = ekf.landmarks()
+    # every mapped landmark is near a true one, one each
+    d = np.linalg.norm(est[:, None, :] - L[None, :, :], axis=2)
+    assert np.all(d.min(axis=1) < 0.3)
+    assert len(set(d.argmin(axis=1))) == est.shape[0]
+    assert nees.mean() < 6.0
+
+
+def test_jcbb_beats_nearest_neighbour_on_a_shifted_scan():
+    """Landmarks 1 m apart in a row, the pose uncertain along it and the robot really 0.6 m further:
+    five features are individually nearest to the wrong (next) landmark and greedy NN takes those;
+    JCBB finds the hypothesis that pairs all six."""
+    lm = np.array([[float(i), 3.0] for i in range(6)])
+    out = {}
+    for method in ("nn", "jcbb"):
+        ekf = EKFSlam((0.0, 0.0, 0.0), np.diag([0.3**2, 0.01**2, 1e-8]), association=AssociationConfig(method=method))
+        R = MeasurementNoise(0.02, 0.005).matrix(False)
+        for j, p in enumerate(lm):
+            z = predict_measurement(np.zeros(3), p[None, :], False)[0]
+            ekf.update(z, np.diag([1e-10, 1e-12]), labels=[j])
+        ekf._P[:3, :3] = np.diag([0.3**2, 0.01**2, 1e-8])
+        ekf._P[:3, 3:] = 0.0
+        ekf._P[3:, :3] = 0.0
+        true_pose = np.array([0.6, 0.0, 0.0])
+        z = predict_measurement(true_pose, lm, False)[0]
+        res = associate(ekf, z, np.broadcast_to(R, (6, 2, 2)), ekf.association)
+        out[method] = res.pairs
+    assert out["jcbb"] == [(i, i) for i in range(6)]
+    assert out["nn"] == [(i, i - 1) for i in range(1, 6)]
+
+
+def test_new_landmark_only_after_confirmation_and_spurious_rejected():
+    cfg = AssociationConfig(confirm_count=2, confirm_window=1.0)
+    ekf = EKFSlam((0, 0, 0), np.eye(3) * 1e-6, association=cfg)
+    R = MeasurementNoise(0.02, 0.01).matrix(False)
+    ekf.update(np.array([[2.0, 0.5]]), R, t=0.0)
+    assert ekf.n_landmarks == 0  # one sighting: a candidate
+    ekf.update(np.array([[3.0, -1.0]]), R, t=0.1)  # a one-off spurious feature elsewhere
+    rep = ekf.update(np.array([[2.0, 0.5]]), R, t=0.2)
+    assert ekf.n_landmarks == 1 and rep.new == [0]
+    # the one-off expires and never enters the map
+    ekf.update(np.empty((0, 2)), R, t=5.0)
+    ekf.update(np.array([[3.0, -1.0]]), R, t=5.1)
+    assert ekf.n_landmarks == 1
+    # a feature close to the landmark but outside the gate is rejected, not added
+    rep = ekf.update(np.array([[2.0, 0.5 + 5 * 0.01 * 1.2]]), R, t=5.2)
+    assert rep.rejected == [0] and ekf.n_landmarks == 1
+
+
+def test_known_association_gates_outliers():
+    ekf = EKFSlam((0, 0, 0), np.eye(3) * 1e-6)
+    R = MeasurementNoise(0.05, 0.01).matrix(False)
+    ekf.update(np.array([[2.0, 0.5]]), R, labels=["a"])
+    rep = ekf.update(np.array([[2.0 + 1.0, 0.5]]), R, labels=["a"])  # 20 sigma off
+    assert rep.rejected == [0]
+    rep = ekf.update(np.array([[2.03, 0.5]]), R, labels=["a"])
+    assert rep.associated == [(0, 0)]
+
+
+def test_bad_features_are_clear_errors():
+    ekf = EKFSlam()
+    R = np.eye(2) * 0.01
+    with pytest.raises(ParameterError, match="z"):
+        ekf.update(np.array([[1.0, math.nan]]), R)
+    with pytest.raises(ParameterError, match="columns"):
+        ekf.update(np.array([[1.0, 0.2, 0.3]]), R)
+    with pytest.raises(ParameterError, match="pose"):
+        EKFSlam((0, math.inf, 0))
+    with pytest.raises(ParameterError, match="method"):
+        AssociationConfig(method="hungarian")
+    assert ekf.update(np.empty((0, 2)), R).associated == []
+
+
+def test_chi2_quantile():
+    assert chi2_quantile(2, 0.99) == pytest.approx(9.2103, abs=1e-4)
+    assert chi2_quantile(3, 0.95) == pytest.approx(7.8147, abs=1e-4)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(-1e4, 1e4),
+    st.floats(-1e4, 1e4),
+    st.floats(-10, 10),
+    st.floats(1e-3, 1e3),
+    st.floats(-math.pi, math.pi),
+    st.floats(0.0, 1e3),
+    st.floats(-1.5, 1.5),
+)
+def test_filter_never_returns_nan(x, y, th, r, b, v, steer):
+    ekf = EKFSlam((x, y, th), np.eye(3) * 1e-4)
+    R = MeasurementNoise(0.05, 0.02).matrix(False)
+    ekf.update(np.array([[r, b]]), R, labels=[0])
+    new, G, V = car_motion(ekf.pose, v, steer, 0.1, 0.256, 0.1)
+    ekf.predict(new, G, V, np.diag([0.01, 0.01]))
+    ekf.update(np.array([[r * 1.01, wrap(b + 0.01)]]), R, labels=[0])
+    ekf.update(np.array([[r, b]]), R)
+    assert np.all(np.isfinite(ekf.mean)) and np.all(np.isfinite(ekf.cov))
