@@ -43,6 +43,13 @@ def _draw_run(result, title: str, u2_label: str, path, scenario) -> None:
 
         fig = trajectory_figure(result, title, u2_label=u2_label)
     save(fig, path)
+    if getattr(result, "estimate", None) is not None:
+        from .plotting.slam import closed_loop_figure
+
+        save(
+            closed_loop_figure(result, f"{title}: {result.outcome} with EKF-SLAM in the loop"),
+            Path(path).with_name("closed_loop.png"),
+        )
 
 
 def _figure_child(conn) -> None:
@@ -595,8 +602,10 @@ def write_slam_outputs(run, out: Path, figure: bool = True, reference_label: str
     cols = np.column_stack([run.t, run.poses, run.dead_reckoning])
     np.savetxt(out / "path.csv", cols, delimiter=",", header="t,x,y,phi,dr_x,dr_y,dr_phi", comments="", fmt="%.6f")
     lm = run.landmarks
-    rows = [[str(lab), *(f"{v:.6f}" for v in lm[j]), *(f"{v:.6g}" for v in np.sqrt(np.diag(run.landmark_covs[j])))]
-            for j, lab in enumerate(run.labels)]
+    rows = [
+        [str(lab), *(f"{v:.6f}" for v in lm[j]), *(f"{v:.6g}" for v in np.sqrt(np.diag(run.landmark_covs[j])))]
+        for j, lab in enumerate(run.labels)
+    ]
     names = ["label", "x", "y"] + (["s"] if lm.shape[1] == 3 else [])
     with open(out / "map.csv", "w") as f:
         f.write(",".join(names + [f"std_{n}" for n in names[1:]]) + "\n")
@@ -794,8 +803,12 @@ def build_parser() -> argparse.ArgumentParser:
     mr = ssub.add_parser("mrclam", help="one robot of an UTIAS MRCLAM dataset (unicycle, 15 landmarks)")
     mr.add_argument("data_dir", metavar="DATA_DIR", help="an MRCLAM_Dataset folder (Robot*_*.dat, Barcodes.dat)")
     mr.add_argument("--robot", type=int, required=True, metavar="K", help="robot number (1-5 in Dataset 6)")
-    mr.add_argument("--association", choices=("known", "unknown"), default="known",
-                    help="known: landmark identities from the barcodes; unknown: JCBB on the measurements")
+    mr.add_argument(
+        "--association",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: landmark identities from the barcodes; unknown: JCBB on the measurements",
+    )
     mr.add_argument("--out", required=True, metavar="DIR")
     mr.add_argument("--no-figure", action="store_true")
     mr.set_defaults(func=_cmd_slam)

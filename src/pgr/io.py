@@ -115,6 +115,19 @@ def run_summary(result: SimulationResult, scenario=None, wall_seconds: float | N
             }
             d.pop("final_position_error_m", None)
             d.pop("final_heading_error_rad", None)
+    est = getattr(result, "estimate", None)
+    if est is not None:
+        d.update(est.metrics)
+        d["estimation"] = {
+            "counts": est.counts,
+            "map": [list(map(float, m)) for m in est.landmarks],
+            "pipes": [list(map(float, p)) for p in est.pipes],
+        }
+        if scenario is not None and scenario.estimation is not None:
+            from dataclasses import asdict
+
+            d["estimation"]["laser"] = asdict(scenario.estimation.laser)
+            d["estimation"]["estimator"] = asdict(scenario.estimation.estimator)
     if wall_seconds is not None:
         d["wall_seconds"] = wall_seconds
     return d

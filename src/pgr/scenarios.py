@@ -258,6 +258,134 @@ SCHEMA: dict[str, dict[str, Key]] = {
             allowed="1 <= headings <= 16",
         ),
     },
+    "laser": {
+        "fov": Key(
+            "number",
+            "field of view (rad); URG-04LX: 240 deg",
+            default=math.radians(240.0),
+            check=lambda v: 0.0 < v <= 2 * math.pi,
+            allowed="0 < fov <= 2 pi",
+        ),
+        "step": Key(
+            "number",
+            "angle between beams (rad); URG-04LX: 360/1024 deg",
+            default=math.radians(360 / 1024),
+            check=lambda v: 0.0 < v <= math.pi,
+            allowed="0 < step <= fov",
+        ),
+        "range_min": Key(
+            "number", "shortest range (m)", default=0.02, check=lambda v: v >= 0.0, allowed="0 <= range_min < range_max"
+        ),
+        "range_max": Key(
+            "number",
+            "longest range (m); beyond: no return",
+            default=4.0,
+            check=lambda v: 0.0 < v <= 1e4,
+            allowed="range_min < range_max <= 10000",
+        ),
+        "range_noise": Key(
+            "number",
+            "range noise standard deviation floor (m)",
+            default=0.01,
+            check=lambda v: 0.0 <= v <= 10.0,
+            allowed="0 <= range_noise <= 10",
+        ),
+        "range_noise_fraction": Key(
+            "number",
+            "range noise as a fraction of the range",
+            default=0.01,
+            check=lambda v: 0.0 <= v <= 10.0,
+            allowed="0 <= range_noise_fraction <= 10",
+        ),
+        "scan_period": Key(
+            "number",
+            "time between scans (s)",
+            default=0.1,
+            check=lambda v: 0.0 < v <= 1e3,
+            allowed="control_period <= scan_period <= 1000",
+        ),
+        "mount": Key(
+            "pose",
+            "laser position and yaw in the vehicle frame [x m, y m, yaw rad] (from the rear axle)",
+            default=[0.0, 0.0, 0.0],
+        ),
+        "dropout": Key(
+            "number",
+            "probability that a beam returns nothing",
+            default=0.0,
+            check=lambda v: 0.0 <= v < 1.0,
+            allowed="0 <= dropout < 1",
+        ),
+    },
+    "site": {
+        "pipes": Key("points", "pipe centres [[x, y], ...] (m), or [[x, y, diameter], ...]"),
+        "pipe_diameter": Key(
+            "number",
+            "diameter of pipes given as [x, y] (m); the dissertation's: 0.115",
+            default=0.115,
+            check=lambda v: 0.0 < v <= 100.0,
+            allowed="0 < pipe_diameter <= 100",
+        ),
+        "walls": Key("segments", "wall segments [[x1, y1, x2, y2], ...] (m) that the laser also sees"),
+    },
+    "estimator": {
+        "association": Key(
+            "string",
+            "data association: joint compatibility (JCBB) or nearest neighbour",
+            default="jcbb",
+            choices=("jcbb", "nn"),
+        ),
+        "signature": Key("bool", "keep the pipe diameter as a landmark signature s (6-18)", default=False),
+        "speed_noise": Key(
+            "number",
+            "odometry speed noise, standard deviation (m/s)",
+            default=0.005,
+            check=lambda v: 0.0 <= v <= 10.0,
+            allowed="0 <= speed_noise <= 10",
+        ),
+        "steer_noise": Key(
+            "number",
+            "odometry steering (car) or turn-rate (unicycle) noise (rad, rad/s)",
+            default=math.radians(0.5),
+            check=lambda v: 0.0 <= v <= 10.0,
+            allowed="0 <= steer_noise <= 10",
+        ),
+        "range_std": Key(
+            "number",
+            "filter: range noise floor added to each feature (m)",
+            default=0.005,
+            check=lambda v: 0.0 < v <= 10.0,
+            allowed="0 < range_std <= 10",
+        ),
+        "bearing_std": Key(
+            "number",
+            "filter: bearing noise floor (rad)",
+            default=math.radians(0.2),
+            check=lambda v: 0.0 < v <= 10.0,
+            allowed="0 < bearing_std <= 10",
+        ),
+        "known_radius": Key("bool", "refit each circle with the pipes' known radius", default=True),
+        "confirm_count": Key(
+            "integer",
+            "sightings before a new pipe enters the map",
+            default=2,
+            check=lambda v: 1 <= v <= 100,
+            allowed="1 <= confirm_count <= 100",
+        ),
+        "gate_probability": Key(
+            "number",
+            "chi-square gate of the association",
+            default=0.99,
+            check=lambda v: 0.5 <= v < 1.0,
+            allowed="0.5 <= gate_probability < 1",
+        ),
+        "initial_pose_std": Key(
+            "nonneg3", "error of the initial estimate [sx m, sy m, stheta rad]", default=[0.0, 0.0, 0.0]
+        ),
+        "seed": Key(
+            "integer", "seed of the odometry and laser noise", default=0, check=lambda v: v >= 0, allowed="seed >= 0"
+        ),
+    },
     "metrics": {
         "settle_time": Key(
             "number",
@@ -472,6 +600,39 @@ def _coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
         if n > 1 and hi == lo:
             raise ScenarioError(path, f"{label} = {value!r}: zero resolution (min = max with count = {n} > 1)")
         return [lo, hi, n]
+    if k.kind in ("points", "segments"):
+        width = (2, 3) if k.kind == "points" else (4,)
+        what = "[[x, y], ...] or [[x, y, diameter], ...]" if k.kind == "points" else "[[x1, y1, x2, y2], ...]"
+        if not isinstance(value, list):
+            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected {what})")
+        rows = []
+        for i, row in enumerate(value):
+            if (
+                not isinstance(row, list)
+                or len(row) not in width
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+            ):
+                raise ScenarioError(path, f"{label}[{i + 1}] = {row!r}: wrong type (expected {what})")
+            vals = [float(v) for v in row]
+            if not all(math.isfinite(v) for v in vals):
+                raise ScenarioError(path, f"{label}[{i + 1}] = {row!r}: must be finite numbers")
+            if k.kind == "points" and len(vals) == 3 and vals[2] <= 0:
+                raise ScenarioError(path, f"{label}[{i + 1}] = {row!r}: out of range (allowed: diameter > 0)")
+            if k.kind == "segments" and vals[:2] == vals[2:]:
+                raise ScenarioError(path, f"{label}[{i + 1}] = {row!r}: a wall of zero length")
+            rows.append(vals)
+        return rows
+    if k.kind == "nonneg3":
+        if (
+            not isinstance(value, list)
+            or len(value) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        ):
+            raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected three numbers)")
+        vals = [float(v) for v in value]
+        if not all(math.isfinite(v) and v >= 0 for v in vals):
+            raise ScenarioError(path, f"{label} = {value!r}: out of range (allowed: each finite and >= 0)")
+        return vals
     if k.kind == "pieces":
         if not isinstance(value, list) or not value or not all(isinstance(v, dict) for v in value):
             raise ScenarioError(path, f"{label}: expected an array of tables [[path.pieces]] with at least one piece")
@@ -602,6 +763,7 @@ class Scenario:
     switching: SwitchingConfig = field(default_factory=SwitchingConfig)
     passage: PassageSpec | None = None
     atlas: dict | None = None
+    estimation: object | None = None  # pgr.closed_loop.EstimationSpec: EKF-SLAM in the loop
     description: str = ""
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
@@ -710,6 +872,11 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
                 )
     elif "switching" in given:
         raise ScenarioError(path, f'[switching] is only for law = "pgr-origin", not for "{law}"')
+    for table in ("laser", "site"):
+        if table in given and "estimator" not in given:
+            raise ScenarioError(path, f"[{table}] is only used with an [estimator] table (EKF-SLAM in the loop)")
+    if "estimator" in given and law != "pgr-origin":
+        raise ScenarioError(path, f'[estimator] is only for law = "pgr-origin" (Fig. 6.11), not for "{law}"')
     try:
         term = Termination(
             run["position_tolerance"],
@@ -758,6 +925,7 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         raise
     except PgrError as exc:
         raise ScenarioError(path, str(exc)) from None
+    estimation = _build_estimation(path, t, run) if "estimator" in given else None
     name = t[""].get("name") or Path(path).stem
     return Scenario(
         name=name,
@@ -771,10 +939,62 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         switching=switching,
         passage=passage,
         atlas=dict(t["atlas"]) if "atlas" in given else None,
+        estimation=estimation,
         description=t[""].get("description", ""),
         source=path,
         raw=dict(data),
     )
+
+
+def _build_estimation(path: str, t: dict, run: dict):
+    """The [laser], [site] and [estimator] tables as a :class:`pgr.closed_loop.EstimationSpec`."""
+    from .closed_loop import EstimationSpec, EstimatorConfig
+    from .estimation.laser import LaserParams, Site
+
+    la, si, es = t["laser"], t["site"], t["estimator"]
+    pipes_in = si.get("pipes")
+    if not pipes_in:
+        raise ScenarioError(path, "missing key [site] pipes (the EKF-SLAM needs at least one pipe to see)")
+    pipes = [[p[0], p[1], 0.5 * (p[2] if len(p) == 3 else si["pipe_diameter"])] for p in pipes_in]
+    try:
+        laser = LaserParams(
+            la["fov"],
+            la["step"],
+            la["range_min"],
+            la["range_max"],
+            la["range_noise"],
+            la["range_noise_fraction"],
+            la["scan_period"],
+            tuple(la["mount"]),
+            la["dropout"],
+        )
+        site = Site(pipes=pipes, walls=si.get("walls") or [])
+        est = EstimatorConfig(
+            association=es["association"],
+            signature=es["signature"],
+            speed_noise=es["speed_noise"],
+            steer_noise=es["steer_noise"],
+            range_std=es["range_std"],
+            bearing_std=es["bearing_std"],
+            known_radius=es["known_radius"],
+            confirm_count=es["confirm_count"],
+            gate_probability=es["gate_probability"],
+            initial_pose_std=tuple(es["initial_pose_std"]),
+            seed=es["seed"],
+        )
+    except PgrError as exc:
+        raise ScenarioError(path, f"[laser]/[site]/[estimator] {exc}") from None
+    if laser.scan_period < run["control_period"] - 1e-12:
+        raise ScenarioError(
+            path,
+            f"[laser] scan_period = {laser.scan_period!r}: out of range "
+            f"(allowed: scan_period >= control_period = {run['control_period']!r})",
+        )
+    x0, y0 = run["start"][0], run["start"][1]
+    for i, (px, py, pr) in enumerate(pipes):
+        if math.hypot(x0 - px, y0 - py) <= pr:
+            raise ScenarioError(path, f"[run] start = {run['start']!r} is inside pipe {i + 1} of [site] pipes")
+    return EstimationSpec(laser, site, est)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -807,6 +1027,19 @@ def run_scenario(scenario: Scenario) -> SimulationResult:
             duration=scenario.duration,
             control_period=scenario.control_period,
             disturbance=scenario.passage.disturbance,
+        )
+    if scenario.estimation is not None:
+        from .closed_loop import simulate_closed_loop
+
+        return simulate_closed_loop(
+            scenario.model,
+            scenario.gains,
+            scenario.start,
+            scenario.estimation,
+            duration=scenario.duration,
+            control_period=scenario.control_period,
+            termination=scenario.termination,
+            switching=scenario.switching,
         )
     return simulate(
         scenario.model,

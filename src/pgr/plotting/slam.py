@@ -81,3 +81,64 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def closed_loop_figure(result, title: str = ""):
+    """Fig. 6.11's loop: the site, true and estimated paths, the map with 3-sigma ellipses, the errors."""
+    est = result.estimate
+    ex = result.extra
+    fig = plt.figure(figsize=(13, 6.2))
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.5, 1])
+    ax = fig.add_subplot(gs[:, 0])
+    for i, (px, py, pr) in enumerate(est.pipes):
+        ax.add_patch(plt.Circle((px, py), pr, color="#555555", zorder=2, label="pipes (truth)" if i == 0 else None))
+    for w in est.walls:
+        ax.plot([w[0], w[2]], [w[1], w[3]], "k-", lw=2)
+    ax.plot(result.x, result.y, "-", color="#222222", lw=1.2, label="true path")
+    ax.plot(ex["est_x"], ex["est_y"], "--", color="#377eb8", lw=1.2, label="EKF estimate (rear axle)")
+    if len(est.landmarks):
+        ax.plot(
+            est.landmarks[:, 0],
+            est.landmarks[:, 1],
+            "+",
+            color="#4daf4a",
+            ms=9,
+            mew=1.5,
+            label=f"map: {len(est.landmarks)} pipes",
+        )
+        for m, c in zip(est.landmarks, est.landmark_covs, strict=False):
+            covariance_ellipse(ax, m[:2], c[:2, :2], 3.0, color="#4daf4a", lw=0.8)
+    sw = [e for e in result.events if e.type in ("gain_switch", "singular_stop")]
+    for e in sw:
+        ax.plot(e.pose[0], e.pose[1], "o" if e.type == "singular_stop" else "x", color="#e41a1c", ms=8, mfc="none")
+    if sw:
+        ax.plot([], [], "o", color="#e41a1c", mfc="none", label="singular stop / gain switch")
+    ax.plot(result.x[0], result.y[0], "s", color="#984ea3", ms=7, label="start")
+    ax.plot(0, 0, "*", color="#ff7f00", ms=14, label="goal (origin)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    m = est.metrics
+    ax.set_title(title or f"closed loop: {result.outcome}; map RMS error {m['map_rmse_m'] * 1000:.1f} mm", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    a1 = fig.add_subplot(gs[0, 1])
+    err = np.hypot(ex["est_x"] - result.x, ex["est_y"] - result.y)
+    a1.plot(result.t, err * 1000, color="#377eb8", lw=1, label="position error of the estimate")
+    a1.plot(result.t, 3000 * np.hypot(ex["std_x"], ex["std_y"]), color="#999999", lw=1, ls="--", label="3 sigma")
+    a1.set_ylabel("mm")
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    a1.set_title(
+        f"final: true error {m['final_true_position_error_m'] * 1000:.1f} mm, "
+        f"{math.degrees(m['final_true_heading_error_rad']):.2f} deg",
+        fontsize=10,
+    )
+    a2 = fig.add_subplot(gs[1, 1], sharex=a1)
+    a2.plot(result.t, result.u1, color="#222222", lw=1, label="u1 (m/s)")
+    a2.plot(result.t, result.u2, color="#e41a1c", lw=1, label="u2 (rad)")
+    a2.set_xlabel("time (s)")
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
