@@ -41,16 +41,22 @@ def make_filter(n: int, seed: int = 0) -> EKFSlam:
     return ekf
 
 
-def _median_time(fn, repeats: int) -> float:
+def _median_time(repeats: int, fn, *args) -> float:
+    fn(*args)  # warm-up (BLAS threads, caches)
     ts = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        fn()
+        fn(*args)
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts)
 
 
-def bench(sizes=(10, 20, 50, 100, 200, 500), repeats: int = 7) -> list[dict]:
+def _ours(ekf, pairs, z, Rk) -> None:
+    # repeated on the running state: the cost does not depend on the values
+    ekf._joint_update(pairs, z, Rk)
+
+
+def bench(sizes=(10, 20, 50, 100, 200, 500), repeats: int = 21) -> list[dict]:
     rows = []
     R1 = MeasurementNoise(0.05, 0.01).matrix(False)
     for n in sizes:
@@ -63,33 +69,16 @@ def bench(sizes=(10, 20, 50, 100, 200, 500), repeats: int = 7) -> list[dict]:
             z = predict_measurement(ekf.pose, ekf.landmarks()[js], False)[0] + 0.01
             Rk = np.broadcast_to(R1, (len(js), 2, 2)).copy()
             pairs = list(enumerate(int(j) for j in js))
-
-            def ours():
-                ekf._x, ekf._P = x0.copy(), P0.copy()
-                ekf._joint_update(pairs, z, Rk)
-
-            def copy_only():
-                ekf._x, ekf._P = x0.copy(), P0.copy()
-
-            def dense():
-                dense_update(x0, P0, pairs, z, Rk, False)
-
-            base = _median_time(copy_only, repeats)
-            row[f"update{k}_ms"] = max(_median_time(ours, repeats) - base, 1e-9) * 1e3
-            row[f"dense_update{k}_ms"] = _median_time(dense, max(3, repeats // 2)) * 1e3
+            ekf._x, ekf._P = x0.copy(), P0.copy()
+            row[f"update{k}_ms"] = _median_time(repeats, _ours, ekf, pairs, z, Rk) * 1e3
+            dense_t = _median_time(5, dense_update, x0, P0, pairs, z, Rk, False)
+            row[f"dense_update{k}_ms"] = dense_t * 1e3
             row[f"ratio_update{k}"] = row[f"dense_update{k}_ms"] / row[f"update{k}_ms"]
         new, G, V = car_motion(ekf.pose, 2.0, 0.1, 0.025, 2.83, 3.78)
         M = np.diag([0.25, 0.003])
-
-        def pred():
-            ekf.predict(new, G, V, M)
-
-        def dpred():
-            dense_predict(x0, P0, new, G, V, M)
-
         ekf._x, ekf._P = x0.copy(), P0.copy()
-        row["predict_ms"] = _median_time(pred, repeats * 5) * 1e3
-        row["dense_predict_ms"] = _median_time(dpred, max(3, repeats // 2)) * 1e3
+        row["predict_ms"] = _median_time(repeats * 5, ekf.predict, new, G, V, M) * 1e3
+        row["dense_predict_ms"] = _median_time(5, dense_predict, x0, P0, new, G, V, M) * 1e3
         row["ratio_predict"] = row["dense_predict_ms"] / row["predict_ms"]
         rows.append(row)
     return rows

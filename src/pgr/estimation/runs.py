@@ -75,6 +75,19 @@ class MRCLAMConfig:
     )
 
 
+#: With unknown association a large process noise makes every landmark compatible with every
+#: feature (the MRCLAM landmarks stand in clusters 0.15-0.25 m apart); this setting keeps the gate
+#: discriminating at the price of a filter that trusts the commanded-velocity odometry more.
+MRCLAM_UNKNOWN = MRCLAMConfig(
+    speed_std=0.05,
+    turn_rate_std=0.1,
+    pose_rate_std=(0.01, 0.01, math.radians(0.5)),
+    association=AssociationConfig(
+        gate_probability=0.99, new_landmark_probability=1 - 1e-6, confirm_count=3, confirm_window=10.0, search_radius=3.0
+    ),
+)
+
+
 @dataclass
 class SlamRun:
     """What a dataset run produced."""
@@ -281,7 +294,7 @@ def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig 
 
     if association not in ("known", "unknown"):
         raise ParameterError("association", association, "known / unknown")
-    cfg = cfg or MRCLAMConfig()
+    cfg = cfg or (MRCLAMConfig() if association == "known" else MRCLAM_UNKNOWN)
     start = _time.perf_counter()
     gt = data.groundtruth
     odo = data.odometry
