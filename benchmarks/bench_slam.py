@@ -126,12 +126,14 @@ def main() -> None:
     for r in rows:
         print(
             f"{r['landmarks']:>5} {r['state']:>6} | {r['predict_ms']:9.4f} {r['dense_predict_ms']:9.3f} "
-            f"{r['ratio_predict']:6.0f} | {r['update1_ms']:9.4f} {r['dense_update1_ms']:9.3f} {r['ratio_update1']:6.0f} | "
+            f"{r['ratio_predict']:6.0f} | {r['update1_ms']:9.4f} {r['dense_update1_ms']:9.3f} "
+            f"{r['ratio_update1']:6.0f} | "
             f"{r['update5_ms']:10.4f} {r['dense_update5_ms']:9.3f} {r['ratio_update5']:6.0f}"
         )
     if vp:
         print(
-            f"Victoria Park, whole run: {vp['steps']} steps, {vp['landmarks']} landmarks, filter {vp['filter_s']:.1f} s "
+            f"Victoria Park, whole run: {vp['steps']} steps, {vp['landmarks']} landmarks, "
+            f"filter {vp['filter_s']:.1f} s "
             f"(+ {vp['load_s']:.1f} s loading), RMS error against GPS {vp['position_rmse_m']:.2f} m"
         )
 

@@ -83,7 +83,11 @@ MRCLAM_UNKNOWN = MRCLAMConfig(
     turn_rate_std=0.1,
     pose_rate_std=(0.01, 0.01, math.radians(0.5)),
     association=AssociationConfig(
-        gate_probability=0.99, new_landmark_probability=1 - 1e-6, confirm_count=3, confirm_window=10.0, search_radius=3.0
+        gate_probability=0.99,
+        new_landmark_probability=1 - 1e-6,
+        confirm_count=3,
+        confirm_window=10.0,
+        search_radius=3.0,
     ),
 )
 
