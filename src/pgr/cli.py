@@ -645,7 +645,7 @@ def _cmd_slam(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .reproduction import reproduce
 
-    path = reproduce(args.out, quick=args.quick)
+    path = reproduce(args.out, quick=args.quick, data_dir=args.data)
     print(f"wrote {path}")
     return 0
 
@@ -821,6 +821,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("out", metavar="DIR", help="output folder (created if needed)")
     rep.add_argument("--quick", action="store_true", help="smaller grids, for a fast look")
+    rep.add_argument(
+        "--data",
+        metavar="DIR",
+        default=None,
+        help="folder of the real datasets (victoria_park/, mrclam/); default: $PGR_DATA_DIR or ../shared/data",
+    )
     rep.set_defaults(func=_cmd_reproduce)
     return p
 

@@ -129,6 +129,13 @@ def simulate_closed_loop(
     switching=None,
 ) -> SimulationResult:
     """PGR-O with EKF-SLAM in the loop (see the module docstring)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
+        return _closed_loop(model, gains, start, spec, duration, control_period, termination, switching)
+
+
+def _closed_loop(model, gains, start, spec, duration, control_period, termination, switching) -> SimulationResult:
     from .simulation import _check_pose
 
     x, y, th = _check_pose(start)

@@ -31,6 +31,8 @@ __all__ = [
     "MRCLAMRobot",
     "load_victoria_park",
     "load_mrclam",
+    "mrclam_robots",
+    "find_data_dir",
     "VICTORIA_PARK_VEHICLE",
 ]
 
@@ -241,3 +243,21 @@ def load_mrclam(data_dir, robot: int) -> MRCLAMRobot:
     gt = gt[np.argsort(gt[:, 0], kind="stable")].copy()
     gt[:, 0] -= t0
     return MRCLAMRobot(robot, t0, odo, m, gt, landmarks, skipped, str(root))
+
+
+def find_data_dir(explicit=None) -> Path | None:
+    """Where the real datasets are: ``explicit``, ``$PGR_DATA_DIR``, or ``../shared/data`` next to the
+    working directory or to the source tree. ``None`` when none holds them."""
+    import os
+
+    cands = []
+    if explicit:
+        cands.append(Path(explicit))
+    if os.environ.get("PGR_DATA_DIR"):
+        cands.append(Path(os.environ["PGR_DATA_DIR"]))
+    here = Path(__file__).resolve()
+    cands += [Path.cwd() / "data", Path.cwd().parent / "shared" / "data", here.parents[3].parent / "shared" / "data"]
+    for c in cands:
+        if (c / "victoria_park").is_dir() or (c / "mrclam").is_dir():
+            return c
+    return None

@@ -28,7 +28,15 @@ from .._validate import real
 from ..errors import ParameterError
 from .laser import URG_04LX, LaserParams, beam_angles
 
-__all__ = ["CircleExtractor", "CircleFeature", "extract_circles", "segment_scan", "fit_circle", "ScanError"]
+__all__ = [
+    "CircleExtractor",
+    "CircleFeature",
+    "extract_circles",
+    "segment_scan",
+    "fit_circle",
+    "ScanError",
+    "evaluate_extractor",
+]
 
 
 class ScanError(ParameterError):
@@ -46,6 +54,7 @@ class CircleExtractor:
     iav_std_max: float = math.radians(8.6)
     iav_noise_factor: float = 2.0  # allowance, in predicted noise standard deviations of the angles
     known_radius: float | None = None  # refit the centre with this radius (the pipes' 0.0575 m)
+    require_isolated: bool = True  # a pipe stands in front: both neighbour beams are farther or empty
     radius_min: float = 0.03
     radius_max: float = 0.12
     max_fit_rms: float = 0.02  # m
@@ -179,6 +188,21 @@ def fit_circle(pts: np.ndarray, iterations: int = 10):
     return cx, cy, r, float(np.sqrt(np.mean(res * res))), J.T @ J
 
 
+def _isolated(r: np.ndarray, seg: np.ndarray, p: LaserParams) -> bool:
+    """Both beams beside the segment return nothing or something clearly farther (an object in front).
+
+    An empty neighbour next to a return close to ``range_max`` proves nothing (the surface may go on
+    just beyond the range limit): such segments are not isolated."""
+    for end, nb in ((seg[0], seg[0] - 1), (seg[-1], seg[-1] + 1)):
+        margin = 3.0 * float(p.range_std(r[end])) + 0.02
+        if 0 <= nb < r.size and np.isfinite(r[nb]):
+            if r[nb] < r[end] + margin:
+                return False
+        elif r[end] > p.range_max - margin - 0.1:
+            return False
+    return True
+
+
 def _fit_centre(pts: np.ndarray, cx: float, cy: float, radius: float, iterations: int = 10):
     """Gauss-Newton for the centre of a circle of known ``radius``; returns (cx, cy, JtJ) or None."""
     J = np.empty((pts.shape[0], 2))
@@ -207,8 +231,12 @@ def extract_circles(ranges, p: LaserParams = URG_04LX, ex: CircleExtractor = _DE
     for seg in segs:
         if seg.size < ex.min_points:
             continue
+        if ex.require_isolated and not _isolated(r, seg, p):
+            continue
         pts = np.column_stack([r[seg] * np.cos(ang[seg]), r[seg] * np.sin(ang[seg])])
         A, B = pts[0], pts[-1]
+        if math.dist(A, B) > 2.0 * ex.radius_max:
+            continue
         P = pts[1:-1]
         va = A[None, :] - P
         vb = B[None, :] - P
@@ -259,3 +287,59 @@ def extract_circles(ranges, p: LaserParams = URG_04LX, ex: CircleExtractor = _DE
             CircleFeature(dc, math.atan2(cy, cx), 2.0 * rad, 0.5 * (cov + cov.T), (cx, cy), int(seg.size), mean, std)
         )
     return out
+
+
+def evaluate_extractor(
+    noise_levels=(0.0, 0.005, 0.01, 0.02),
+    ranges=(0.5, 1.0, 2.0, 3.0),
+    scans: int = 200,
+    seed: int = 0,
+    known_radius: float | None = None,
+    pipe_radius: float = 0.0575,
+) -> list[dict]:
+    """Detection rate, false positives and centre error of :func:`extract_circles` on simulated scans.
+
+    Each scan holds one pipe at the given range and a random bearing in the field of view, and, as
+    clutter, a long wall, a second wall meeting it in a corner and a short L-shaped corner. A pipe
+    counts as *visible* when the noise-free scan has at least ``min_points`` returns on it; the
+    detection rate is over visible pipes. A false positive is any feature more than 0.1 m from the pipe.
+    """
+    from .laser import Site, scan
+
+    rng = np.random.default_rng(seed)
+    ex = CircleExtractor(known_radius=known_radius)
+    walls = [[-2.0, 3.5, 4.0, 3.5], [4.0, 3.5, 4.0, -3.5], [-0.5, -2.6, 1.0, -2.6], [1.0, -2.6, 1.0, -3.5]]
+    rows = []
+    for sigma in noise_levels:
+        lp = LaserParams(range_noise=sigma, range_noise_fraction=sigma)
+        for rr in ranges:
+            visible = detected = fp = 0
+            errs: list[float] = []
+            for _ in range(scans):
+                b = rng.uniform(-0.45 * lp.fov, 0.45 * lp.fov)
+                c = (rr * math.cos(b), rr * math.sin(b))
+                site = Site(pipes=[[c[0], c[1], pipe_radius]], walls=walls)
+                clean = scan((0.0, 0.0, 0.0), site, lp)
+                ang = beam_angles(lp)
+                hits = np.isfinite(clean)
+                px, py = clean * np.cos(ang), clean * np.sin(ang)
+                on_pipe = hits & (np.hypot(px - c[0], py - c[1]) < pipe_radius + 1e-6)
+                f = extract_circles(scan((0.0, 0.0, 0.0), site, lp, rng), lp, ex)
+                near = [ft for ft in f.features if math.dist(ft.centre, c) < 0.1]
+                fp += len(f.features) - len(near)
+                if int(on_pipe.sum()) >= ex.min_points:
+                    visible += 1
+                    if near:
+                        detected += 1
+                        errs.append(math.dist(near[0].centre, c))
+            rows.append(
+                {
+                    "noise_m": sigma,
+                    "range_m": rr,
+                    "visible": visible,
+                    "detection_rate": detected / visible if visible else math.nan,
+                    "false_positives_per_scan": fp / scans,
+                    "centre_error_mm": 1000 * float(np.mean(errs)) if errs else math.nan,
+                }
+            )
+    return rows

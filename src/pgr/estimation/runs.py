@@ -9,8 +9,10 @@ Alignments (what ``position_rmse_m`` means):
 * **Victoria Park** has no ground truth, only GPS in a local east-north frame, and the initial
   heading is not recorded. The filter starts at the first GPS fix with heading 36 deg (the usual
   choice); the errors are then taken after the **rigid 2-D alignment** (rotation and translation,
-  no scale; least squares over all GPS fixes in the run, Umeyama 1991) of the estimated path onto
-  the fixes. Dead reckoning is aligned the same way, by its own best fit. The errors in the start
+  no scale; least squares over the GPS fixes in the run, Umeyama 1991) of the estimated path onto
+  the fixes. GPS jumps (:func:`gps_jumps`: a fix 10 m from the median of its neighbours) are left
+  out and counted; the error over all fixes is reported beside (``position_rmse_all_fixes_m``).
+  Dead reckoning is aligned the same way, by its own best fit. The errors in the start
   frame without any fit are reported beside them (``*_anchored_m``).
 * **MRCLAM**: the filter starts at the Vicon pose at the first odometry time, so the map frame *is*
   the ground-truth frame and no fit is made. Landmark errors compare each mapped landmark with its
@@ -125,6 +127,23 @@ def rigid_align(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return Rm, mu_d - Rm @ mu_s
 
 
+def gps_jumps(gps: np.ndarray, window: int = 5, threshold: float = 10.0) -> np.ndarray:
+    """Fixes farther than ``threshold`` m from the median of their ``window`` neighbours on each side.
+
+    The Victoria Park GPS "was failing" (info.txt): isolated fixes jump tens of metres and back. At the
+    vehicle's speed (< 10 m/s) and the GPS rate (about 3 fixes per second) the true path cannot
+    leave the median of its neighbours by 10 m.
+    """
+    n = gps.shape[0]
+    out = np.zeros(n, dtype=bool)
+    for i in range(n):
+        lo, hi = max(0, i - window), min(n, i + window + 1)
+        nb = np.concatenate([gps[lo:i], gps[i + 1 : hi]])
+        if len(nb):
+            out[i] = float(np.hypot(*(gps[i] - np.median(nb, axis=0)))) > threshold
+    return out
+
+
 def _interp_xy(t: np.ndarray, poses: np.ndarray, tq: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(tq, t, poses[:, 0]), np.interp(tq, t, poses[:, 1])])
 
@@ -146,7 +165,18 @@ def filter_loop(
     labels: list | None = None,
     cov_every: int = 200,
 ):
-    """Run predictions on every odometry interval and updates at every scan; returns the records."""
+    """Run predictions on every odometry interval and updates at every scan; returns the records.
+
+    BLAS runs on one thread here: the filter's matrices are a few hundred rows, where waking a second
+    thread costs more than it gives (Victoria Park: 30 s with two threads, 20 s with one).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cov_every)
+
+
+def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cov_every):
     K = odo_t.size
     poses = np.empty((K, 3))
     dr = np.empty((K, 3))
@@ -231,7 +261,9 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None)
     # metrics against GPS within the run's time span
     t = data.odometry_time
     inside = (data.gps_time >= t[0]) & (data.gps_time <= t[-1])
-    gt_t, gps = data.gps_time[inside], data.gps[inside]
+    all_t, all_gps = data.gps_time[inside], data.gps[inside]
+    jump = gps_jumps(all_gps)
+    gt_t, gps = all_t[~jump], all_gps[~jump]
     est = _interp_xy(t, poses, gt_t)
     drx = _interp_xy(t, dr, gt_t)
     Rm, tv = rigid_align(est, gps)
@@ -239,9 +271,12 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None)
     est_al = est @ Rm.T + tv
     dr_al = drx @ Rd.T + td
     err = np.linalg.norm(est_al - gps, axis=1)
+    est_all = _interp_xy(t, poses, all_t) @ Rm.T + tv
     metrics = {
         "position_rmse_m": _rmse(est_al, gps),
         "dead_reckoning_rmse_m": _rmse(dr_al, gps),
+        "position_rmse_all_fixes_m": _rmse(est_all, all_gps),
+        "gps_jumps_rejected": int(jump.sum()),
         "position_rmse_anchored_m": _rmse(est, gps),
         "dead_reckoning_rmse_anchored_m": _rmse(drx, gps),
         "position_error_median_m": float(np.median(err)),

@@ -43,16 +43,21 @@ def _table(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
-def reproduce(out: str | Path, quick: bool = False) -> Path:
-    """Run every study into ``out``; return the path of ``report.md``."""
-    from . import ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch_atlas
+def reproduce(out: str | Path, quick: bool = False, data_dir: str | Path | None = None) -> Path:
+    """Run every study into ``out``; return the path of ``report.md``. ``data_dir`` holds the real
+    datasets (default: :func:`pgr.estimation.datasets.find_data_dir`)."""
+    from functools import partial
+
+    from . import ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch6_slam, ch_atlas
 
     outp = ensure_out_dir(out)
     (outp / "figures").mkdir(exist_ok=True)
     sections: list[Section] = []
-    for mod in (ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch_atlas):
+    studies = [m.run for m in (ch2_origin, ch3_passages, ch5_car, ch6_saturation)]
+    studies += [partial(ch6_slam.run, data_dir=data_dir), ch_atlas.run]
+    for study in studies:
         t0 = time.perf_counter()
-        sec = mod.run(outp, quick)
+        sec = study(outp, quick)
         sec.seconds = time.perf_counter() - t0
         sections.append(sec)
     from .. import __version__

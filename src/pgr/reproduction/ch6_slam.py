@@ -1,0 +1,414 @@
+"""Section 6.3: EKF-SLAM on pipes, its closed loop with PGR-O (Fig. 6.11), and the real datasets."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..closed_loop import EstimationSpec, EstimatorConfig, simulate_closed_loop
+from ..controllers import PGROriginGains
+from ..estimation import AssociationConfig, EKFSlam, MeasurementNoise
+from ..estimation.datasets import find_data_dir, load_mrclam, load_victoria_park, mrclam_robots
+from ..estimation.ekf_slam import predict_measurement
+from ..estimation.features import evaluate_extractor
+from ..estimation.laser import LaserParams, Site
+from ..estimation.motion import unicycle_motion
+from ..estimation.runs import run_mrclam, run_victoria_park
+from ..models import Car
+from ..plotting import save
+from ..scenarios import builtin_scenario_path, load_scenario, run_scenario
+from ..simulation import PGROrigin, Termination, simulate
+from ..switching import SwitchingConfig
+from . import Row, Section
+
+__all__ = ["run"]
+
+CAR = Car(0.256, math.pi / 6)
+GAINS = PGROriginGains(2, 0.5, 0.1, 0.1)
+#: the starts of Figs. 5.3/5.4 (outside D1 and D2): each stops on a singular surface without switching
+STARTS = [
+    (-4.0, 3.0, 5 * math.pi / 6),
+    (-3.0, -2.0, -2.0),
+    (-4.0, 1.0, 2.8),
+    (-2.0, 3.5, 2.2),
+    (3.0, 2.5, 0.6 - math.pi),
+    (4.0, -2.0, -0.4 + math.pi),
+    (2.5, -3.5, -0.9 + math.pi),
+    (3.5, 1.0, 0.2 - math.pi),
+]
+
+
+def _site_for(paths: list[np.ndarray], seed: int = 7, clearance: float = 0.45) -> Site:
+    """A field of 115 mm pipes on a jittered 1.6 m grid, none closer than ``clearance`` to a path."""
+    rng = np.random.default_rng(seed)
+    pts = []
+    for gx in np.arange(-5.6, 5.7, 1.6):
+        for gy in np.arange(-4.4, 4.5, 1.6):
+            p = np.array([gx, gy]) + rng.uniform(-0.4, 0.4, 2)
+            if np.hypot(*p) < 0.6:
+                continue
+            if all(np.min(np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])) > clearance for q in paths):
+                pts.append([p[0], p[1], 0.0575])
+    return Site(pipes=pts)
+
+
+def _nees_study(runs: int, steps: int):
+    """Pose NEES of the filter on a simulated unicycle with known association."""
+    out = []
+    for seed in range(runs):
+        rng = np.random.default_rng(seed)
+        L = rng.uniform(-10, 10, (25, 2))
+        x = np.array([0.0, -5.0, 0.0])
+        ekf = EKFSlam(x.copy(), np.eye(3) * 1e-9, association=AssociationConfig())
+        sv, sw = 0.1, 0.05
+        R = MeasurementNoise(0.1, 0.01).matrix(False)
+        M = np.diag([sv**2, sw**2])
+        nees = []
+        for k in range(steps):
+            x = unicycle_motion(x, 1.0, 0.2, 0.05)[0]
+            new, G, V = unicycle_motion(ekf.pose, 1.0 + rng.normal() * sv, 0.2 + rng.normal() * sw, 0.05)
+            ekf.predict(new, G, V, M)
+            if k % 5 == 0:
+                z = predict_measurement(x, L, False)[0]
+                vis = (z[:, 0] < 8) & (np.abs(z[:, 1]) < 2)
+                zz = z[vis] + rng.normal(size=(int(vis.sum()), 2)) * [0.1, 0.01]
+                ekf.update(zz, R, labels=list(np.flatnonzero(vis)), t=k * 0.05)
+            nees.append(ekf.pose_nees(x))
+        out.append(nees)
+    return np.array(out)
+
+
+def run(out: Path, quick: bool, data_dir=None) -> Section:
+    import matplotlib.pyplot as plt
+
+    from ..cli import write_slam_outputs
+    from ..plotting.slam import closed_loop_figure, slam_figure
+
+    fig_dir = out / "figures"
+    rows: list[Row] = []
+    body: list[str] = []
+
+    # ---------------------------------------------------------------- the closed loop of Fig. 6.11
+    sc = load_scenario(builtin_scenario_path("fig6-11-closed-loop"))
+    r = run_scenario(sc)
+    m = r.estimate.metrics
+    save(closed_loop_figure(r, "Fig. 6.11: PGR-O on the EKF-SLAM estimate, Fig. 5.5 start"), fig_dir / "fig6-11.png")
+    rows.append(
+        Row(
+            "Fig. 6.11: closed loop PGR-O + EKF-SLAM reaches the goal",
+            "yes (Section 6.6 experiments)",
+            f"{r.outcome}, {r.event_counts.get('gain_switch', 0)} switch, true error "
+            f"{m['final_true_position_error_m'] * 1e3:.1f} mm",
+            "",
+            "agrees" if r.outcome == "converged" else "differs",
+        )
+    )
+    body += [
+        "### Fig. 6.11: PGR-O driven by the EKF-SLAM estimate",
+        "",
+        "`pgr run fig6-11-closed-loop` (shipped scenario): the car of Chapter 6 from the Fig. 5.5 start,"
+        " ten 115 mm pipes, a URG-04LX (240 deg, 0.35 deg steps, 4 m, 1 cm noise) 0.2 m ahead of the rear"
+        " axle, odometry noise 5 mm/s and 0.5 deg, unknown association (JCBB). The controller sees only"
+        " the estimate; the stop on S1 is detected on the estimate and lambda2 is switched by (5-4).",
+        "",
+        f"- outcome **{r.outcome}** at t = {r.time:.1f} s after {r.event_counts.get('gain_switch', 0)} switch;"
+        f" true final error {m['final_true_position_error_m'] * 1e3:.1f} mm and"
+        f" {math.degrees(m['final_true_heading_error_rad']):.2f} deg (the run ends when the *estimate* is"
+        " within 10 mm and 0.05 rad of the goal, so the true error is the tolerance plus the estimate's error);",
+        f"- estimate error RMS {m['estimate_rmse_m'] * 1e3:.1f} mm, max {m['estimate_max_error_m'] * 1e3:.1f} mm;"
+        f" map: {m['map_matched']} of {len(sc.estimation.site.pipes)} pipes, RMS error"
+        f" {m['map_rmse_m'] * 1e3:.1f} mm, {m['map_spurious']} spurious.",
+        "",
+        "![Fig. 6.11](figures/fig6-11.png)",
+        "",
+    ]
+
+    # the eight starts of Figs. 5.3/5.4, each needs a switch, all with the estimate in the loop
+    starts = STARTS[:4] if quick else STARTS
+    sw = SwitchingConfig("lambda2", 0.03)
+    term = Termination(0.01, 0.05)
+    truth = [
+        simulate(CAR, PGROrigin(GAINS, CAR), s, duration=400, control_period=0.05, termination=term, switching=sw)
+        for s in starts
+    ]
+    site = _site_for([np.column_stack([t.x, t.y]) for t in truth])
+    spec = EstimationSpec(LaserParams(mount=(0.2, 0.0, 0.0)), site, EstimatorConfig(seed=2))
+    tab = [
+        "| start (m, m, rad) | truth in the loop | EKF-SLAM in the loop | switches | true final error (mm, deg) |"
+        " estimate RMS (mm) | map: matched / spurious, RMS (mm) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    n_ok = 0
+    n_truth = sum(t.outcome == "converged" for t in truth)
+    fig, ax = plt.subplots(figsize=(9, 7.5))
+    for i, (s, tr) in enumerate(zip(starts, truth, strict=True)):
+        rr = simulate_closed_loop(
+            CAR, GAINS, s, spec, duration=400, control_period=0.05, termination=term, switching=sw
+        )
+        mm = rr.estimate.metrics
+        n_ok += rr.outcome == "converged" and rr.event_counts.get("gain_switch", 0) >= 1
+        tab.append(
+            f"| ({s[0]:g}, {s[1]:g}, {s[2]:.2f}) | {tr.outcome}, {tr.event_counts.get('gain_switch', 0)} sw |"
+            f" {rr.outcome} | {rr.event_counts.get('gain_switch', 0)} |"
+            f" {mm['final_true_position_error_m'] * 1e3:.1f}, {math.degrees(mm['final_true_heading_error_rad']):.2f} |"
+            f" {mm['estimate_rmse_m'] * 1e3:.1f} | {mm['map_matched']} / {mm['map_spurious']},"
+            f" {mm['map_rmse_m'] * 1e3:.1f} |"
+        )
+        c = f"C{i}"
+        ax.plot(rr.x, rr.y, color=c, lw=1.2)
+        ax.plot(rr.extra["est_x"], rr.extra["est_y"], "--", color=c, lw=0.8)
+        for e in rr.events:
+            if e.type == "gain_switch":
+                ax.plot(e.pose[0], e.pose[1], "x", color="tab:red", ms=8)
+        ax.plot(s[0], s[1], "s", color=c, ms=6)
+    for px, py, pr in site.pipes:
+        ax.add_patch(plt.Circle((px, py), max(pr, 0.06), color="#444444"))
+    ax.plot(0, 0, "*", color="#ff7f00", ms=14)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(
+        f"{len(starts)} starts of Figs. 5.3/5.4 with EKF-SLAM in the loop: solid = truth, dashed = estimate,"
+        " x = gain switch, dots = pipes",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    save(fig, fig_dir / "closed-loop-starts.png")
+    rows.append(
+        Row(
+            "Closed loop from starts that need a switch (Figs. 5.3/5.4 starts)",
+            "(not studied)",
+            f"{n_ok} of {len(starts)} switch and converge (truth in the loop: {n_truth})",
+            "",
+            "new",
+        )
+    )
+    body += [
+        f"#### {len(starts)} starts that stop on a singular surface without switching",
+        "",
+        f"A site of {len(site.pipes)} pipes on a jittered 1.6 m grid (none within 0.45 m of a path),"
+        " the same laser and filter, lambda2 switching with u1' = 30 mm/s.",
+        "",
+        *tab,
+        "",
+        "![closed loop starts](figures/closed-loop-starts.png)",
+        "",
+    ]
+
+    # ---------------------------------------------------------------- circle features
+    t0 = time.perf_counter()
+    ev = evaluate_extractor(scans=60 if quick else 200, known_radius=None)
+    evk = evaluate_extractor(scans=60 if quick else 200, known_radius=0.0575)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.3))
+    for ci, sigma in enumerate(sorted({e["noise_m"] for e in ev})):
+        a = [e for e in ev if e["noise_m"] == sigma]
+        b = [e for e in evk if e["noise_m"] == sigma]
+        rr_ = [e["range_m"] for e in a]
+        c = f"C{ci}"
+        axes[0].plot(rr_, [e["detection_rate"] for e in a], "o-", color=c, label=f"noise {sigma * 1e3:g} mm")
+        axes[1].plot(rr_, [e["centre_error_mm"] for e in a], "o-", color=c, label=f"{sigma * 1e3:g} mm, free radius")
+        axes[1].plot(rr_, [e["centre_error_mm"] for e in b], "s--", color=c, label=f"{sigma * 1e3:g} mm, known radius")
+    axes[0].set_xlabel("range to the pipe (m)")
+    axes[0].set_ylabel("detection rate (of visible pipes)")
+    axes[0].set_ylim(0, 1.05)
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("range to the pipe (m)")
+    axes[1].set_ylabel("mean centre error (mm)")
+    axes[1].legend(fontsize=7, ncol=2)
+    for a_ in axes:
+        a_.grid(alpha=0.3)
+    fig.suptitle("Circle features of a 115 mm pipe, URG-04LX geometry, walls and corners as clutter", fontsize=10)
+    fig.tight_layout()
+    save(fig, fig_dir / "circle-features.png")
+    fp = max(e["false_positives_per_scan"] for e in ev + evk)
+    ftab = [
+        "| noise (mm) | range (m) | detection | centre error, free radius (mm) | known radius (mm) |",
+        "|---|---|---|---|---|",
+    ]
+    for e, k in zip(ev, evk, strict=True):
+        ftab.append(
+            f"| {e['noise_m'] * 1e3:g} | {e['range_m']:g} | {e['detection_rate']:.2f} | {e['centre_error_mm']:.1f} |"
+            f" {k['centre_error_mm']:.1f} |"
+        )
+    rows.append(
+        Row("Circle features: false positives from walls and corners", "(not given)", f"{fp:.3f} per scan", "", "new")
+    )
+    body += [
+        "### Circle features from the laser (the method [34] cites)",
+        "",
+        "Segmentation at adaptive range jumps, the inscribed-angle-variance test (mean 90-140 deg, spread"
+        " below 8.6 deg plus the spread the range noise alone explains), a Kasa + Gauss-Newton circle fit, the"
+        " radius filter (30-120 mm), and two tests of an object standing in front (both neighbour beams"
+        " farther or empty, and not at the range limit). Each scan: one pipe at the given range and a random"
+        f" bearing, two walls meeting in a corner and a short L-shaped corner ({'60' if quick else '200'} scans"
+        f" per cell; {time.perf_counter() - t0:.1f} s).",
+        "",
+        *ftab,
+        "",
+        f"False positives from the walls and corners: at most {fp:.3f} per scan in any cell. Refitting the"
+        " centre with the known 57.5 mm radius halves the centre error at 1 m.",
+        "",
+        "![circle features](figures/circle-features.png)",
+        "",
+    ]
+
+    # ---------------------------------------------------------------- consistency
+    runs, steps = (6, 600) if quick else (20, 1500)
+    N = _nees_study(runs, steps)
+    from scipy.stats import chi2
+
+    lo, hi = chi2.ppf([0.025, 0.975], 3 * runs) / runs
+    mean_t = N.mean(axis=0)
+    inside = float(np.mean((mean_t[100:] > lo) & (mean_t[100:] < hi)))
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    ax.plot(np.arange(steps) * 0.05, mean_t, lw=0.8, label=f"average pose NEES over {runs} runs")
+    ax.axhline(3, color="k", lw=0.8)
+    ax.axhspan(lo, hi, color="#4daf4a", alpha=0.2, label="95 % band")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("NEES")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, fig_dir / "nees.png")
+    rows.append(
+        Row(
+            "EKF-SLAM consistency: average pose NEES (3 expected)",
+            "(not given)",
+            f"{mean_t[100:].mean():.2f}; {100 * inside:.0f} % of steps in the 95 % band",
+            "",
+            "new",
+        )
+    )
+    body += [
+        "### Consistency",
+        "",
+        f"{runs} Monte-Carlo runs of a unicycle among 25 landmarks (odometry noise 0.1 m/s and 0.05 rad/s,"
+        " range-bearing noise 0.1 m and 0.01 rad, known association): the average pose NEES is"
+        f" {mean_t[100:].mean():.2f} (3 for a consistent filter); {100 * inside:.0f} % of the steps lie in"
+        f" the 95 % band [{lo:.2f}, {hi:.2f}].",
+        "",
+        "![NEES](figures/nees.png)",
+        "",
+    ]
+
+    # ---------------------------------------------------------------- real data
+    data = find_data_dir(data_dir)
+    if data is None:
+        body += [
+            "### Real datasets",
+            "",
+            "Not found: pass `--data DIR` (a folder with `victoria_park/` and `mrclam/MRCLAM_Dataset6/`) or"
+            " set `PGR_DATA_DIR`; see the README for where to obtain them.",
+            "",
+        ]
+        return Section("Section 6.3: EKF-SLAM, the closed loop and real data", "\n".join(body), rows)
+    vp = data / "victoria_park"
+    if (vp / "aa3_dr.mat").is_file():
+        run_vp = run_victoria_park(load_victoria_park(vp))
+        d_vp = out / "slam-victoria-park"
+        d_vp.mkdir(exist_ok=True)
+        s = write_slam_outputs(run_vp, d_vp, figure=False)
+        slam_figure(run_vp, fig_dir / "victoria-park.png", reference_label="GPS")
+        mv = run_vp.metrics
+        rows.append(
+            Row(
+                "Victoria Park, whole run: path RMS error against GPS",
+                "(not in the dissertation)",
+                f"{mv['position_rmse_m']:.2f} m ({s['landmarks']} trees mapped)",
+                f"dead reckoning {mv['dead_reckoning_rmse_m']:.1f} m",
+                "new",
+            )
+        )
+        body += [
+            "### Victoria Park (ACFR): the whole run",
+            "",
+            "`pgr slam victoria-park DATA/victoria_park --out DIR`: the car model (6-10) with the laser offsets"
+            " a = 3.78 m, b = 0.5 m and the encoder offset H = 0.76 m, the tree detections of the dataset"
+            " (range, bearing; up to 30 m), unknown association by JCBB, new trees after two sightings.",
+            "",
+            f"- {s['steps']} filter steps ({run_vp.t.size} odometry records, {s['scans']} scans) in"
+            f" **{run_vp.seconds:.1f} s**; {s['landmarks']} trees in the map;",
+            f"- path RMS error against the {mv['gps_fixes']} GPS fixes **{mv['position_rmse_m']:.2f} m** (median"
+            f" {mv['position_error_median_m']:.2f} m, 95th percentile {mv['position_error_p95_m']:.2f} m) after the"
+            f" rigid fit ({mv['alignment_rotation_deg']:.2f} deg, translation"
+            f" ({mv['alignment_translation_m'][0]:.2f}, {mv['alignment_translation_m'][1]:.2f}) m);"
+            f' {mv["gps_jumps_rejected"]} GPS jumps (a fix 10 m from the median of its neighbours; info.txt: "the'
+            f' gps unit was failing") are left out; over all fixes {mv["position_rmse_all_fixes_m"]:.2f} m; in the'
+            f" start frame without a fit {mv['position_rmse_anchored_m']:.2f} m;",
+            f"- dead reckoning, same model and fit: {mv['dead_reckoning_rmse_m']:.1f} m:"
+            f" **{mv['improvement_over_dead_reckoning']:.0f} times** better with SLAM.",
+            "",
+            "![Victoria Park](figures/victoria-park.png)",
+            "",
+        ]
+    mr = data / "mrclam" / "MRCLAM_Dataset6"
+    if (mr / "Barcodes.dat").is_file():
+        tab = [
+            "| robot | association | path RMS (m) | dead reckoning (m) | heading RMS (rad) | landmark RMS (m) |"
+            " landmarks (matched / spurious) | rejected readings | seconds |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        res = {}
+        for k in mrclam_robots(mr):
+            d = load_mrclam(mr, k)
+            for assoc in ("known", "unknown"):
+                rk = run_mrclam(d, assoc)
+                res[(k, assoc)] = rk
+                mk = rk.metrics
+                tab.append(
+                    f"| {k} | {assoc} | {mk['position_rmse_m']:.3f} | {mk['dead_reckoning_rmse_m']:.3f} |"
+                    f" {mk['heading_rmse_rad']:.3f} | {mk['landmark_rmse_m']:.3f} |"
+                    f" {mk['landmarks_matched']} / {mk['spurious_landmarks']} | {rk.counts['rejected']} |"
+                    f" {rk.seconds:.1f} |"
+                )
+        slam_figure(res[(1, "known")], fig_dir / "mrclam-robot1.png", reference_label="Vicon", aligned=False)
+        known = [v.metrics for (k, a), v in res.items() if a == "known"]
+        unk = [v.metrics for (k, a), v in res.items() if a == "unknown"]
+        better_known = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in known)
+        better_unk = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in unk)
+        rows.append(
+            Row(
+                "MRCLAM Dataset 6, known association: path RMS error (5 robots)",
+                "(not in the dissertation)",
+                f"{np.mean([m_['position_rmse_m'] for m_ in known]):.2f} m mean; landmarks"
+                f" {np.mean([m_['landmark_rmse_m'] for m_ in known]):.2f} m",
+                f"dead reckoning {np.mean([m_['dead_reckoning_rmse_m'] for m_ in known]):.2f} m",
+                f"better than dead reckoning for {better_known} of {len(known)}",
+            )
+        )
+        rows.append(
+            Row(
+                "MRCLAM Dataset 6, unknown association",
+                "(not in the dissertation)",
+                f"{np.mean([m_['position_rmse_m'] for m_ in unk]):.2f} m mean",
+                "",
+                f"better than dead reckoning for {better_unk} of {len(unk)}",
+            )
+        )
+        body += [
+            "### MRCLAM Dataset 6 (UTIAS): five robots, known and unknown association",
+            "",
+            "`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot K --association known|unknown --out DIR`: the"
+            " unicycle model on the logged (v, omega), range-bearing to the 15 landmarks (measurements of the"
+            " other robots are skipped and counted), filter started at the Vicon pose (so the map frame is the"
+            " ground-truth frame, no fit), errors against Vicon over the whole run.",
+            "",
+            *tab,
+            "",
+            "Known association: SLAM beats dead reckoning on every robot. The odometry is the *commanded*"
+            " velocity, which the robots follow with a lag of about 0.2 s (measured against Vicon), so the"
+            " filter needs a large process noise (a pose random walk of 0.1 m and 5 deg per sqrt(s)); even"
+            " localisation on the surveyed map gives 0.3-0.5 m. With unknown association that same noise makes"
+            " every landmark of a cluster (the landmarks stand 0.15-0.25 m apart, within two standard deviations"
+            " of a reading) compatible with every reading; the unknown-association setting trusts the odometry"
+            " more, and the result is mixed: a clear gain on some robots, merged or spurious landmarks and a"
+            " path worse than dead reckoning on others. JCBB cannot separate landmarks that the sensor cannot.",
+            "",
+            "![MRCLAM robot 1](figures/mrclam-robot1.png)",
+            "",
+        ]
+    return Section("Section 6.3: EKF-SLAM, the closed loop and real data", "\n".join(body), rows)
