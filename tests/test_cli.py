@@ -86,7 +86,8 @@ def test_reproduce_quick_writes_report(tmp_path):
     assert main(["reproduce", str(tmp_path / "rep"), "--quick"]) == 0
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "| Fig. 5.5: stop point P1 on S1 (mm)" in text
-    for fig in ("fig2-2.png", "fig2-4.png", "fig5-5.png"):
+    assert "| Fig. 6.11: closed loop PGR-O + EKF-SLAM reaches the goal" in text
+    for fig in ("fig2-2.png", "fig2-4.png", "fig5-5.png", "fig6-11.png", "circle-features.png", "nees.png"):
         assert (tmp_path / "rep" / "figures" / fig).stat().st_size > 20000
 
 

@@ -144,3 +144,16 @@ def test_cli_slam_errors_are_one_line(tmp_path, capsys):
     assert main(["slam", "mrclam", str(tmp_path), "--robot", "3", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "robot 3 does not exist" in err[0]
+
+
+@need_vp
+def test_victoria_park_first_300_s_beats_dead_reckoning(tmp_path):
+    from pgr.cli import write_slam_outputs
+    from pgr.estimation.runs import run_victoria_park
+
+    r = run_victoria_park(load_victoria_park(VP), until=300.0)
+    m = r.metrics
+    assert m["position_rmse_m"] < 3.0 and m["dead_reckoning_rmse_m"] > 3 * m["position_rmse_m"]
+    assert r.landmarks.shape[0] > 30
+    s = write_slam_outputs(r, tmp_path, figure=True)
+    assert s["steps"] > 10_000 and (tmp_path / "slam.png").stat().st_size > 20_000

@@ -231,9 +231,30 @@ def _landmark_arrays(ekf: EKFSlam):
     return ekf.landmarks().copy(), covs
 
 
-def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None) -> SlamRun:
-    """EKF-SLAM over the whole Victoria Park run (unknown association: trees have no identity)."""
+def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None, until: float | None = None) -> SlamRun:
+    """EKF-SLAM over the Victoria Park run (unknown association: trees have no identity).
+
+    ``until`` (s from the first odometry record) stops early; by default the whole run.
+    """
     cfg = cfg or VictoriaParkConfig()
+    if until is not None:
+        from dataclasses import replace as _replace
+
+        t_end = data.odometry_time[0] + float(until)
+        k = int(np.searchsorted(data.odometry_time, t_end, side="right"))
+        s = int(np.searchsorted(data.scan_time, t_end, side="right"))
+        if k < 2:
+            from ..errors import ParameterError
+
+            raise ParameterError("until", until, "> 0 s and at least two odometry records")
+        data = _replace(
+            data,
+            odometry_time=data.odometry_time[:k],
+            speed=data.speed[:k],
+            steering=data.steering[:k],
+            scan_time=data.scan_time[:s],
+            scans=data.scans[:s],
+        )
     start = _time.perf_counter()
     x0 = np.array([data.gps[0, 0], data.gps[0, 1], cfg.initial_heading])
     ekf = EKFSlam(x0, np.diag([1e-6, 1e-6, 1e-6]), signature=cfg.signature, association=cfg.association)

@@ -307,7 +307,9 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
         ]
         return Section("Section 6.3: EKF-SLAM, the closed loop and real data", "\n".join(body), rows)
     vp = data / "victoria_park"
-    if (vp / "aa3_dr.mat").is_file():
+    if quick:
+        body += ["*Quick mode: Victoria Park is skipped and MRCLAM runs robot 1 only.*", ""]
+    if (vp / "aa3_dr.mat").is_file() and not quick:
         run_vp = run_victoria_park(load_victoria_park(vp))
         d_vp = out / "slam-victoria-park"
         d_vp.mkdir(exist_ok=True)
@@ -353,7 +355,7 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
             "|---|---|---|---|---|---|---|---|---|",
         ]
         res = {}
-        for k in mrclam_robots(mr):
+        for k in mrclam_robots(mr)[:1] if quick else mrclam_robots(mr):
             d = load_mrclam(mr, k)
             for assoc in ("known", "unknown"):
                 rk = run_mrclam(d, assoc)
