@@ -35,7 +35,16 @@ from .estimation.motion import car_motion, unicycle_motion
 from .models import Car, Unicycle
 from .simulation import MAX_EVENTS_PER_TYPE, Event, PGROrigin, SimulationResult, Termination, _gains_dict
 
-__all__ = ["EstimatorConfig", "EstimationSpec", "ClosedLoopEstimate", "simulate_closed_loop"]
+__all__ = [
+    "Body",
+    "ClosedLoopEstimate",
+    "EstimationSpec",
+    "EstimatorConfig",
+    "Goal",
+    "GoalResult",
+    "run_goals",
+    "simulate_closed_loop",
+]
 
 
 @dataclass(frozen=True)
@@ -92,6 +101,8 @@ class ClosedLoopEstimate:
     pose_covs: np.ndarray  # (E, 3, 3) of the sensor pose
     counts: dict
     metrics: dict
+    scan_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    scans: np.ndarray = field(default_factory=lambda: np.empty((0, 0), dtype=np.float32))
 
 
 def _rear_from_sensor(sp: np.ndarray, theta: float, mount) -> tuple[float, float]:
@@ -129,24 +140,142 @@ def simulate_closed_loop(
     switching=None,
 ) -> SimulationResult:
     """PGR-O with EKF-SLAM in the loop (see the module docstring)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
-        return _closed_loop(model, gains, start, spec, duration, control_period, termination, switching)
+    return _closed_loop(model, gains, start, spec, duration, control_period, termination, switching)
 
 
 def _closed_loop(model, gains, start, spec, duration, control_period, termination, switching) -> SimulationResult:
+    res = run_goals(
+        model,
+        gains,
+        start,
+        spec,
+        [Goal((0.0, 0.0, 0.0), "origin")],
+        duration=duration,
+        control_period=control_period,
+        termination=termination,
+        switching=switching,
+    )
+    g = res.goals[0]
+    res.outcome = {"reached": "converged", "stopped": "stopped"}.get(g.outcome, "timeout")
+    res.message = g.reason
+    return res
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A goal pose in the map frame; PGR-O runs in its frame (the law's origin moved to the goal)."""
+
+    pose: tuple[float, float, float]
+    name: str = ""
+    timeout: float = math.inf  # s allowed for this goal
+
+
+@dataclass
+class GoalResult:
+    """What happened on the way to one goal."""
+
+    name: str
+    goal: tuple[float, float, float]
+    outcome: str  # reached, stopped, timeout, collision, not_attempted
+    reason: str
+    t_start: float
+    t_end: float
+    distance_m: float = 0.0
+    stops: int = 0
+    switches: int = 0
+    position_error_m: float = math.nan  # true pose against the goal
+    heading_error_rad: float = math.nan
+    estimate_position_error_m: float = math.nan  # estimate against the goal
+    estimate_heading_error_rad: float = math.nan
+    final_gains: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        from dataclasses import asdict
+
+        d = asdict(self)
+        d["goal"] = list(self.goal)
+        d["time_s"] = self.t_end - self.t_start
+        return d
+
+
+@dataclass(frozen=True)
+class Body:
+    """The car's footprint for collision checks (Chapter 6 robot car: 429 x 195 mm)."""
+
+    length: float = 0.429
+    width: float = 0.195
+    rear_overhang: float = 0.0865  # from the rear axle to the back of the body
+
+    def hits(self, x: float, y: float, th: float, pipes: np.ndarray) -> int:
+        """Index of a pipe the body overlaps at pose (x, y, th), or -1."""
+        if pipes.size == 0:
+            return -1
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = pipes[:, 0] - x, pipes[:, 1] - y
+        bx, by = c * dx + s * dy, -s * dx + c * dy
+        r = pipes[:, 2]
+        ex = np.clip(bx, -self.rear_overhang, self.length - self.rear_overhang)
+        ey = np.clip(by, -0.5 * self.width, 0.5 * self.width)
+        hit = np.flatnonzero(np.hypot(bx - ex, by - ey) < r)
+        return int(hit[0]) if hit.size else -1
+
+
+def _to_goal(x: float, y: float, th: float, goal) -> tuple[float, float, float]:
+    gx, gy, gp = goal
+    c, s = math.cos(gp), math.sin(gp)
+    dx, dy = x - gx, y - gy
+    return c * dx + s * dy, -s * dx + c * dy, th - gp
+
+
+def run_goals(
+    model: Unicycle | Car,
+    gains: PGROriginGains,
+    start,
+    spec: EstimationSpec,
+    goals: list[Goal],
+    *,
+    duration: float,
+    control_period: float,
+    termination: Termination | None = None,
+    switching=None,
+    body: Body | None = None,
+    on_failure: str = "stop",
+    scan_record_every: int = 0,
+) -> SimulationResult:
+    """Drive to each goal in turn with the EKF-SLAM estimate in the loop (one filter, one map).
+
+    At each goal the gains are reset, the heading is taken modulo 2 pi into the goal's frame, and
+    PGR-O, its stop detection and switching run on the estimated pose in that frame. A goal is
+    *reached* when the estimate is within the termination tolerances. ``body`` enables collision
+    checks of the true footprint against the pipes. ``on_failure`` = ``stop`` ends the run at a
+    failed goal, ``continue`` goes on to the next. Every ``scan_record_every``-th scan is kept in
+    ``result.estimate.scans`` (for animations and ROS bags).
+    """
+    from threadpoolctl import threadpool_limits
+
     from .simulation import _check_pose
 
+    if on_failure not in ("stop", "continue"):
+        raise ParameterError("on_failure", on_failure, "stop / continue")
+    if not goals:
+        raise ParameterError("goals", goals, "at least one goal")
     x, y, th = _check_pose(start)
     duration = positive("duration", duration, 1e7)
     h = positive("control_period", control_period, 1e3)
-    lp, site, ec = spec.laser, spec.site, spec.estimator
+    lp = spec.laser
     if lp.scan_period < h - 1e-12:
         raise ParameterError("scan_period", lp.scan_period, f">= control_period ({h:g} s)")
     term = termination or Termination()
+    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
+        return _run_goals(
+            model, gains, (x, y, th), spec, goals, duration, h, term, switching, body, on_failure, scan_record_every
+        )
+
+
+def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, body, on_failure, scan_record_every):
+    x, y, th = start
+    lp, site, ec = spec.laser, spec.site, spec.estimator
     rng = np.random.default_rng(ec.seed)
-    law = PGROrigin(gains, model)
     strategy = getattr(switching, "strategy", "none")
     is_car = isinstance(model, Car)
     a, b, myaw = lp.mount
@@ -168,11 +297,14 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
     n_steps = int(math.ceil(duration / h - 1e-9))
     scan_every = max(1, int(round(lp.scan_period / h)))
     th_est_cont = th + err0[2]
-    rec = {k: [] for k in ("t", "x", "y", "theta", "u1", "u2", "u2c", "V", "ex", "ey", "eth", "sx", "sy", "sth", "nl")}
+    keys = ("t", "x", "y", "theta", "u1", "u2", "u2c", "V", "ex", "ey", "eth", "sx", "sy", "sth", "nl", "goal")
+    rec = {k: [] for k in keys}
     events: list[Event] = []
     counts: dict[str, int] = {}
     cov_t: list[float] = []
     covs: list[np.ndarray] = []
+    scans_t: list[float] = []
+    scans_r: list[np.ndarray] = []
     feat_counts = {"scans": 0, "features": 0, "bad_readings": 0}
 
     def note(ev: Event) -> None:
@@ -181,17 +313,62 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         if c <= MAX_EVENTS_PER_TYPE:
             events.append(ev)
 
-    outcome, message = "timeout", ""
-    switches = 0
-    prev_sign = 0.0
+    results: list[GoalResult] = []
+    gi = 0
+    law = PGROrigin(gains, model)
+    goal = goals[0]
+    turns = 0.0  # 2 pi multiple taken off the heading in the current goal frame
+    g_t0, g_dist, g_stops, switches, prev_sign = 0.0, 0.0, 0, 0, 0.0
+
+    def start_goal(t: float) -> None:
+        nonlocal law, turns, g_t0, g_dist, g_stops, switches, prev_sign
+        law = PGROrigin(gains, model)
+        turns = th_est_cont - goals[gi].pose[2] - float(wrap(th_est_cont - goals[gi].pose[2]))
+        g_t0, g_dist, g_stops, switches, prev_sign = t, 0.0, 0, 0, 0.0
+        note(Event(t, "goal_start", (x, y, th), {"goal": gi, "name": goals[gi].name, "pose": list(goals[gi].pose)}))
+
+    def finish_goal(t: float, outcome: str, reason: str, pose_l) -> None:
+        tx, ty, tth = _to_goal(x, y, th, goal.pose)
+        results.append(
+            GoalResult(
+                goal.name or f"goal {gi + 1}",
+                tuple(goal.pose),
+                outcome,
+                reason,
+                g_t0,
+                t,
+                g_dist,
+                g_stops,
+                switches,
+                math.hypot(tx, ty),
+                abs(float(wrap(tth))),
+                math.hypot(pose_l[0], pose_l[1]),
+                abs(float(wrap(pose_l[2]))),
+                _gains_dict(law),
+            )
+        )
+        note(
+            Event(
+                t,
+                "goal_" + ("reached" if outcome == "reached" else "failed"),
+                (x, y, th),
+                {"goal": gi, "name": goal.name, "outcome": outcome, "reason": reason},
+            )
+        )
+
+    start_goal(0.0)
+    done = False
     for k in range(n_steps + 1):
         t = k * h
         sp = ekf.pose
         th_est_cont = th_est_cont + float(wrap(sp[2] - myaw - th_est_cont))
         xe, ye = _rear_from_sensor(sp, th_est_cont, lp.mount)
-        u1, u2c = law.command(xe, ye, th_est_cont)
+        xl, yl, thl = _to_goal(xe, ye, th_est_cont, goal.pose)
+        thl -= turns
+        u1, u2c = law.command(xl, yl, thl)
         u2 = model.apply_limits(u2c)
         C = ekf.pose_cov
+        txl, tyl, tthl = _to_goal(x, y, th, goal.pose)
         for key, v in (
             ("t", t),
             ("x", x),
@@ -200,7 +377,7 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
             ("u1", u1),
             ("u2", u2),
             ("u2c", u2c),
-            ("V", law.lyapunov(x, y, th)),
+            ("V", law.lyapunov(txl, tyl, tthl - turns)),
             ("ex", xe),
             ("ey", ye),
             ("eth", th_est_cont),
@@ -208,34 +385,48 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
             ("sy", math.sqrt(max(C[1, 1], 0))),
             ("sth", math.sqrt(max(C[2, 2], 0))),
             ("nl", ekf.n_landmarks),
+            ("goal", gi),
         ):
             rec[key].append(v)
         if k % 10 == 0:
             cov_t.append(t)
             covs.append(C.copy())
-        pose_e = (xe, ye, th_est_cont)
-        r_e = math.hypot(xe, ye)
-        if r_e <= term.position_tolerance and abs(float(wrap(th_est_cont))) <= term.heading_tolerance:
-            outcome = "converged"
-            note(Event(t, "converged", (x, y, th), {"estimate": list(pose_e)}))
-            message = f"the estimate reached the goal at t = {t:.2f} s"
-            break
+        pose_l = (xl, yl, thl)
+        r_e = math.hypot(xl, yl)
+        failed = None
+        if r_e <= term.position_tolerance and abs(float(wrap(thl))) <= term.heading_tolerance:
+            note(Event(t, "converged", (x, y, th), {"estimate": [xe, ye, th_est_cont], "goal": gi}))
+            finish_goal(t, "reached", f"the estimate reached {goal.name or 'the goal'} at t = {t:.2f} s", pose_l)
+            gi += 1
+            if gi == len(goals):
+                break
+            goal = goals[gi]
+            start_goal(t)
+            continue  # the next sample commands towards the new goal
         if (
             r_e > term.position_tolerance
             and abs(u1) < term.stop_speed
             and abs(model.turn_rate(u1, u2)) < term.stop_turn_rate
-            and law.singular_index(xe, ye, th_est_cont) < term.stop_ratio
+            and law.singular_index(xl, yl, thl) < term.stop_ratio
         ):
-            note(Event(t, "singular_stop", (x, y, th), {"estimate": list(pose_e), "gains": _gains_dict(law)}))
+            g_stops += 1
+            note(
+                Event(
+                    t,
+                    "singular_stop",
+                    (x, y, th),
+                    {"estimate": [xe, ye, th_est_cont], "goal": gi, "gains": _gains_dict(law)},
+                )
+            )
             if strategy != "none" and switches < switching.max_switches:
                 from .switching import switch_gains
 
                 before = prev_sign if prev_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
-                dec = switch_gains(pose_e, law.gains, before, switching, model, term.stop_speed)
+                dec = switch_gains(pose_l, law.gains, before, switching, model, term.stop_speed)
                 if dec.ok:
                     switches += 1
                     law = replace(law, gains=dec.gains)
-                    u1, u2c = law.command(xe, ye, th_est_cont)
+                    u1, u2c = law.command(xl, yl, thl)
                     u2 = model.apply_limits(u2c)
                     rec["u1"][-1], rec["u2"][-1], rec["u2c"][-1] = u1, u2, u2c
                     note(
@@ -243,20 +434,45 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
                             t,
                             "gain_switch",
                             (x, y, th),
-                            {**_gains_dict(law), "estimate": list(pose_e), "strategy": strategy, "reason": dec.reason},
+                            {
+                                **_gains_dict(law),
+                                "estimate": [xe, ye, th_est_cont],
+                                "goal": gi,
+                                "strategy": strategy,
+                                "reason": dec.reason,
+                            },
                         )
                     )
                     prev_sign = 1.0 if u1 > 0 else -1.0
                 else:
-                    note(Event(t, "switch_failed", (x, y, th), {"reason": dec.reason}))
-                    outcome, message = "stopped", f"stuck at a singular point at t = {t:.2f} s; {dec.reason}"
-                    break
+                    note(Event(t, "switch_failed", (x, y, th), {"reason": dec.reason, "goal": gi}))
+                    failed = ("stopped", f"stuck at a singular point at t = {t:.2f} s; {dec.reason}")
             else:
-                outcome, message = "stopped", f"stuck at a singular point at t = {t:.2f} s"
-                break
-        if k == n_steps:
+                extra = f" (after {switches} switches, the maximum)" if strategy != "none" else ""
+                failed = ("stopped", f"stuck at a singular point at t = {t:.2f} s{extra}")
+        if failed is None and t - g_t0 >= goal.timeout - 1e-9:
+            failed = ("timeout", f"not reached within its {goal.timeout:g} s")
+        if failed is None and k == n_steps:
             note(Event(t, "timeout", (x, y, th)))
-            message = f"not converged after {t:.2f} s"
+            failed = ("timeout", f"not converged after {t:.2f} s")
+        if failed is None and body is not None:
+            j = body.hits(x, y, th, site.pipes)
+            if j >= 0:
+                note(Event(t, "collision", (x, y, th), {"pipe": j, "goal": gi}))
+                failed = (
+                    "collision",
+                    f"the body hit pipe {j + 1} at ({site.pipes[j, 0]:g}, {site.pipes[j, 1]:g}) at t = {t:.2f} s",
+                )
+        if failed is not None:
+            finish_goal(t, failed[0], failed[1], pose_l)
+            gi += 1
+            if on_failure == "stop" or gi == len(goals) or k == n_steps:
+                done = True
+            else:
+                goal = goals[gi]
+                start_goal(t)
+                continue
+        if done:
             break
         sgn = 1.0 if u1 > 0 else (-1.0 if u1 < 0 else 0.0)
         if sgn != 0.0:
@@ -264,7 +480,9 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
                 note(Event(t, "reversal", (x, y, th), {"u1": u1}))
             prev_sign = sgn
         # the true robot moves; the odometry measures what it did, with noise
-        x, y, th = model.step(x, y, th, u1, u2, h)
+        xn, yn, thn = model.step(x, y, th, u1, u2, h)
+        g_dist += math.hypot(xn - x, yn - y)
+        x, y, th = xn, yn, thn
         v_m = u1 + rng.standard_normal() * ec.speed_noise
         u2_m = u2 + rng.standard_normal() * ec.steer_noise
         if is_car:
@@ -275,6 +493,9 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         ekf.pose[2] = float(wrap(ekf.pose[2]))
         if (k + 1) % scan_every == 0:
             ranges = scan((x, y, th), site, lp, rng)
+            if scan_record_every and feat_counts["scans"] % scan_record_every == 0:
+                scans_t.append(t + h)
+                scans_r.append(ranges.astype(np.float32))
             f = extract_circles(ranges, lp, extractor)
             feat_counts["scans"] += 1
             feat_counts["features"] += len(f.features)
@@ -287,6 +508,18 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
                     z = z[:, :2]
                     Rk = Rk[:, :2, :2]
                 ekf.update(z, Rk + floor[None], t=t + h)
+    for j in range(gi, len(goals)):  # goals never started
+        results.append(
+            GoalResult(
+                goals[j].name or f"goal {j + 1}", tuple(goals[j].pose), "not_attempted", "an earlier goal failed", t, t
+            )
+        )
+    outcome = (
+        "converged"
+        if all(g.outcome == "reached" for g in results)
+        else ("stopped" if any(g.outcome == "stopped" for g in results) else "timeout")
+    )
+    law_final = law
     res = SimulationResult(
         t=np.asarray(rec["t"]),
         x=np.asarray(rec["x"]),
@@ -298,9 +531,9 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         lyapunov=np.asarray(rec["V"]),
         outcome=outcome,
         events=events,
-        message=message,
+        message="; ".join(f"{g.name}: {g.outcome} ({g.reason})" for g in results),
         event_counts=counts,
-        final_gains=_gains_dict(law),
+        final_gains=_gains_dict(law_final),
         extra={
             "est_x": np.asarray(rec["ex"]),
             "est_y": np.asarray(rec["ey"]),
@@ -309,6 +542,7 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
             "std_y": np.asarray(rec["sy"]),
             "std_theta": np.asarray(rec["sth"]),
             "landmarks": np.asarray(rec["nl"], dtype=float),
+            "goal": np.asarray(rec["goal"], dtype=float),
         },
     )
     ex = res.extra
@@ -319,8 +553,8 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         "estimate_max_error_m": float(err.max()),
         "final_estimate_error_m": float(err[-1]),
         "final_heading_estimate_error_rad": float(abs(wrap(ex["est_theta"][-1] - res.theta[-1]))),
-        "final_true_position_error_m": float(math.hypot(res.x[-1], res.y[-1])),
-        "final_true_heading_error_rad": float(abs(wrap(res.theta[-1]))),
+        "final_true_position_error_m": results[-1].position_error_m if len(goals) == 1 else math.nan,
+        "final_true_heading_error_rad": results[-1].heading_error_rad if len(goals) == 1 else math.nan,
         **_map_metrics(lms, site.pipes),
     }
     n = ekf.n_landmarks
@@ -333,5 +567,8 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         pose_covs=np.asarray(covs),
         counts={**ekf.counts, **feat_counts},
         metrics=metrics,
+        scan_t=np.asarray(scans_t),
+        scans=np.asarray(scans_r) if scans_r else np.empty((0, lp.n_beams), dtype=np.float32),
     )
+    res.goals = results  # type: ignore[attr-defined]
     return res
