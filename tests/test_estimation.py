@@ -41,6 +41,8 @@ POSE = np.array([1.3, -0.7, 0.9])
         (victoria_park_motion, (2.5, 0.2), {}),
         (victoria_park_motion, (3.0, -0.45), {}),
         (unicycle_motion, (0.4, 0.7), {"a": 0.05, "b": -0.02}),
+        (car_motion, (1.2, 0.3), {"wheelbase": 0.256, "a": 0.1, "b": 0.03, "midpoint": True}),
+        (unicycle_motion, (0.4, 0.7), {"a": 0.05, "midpoint": True}),
     ],
 )
 def test_motion_jacobians_match_numerical(motion, u, kw):

@@ -131,6 +131,11 @@ def _cmd_run(args) -> int:
             worker.draw(result, scenario.name, u2_label, out / "trajectory.png", scenario)
         write_summary(out / "summary.json", run_summary(result, scenario, wall))
         write_trajectory_csv(out / "trajectory.csv", result)
+        est = getattr(result, "estimate", None)
+        if est is not None and est.scans.shape[0]:
+            from .io import write_scans
+
+            write_scans(out / "scans.npz", est, scenario.estimation.laser)
         if worker is not None:
             worker.finish()
     finally:
@@ -642,6 +647,68 @@ def _cmd_slam(args) -> int:
     return 0
 
 
+def _cmd_mission(args) -> int:
+    from .io import ensure_out_dir, write_scans, write_summary, write_trajectory_csv
+    from .mission import load_mission, mission_summary, run_mission
+
+    mission = load_mission(args.mission)  # refuses impossible goals before driving
+    out = ensure_out_dir(args.out)
+    t0 = time.perf_counter()
+    res = run_mission(mission)
+    wall = time.perf_counter() - t0
+    summary = mission_summary(mission, res, wall)
+    write_summary(out / "summary.json", summary)
+    write_trajectory_csv(out / "trajectory.csv", res)
+    write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
+    with open(out / "goals.csv", "w") as f:
+        f.write("name,outcome,within_tolerance,position_error_m,heading_error_rad,time_s,distance_m,stops,switches\n")
+        for g in summary["goals"]:
+            f.write(
+                f"{g['name']},{g['outcome']},{g['within_tolerance']},{g['position_error_m']:.6f},"
+                f"{g['heading_error_rad']:.6f},{g['time_s']:.3f},{g['distance_m']:.3f},{g['stops']},{g['switches']}\n"
+            )
+    if not args.no_figure:
+        from .plotting import save
+        from .plotting.mission import mission_animation, mission_figure
+
+        save(mission_figure(mission, res, summary), out / "mission.png")
+        if not args.no_animation:
+            mission_animation(mission, res, out / "mission.gif", frames=args.frames)
+    worst = max(g["position_error_m"] for g in summary["goals"])
+    line = (
+        f"{mission.name}: {'success' if summary['success'] else 'FAILED'}; {len(summary['goals'])} goals, "
+        f"{summary['total_time_s']:.1f} s, worst true error {worst * 1e3:.1f} mm"
+    )
+    if summary["failed_goal"]:
+        fg = summary["failed_goal"]
+        line += f"; {fg['name']} {fg['outcome']}: {fg['reason']}"
+    print(line)
+    print(f"wrote {out}/")
+    return 0 if summary["success"] else 1
+
+
+def _cmd_export(args) -> int:
+    from .rosbag import export_run
+
+    counts = export_run(args.run_dir, args.out)
+    print(f"wrote {args.out} (MCAP): " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    return 0
+
+
+def _cmd_slam_rosbag(args) -> int:
+    from .io import ensure_out_dir
+    from .rosbag import slam_from_bag
+
+    run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic)
+    out = ensure_out_dir(args.out)
+    s = write_slam_outputs(run, out, figure=not args.no_figure, reference_label=run.metrics["reference"])
+    print(
+        f"rosbag: position RMS error {s['position_rmse_m']:.3f} m against {run.metrics['reference']} "
+        f"(dead reckoning {s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks; wrote {out}/"
+    )
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .reproduction import reproduce
 
@@ -812,6 +879,35 @@ def build_parser() -> argparse.ArgumentParser:
     mr.add_argument("--out", required=True, metavar="DIR")
     mr.add_argument("--no-figure", action="store_true")
     mr.set_defaults(func=_cmd_slam)
+    rb = ssub.add_parser("rosbag", help="a ROS 2 bag with sensor_msgs/LaserScan and nav_msgs/Odometry")
+    rb.add_argument("bag", metavar="BAG_DIR")
+    rb.add_argument("--out", required=True, metavar="DIR")
+    rb.add_argument("--scan-topic", default="/scan")
+    rb.add_argument("--odom-topic", default="/odom")
+    rb.add_argument("--no-figure", action="store_true")
+    rb.set_defaults(func=_cmd_slam_rosbag)
+    mi = sub.add_parser(
+        "mission",
+        help="drive a survey mission: every pipe in turn, localised by EKF-SLAM",
+        description="Check the mission (impossible goals are refused before driving), drive it, and write "
+        "summary.json, goals.csv, trajectory.csv, scans.npz, mission.png and mission.gif. Exit code 1 when a "
+        "goal is not reached within the mission's tolerances.",
+    )
+    mi.add_argument("mission", metavar="MISSION.toml")
+    mi.add_argument("--out", required=True, metavar="DIR")
+    mi.add_argument("--no-figure", action="store_true", help="skip mission.png and mission.gif")
+    mi.add_argument("--no-animation", action="store_true", help="skip mission.gif")
+    mi.add_argument("--frames", type=int, default=120, help="frames of mission.gif")
+    mi.set_defaults(func=_cmd_mission)
+    ex = sub.add_parser(
+        "export",
+        help="export a run folder to a ROS 2 bag (MCAP) for Foxglove or ros2 bag play",
+        description="Read the output folder of pgr run, pgr mission or pgr slam and write a ROS 2 bag in MCAP "
+        "storage: /odom, /ground_truth, /tf, /tf_static, /scan, /cmd_vel, /ackermann_cmd, /landmarks.",
+    )
+    ex.add_argument("run_dir", metavar="RUN_DIR")
+    ex.add_argument("--out", required=True, metavar="BAG_DIR", help="the bag folder (must not exist)")
+    ex.set_defaults(func=_cmd_export)
 
     rep = sub.add_parser(
         "reproduce",

@@ -64,6 +64,7 @@ class EstimatorConfig:
     gate_probability: float = 0.99
     initial_pose_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
+    feature_max_range: float = math.inf  # m: features farther than this are not used (noise grows with range)
 
     def __post_init__(self) -> None:
         for name in ("speed_noise", "steer_noise", "pose_rate_std"):
@@ -77,6 +78,9 @@ class EstimatorConfig:
         if len(s) != 3 or not all(math.isfinite(v) and v >= 0 for v in s):
             raise ParameterError("initial_pose_std", self.initial_pose_std, "[sx, sy, stheta], each >= 0")
         object.__setattr__(self, "initial_pose_std", s)
+        fmr = float(self.feature_max_range) if isinstance(self.feature_max_range, int | float) else math.nan
+        if not fmr > 0:
+            raise ParameterError("feature_max_range", self.feature_max_range, "> 0 (m)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("seed", self.seed, "an integer >= 0")
         AssociationConfig(self.association, self.gate_probability, confirm_count=self.confirm_count)
@@ -154,6 +158,7 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         control_period=control_period,
         termination=termination,
         switching=switching,
+        scan_record_every=1,
     )
     g = res.goals[0]
     res.outcome = {"reached": "converged", "stopped": "stopped"}.get(g.outcome, "timeout")
@@ -168,6 +173,9 @@ class Goal:
     pose: tuple[float, float, float]
     name: str = ""
     timeout: float = math.inf  # s allowed for this goal
+    #: a car that stalls (|u1| < stop speed) with its estimate this close has done what PGR-O can do:
+    #: near the goal u1 ~ lambda1 x vanishes before a residual heading error does. 0: off.
+    capture_radius: float = 0.0
 
 
 @dataclass
@@ -306,6 +314,8 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
     scans_t: list[float] = []
     scans_r: list[np.ndarray] = []
     feat_counts = {"scans": 0, "features": 0, "bad_readings": 0}
+    odo_v: list[float] = []  # the odometry of the interval after each sample: measured speed and turn rate
+    odo_w: list[float] = []
 
     def note(ev: Event) -> None:
         c = counts.get(ev.type, 0) + 1
@@ -403,6 +413,21 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
             goal = goals[gi]
             start_goal(t)
             continue  # the next sample commands towards the new goal
+        if goal.capture_radius > 0 and r_e <= goal.capture_radius and abs(u1) < term.stop_speed:
+            note(Event(t, "converged", (x, y, th), {"estimate": [xe, ye, th_est_cont], "goal": gi, "stalled": True}))
+            finish_goal(
+                t,
+                "reached",
+                f"stalled {r_e * 1e3:.1f} mm and {abs(float(wrap(thl))):.3f} rad from {goal.name or 'the goal'} "
+                f"(estimate) at t = {t:.2f} s, inside the capture radius {goal.capture_radius:g} m",
+                pose_l,
+            )
+            gi += 1
+            if gi == len(goals):
+                break
+            goal = goals[gi]
+            start_goal(t)
+            continue
         if (
             r_e > term.position_tolerance
             and abs(u1) < term.stop_speed
@@ -485,10 +510,12 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
         x, y, th = xn, yn, thn
         v_m = u1 + rng.standard_normal() * ec.speed_noise
         u2_m = u2 + rng.standard_normal() * ec.steer_noise
+        odo_v.append(v_m)
+        odo_w.append(v_m * math.tan(u2_m) / model.wheelbase if is_car else u2_m)
         if is_car:
-            new, G, V = car_motion(ekf.pose, v_m, u2_m, h, model.wheelbase, a, b)
+            new, G, V = car_motion(ekf.pose, v_m, u2_m, h, model.wheelbase, a, b, midpoint=True)
         else:
-            new, G, V = unicycle_motion(ekf.pose, v_m, u2_m, h, a, b)
+            new, G, V = unicycle_motion(ekf.pose, v_m, u2_m, h, a, b, midpoint=True)
         ekf.predict(new, G, V, M, Q_rate * h)
         ekf.pose[2] = float(wrap(ekf.pose[2]))
         if (k + 1) % scan_every == 0:
@@ -500,9 +527,10 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
             feat_counts["scans"] += 1
             feat_counts["features"] += len(f.features)
             feat_counts["bad_readings"] += f.bad_readings
-            if f.features:
-                z = f.z()
-                Rk = f.covs()
+            feats = [ft for ft in f.features if ft.range <= ec.feature_max_range]
+            if feats:
+                z = np.array([ft.z for ft in feats])
+                Rk = np.array([ft.cov for ft in feats])
                 z[:, 1] = wrap(z[:, 1] + myaw)
                 if not ec.signature:
                     z = z[:, :2]
@@ -543,6 +571,8 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
             "std_theta": np.asarray(rec["sth"]),
             "landmarks": np.asarray(rec["nl"], dtype=float),
             "goal": np.asarray(rec["goal"], dtype=float),
+            "odo_v": np.pad(np.asarray(odo_v, dtype=float), (0, len(rec["t"]) - len(odo_v))),
+            "odo_w": np.pad(np.asarray(odo_w, dtype=float), (0, len(rec["t"]) - len(odo_w))),
         },
     )
     ex = res.extra

@@ -165,3 +165,23 @@ def write_trajectory_csv(path: str | Path, result: SimulationResult) -> None:
     data = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
     with open(path, "w", encoding="utf-8", newline="") as fh:
         np.savetxt(fh, data, fmt="%.17g", delimiter=",", header=",".join(cols), comments="")
+
+
+def write_scans(path: str | Path, estimate, laser) -> None:
+    """The recorded laser scans of a closed-loop or mission run (``scans.npz``), with the laser's
+    geometry in LaserScan terms (angle_min, angle_max, angle_increment, scan_time, range limits)."""
+    from .estimation.laser import beam_angles
+
+    ang = beam_angles(laser)
+    np.savez_compressed(
+        path,
+        t=np.asarray(estimate.scan_t),
+        ranges=np.asarray(estimate.scans, dtype=np.float32),
+        angle_min=ang[0],
+        angle_max=ang[-1],
+        angle_increment=laser.step,
+        scan_time=laser.scan_period,
+        range_min=laser.range_min,
+        range_max=laser.range_max,
+        mount=np.asarray(laser.mount),
+    )

@@ -385,6 +385,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "seed": Key(
             "integer", "seed of the odometry and laser noise", default=0, check=lambda v: v >= 0, allowed="seed >= 0"
         ),
+        "feature_max_range": Key(
+            "number",
+            "features farther than this are not used (m); default: all",
+            check=lambda v: v > 0,
+            allowed="feature_max_range > 0",
+        ),
     },
     "metrics": {
         "settle_time": Key(
@@ -689,8 +695,13 @@ def _coerce_piece(path: str, i: int, piece: dict) -> dict:
     return out
 
 
-def validate_tables(path: str, data: Mapping[str, Any], schema=SCHEMA) -> dict[str, dict]:
-    """Check ``data`` (a parsed TOML document) against ``schema``; return the tables with defaults."""
+def validate_tables(
+    path: str, data: Mapping[str, Any], schema=SCHEMA, required: tuple[str, ...] | None = None
+) -> dict[str, dict]:
+    """Check ``data`` (a parsed TOML document) against ``schema``; return the tables with defaults.
+
+    ``required`` lists the tables that must be present (default: robot, controller, run)."""
+    required = _REQUIRED_TABLES if required is None else required
     out: dict[str, dict] = {t: {} for t in schema}
     tables = [t for t in schema if t]
     for key, value in data.items():
@@ -705,7 +716,7 @@ def validate_tables(path: str, data: Mapping[str, Any], schema=SCHEMA) -> dict[s
     for table in tables:
         given = data.get(table)
         if given is None:
-            if table in _REQUIRED_TABLES:
+            if table in required:
                 raise ScenarioError(path, f"missing table [{table}]")
             given = {}
         for name, value in given.items():
@@ -981,6 +992,7 @@ def _build_estimation(path: str, t: dict, run: dict):
             gate_probability=es["gate_probability"],
             initial_pose_std=tuple(es["initial_pose_std"]),
             seed=es["seed"],
+            feature_max_range=es.get("feature_max_range", math.inf),
         )
     except PgrError as exc:
         raise ScenarioError(path, f"[laser]/[site]/[estimator] {exc}") from None

@@ -39,28 +39,36 @@ import numpy as np
 __all__ = ["offset_point_motion", "car_motion", "unicycle_motion", "victoria_park_motion"]
 
 
-def offset_point_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0):
-    """One Euler step of a point ``(a, b)`` in the body frame of a body moving at ``(v, omega)``.
+def offset_point_motion(
+    pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False
+):
+    """One step of a point ``(a, b)`` in the body frame of a body moving at ``(v, omega)``.
 
+    ``midpoint=False`` is the paper's Euler step (6-10); ``midpoint=True`` evaluates the heading at
+    ``phi + omega dt / 2``, second-order accurate (exact for the rear axle on a circular arc up to
+    O(dt^3)): a car at full lock sampled at 20 Hz turns 0.03 rad a step, and the Euler step then
+    drifts sideways by about 0.25 mm a step, a bias the filter would have to absorb.
     Returns ``(pose', G, V)`` with ``V`` the Jacobian with respect to ``(v, omega)``.
     """
     x, y, phi = float(pose[0]), float(pose[1]), float(pose[2])
-    c, s = math.cos(phi), math.sin(phi)
+    pm = phi + 0.5 * omega * dt if midpoint else phi
+    c, s = math.cos(pm), math.sin(pm)
     ox = a * s + b * c  # the point's offset, rotated, as it enters the velocity
     oy = a * c - b * s
     new = np.array([x + dt * (v * c - omega * ox), y + dt * (v * s + omega * oy), phi + dt * omega])
-    G = np.array(
-        [
-            [1.0, 0.0, dt * (-v * s - omega * oy)],
-            [0.0, 1.0, dt * (v * c - omega * ox)],
-            [0.0, 0.0, 1.0],
-        ]
-    )
+    dxdp = dt * (-v * s - omega * oy)  # d x' / d pm
+    dydp = dt * (v * c - omega * ox)
+    G = np.array([[1.0, 0.0, dxdp], [0.0, 1.0, dydp], [0.0, 0.0, 1.0]])
     V = np.array([[dt * c, -dt * ox], [dt * s, dt * oy], [0.0, dt]])
+    if midpoint:
+        V[0, 1] += 0.5 * dt * dxdp
+        V[1, 1] += 0.5 * dt * dydp
     return new, G, V
 
 
-def car_motion(pose, v: float, steer: float, dt: float, wheelbase: float, a: float = 0.0, b: float = 0.0):
+def car_motion(
+    pose, v: float, steer: float, dt: float, wheelbase: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False
+):
     """(6-10): the car-like model moving the sensor point ``a`` ahead (and ``b`` left) of the rear axle.
 
     Returns ``(pose', G, V)``; ``G`` is (6-15) (for ``b = 0``) and ``V`` the Jacobian with respect to
@@ -68,7 +76,7 @@ def car_motion(pose, v: float, steer: float, dt: float, wheelbase: float, a: flo
     """
     t = math.tan(steer)
     omega = v * t / wheelbase
-    new, G, Vw = offset_point_motion(pose, v, omega, dt, a, b)
+    new, G, Vw = offset_point_motion(pose, v, omega, dt, a, b, midpoint)
     # chain rule: d omega / d v = tan / L, d omega / d steer = v (1 + tan^2) / L
     dw_dv = t / wheelbase
     dw_ds = v * (1.0 + t * t) / wheelbase
@@ -106,6 +114,6 @@ def victoria_park_motion(
     return new, G, V
 
 
-def unicycle_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0):
+def unicycle_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False):
     """The two-wheeled (unicycle) model driven by ``(v, omega)``, moving a sensor at ``(a, b)``."""
-    return offset_point_motion(pose, v, omega, dt, a, b)
+    return offset_point_motion(pose, v, omega, dt, a, b, midpoint)

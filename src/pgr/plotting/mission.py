@@ -1,0 +1,138 @@
+"""Mission pictures: the site with true and estimated paths, the map and the goals; an animation of
+the robot with its laser beams."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from .slam import covariance_ellipse  # noqa: E402
+
+__all__ = ["mission_figure", "mission_animation"]
+
+
+def _body(ax, pose, body, **kw):
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    xs = [-body.rear_overhang, body.length - body.rear_overhang]
+    ys = [-0.5 * body.width, 0.5 * body.width]
+    pts = [(xs[0], ys[0]), (xs[1], ys[0]), (xs[1], ys[1]), (xs[0], ys[1])]
+    poly = Polygon([(x + c * px - s * py, y + s * px + c * py) for px, py in pts], closed=True, **kw)
+    ax.add_patch(poly)
+    return poly
+
+
+def _site(ax, mission, result):
+    est = result.estimate
+    targets = {tuple(np.round(t.position, 9)) for t in mission.targets}
+    for px, py, pr in est.pipes:
+        is_t = tuple(np.round((px, py), 9)) in targets
+        ax.add_patch(plt.Circle((px, py), max(pr, 0.05), color="#d95f02" if is_t else "#555555", zorder=3))
+    for w in est.walls:
+        ax.plot([w[0], w[2]], [w[1], w[3]], "k-", lw=2.5)
+    if mission.bounds is not None:
+        x0, x1, y0, y1 = mission.bounds
+        ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], ":", color="#999999", lw=1)
+    for tg in mission.targets:
+        gx, gy, gp = tg.goal(mission.arm_offset)
+        ax.annotate(
+            "",
+            xy=(gx + 0.45 * math.cos(gp), gy + 0.45 * math.sin(gp)),
+            xytext=(gx, gy),
+            arrowprops=dict(arrowstyle="-|>", color="#1b9e77", lw=1.5),
+        )
+        ax.text(tg.position[0] + 0.12, tg.position[1] + 0.12, tg.name, fontsize=9, color="#d95f02", weight="bold")
+
+
+def mission_figure(mission, result, summary: dict, title: str = ""):
+    est = result.estimate
+    ex = result.extra
+    fig, ax = plt.subplots(figsize=(12, 8.4))
+    _site(ax, mission, result)
+    ax.plot(result.x, result.y, "-", color="#222222", lw=1.1, label="true path")
+    ax.plot(ex["est_x"], ex["est_y"], "--", color="#377eb8", lw=1.0, label="EKF-SLAM estimate")
+    for m_, c in zip(est.landmarks, est.landmark_covs, strict=False):
+        ax.plot(m_[0], m_[1], "+", color="#4daf4a", ms=8, mew=1.4)
+        covariance_ellipse(ax, m_[:2], c[:2, :2], 3.0, color="#4daf4a", lw=0.8)
+    for e in result.events:
+        if e.type == "gain_switch":
+            ax.plot(e.pose[0], e.pose[1], "x", color="#e41a1c", ms=10, mew=2)
+    ax.plot([], [], "x", color="#e41a1c", ms=10, mew=2, label="gain switch")
+    ax.plot([], [], "+", color="#4daf4a", ms=8, label=f"map: {len(est.landmarks)} landmarks (3-sigma ellipses)")
+    ax.plot([], [], "o", color="#d95f02", label="monitoring pipes")
+    ax.plot([], [], "o", color="#555555", label="other posts")
+    ax.plot([], [], "-", color="#1b9e77", label="goal poses")
+    _body(ax, mission.start, mission.body, fill=False, ec="#984ea3", lw=1.5)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ok = "success" if summary["success"] else f"FAILED at {summary['failed_goal']['name']}"
+    ax.set_title(
+        title
+        or f"{mission.name}: {ok}; {summary['total_time_s']:.0f} s, {summary['distance_m']:.1f} m, worst goal error "
+        f"{summary['max_position_error_m'] * 1e3:.0f} mm / {math.degrees(summary['max_heading_error_rad']):.1f} deg",
+        fontsize=10,
+    )
+    ax.legend(fontsize=8, loc="lower left", ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def mission_animation(mission, result, path, frames: int = 120, fps: int = 12, beam_step: int = 8) -> None:
+    """A GIF of the robot driving the mission with the laser beams of the nearest recorded scan."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from ..estimation.laser import beam_angles, sensor_pose
+
+    est = result.estimate
+    lp = mission.spec.laser
+    ang = beam_angles(lp)[::beam_step]
+    fig, ax = plt.subplots(figsize=(8, 6))
+    _site(ax, mission, result)
+    ax.set_aspect("equal")
+    pad = 0.5
+    allx = np.concatenate([result.x, est.pipes[:, 0]])
+    ally = np.concatenate([result.y, est.pipes[:, 1]])
+    ax.set_xlim(allx.min() - pad, allx.max() + pad)
+    ax.set_ylim(ally.min() - pad, ally.max() + pad)
+    ax.grid(alpha=0.3)
+    (true_line,) = ax.plot([], [], "-", color="#222222", lw=1)
+    (est_line,) = ax.plot([], [], "--", color="#377eb8", lw=1)
+    beams = ax.plot([], [], "-", color="#e41a1c", lw=0.4, alpha=0.6)[0]
+    state = {"body": None}
+    title = ax.set_title("", fontsize=9)
+    idx = np.unique(np.linspace(0, len(result.t) - 1, frames).astype(int))
+
+    def draw(i):
+        k = idx[i]
+        true_line.set_data(result.x[: k + 1], result.y[: k + 1])
+        est_line.set_data(result.extra["est_x"][: k + 1], result.extra["est_y"][: k + 1])
+        if state["body"] is not None:
+            state["body"].remove()
+        pose = (result.x[k], result.y[k], result.theta[k])
+        state["body"] = _body(ax, pose, mission.body, fill=True, fc="#984ea3", ec="k", alpha=0.8, zorder=5)
+        if est.scans.shape[0]:
+            j = int(np.clip(np.searchsorted(est.scan_t, result.t[k]), 0, est.scans.shape[0] - 1))
+            r = est.scans[j][::beam_step].astype(float)
+            sp = sensor_pose(pose, lp)
+            hit = np.isfinite(r)
+            xs, ys = [], []
+            for a_, rr in zip(ang[hit], r[hit], strict=True):
+                xs += [sp[0], sp[0] + rr * math.cos(sp[2] + a_), np.nan]
+                ys += [sp[1], sp[1] + rr * math.sin(sp[2] + a_), np.nan]
+            beams.set_data(xs, ys)
+        g = int(result.extra["goal"][k])
+        name = mission.targets[mission.order[min(g, len(mission.order) - 1)]].name
+        title.set_text(f"t = {result.t[k]:.0f} s, heading for {name}; red: laser returns")
+        return true_line, est_line, beams
+
+    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=72)
+    plt.close(fig)

@@ -1,0 +1,183 @@
+"""The survey mission: planning, refusals before driving, the run, failures, ROS 2 bags."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pgr.cli import main
+from pgr.mission import MissionError, parse_mission, plan_order
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "landfill_survey.toml"
+
+
+def _raw():
+    return tomllib.loads(EXAMPLE.read_text())
+
+
+def test_plan_order_nearest_and_two_opt():
+    pts = [(0.0, 1.0), (5.0, 0.0), (1.0, 0.0), (4.0, 1.0)]
+    assert plan_order((0.0, 0.0), pts, "given") == [0, 1, 2, 3]
+    nn = plan_order((0.0, 0.0), pts, "nearest")
+    best = plan_order((0.0, 0.0), pts, "shortest")
+
+    def length(o):
+        p = [(0.0, 0.0)] + [pts[i] for i in o]
+        return sum(math.dist(a, b) for a, b in zip(p, p[1:], strict=False))
+
+    assert sorted(best) == [0, 1, 2, 3] and length(best) <= length(nn) + 1e-12
+
+
+def test_goal_pose_puts_the_pipe_abeam_of_the_arm():
+    m = parse_mission(_raw(), "m.toml")
+    for tg in m.targets:
+        gx, gy, gp = tg.goal(m.arm_offset)
+        c, s = math.cos(gp), math.sin(gp)
+        bx = c * (tg.position[0] - gx) + s * (tg.position[1] - gy)
+        by = -s * (tg.position[0] - gx) + c * (tg.position[1] - gy)
+        assert bx == pytest.approx(m.arm_offset) and by == pytest.approx(tg.standoff)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda d: d["pipes"][0].update(standoff=0.08), "pipe G1: unreachable goal: the stand-off 0.08 m is too small"),
+        (lambda d: d["pipes"][1].update(position=[6.95, 4.0], approach=3.1416), "pipe G2: its goal .* is beyond"),
+        (lambda d: d["pipes"][2].update(position=[9.0, 0.0]), "pipe G3: its pipe .* is beyond the site"),
+        (lambda d: d["site"].update(clutter=[[-3.13, 1.15]]), "pipe G1: the goal .* is inside the object"),
+        (lambda d: d["mission"].update(start=[-3.0, 1.5, 0.0]), "the start pose .* overlaps"),
+    ],
+)
+def test_impossible_missions_are_refused_before_driving(edit, match):
+    d = _raw()
+    edit(d)
+    with pytest.raises(MissionError, match=match):
+        parse_mission(d, "m.toml")
+
+
+def test_bad_mission_keys_are_clear_errors(tmp_path, capsys):
+    d = _raw()
+    d["pipes"][0]["standof"] = 0.3
+    assert main(["mission", str(_write(d, tmp_path / "bad.toml")), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did you mean 'standoff'" in err[0]
+    d = _raw()
+    d["pipes"][0]["standoff"] = 0.05
+    assert main(["mission", str(_write(d, tmp_path / "bad2.toml")), "--out", str(tmp_path / "o2")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "refused before driving" in err[0]
+    assert not (tmp_path / "o2").exists()  # nothing driven, nothing written
+
+
+def _write(d, path: Path) -> Path:
+    lines = []
+
+    def val(v):
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        return repr(v)
+
+    for k, v in d.items():
+        if not isinstance(v, dict | list) or (isinstance(v, list) and not all(isinstance(x, dict) for x in v)):
+            lines.append(f"{k} = {val(v)}")
+    for k, v in d.items():
+        if isinstance(v, dict):
+            lines.append(f"[{k}]")
+            lines += [f"{a} = {val(b)}" for a, b in v.items()]
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            for x in v:
+                lines.append(f"[[{k}]]")
+                lines += [f"{a} = {val(b)}" for a, b in x.items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def mission_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mission")
+    code = main(["mission", str(EXAMPLE), "--out", str(out), "--no-animation"])
+    return code, out
+
+
+def test_example_mission_completes_with_the_estimate_in_the_loop(mission_run):
+    code, out = mission_run
+    s = json.loads((out / "summary.json").read_text())
+    assert code == 0 and s["success"] is True
+    assert len(s["goals"]) == 6 and all(g["within_tolerance"] for g in s["goals"])
+    for g in s["goals"]:
+        assert g["position_error_m"] <= s["tolerances"]["accept_position_m"]
+        assert g["heading_error_rad"] <= s["tolerances"]["accept_heading_rad"]
+    assert s["switches"] >= 1  # the start stops on S1 first and is recovered by switching
+    assert s["estimate_rmse_m"] > 0.0 and s["map_matched"] == 14
+    assert (out / "mission.png").stat().st_size > 50_000
+    tr = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert "est_x" in tr and "odo_v" in tr
+
+
+def test_a_failed_goal_is_reported_and_the_log_kept(tmp_path):
+    d = _raw()
+    d["mission"]["goal_timeout"] = 20.0
+    code = main(["mission", str(_write(d, tmp_path / "m.toml")), "--out", str(tmp_path / "o"), "--no-figure"])
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert code == 1 and s["success"] is False
+    assert s["failed_goal"]["outcome"] == "timeout" and "20 s" in s["failed_goal"]["reason"]
+    assert [g["outcome"] for g in s["goals"]][1:] == ["not_attempted"] * 5
+    assert (tmp_path / "o" / "trajectory.csv").stat().st_size > 1000
+
+
+def test_export_to_mcap_and_read_back(mission_run, tmp_path):
+    from pgr.rosbag import read_bag
+
+    _, out = mission_run
+    bag = tmp_path / "bag"
+    assert main(["export", str(out), "--out", str(bag)]) == 0
+    assert list(bag.glob("*.mcap")) and (bag / "metadata.yaml").is_file()
+    msgs = read_bag(bag)
+    for topic in ("/odom", "/ground_truth", "/tf", "/tf_static", "/scan", "/cmd_vel", "/ackermann_cmd", "/landmarks"):
+        assert topic in msgs, topic
+    traj = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    t0, odom = msgs["/odom"][100]
+    assert odom.header.frame_id == "map" and odom.child_frame_id == "base_link"
+    head = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert odom.pose.pose.position.x == pytest.approx(traj[100, head.index("est_x")])
+    gt = msgs["/ground_truth"][100][1]
+    assert gt.pose.pose.position.y == pytest.approx(traj[100, head.index("y")])
+    yaw = 2 * math.atan2(gt.pose.pose.orientation.z, gt.pose.pose.orientation.w)
+    assert math.remainder(yaw - traj[100, head.index("theta")], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    scan = msgs["/scan"][10][1]
+    assert len(scan.ranges) == 683 and scan.range_max == pytest.approx(4.0)
+    ack = msgs["/ackermann_cmd"][100][1]
+    assert ack.drive.steering_angle == pytest.approx(traj[100, head.index("u2")], abs=1e-6)
+    assert len(msgs["/landmarks"][0][1].markers) == 14
+    assert main(["export", str(out), "--out", str(bag)]) == 2  # the bag folder exists
+
+
+def test_slam_offline_on_the_bag(mission_run, tmp_path):
+    _, out = mission_run
+    bag = tmp_path / "bag"
+    assert main(["export", str(out), "--out", str(bag)]) == 0
+    assert main(["slam", "rosbag", str(bag), "--out", str(tmp_path / "s"), "--no-figure"]) == 0
+    s = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert s["landmarks"] >= 14 and s["position_rmse_m"] < 0.2
+
+
+def test_export_of_a_plain_run(tmp_path):
+    from pgr.rosbag import read_bag
+    from pgr.scenarios import builtin_scenario_path
+
+    assert main(["run", str(builtin_scenario_path("fig2-4")), "--out", str(tmp_path / "r"), "--no-figure"]) == 0
+    assert main(["export", str(tmp_path / "r"), "--out", str(tmp_path / "b")]) == 0
+    msgs = read_bag(tmp_path / "b")
+    assert "/odom" in msgs and "/ackermann_cmd" not in msgs and "/scan" not in msgs
+    assert main(["export", str(tmp_path / "nothing"), "--out", str(tmp_path / "b2")]) == 2
