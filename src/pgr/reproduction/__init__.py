@@ -48,13 +48,13 @@ def reproduce(out: str | Path, quick: bool = False, data_dir: str | Path | None 
     datasets (default: :func:`pgr.estimation.datasets.find_data_dir`)."""
     from functools import partial
 
-    from . import ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch6_slam, ch_atlas
+    from . import ch1_mission, ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch6_slam, ch_atlas
 
     outp = ensure_out_dir(out)
     (outp / "figures").mkdir(exist_ok=True)
     sections: list[Section] = []
     studies = [m.run for m in (ch2_origin, ch3_passages, ch5_car, ch6_saturation)]
-    studies += [partial(ch6_slam.run, data_dir=data_dir), ch_atlas.run]
+    studies += [partial(ch6_slam.run, data_dir=data_dir), ch1_mission.run, ch_atlas.run]
     for study in studies:
         t0 = time.perf_counter()
         sec = study(outp, quick)
