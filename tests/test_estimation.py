@@ -147,27 +147,10 @@ def test_prediction_equals_dense():
     np.testing.assert_allclose(ekf.cov, Pd, atol=1e-14)
 
 
-def _simulate(seed, association, steps=1000, dt=0.05):
-    rng = np.random.default_rng(seed)
-    L = rng.uniform(-10, 10, (25, 2))
-    x = np.array([0.0, -5.0, 0.0])
-    ekf = EKFSlam(x.copy(), np.eye(3) * 1e-9, association=AssociationConfig())
-    sv, sw = 0.1, 0.05
-    R = MeasurementNoise(0.1, 0.01).matrix(False)
-    M = np.diag([sv**2, sw**2])
-    nees = []
-    for k in range(steps):
-        x = unicycle_motion(x, 1.0, 0.2, dt)[0]
-        new, G, V = unicycle_motion(ekf.pose, 1.0 + rng.normal() * sv, 0.2 + rng.normal() * sw, dt)
-        ekf.predict(new, G, V, M)
-        if k % 5 == 0:
-            z = predict_measurement(x, L, False)[0]
-            vis = (z[:, 0] < 8) & (np.abs(z[:, 1]) < 2)
-            zz = z[vis] + rng.normal(size=(int(vis.sum()), 2)) * [0.1, 0.01]
-            labels = list(np.flatnonzero(vis)) if association == "known" else None
-            ekf.update(zz, R, labels=labels, t=k * dt)
-        nees.append(ekf.pose_nees(x))
-    return np.array(nees), ekf, L
+def _simulate(seed, association, steps=1000):
+    from pgr.estimation.consistency import simulate_landmark_run
+
+    return simulate_landmark_run(seed, association, steps)
 
 
 def test_filter_is_consistent_nees():

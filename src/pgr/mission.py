@@ -19,19 +19,18 @@ mission that fails a check is refused with the goal and the reason (:class:`Miss
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .closed_loop import Body, EstimationSpec, EstimatorConfig, Goal, run_goals
+from .closed_loop import Body, EstimationSpec, Goal, run_goals
 from .controllers import PGROriginGains
 from .errors import PgrError, ScenarioError
-from .estimation.laser import LaserParams, Site
+from .estimation.laser import Site
 from .models import Car, Unicycle
-from .scenarios import SCHEMA, Key, validate_tables
+from .scenarios import SCHEMA, Key, estimator_from_table, laser_from_table, read_toml, validate_tables
 from .simulation import Termination
 from .switching import SwitchingConfig
 
@@ -325,34 +324,11 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
             ms["position_tolerance"], ms["heading_tolerance"], sw["stop_speed"], sw["stop_turn_rate"], sw["stop_ratio"]
         )
         la, es = t["laser"], t["estimator"]
-        laser = LaserParams(
-            la["fov"],
-            la["step"],
-            la["range_min"],
-            la["range_max"],
-            la["range_noise"],
-            la["range_noise_fraction"],
-            la["scan_period"],
-            tuple(la["mount"]),
-            la["dropout"],
-        )
+        laser = laser_from_table(la)
         clutter = [[c[0], c[1], 0.5 * (c[2] if len(c) == 3 else dia0)] for c in (t["site"].get("clutter") or [])]
         seen = [[tg.position[0], tg.position[1], 0.5 * tg.diameter] for tg in targets] + clutter
         site = Site(pipes=seen, walls=t["site"].get("walls") or [])
-        est = EstimatorConfig(
-            association=es["association"],
-            signature=es["signature"],
-            speed_noise=es["speed_noise"],
-            steer_noise=es["steer_noise"],
-            range_std=es["range_std"],
-            bearing_std=es["bearing_std"],
-            known_radius=es["known_radius"],
-            confirm_count=es["confirm_count"],
-            gate_probability=es["gate_probability"],
-            initial_pose_std=tuple(es["initial_pose_std"]),
-            seed=es["seed"],
-            feature_max_range=es.get("feature_max_range", math.inf),
-        )
+        est = estimator_from_table(es)
     except ScenarioError:
         raise
     except PgrError as exc:
@@ -447,21 +423,9 @@ def check_mission(m: Mission, duration: float | None = None) -> None:
 
 
 def load_mission(path) -> Mission:
+    """Read, validate and check a mission file (see :func:`parse_mission`)."""
     p = Path(path)
-    try:
-        text = p.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(str(p), "no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(str(p), "is a directory, not a mission file") from None
-    except OSError as exc:
-        raise ScenarioError(str(p), f"cannot read: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ScenarioError(str(p), "not a text file (TOML must be UTF-8)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(p), f"not valid TOML: {exc}") from None
+    data = read_toml(p, "mission")
     return parse_mission(data, str(p))
 
 

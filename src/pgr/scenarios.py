@@ -957,10 +957,41 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
     )
 
 
+def laser_from_table(la: dict):
+    """:class:`pgr.estimation.laser.LaserParams` from a validated [laser] table."""
+    from .estimation.laser import LaserParams
+
+    keys = ("fov", "step", "range_min", "range_max", "range_noise", "range_noise_fraction", "scan_period")
+    return LaserParams(**{k: la[k] for k in keys}, mount=tuple(la["mount"]), dropout=la["dropout"])
+
+
+def estimator_from_table(es: dict):
+    """:class:`pgr.closed_loop.EstimatorConfig` from a validated [estimator] table."""
+    from .closed_loop import EstimatorConfig
+
+    keys = (
+        "association",
+        "signature",
+        "speed_noise",
+        "steer_noise",
+        "range_std",
+        "bearing_std",
+        "known_radius",
+        "confirm_count",
+        "gate_probability",
+        "seed",
+    )
+    return EstimatorConfig(
+        **{k: es[k] for k in keys},
+        initial_pose_std=tuple(es["initial_pose_std"]),
+        feature_max_range=es.get("feature_max_range", math.inf),
+    )
+
+
 def _build_estimation(path: str, t: dict, run: dict):
     """The [laser], [site] and [estimator] tables as a :class:`pgr.closed_loop.EstimationSpec`."""
-    from .closed_loop import EstimationSpec, EstimatorConfig
-    from .estimation.laser import LaserParams, Site
+    from .closed_loop import EstimationSpec
+    from .estimation.laser import Site
 
     la, si, es = t["laser"], t["site"], t["estimator"]
     pipes_in = si.get("pipes")
@@ -968,32 +999,9 @@ def _build_estimation(path: str, t: dict, run: dict):
         raise ScenarioError(path, "missing key [site] pipes (the EKF-SLAM needs at least one pipe to see)")
     pipes = [[p[0], p[1], 0.5 * (p[2] if len(p) == 3 else si["pipe_diameter"])] for p in pipes_in]
     try:
-        laser = LaserParams(
-            la["fov"],
-            la["step"],
-            la["range_min"],
-            la["range_max"],
-            la["range_noise"],
-            la["range_noise_fraction"],
-            la["scan_period"],
-            tuple(la["mount"]),
-            la["dropout"],
-        )
+        laser = laser_from_table(la)
         site = Site(pipes=pipes, walls=si.get("walls") or [])
-        est = EstimatorConfig(
-            association=es["association"],
-            signature=es["signature"],
-            speed_noise=es["speed_noise"],
-            steer_noise=es["steer_noise"],
-            range_std=es["range_std"],
-            bearing_std=es["bearing_std"],
-            known_radius=es["known_radius"],
-            confirm_count=es["confirm_count"],
-            gate_probability=es["gate_probability"],
-            initial_pose_std=tuple(es["initial_pose_std"]),
-            seed=es["seed"],
-            feature_max_range=es.get("feature_max_range", math.inf),
-        )
+        est = estimator_from_table(es)
     except PgrError as exc:
         raise ScenarioError(path, f"[laser]/[site]/[estimator] {exc}") from None
     if laser.scan_period < run["control_period"] - 1e-12:
@@ -1009,23 +1017,29 @@ def _build_estimation(path: str, t: dict, run: dict):
     return EstimationSpec(laser, site, est)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem."""
+def read_toml(path: str | Path, what: str = "scenario") -> dict:
+    """Read a TOML file; every failure is a :class:`ScenarioError` naming the file."""
     p = Path(path)
     try:
         text = p.read_bytes()
     except FileNotFoundError:
         raise ScenarioError(str(p), "no such file") from None
     except IsADirectoryError:
-        raise ScenarioError(str(p), "is a directory, not a scenario file") from None
+        raise ScenarioError(str(p), f"is a directory, not a {what} file") from None
     except OSError as exc:
         raise ScenarioError(str(p), f"cannot read: {exc.strerror or exc}") from None
     try:
-        data = tomllib.loads(text.decode("utf-8"))
+        return tomllib.loads(text.decode("utf-8"))
     except UnicodeDecodeError:
         raise ScenarioError(str(p), "not a text file (TOML must be UTF-8)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(str(p), f"not valid TOML: {exc}") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem."""
+    p = Path(path)
+    data = read_toml(p)
     return parse_scenario(data, str(p))
 
 

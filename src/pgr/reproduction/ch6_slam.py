@@ -10,12 +10,9 @@ import numpy as np
 
 from ..closed_loop import EstimationSpec, EstimatorConfig, simulate_closed_loop
 from ..controllers import PGROriginGains
-from ..estimation import AssociationConfig, EKFSlam, MeasurementNoise
 from ..estimation.datasets import find_data_dir, load_mrclam, load_victoria_park, mrclam_robots
-from ..estimation.ekf_slam import predict_measurement
 from ..estimation.features import evaluate_extractor
 from ..estimation.laser import LaserParams, Site
-from ..estimation.motion import unicycle_motion
 from ..estimation.runs import run_mrclam, run_victoria_park
 from ..models import Car
 from ..plotting import save
@@ -57,28 +54,9 @@ def _site_for(paths: list[np.ndarray], seed: int = 7, clearance: float = 0.45) -
 
 def _nees_study(runs: int, steps: int):
     """Pose NEES of the filter on a simulated unicycle with known association."""
-    out = []
-    for seed in range(runs):
-        rng = np.random.default_rng(seed)
-        L = rng.uniform(-10, 10, (25, 2))
-        x = np.array([0.0, -5.0, 0.0])
-        ekf = EKFSlam(x.copy(), np.eye(3) * 1e-9, association=AssociationConfig())
-        sv, sw = 0.1, 0.05
-        R = MeasurementNoise(0.1, 0.01).matrix(False)
-        M = np.diag([sv**2, sw**2])
-        nees = []
-        for k in range(steps):
-            x = unicycle_motion(x, 1.0, 0.2, 0.05)[0]
-            new, G, V = unicycle_motion(ekf.pose, 1.0 + rng.normal() * sv, 0.2 + rng.normal() * sw, 0.05)
-            ekf.predict(new, G, V, M)
-            if k % 5 == 0:
-                z = predict_measurement(x, L, False)[0]
-                vis = (z[:, 0] < 8) & (np.abs(z[:, 1]) < 2)
-                zz = z[vis] + rng.normal(size=(int(vis.sum()), 2)) * [0.1, 0.01]
-                ekf.update(zz, R, labels=list(np.flatnonzero(vis)), t=k * 0.05)
-            nees.append(ekf.pose_nees(x))
-        out.append(nees)
-    return np.array(out)
+    from ..estimation.consistency import simulate_landmark_run
+
+    return np.array([simulate_landmark_run(seed, "known", steps)[0] for seed in range(runs)])
 
 
 def run(out: Path, quick: bool, data_dir=None) -> Section:
