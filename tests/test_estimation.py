@@ -168,6 +168,7 @@ def test_filter_is_consistent_nees():
 
 def test_unknown_association_builds_the_same_map():
     nees, ekf, L = _simulate(1, "unknown")
+    ekf.check()  # finite and symmetric after hundreds of O(N^2) updates
     est = ekf.landmarks()
     # every mapped landmark is near a true one, one each
     d = np.linalg.norm(est[:, None, :] - L[None, :, :], axis=2)

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import positive, real
+from .._validate import positive
 from ..errors import ParameterError
 from .association import AssociationConfig, associate, chi2_quantile
 
@@ -462,7 +462,9 @@ class EKFSlam:
         return float(e @ np.linalg.solve(self._P[:3, :3], e))
 
     def check(self) -> None:
-        """Raise if the state is not finite or the covariance is not symmetric (a self-test hook)."""
+        """Raise if the state is not finite or the covariance lost its symmetry (a self-test hook)."""
         if not (np.all(np.isfinite(self._x)) and np.all(np.isfinite(self._P))):
             raise FloatingPointError("EKF-SLAM state became non-finite")
-        real("asymmetry", float(np.max(np.abs(self._P - self._P.T))) if self._P.size else 0.0)
+        scale = max(float(np.max(np.abs(self._P))), 1e-300)
+        if float(np.max(np.abs(self._P - self._P.T))) > 1e-9 * scale:
+            raise FloatingPointError("EKF-SLAM covariance is not symmetric")
