@@ -98,8 +98,8 @@ def mission_animation(mission, result, path, frames: int = 120, fps: int = 12, b
     _site(ax, mission, result)
     ax.set_aspect("equal")
     pad = 0.5
-    allx = np.concatenate([result.x, est.pipes[:, 0]])
-    ally = np.concatenate([result.y, est.pipes[:, 1]])
+    allx = np.concatenate([result.x, est.pipes[:, 0], est.walls[:, 0], est.walls[:, 2]])
+    ally = np.concatenate([result.y, est.pipes[:, 1], est.walls[:, 1], est.walls[:, 3]])
     ax.set_xlim(allx.min() - pad, allx.max() + pad)
     ax.set_ylim(ally.min() - pad, ally.max() + pad)
     ax.grid(alpha=0.3)
