@@ -13,8 +13,12 @@ Every control period ``h``:
 
 The map frame is the frame of the start pose, as in (6-8) (mu_0 = 0 in the robot's start frame): the
 EKF starts at the known start pose, optionally with an initial error (``initial_pose_std``). The goal
-is the origin of that frame. The result is a :class:`pgr.simulation.SimulationResult` of the **true**
-motion, with the estimate as extra columns and the map in ``result.estimate``.
+is the origin of that frame. The run converges when the estimate is within the termination
+tolerances, or when the car stalls (|u1| below the stop speed) with its estimate within five times
+the position tolerance: near the goal u1 = -lambda1 x cos(theta) - lambda2 y sin(theta) vanishes
+before a residual heading error does, and a car cannot turn on the spot. The result is a
+:class:`pgr.simulation.SimulationResult` of the **true** motion, with the estimate as extra columns and
+the map in ``result.estimate``.
 """
 
 from __future__ import annotations
@@ -153,7 +157,7 @@ def _closed_loop(model, gains, start, spec, duration, control_period, terminatio
         gains,
         start,
         spec,
-        [Goal((0.0, 0.0, 0.0), "origin")],
+        [Goal((0.0, 0.0, 0.0), "origin", capture_radius=5.0 * (termination or Termination()).position_tolerance)],
         duration=duration,
         control_period=control_period,
         termination=termination,
