@@ -127,10 +127,11 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
             CAR, GAINS, s, spec, duration=400, control_period=0.05, termination=term, switching=sw
         )
         mm = rr.estimate.metrics
+        stalled = " (stalled within 50 mm)" if "stalled" in rr.message else ""
         n_ok += rr.outcome == "converged" and rr.event_counts.get("gain_switch", 0) >= 1
         tab.append(
             f"| ({s[0]:g}, {s[1]:g}, {s[2]:.2f}) | {tr.outcome}, {tr.event_counts.get('gain_switch', 0)} sw |"
-            f" {rr.outcome} | {rr.event_counts.get('gain_switch', 0)} |"
+            f" {rr.outcome}{stalled} | {rr.event_counts.get('gain_switch', 0)} |"
             f" {mm['final_true_position_error_m'] * 1e3:.1f}, {math.degrees(mm['final_true_heading_error_rad']):.2f} |"
             f" {mm['estimate_rmse_m'] * 1e3:.1f} | {mm['map_matched']} / {mm['map_spurious']},"
             f" {mm['map_rmse_m'] * 1e3:.1f} |"
@@ -167,6 +168,10 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
     )
     body += [
         f"#### {len(starts)} starts that stop on a singular surface without switching",
+        "",
+        "A run also ends when the car stalls with its estimate within 50 mm of the goal (five times the 10 mm"
+        " tolerance; near the goal u1 vanishes before a residual heading error does). The single-run simulator"
+        " with the truth in the loop has no such rule: its 'stopped' can be such a stall close to the goal.",
         "",
         f"A site of {len(site.pipes)} pipes on a jittered 1.6 m grid (none within 0.45 m of a path),"
         " the same laser and filter, lambda2 switching with u1' = 30 mm/s.",
