@@ -87,8 +87,12 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             const double sh = sin(half);
             const double sinc = fabs(half) < 1e-4 ? 1.0 - hs / 6.0 + hs * hs / 120.0 : sh / (half == 0.0 ? 1.0 : half);
             const double ds = u1 * h * sinc;
-            const double mid = ti + half;
-            const double xn = xi + ds * sin(mid + HALF_PI), yn = yi + ds * sin(mid), tn = ti + 2.0 * half;
+            /* cos and sin of the mid heading ti + half by the angle sum, from c, s (already known) and
+               sh: two vector sin calls fewer. cos(half) = +-sqrt(1 - sh^2), negative only for
+               pi/2 < |half| < 3 pi/2 (mod 2 pi) */
+            const double hw = half - TWO_PI * rint(half * (1.0 / TWO_PI));
+            const double ch = copysign(sqrt(fmax(1.0 - sh * sh, 0.0)), HALF_PI - fabs(hw));
+            const double xn = xi + ds * (c * ch - s * sh), yn = yi + ds * (s * ch + c * sh), tn = ti + 2.0 * half;
             const double cross = ((xi * xn < 0.0) ? 1.0 : 0.0) * ((xn * xn + yn * yn > pos_tol2) ? 1.0 : 0.0);
             const double sg = u1 > 0.0 ? 1.0 : (u1 < 0.0 ? -1.0 : 0.0);
             x[i] = (go != 0.0) ? xn : xi;
