@@ -196,3 +196,18 @@ def test_without_a_compiler_the_numpy_engine_runs(tmp_path):
     first = r.stdout.splitlines()[0].split()
     assert first == ["False", "numpy", "stopped"], r.stdout + r.stderr
     assert "did not compile" in r.stdout
+
+
+def test_switches_cannot_compound_into_a_runaway():
+    """Three lambda2 switches of about 13 x each once took lambda2 from 0.1 to 1362 and the car to
+    1e204 m in 20 s (NaN by 200 s). Each new gain is now also capped at max_gain_ratio x the first."""
+    car = Car(0.256, math.pi / 6)
+    g = PGROriginGains(2, 0.5, 0.1, 0.1)
+    S = np.array([[-2.15432075, -0.42847853, -3.04387608], [4.02698238, 0.23251065, -2.13611621]])
+    sw = SwitchingConfig("lambda2", 0.02)
+    b = simulate_batch(car, g, S, duration=200.0, control_period=0.01, switching=sw)
+    assert np.isfinite(b.final_pose).all() and (b.final_lambda2 <= 100 * g.lam2 + 1e-12).all()
+    for s, out in zip(S, b.outcome, strict=True):
+        r = simulate(car, PGROrigin(g, car), tuple(s), duration=200.0, control_period=0.01, switching=sw)
+        assert np.isfinite(r.final_pose).all() and r.final_gains["lambda2"] <= 100 * g.lam2 + 1e-12
+        assert {"converged": 1, "stopped": 2, "timeout": 3}[r.outcome] == out

@@ -460,7 +460,15 @@ def _switch(st, x, y, th, lam1, lam2, status, sw_count, u1_at_stop, u1_sign, gai
                 den = ys * np.sin(ts)
                 new = (-u1p - lam1[st] * xs * np.cos(ts)) / den
         target = lam1 if sw.strategy == "lambda1" else lam2
-        good = (den != 0) & np.isfinite(new) & (new > 0) & (new <= 1e6) & (new <= sw.max_gain_ratio * target[st])
+        first = gains.lam1 if sw.strategy == "lambda1" else gains.lam2  # the run's first gain (pgr.switching)
+        good = (
+            (den != 0)
+            & np.isfinite(new)
+            & (new > 0)
+            & (new <= 1e6)
+            & (new <= sw.max_gain_ratio * target[st])
+            & (new <= sw.max_gain_ratio * first)
+        )
         target[st[good]] = new[good]
         status[st[good]] = 0
         sw_count[pos[good]] += 1
@@ -469,7 +477,7 @@ def _switch(st, x, y, th, lam1, lam2, status, sw_count, u1_at_stop, u1_sign, gai
     # extended: the restart analysis is scalar Python (pgr.analysis); it runs only at stops
     for k, i in enumerate(st):
         g = PGROriginGains(gains.n, gains.lam, float(lam1[i]), float(lam2[i]))
-        d = switch_gains((float(x[i]), float(y[i]), float(th[i])), g, before[k], sw, model, term.stop_speed)
+        d = switch_gains((float(x[i]), float(y[i]), float(th[i])), g, before[k], sw, model, term.stop_speed, gains)
         if d.ok:
             lam1[i], lam2[i] = d.gains.lam1, d.gains.lam2
             status[i] = 0

@@ -451,7 +451,7 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
                 from .switching import switch_gains
 
                 before = prev_sign if prev_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
-                dec = switch_gains(pose_l, law.gains, before, switching, model, term.stop_speed)
+                dec = switch_gains(pose_l, law.gains, before, switching, model, term.stop_speed, gains)
                 if dec.ok:
                     switches += 1
                     law = replace(law, gains=dec.gains)

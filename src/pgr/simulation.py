@@ -252,6 +252,7 @@ def simulate(
     message = ""
     switches = 0
     strategy = getattr(switching, "strategy", "none")
+    first_gains = getattr(law, "gains", None)
 
     for k in range(n_steps + 1):
         t = k * h
@@ -283,7 +284,7 @@ def simulate(
                 from .switching import switch_gains
 
                 before = prev_u1_sign if prev_u1_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
-                dec = switch_gains(pose, law.gains, before, switching, model, term.stop_speed)
+                dec = switch_gains(pose, law.gains, before, switching, model, term.stop_speed, first_gains)
                 if dec.ok:
                     switches += 1
                     law = replace(law, gains=dec.gains)

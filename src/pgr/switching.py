@@ -102,8 +102,9 @@ def _lambda1_switch(x, y, th, g: PGROriginGains, u1p: float) -> float:
     return (-u1p - g.lam2 * y * math.sin(th)) / den
 
 
-def _ok(v: float, old: float = math.inf, ratio: float = math.inf) -> bool:
-    return math.isfinite(v) and 0.0 < v <= _GAIN_MAX and v <= ratio * old
+def _ok(v: float, old: float = math.inf, ratio: float = math.inf, first: float = math.inf) -> bool:
+    """A usable gain: finite, positive, at most ``ratio`` times the gain it replaces and the run's first."""
+    return math.isfinite(v) and 0.0 < v <= _GAIN_MAX and v <= ratio * old and v <= ratio * first
 
 
 def switch_gains(
@@ -113,9 +114,16 @@ def switch_gains(
     config: SwitchingConfig,
     model: Car | Unicycle,
     stop_speed: float = 1e-3,
+    initial: PGROriginGains | None = None,
 ) -> SwitchDecision:
-    """The gains to restart with from a singular stop at ``pose`` (see the module docstring)."""
+    """The gains to restart with from a singular stop at ``pose`` (see the module docstring).
+
+    ``initial`` are the run's first gains: a new gain is refused above ``max_gain_ratio`` times the
+    gain it replaces *and* times the first one, so that repeated switches cannot compound into a
+    runaway (three switches of 13 x each took lambda2 from 0.1 to 1362 and the car away to 1e200 m).
+    """
     x, y, th = pose
+    run_first = initial or gains
     sign = 1.0 if u1_sign_before > 0 else -1.0
     u1p = -sign * config.restart_speed
     strategy = config.strategy
@@ -123,7 +131,7 @@ def switch_gains(
         return SwitchDecision(False, gains, u1p, "no switching strategy")
     if strategy == "lambda1":
         l1 = _lambda1_switch(x, y, th, gains, u1p)
-        if not _ok(l1, gains.lam1, config.max_gain_ratio):
+        if not _ok(l1, gains.lam1, config.max_gain_ratio, run_first.lam1):
             return SwitchDecision(
                 False,
                 gains,
@@ -132,7 +140,7 @@ def switch_gains(
             )
         return SwitchDecision(True, gains.with_gains(lam1=l1), u1p, "lambda1 switched by (5-4)")
     l2 = _lambda2_switch(x, y, th, gains, u1p)
-    if not _ok(l2, gains.lam2, config.max_gain_ratio):
+    if not _ok(l2, gains.lam2, config.max_gain_ratio, run_first.lam2):
         return SwitchDecision(
             False,
             gains,
@@ -154,7 +162,7 @@ def switch_gains(
     def converges(k: float):
         l1 = gains.lam1 * k
         l2 = _lambda2_switch(x, y, th, gains.with_gains(lam1=l1), u1p)
-        if not _ok(l2, gains.lam2, config.max_gain_ratio):
+        if not _ok(l2, gains.lam2, config.max_gain_ratio, run_first.lam2):
             return None
         cand = gains.with_gains(lam1=l1, lam2=l2)
         a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
