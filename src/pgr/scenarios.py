@@ -467,7 +467,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "max_gain_ratio": Key(
             "number",
             "a switch is refused when (5-4) gives a gain above this many times the gain it replaces "
-            "(near y sin(theta) = 0 it would be enormous)",
+            "or the run's first gain (near y sin(theta) = 0 it would be enormous; repeated switches "
+            "must not compound)",
             default=100.0,
             check=lambda v: 1.0 < v <= 1e6,
             allowed="1 < max_gain_ratio <= 1e6",
