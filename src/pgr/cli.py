@@ -857,7 +857,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sl = sub.add_parser(
         "slam",
-        help="EKF-SLAM on a real dataset (Victoria Park, MRCLAM)",
+        help="EKF-SLAM on a real dataset (Victoria Park, MRCLAM) or a ROS 2 bag",
         description="Run pgr's EKF-SLAM over a dataset folder as shipped and write summary.json, "
         "path.csv, map.csv and slam.png. The data are not part of pgr: pass their folder.",
     )
