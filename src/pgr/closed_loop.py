@@ -447,11 +447,10 @@ def _run_goals(model, gains, start, spec, goals, duration, h, term, switching, b
                     {"estimate": [xe, ye, th_est_cont], "goal": gi, "gains": _gains_dict(law)},
                 )
             )
-            if strategy != "none" and switches < switching.max_switches:
-                from .switching import switch_gains
+            from .switching import restart_at_stop
 
-                before = prev_sign if prev_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
-                dec = switch_gains(pose_l, law.gains, before, switching, model, term.stop_speed, gains)
+            dec = restart_at_stop(pose_l, law.gains, u1, prev_sign, switching, switches, model, term.stop_speed, gains)
+            if dec is not None:
                 if dec.ok:
                     switches += 1
                     law = replace(law, gains=dec.gains)

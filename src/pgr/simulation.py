@@ -280,11 +280,16 @@ def simulate(
             and (sing is None or sing(x, y, th) < term.stop_ratio)
         ):
             note(Event(t, "singular_stop", pose, {"u1": u1, "gains": _gains_dict(law)}))
-            if strategy != "none" and switches < switching.max_switches:
-                from .switching import switch_gains
+            from .switching import restart_at_stop
 
-                before = prev_u1_sign if prev_u1_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
-                dec = switch_gains(pose, law.gains, before, switching, model, term.stop_speed, first_gains)
+            dec = (
+                restart_at_stop(
+                    pose, law.gains, u1, prev_u1_sign, switching, switches, model, term.stop_speed, first_gains
+                )
+                if first_gains is not None
+                else None
+            )
+            if dec is not None:
                 if dec.ok:
                     switches += 1
                     law = replace(law, gains=dec.gains)

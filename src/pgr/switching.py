@@ -42,7 +42,7 @@ from .controllers import PGROriginGains
 from .errors import ParameterError
 from .models import Car, Unicycle
 
-__all__ = ["SwitchingConfig", "SwitchDecision", "switch_gains", "STRATEGIES"]
+__all__ = ["SwitchingConfig", "SwitchDecision", "restart_at_stop", "switch_gains", "STRATEGIES"]
 
 STRATEGIES = ("none", "lambda2", "lambda1", "extended")
 
@@ -201,3 +201,23 @@ def switch_gains(
         "lambda2 switched alone",
         first.prediction,
     )
+
+
+def restart_at_stop(
+    pose,
+    gains: PGROriginGains,
+    u1: float,
+    prev_u1_sign: float,
+    config: SwitchingConfig | None,
+    switches: int,
+    model: Car | Unicycle,
+    stop_speed: float = 1e-3,
+    initial: PGROriginGains | None = None,
+) -> SwitchDecision | None:
+    """What a simulator does at a singular stop: ``None`` when no switch may be tried (no strategy,
+    or ``max_switches`` reached), else :func:`switch_gains` with the sign of u1 before the stop
+    (the last nonzero sign, or the sign at the stop)."""
+    if config is None or config.strategy == "none" or switches >= config.max_switches:
+        return None
+    before = prev_u1_sign if prev_u1_sign != 0.0 else (1.0 if u1 >= 0 else -1.0)
+    return switch_gains(pose, gains, before, config, model, stop_speed, initial)
