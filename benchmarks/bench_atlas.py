@@ -14,11 +14,11 @@ import math
 import os
 import time
 
-from pgr.atlas import Grid, run_atlas
-from pgr.bench import _machine
-from pgr.controllers import PGROriginGains
+from pgr.batch.atlas import Grid, run_atlas
+from pgr.batch.bench import _machine
+from pgr.hybrid.switching import SwitchingConfig
+from pgr.laws.pgr_origin import PGROriginGains
 from pgr.models import Car
-from pgr.switching import SwitchingConfig
 
 
 def main() -> None:
@@ -43,8 +43,11 @@ def main() -> None:
             a = run_atlas(car, g, grid, duration=200.0, control_period=0.01, switching=sw, threads=t)
             dt = time.perf_counter() - t0
             base = base or dt
-            print(f"| {k} x {k} x {n_th} | {grid.size:,} | {t} | {dt:.1f} | {a.robot_steps:,} | "
-                  f"{a.robot_steps / dt / 1e6:.1f} | {100 * a.fraction(1):.1f} % | {base / dt:.2f}x |", flush=True)
+            print(
+                f"| {k} x {k} x {n_th} | {grid.size:,} | {t} | {dt:.1f} | {a.robot_steps:,} | "
+                f"{a.robot_steps / dt / 1e6:.1f} | {100 * a.fraction(1):.1f} % | {base / dt:.2f}x |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

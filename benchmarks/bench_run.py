@@ -69,7 +69,7 @@ def main() -> None:
     rows.append(("import numpy (s), baseline", statistics.median(imp_np)))
 
     from pgr import Car, PGROrigin, PGROriginGains, simulate
-    from pgr.reference import reference_simulate
+    from pgr.engines.reference import reference_simulate
 
     car = Car(0.256)
     law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)

@@ -19,7 +19,7 @@ from pgr.analysis import (
     speed_on_circle,
     turning_circles,
 )
-from pgr.controllers import pgr_origin_car
+from pgr.laws.pgr_origin import pgr_origin_car
 
 CAR = Car(0.256, math.pi / 6)
 R = min_turning_radius(CAR)

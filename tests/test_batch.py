@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from pgr import Car, PGROrigin, PGROriginGains, Unicycle, simulate
-from pgr.atlas import Grid, check_memory, load_atlas, run_atlas, save_atlas
 from pgr.batch import OUTCOME_CODES, kernel_available, simulate_batch
+from pgr.batch.atlas import Grid, check_memory, load_atlas, run_atlas, save_atlas
 from pgr.errors import PgrError
-from pgr.switching import SwitchingConfig
+from pgr.hybrid.switching import SwitchingConfig
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -140,7 +140,7 @@ def test_atlas_roundtrip_and_chunking(tmp_path):
 
 def test_atlas_on_a_local_dask_cluster_equals_the_local_run():
     distributed = pytest.importorskip("distributed")
-    from pgr.cluster import DaskExecutor
+    from pgr.batch.cluster import DaskExecutor
 
     grid = Grid((-3, 3, 6), (-3, 3, 6), (-3, 3, 4))
     local = run_atlas(CAR, G, grid, duration=20, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02))
@@ -167,7 +167,7 @@ def test_unreachable_scheduler_is_a_clear_error_after_a_bounded_wait():
     pytest.importorskip("distributed")
     import time
 
-    from pgr.cluster import DaskExecutor
+    from pgr.batch.cluster import DaskExecutor
 
     t0 = time.perf_counter()
     with pytest.raises(PgrError, match="cannot reach the Dask scheduler"):

@@ -3,8 +3,8 @@ import math
 import pytest
 
 from pgr import Car, PGROriginGains
-from pgr.calibration import starts_reaching
-from pgr.scenarios import builtin_scenario_path, load_scenario, run_scenario
+from pgr.config.scenario import builtin_scenario_path, load_scenario, run_scenario
+from pgr.reproduction.initial_poses import starts_reaching
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from pgr.cli import main
-from pgr.scenarios import builtin_scenario_path
+from pgr.config.scenario import builtin_scenario_path
 
 
 def run_cli(*args):
@@ -94,11 +94,11 @@ def test_reproduce_quick_writes_report(tmp_path):
 def test_readme_documents_every_scenario_key_and_ci_runs_its_test_command():
     from pathlib import Path
 
-    from pgr.scenarios import SCHEMA
+    from pgr.config.scenario import SCHEMA
 
     root = Path(__file__).resolve().parents[1]
     readme = (root / "README.md").read_text()
-    from pgr.scenarios import schema_table
+    from pgr.config.scenario import schema_table
 
     for table, keys in SCHEMA.items():
         for k in keys:
@@ -215,7 +215,7 @@ def test_atlas_cli_contract(tmp_path):
     for key in ("starts", "converged_fraction", "stopped_fraction", "seconds", "robot_steps_per_second"):
         assert key in s
     assert s["starts"] == 8 * 8 * 6
-    from pgr.atlas import load_atlas
+    from pgr.batch.atlas import load_atlas
 
     d = load_atlas(out / "atlas.npz")
     assert d["outcome"].shape == (8, 8, 6) and d["params"]["gains"]["lambda2"] == 0.1

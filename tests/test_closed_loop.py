@@ -7,8 +7,8 @@ import json
 import pytest
 
 from pgr.cli import main
+from pgr.config.scenario import builtin_scenario_path, load_scenario, parse_scenario, run_scenario
 from pgr.errors import ScenarioError
-from pgr.scenarios import builtin_scenario_path, load_scenario, parse_scenario, run_scenario
 
 
 def test_closed_loop_reaches_the_goal_after_a_switch():

@@ -5,16 +5,18 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from pgr.controllers import (
+from pgr.errors import ParameterError
+from pgr.laws.pgr_origin import (
     PGROriginGains,
     heading_error,
     lyapunov,
+    path_coefficient,
     pgr_origin_car,
     pgr_origin_unicycle,
     singular_index,
+    speed_and_turn_demand,
+    target_angle,
 )
-from pgr.errors import ParameterError
-from pgr.paths import path_coefficient, target_angle, target_angle_gradient
 
 G = PGROriginGains(n=2, lam=0.7, lam1=0.3, lam2=0.2)
 
@@ -79,15 +81,16 @@ def test_target_angle_on_the_y_axis_and_origin():
     assert target_angle(1e-300, 1.0, 2) == pytest.approx(math.pi / 2)
 
 
-@given(st.floats(-3, 3).filter(lambda v: abs(v) > 1e-2), st.floats(-3, 3))
-def test_target_angle_gradient_matches_finite_differences(x, y):
-    n = 2.0
-    eps = 1e-6
-    gx, gy = target_angle_gradient(x, y, n)
-    fx = (target_angle(x + eps, y, n) - target_angle(x - eps, y, n)) / (2 * eps)
-    fy = (target_angle(x, y + eps, n) - target_angle(x, y - eps, n)) / (2 * eps)
-    assert gx == pytest.approx(fx, rel=1e-5, abs=1e-6)
-    assert gy == pytest.approx(fy, rel=1e-5, abs=1e-6)
+@given(st.floats(-3, 3).filter(lambda v: abs(v) > 1e-2), st.floats(-3, 3), st.floats(-math.pi, math.pi))
+def test_feedforward_is_the_rate_of_the_target_angle_along_the_motion(x, y, th):
+    """w + lambda e = theta_r' (2-19): the law's feed-forward term is d theta_r / dt along x' = u1 cos,
+    y' = u1 sin, checked by a central difference of target_angle (the gradient is nowhere else)."""
+    n, eps = 2.0, 1e-6
+    u1, w = speed_and_turn_demand(x, y, th, n, 0.7, 0.3, 0.2)
+    e = th - target_angle(x, y, n)
+    dx, dy = eps * u1 * math.cos(th), eps * u1 * math.sin(th)
+    rate = (target_angle(x + dx, y + dy, n) - target_angle(x - dx, y - dy, n)) / (2 * eps)
+    assert w + 0.7 * e == pytest.approx(rate, rel=1e-5, abs=1e-7)
 
 
 def test_path_family_slope_is_the_target_angle():
@@ -116,7 +119,7 @@ def test_controllers_are_finite_for_every_finite_state(x, y, th, g):
         assert all(math.isfinite(v) for v in u), (x, y, th, g, u)
     u1, u2 = pgr_origin_car(x, y, th, g, 0.256)
     assert -math.pi / 2 <= u2 <= math.pi / 2
-    rho = singular_index(x, y, th, g)
+    rho = singular_index(x, y, th, g.lam1, g.lam2)
     assert 0.0 <= rho <= 1.0
 
 
@@ -142,9 +145,9 @@ def test_lyapunov_and_heading_error():
 def test_singular_index_is_zero_on_s1_and_one_along_the_gradient():
     x, y = -3.0, 2.0
     th = math.atan2(-G.lam1 * x, G.lam2 * y)
-    assert singular_index(x, y, th, G) < 1e-12
+    assert singular_index(x, y, th, G.lam1, G.lam2) < 1e-12
     th_grad = math.atan2(G.lam2 * y, G.lam1 * x)
-    assert singular_index(x, y, th_grad, G) == pytest.approx(1.0)
+    assert singular_index(x, y, th_grad, G.lam1, G.lam2) == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize(

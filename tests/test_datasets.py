@@ -148,12 +148,14 @@ def test_cli_slam_errors_are_one_line(tmp_path, capsys):
 
 @need_vp
 def test_victoria_park_first_300_s_beats_dead_reckoning(tmp_path):
-    from pgr.cli import write_slam_outputs
     from pgr.estimation.runs import run_victoria_park
+    from pgr.io.slam_outputs import write_slam_outputs
+    from pgr.plotting.slam import slam_figure
 
     r = run_victoria_park(load_victoria_park(VP), until=300.0)
     m = r.metrics
     assert m["position_rmse_m"] < 3.0 and m["dead_reckoning_rmse_m"] > 3 * m["position_rmse_m"]
     assert r.landmarks.shape[0] > 30
-    s = write_slam_outputs(r, tmp_path, figure=True)
+    s = write_slam_outputs(r, tmp_path)
+    slam_figure(r, tmp_path / "slam.png", reference_label="GPS")
     assert s["steps"] > 10_000 and (tmp_path / "slam.png").stat().st_size > 20_000

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pgr.cli import main
-from pgr.mission import MissionError, parse_mission, plan_order
+from pgr.mission.survey import MissionError, parse_mission, plan_order
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "landfill_survey.toml"
@@ -136,7 +136,7 @@ def test_a_failed_goal_is_reported_and_the_log_kept(tmp_path):
 
 
 def test_export_to_mcap_and_read_back(mission_run, tmp_path):
-    from pgr.rosbag import read_bag
+    from pgr.io.rosbag import read_bag
 
     _, out = mission_run
     bag = tmp_path / "bag"
@@ -172,8 +172,8 @@ def test_slam_offline_on_the_bag(mission_run, tmp_path):
 
 
 def test_export_of_a_plain_run(tmp_path):
-    from pgr.rosbag import read_bag
-    from pgr.scenarios import builtin_scenario_path
+    from pgr.config.scenario import builtin_scenario_path
+    from pgr.io.rosbag import read_bag
 
     assert main(["run", str(builtin_scenario_path("fig2-4")), "--out", str(tmp_path / "r"), "--no-figure"]) == 0
     assert main(["export", str(tmp_path / "r"), "--out", str(tmp_path / "b")]) == 0
@@ -183,7 +183,7 @@ def test_export_of_a_plain_run(tmp_path):
 
 
 def test_readme_documents_every_mission_key():
-    from pgr.mission import mission_schema_table
+    from pgr.mission.survey import mission_schema_table
 
     readme = (ROOT / "README.md").read_text()
     block = readme.split("<!-- mission-keys:start -->\n")[1].split("\n<!-- mission-keys:end -->")[0]

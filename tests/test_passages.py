@@ -6,17 +6,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pgr import Car, Unicycle
+from pgr.engines.passage import Disturbance, passage_metrics, simulate_passage
 from pgr.errors import ParameterError
-from pgr.passages import Arc, Line, Route, s_shaped_passage
-from pgr.straight import PGRSParams, pgr_straight, target_heading, target_heading_slope
-from pgr.tracking import (
-    Disturbance,
-    PassageTracker,
-    arc_frame,
-    passage_metrics,
-    simulate_passage,
-    to_local,
-)
+from pgr.geometry.routes import Arc, Line, Route, s_shaped_passage
+from pgr.laws.pgr_arc import PassageTracker, arc_frame, to_local
+from pgr.laws.pgr_straight import PGRSParams, pgr_straight, target_heading, target_heading_slope
 
 P = PGRSParams(lam=0.5)
 

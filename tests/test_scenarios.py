@@ -2,14 +2,8 @@ import math
 
 import pytest
 
+from pgr.config.scenario import builtin_scenario_path, builtin_scenarios, load_scenario, parse_scenario, schema_table
 from pgr.errors import ScenarioError
-from pgr.scenarios import (
-    builtin_scenario_path,
-    builtin_scenarios,
-    load_scenario,
-    parse_scenario,
-    schema_table,
-)
 
 BASE = """
 name = "t"

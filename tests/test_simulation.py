@@ -6,10 +6,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pgr import Car, PGROrigin, PGROriginGains, Termination, Unicycle, simulate
+from pgr.config.scenario import builtin_scenario_path, load_scenario, run_scenario
+from pgr.engines.reference import reference_simulate
 from pgr.errors import ParameterError
-from pgr.reference import reference_simulate
-from pgr.scenarios import builtin_scenario_path, load_scenario, run_scenario
-from pgr.simulation import wrap_angle
+from pgr.geometry.pose import wrap as wrap_angle
 
 FIG24 = PGROriginGains(2, 0.1, 0.1, 0.1)
 
@@ -22,7 +22,8 @@ def test_fig_2_4_backs_up_turns_near_x_minus_half_then_converges():
     assert abs(rev[0].pose[0] - (-0.5)) < 0.05
     assert r.outcome == "converged"
     assert math.hypot(*r.final_pose[:2]) <= 0.01
-    assert np.all(r.u1[r.t > rev[0].t + 0.5] > 0)  # forward after the turn
+    assert np.all(r.u1[r.t > rev[0].t + 0.5][:-1] > 0)  # forward after the turn
+    assert r.u1[-1] == 0.0 and r.u2[-1] == 0.0  # and at the goal the robot is told to stand
 
 
 def test_fig_5_5_stops_on_s1_within_50_mm_of_the_paper():
@@ -94,9 +95,9 @@ def test_a_sign_error_in_the_law_would_break_the_lyapunov_test():
     """The Lyapunov check can fail: flipping the sign of u1 makes V grow at first order in h."""
 
     class Flipped(PGROrigin):
-        def command(self, x, y, theta):
-            u1, u2 = super().command(x, y, theta)
-            return -u1, u2
+        def evaluate(self, x, y, theta):
+            u1, u2, rho, v = super().evaluate(x, y, theta)
+            return -u1, u2, rho, v
 
     law = Flipped(FIG24, Unicycle())
     r = simulate(Unicycle(), law, (-1.0, 0.5, 0.3), duration=5.0, control_period=0.01)

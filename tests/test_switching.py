@@ -3,9 +3,9 @@ import math
 import pytest
 
 from pgr import Car, PGROrigin, PGROriginGains, Unicycle, simulate
+from pgr.config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from pgr.errors import ParameterError
-from pgr.scenarios import builtin_scenario_path, load_scenario, run_scenario
-from pgr.switching import SwitchingConfig, switch_gains
+from pgr.hybrid.switching import SwitchingConfig, switch_gains
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)

@@ -27,6 +27,9 @@ Car-like robot, (4-1)-(4-3)::
 Commands are held constant over each control period ``h`` (zero-order hold). For constant inputs
 both models move on an exact circular arc (or a straight line), so :func:`arc_step` integrates one
 period in closed form: the result depends on ``h`` only, never on integrator error.
+
+Every function here takes floats (one robot) or NumPy arrays (a batch of robots): the batch engine
+and the single-run simulator move their robots with the same code (:mod:`pgr._backend`).
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._validate import in_open, positive
+from ._backend import ops
+from .params import param, validate_fields
 
 __all__ = ["Unicycle", "Car", "arc_step", "THEORETICAL_MAX_STEER"]
 
@@ -42,22 +46,21 @@ __all__ = ["Unicycle", "Car", "arc_step", "THEORETICAL_MAX_STEER"]
 THEORETICAL_MAX_STEER = math.pi / 2
 
 
-def arc_step(x: float, y: float, theta: float, v: float, omega: float, h: float):
+def arc_step(x, y, theta, v, omega, h: float):
     """Exact motion over ``h`` seconds at constant speed ``v`` and turn rate ``omega``.
 
     Uses ``x += v h cos(theta + dtheta/2) sinc(dtheta/2)`` (and likewise for y), which is exact for
     a circular arc and well conditioned as ``omega -> 0`` (a Taylor series is used there).
     """
+    xp = ops(theta)
     dth = omega * h
     half = 0.5 * dth
-    if abs(half) < 1e-4:
-        h2 = half * half
-        sinc = 1.0 - h2 / 6.0 + h2 * h2 / 120.0
-    else:
-        sinc = math.sin(half) / half
+    small = abs(half) < 1e-4
+    h2 = half * half
+    sinc = (1.0 - h2 / 6.0 + h2 * h2 / 120.0) * small + xp.sin(half) / (half + small) * (abs(half) >= 1e-4)
     ds = v * h * sinc
     mid = theta + half
-    return x + ds * math.cos(mid), y + ds * math.sin(mid), theta + dth
+    return x + ds * xp.cos(mid), y + ds * xp.sin(mid), theta + dth
 
 
 @dataclass(frozen=True)
@@ -66,16 +69,25 @@ class Unicycle:
 
     kind = "unicycle"
 
-    def turn_rate(self, u1: float, u2: float) -> float:
+    @property
+    def min_turning_radius(self) -> float:
+        """0: the two-wheeled robot turns on the spot."""
+        return 0.0
+
+    def turn_rate(self, u1, u2):
         """theta-dot for the applied inputs (2-3)."""
         return u2
 
-    def apply_limits(self, u2: float) -> float:
+    def apply_limits(self, u2):
         """The unicycle has no steering limit: ``u2`` is applied as commanded."""
         return u2
 
-    def step(self, x: float, y: float, theta: float, u1: float, u2: float, h: float):
+    def step(self, x, y, theta, u1, u2, h: float):
+        """The pose after ``h`` seconds of the held inputs (exact arc)."""
         return arc_step(x, y, theta, u1, u2, h)
+
+    def to_dict(self) -> dict:
+        return {"model": self.kind}
 
 
 @dataclass(frozen=True)
@@ -91,18 +103,21 @@ class Car:
         theoretical pi/2 of Section 4.1 applies (the PGR-O steering command never exceeds it).
     """
 
-    wheelbase: float
-    max_steer: float | None = None
+    wheelbase: float = param("wheelbase", "L, rear axle to front axle, car only", units="m", lo=0.0, hi=1e3)
+    max_steer: float | None = param(
+        "max_steer",
+        "u2max, steering limit, car only; absent = no saturation (pi/2)",
+        units="rad",
+        default=None,
+        lo=0.0,
+        hi=math.pi / 2,
+        hi_inclusive=False,
+        optional=True,
+    )
     kind = "car"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "wheelbase", positive("wheelbase", self.wheelbase, 1e3))
-        if self.max_steer is not None:
-            object.__setattr__(
-                self,
-                "max_steer",
-                in_open("max_steer", self.max_steer, 0.0, math.pi / 2, "0 < max_steer < pi/2"),
-            )
+        validate_fields(self)
 
     @property
     def steer_limit(self) -> float:
@@ -111,21 +126,23 @@ class Car:
 
     @property
     def min_turning_radius(self) -> float:
-        """R = L / tan(u2max) (6-1); 0 without a steering limit."""
+        """R = L / tan(u2max) (6-1); 0 without a steering limit (the car can steer to pi/2)."""
         if self.max_steer is None:
             return 0.0
         return self.wheelbase / math.tan(self.max_steer)
 
-    def apply_limits(self, u2: float) -> float:
+    def apply_limits(self, u2):
         """Steering saturation: clip the commanded angle to [-u2max, u2max]."""
         lim = self.steer_limit
-        return lim if u2 > lim else (-lim if u2 < -lim else u2)
+        return ops(u2).clip(u2, -lim, lim)
 
-    def turn_rate(self, u1: float, u2: float) -> float:
+    def turn_rate(self, u1, u2):
         """theta-dot = u1 tan(u2) / L (4-3); zero when u1 = 0 whatever the steering (4-6)."""
-        if u1 == 0.0:
-            return 0.0
-        return u1 * math.tan(u2) / self.wheelbase
+        return u1 * ops(u2).tan(u2) / self.wheelbase  # |u2| <= pi/2: tan is finite, and 0 at u1 = 0
 
-    def step(self, x: float, y: float, theta: float, u1: float, u2: float, h: float):
+    def step(self, x, y, theta, u1, u2, h: float):
+        """The pose after ``h`` seconds of the held inputs (exact arc)."""
         return arc_step(x, y, theta, u1, self.turn_rate(u1, u2), h)
+
+    def to_dict(self) -> dict:
+        return {"model": self.kind, "wheelbase": self.wheelbase, "max_steer": self.max_steer}

@@ -24,8 +24,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .._validate import positive, real
 from ..errors import ParameterError
+from ..params import positive, real
 
 __all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
 

@@ -43,8 +43,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import positive
 from ..errors import ParameterError
+from ..params import positive
 from .association import AssociationConfig, associate, chi2_quantile
 
 __all__ = [

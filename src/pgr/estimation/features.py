@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import real
 from ..errors import ParameterError
+from ..params import real
 from .laser import URG_04LX, LaserParams, beam_angles
 
 __all__ = [

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import positive, real
 from ..errors import ParameterError
+from ..params import positive, real
 
 __all__ = ["LaserParams", "Site", "scan", "sensor_pose", "beam_angles", "URG_04LX"]
 

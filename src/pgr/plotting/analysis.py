@@ -17,7 +17,7 @@ from ..analysis import (  # noqa: E402
     position_on_circle,
     region_of_centre,
 )
-from ..controllers import PGROriginGains  # noqa: E402
+from ..laws.pgr_origin import PGROriginGains
 
 __all__ = ["surfaces_figure", "ftheta_figure", "regions_figure", "restart_figure"]
 

@@ -11,8 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..passages import Arc, Route  # noqa: E402
-from ..simulation import SimulationResult  # noqa: E402
+from ..engines.result import SimulationResult
+from ..geometry.routes import Arc, Route
 from .trajectory import _decimate, _pose_arrow, _thin  # noqa: E402
 
 __all__ = ["passage_figure", "draw_route"]

@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..simulation import SimulationResult  # noqa: E402
+from ..engines.result import SimulationResult
 
 __all__ = ["trajectory_figure", "multi_trajectory_figure", "save"]
 
@@ -160,7 +160,7 @@ def _scaled(r: SimulationResult, k: float) -> SimulationResult:
         return r
     from dataclasses import replace
 
-    from ..simulation import Event
+    from ..hybrid.events import Event
 
     evs = [Event(e.t, e.type, (e.pose[0] * k, e.pose[1] * k, e.pose[2]), e.data) for e in r.events]
     return replace(r, x=r.x * k, y=r.y * k, events=evs)

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..io import ensure_out_dir
+from ..io.outputs import ensure_out_dir
 
 __all__ = ["Row", "Section", "reproduce"]
 

@@ -8,7 +8,7 @@ import time
 import tomllib
 from pathlib import Path
 
-from ..mission import mission_summary, parse_mission, run_mission
+from ..mission.survey import mission_summary, parse_mission, run_mission
 from ..plotting import save
 from . import Row, Section
 

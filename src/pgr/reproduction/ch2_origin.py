@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import PGROriginGains
+from ..config.scenario import builtin_scenario_path, load_scenario, run_scenario
+from ..engines.reference import reference_simulate
+from ..engines.single import simulate
+from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car, Unicycle
 from ..plotting import multi_trajectory_figure, save, trajectory_figure
-from ..reference import reference_simulate
-from ..scenarios import builtin_scenario_path, load_scenario, run_scenario
-from ..simulation import PGROrigin, simulate
 from . import Row, Section
 
 __all__ = ["run", "lyapunov_study", "integration_check"]

@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engines.passage import Disturbance, passage_metrics, simulate_passage
+from ..geometry.routes import Arc, Line, Route, s_shaped_passage
+from ..laws.pgr_arc import PassageTracker
+from ..laws.pgr_straight import PGRSParams
 from ..models import Car, Unicycle
-from ..passages import Arc, Line, Route, s_shaped_passage
 from ..plotting import save
 from ..plotting.passage import passage_figure
-from ..straight import PGRSParams
-from ..tracking import Disturbance, PassageTracker, passage_metrics, simulate_passage
 from . import Row, Section
 
 __all__ = ["run", "ARC_CENTRE", "START", "S_SHAPE"]

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..controllers import PGROriginGains
+from ..config.scenario import builtin_scenario_path, load_scenario, run_scenario
+from ..engines.single import simulate
+from ..hybrid.rules import Termination
+from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..plotting import save, trajectory_figure
-from ..scenarios import builtin_scenario_path, load_scenario, run_scenario
-from ..simulation import PGROrigin, Termination, simulate
 from . import Row, Section
 
 __all__ = ["run", "PAPER_P1"]

@@ -28,14 +28,14 @@ from ..analysis import (
     region_of_centre,
     turning_circles,
 )
-from ..calibration import starts_reaching
-from ..controllers import PGROriginGains
+from ..engines.single import simulate
+from ..hybrid.switching import SwitchingConfig, switch_gains
+from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car
 from ..plotting import save, trajectory_figure
 from ..plotting.analysis import ftheta_figure, regions_figure, restart_figure, surfaces_figure
-from ..simulation import PGROrigin, simulate
-from ..switching import SwitchingConfig, switch_gains
 from . import Row, Section
+from .initial_poses import starts_reaching
 
 __all__ = ["run", "CONDITIONS_SIM", "CONDITIONS_EXP"]
 

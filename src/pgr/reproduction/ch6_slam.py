@@ -8,17 +8,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..closed_loop import EstimationSpec, EstimatorConfig, simulate_closed_loop
-from ..controllers import PGROriginGains
+from ..config.scenario import builtin_scenario_path, load_scenario, run_scenario
+from ..engines.closed_loop import simulate_closed_loop
+from ..engines.estimators import EstimationSpec, EstimatorConfig
+from ..engines.single import simulate
 from ..estimation.datasets import find_data_dir, load_mrclam, load_victoria_park, mrclam_robots
 from ..estimation.features import evaluate_extractor
 from ..estimation.laser import LaserParams, Site
 from ..estimation.runs import run_mrclam, run_victoria_park
+from ..hybrid.rules import Termination
+from ..hybrid.switching import SwitchingConfig
+from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car
 from ..plotting import save
-from ..scenarios import builtin_scenario_path, load_scenario, run_scenario
-from ..simulation import PGROrigin, Termination, simulate
-from ..switching import SwitchingConfig
 from . import Row, Section
 
 __all__ = ["run"]
@@ -62,7 +64,7 @@ def _nees_study(runs: int, steps: int):
 def run(out: Path, quick: bool, data_dir=None) -> Section:
     import matplotlib.pyplot as plt
 
-    from ..cli import write_slam_outputs
+    from ..io.slam_outputs import write_slam_outputs
     from ..plotting.slam import closed_loop_figure, slam_figure
 
     fig_dir = out / "figures"
@@ -296,7 +298,7 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
         run_vp = run_victoria_park(load_victoria_park(vp))
         d_vp = out / "slam-victoria-park"
         d_vp.mkdir(exist_ok=True)
-        s = write_slam_outputs(run_vp, d_vp, figure=False)
+        s = write_slam_outputs(run_vp, d_vp)
         slam_figure(run_vp, fig_dir / "victoria-park.png", reference_label="GPS")
         mv = run_vp.metrics
         rows.append(

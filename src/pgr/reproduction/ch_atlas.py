@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis import region_of_centre, turning_circles
-from ..atlas import Grid, run_atlas
 from ..batch import simulate_batch
-from ..controllers import PGROriginGains
+from ..batch.atlas import Grid, run_atlas
+from ..hybrid.switching import SwitchingConfig
+from ..laws.pgr_origin import PGROriginGains
 from ..models import Car
 from ..plotting import save
 from ..plotting.atlas import comparison_figure, fraction_vs_heading, outcome_maps
-from ..switching import SwitchingConfig
 from . import Row, Section
 
 __all__ = ["run"]

@@ -1,0 +1,170 @@
+/* pgr batch kernel: PGR-O to the origin for many robots at once (car-like with saturation, or
+ * two-wheeled), zero-order hold with the exact arc of pgr.models.arc_step, and the hybrid rules of
+ * pgr.hybrid.rules in their order (converged or captured, singular stop, time-out) plus y-axis
+ * crossings. This file is the one hand copy of those rules and of the law
+ * (pgr.laws.pgr_origin.speed_and_turn_demand); tests pin it to the NumPy engine, which calls them.
+ *
+ * The inner loop runs across robots and is branch-free (selects), so gcc vectorises it with
+ * glibc's vector math (libmvec: sin, atan in AVX-512 / AVX2). cos(x) is written sin(x + pi/2):
+ * gcc would otherwise fuse sin and cos into sincos, which has no vector variant. Gain switching
+ * at a stop is done by the Python driver between chunks (pgr.batch). Compiled by pgr.batch on
+ * first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math
+ * -fopenmp; every division is guarded, every special value (x = 0, the origin) is a select, so
+ * finite-math-only is safe for finite inputs.
+ */
+#include <math.h>
+#include <stdint.h>
+
+#ifndef PGR_BLOCK
+#define PGR_BLOCK 2048 /* robots per block: a block's arrays should stay in cache */
+#endif
+
+#define HALF_PI 1.57079632679489661923
+#define TWO_PI 6.28318530717958647692
+
+typedef struct {
+    double n, lam, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
+    int32_t is_car;
+    double h;
+    double n_steps; /* the first sample index that is timed out (pgr.hybrid.rules.steps_until_timeout) */
+    double pos_tol2, head_tol, stop_speed, stop_turn, stop_ratio2, capture2;
+} pgr_params;
+
+/* u1 (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19), overflow-safe: the gradient
+ * term on positions scaled by max(|x|, n|y|); theta_r = atan(n y / x), on the y-axis the limit from
+ * the right, 0 at the origin (pgr.laws.pgr_origin). c, s: cos and sin of the heading. */
+static inline double pgr_turn_demand(double xi, double yi, double ti, double c, double s, double l1, double l2,
+                                     double n, double lam, double *u1_out)
+{
+    const double u1 = -(l1 * xi * c + l2 * yi * s);
+    const double sc = fmax(fabs(xi), n * fabs(yi));
+    const double inv = 1.0 / ((sc == 0.0) ? 1.0 : sc); /* one division instead of two */
+    const double xs = xi * inv, ys = yi * inv;
+    const double den = xs * xs + (n * ys) * (n * ys);
+    const double u1s = -(l1 * xs * c + l2 * ys * s);
+    const double ff = (sc == 0.0) ? 0.0 : n * (xs * s - ys * c) * u1s / ((sc == 0.0) ? 1.0 : den);
+    const double q = n * yi / ((xi == 0.0) ? 1.0 : xi);
+    const double axis = yi > 0.0 ? HALF_PI : (yi < 0.0 ? -HALF_PI : 0.0);
+    const double thr = (xi == 0.0) ? axis : atan(q);
+    *u1_out = u1;
+    return -lam * (ti - thr) + ff; /* unicycle: u2; car: N / L (tan(u2) = N / u1) */
+}
+
+/* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
+ * 3 time-out. steps[i] is the robot's own sample index (its clock). */
+static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
+                      double *restrict x, double *restrict y, double *restrict th,
+                      const double *restrict lam1, const double *restrict lam2,
+                      double *restrict status, double *restrict steps, double *restrict crossings,
+                      double *restrict u1_at_stop, double *restrict u1_sign)
+{
+    const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
+    const int64_t is_car = p->is_car;
+    const double n_steps = p->n_steps;
+    /* parameters as locals: loads through p inside the loop could alias the stores and block
+       vectorisation */
+    const double pos_tol2 = p->pos_tol2, head_tol = p->head_tol, stop_speed = p->stop_speed,
+                 stop_turn = p->stop_turn, stop_ratio2 = p->stop_ratio2, capture2 = p->capture2;
+    for (int32_t k = 0; k < chunk; k++) {
+        if ((k & 15) == 0) { /* stop early when the whole block is done (a sum vectorises; an OR reduction does not) */
+            double running = 0.0;
+            for (long i = lo; i < hi; i++) running += (status[i] == 0.0) ? 1.0 : 0.0;
+            if (running == 0.0) break;
+        }
+        /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
+#pragma omp simd
+        for (long i = lo; i < hi; i++) {
+            const double active = (status[i] == 0.0) ? 1.0 : 0.0;
+            const double xi = x[i], yi = y[i], ti = th[i], l1 = lam1[i], l2 = lam2[i];
+            const double c = sin(ti + HALF_PI), s = sin(ti);
+            double u1;
+            const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
+            const double lim = fabs(u1) * T / L;
+            const double omega = is_car ? fmin(fmax(w, -lim), lim) : w; /* is_car is loop-invariant */
+            /* the rules at this sample, in the order of pgr.hybrid.rules.classify */
+            const double r2 = xi * xi + yi * yi;
+            const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
+            const double at_goal = ((r2 <= pos_tol2) ? 1.0 : 0.0) * ((fabs(wrapped) <= head_tol) ? 1.0 : 0.0);
+            const double stalled = ((r2 <= capture2) ? 1.0 : 0.0) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) *
+                                   ((capture2 > 0.0) ? 1.0 : 0.0);
+            const double conv = fmax(at_goal, stalled); /* converged or captured */
+            const double g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
+            /* masks are 0.0 / 1.0 doubles combined by products: short-circuit logic, integer masks and
+               integer arrays all stop gcc from vectorising this loop */
+            const double stop = (1.0 - conv) * ((r2 > pos_tol2) ? 1.0 : 0.0) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) *
+                                ((fabs(omega) < stop_turn) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0);
+            const double tout = (1.0 - conv) * (1.0 - stop) * ((steps[i] >= n_steps) ? 1.0 : 0.0);
+            const double go = active * (1.0 - conv) * (1.0 - stop) * (1.0 - tout);
+            /* exact arc over h (pgr.models.arc_step) */
+            const double half = 0.5 * omega * h;
+            const double hs = half * half;
+            const double sh = sin(half);
+            const double sinc = fabs(half) < 1e-4 ? 1.0 - hs / 6.0 + hs * hs / 120.0 : sh / (half == 0.0 ? 1.0 : half);
+            const double ds = u1 * h * sinc;
+            /* cos and sin of the mid heading ti + half by the angle sum, from c, s (already known) and
+               sh: two vector sin calls fewer. cos(half) = +-sqrt(1 - sh^2), negative only for
+               pi/2 < |half| < 3 pi/2 (mod 2 pi) */
+            const double hw = half - TWO_PI * rint(half * (1.0 / TWO_PI));
+            const double ch = copysign(sqrt(fmax(1.0 - sh * sh, 0.0)), HALF_PI - fabs(hw));
+            const double xn = xi + ds * (c * ch - s * sh), yn = yi + ds * (s * ch + c * sh), tn = ti + 2.0 * half;
+            const double cross = (((xi < 0.0) ? 1.0 : 0.0) * ((xn > 0.0) ? 1.0 : 0.0) +
+                                  ((xi > 0.0) ? 1.0 : 0.0) * ((xn < 0.0) ? 1.0 : 0.0)) *
+                                 ((xn * xn + yn * yn > pos_tol2) ? 1.0 : 0.0);
+            const double sg = u1 > 0.0 ? 1.0 : (u1 < 0.0 ? -1.0 : 0.0);
+            x[i] = (go != 0.0) ? xn : xi;
+            y[i] = (go != 0.0) ? yn : yi;
+            th[i] = (go != 0.0) ? tn : ti;
+            status[i] = (active != 0.0) ? conv + 2.0 * stop + 3.0 * tout : status[i];
+            u1_at_stop[i] = (active * stop != 0.0) ? u1 : u1_at_stop[i];
+            u1_sign[i] = (go * sg != 0.0) ? sg : u1_sign[i];
+            steps[i] += go;
+            crossings[i] += go * cross;
+        }
+    }
+}
+
+/* Run every robot for up to `chunk` samples; OpenMP threads over blocks of robots. */
+void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
+                     double *x, double *y, double *th, const double *lam1, const double *lam2,
+                     double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign)
+{
+    const long block = PGR_BLOCK;
+    const long nblocks = (count + block - 1) / block;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
+    for (long b = 0; b < nblocks; b++) {
+        const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
+        run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign);
+    }
+}
+
+/* The bare step for benchmarks: car-like PGR-O with saturation, no events (the NumPy contender's work). */
+void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nthreads,
+                    double *x, double *y, double *th, double l1, double l2)
+{
+    const long block = 2048;
+    const long nblocks = (count + block - 1) / block;
+    const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
+#pragma omp parallel for schedule(static) num_threads(nthreads)
+    for (long b = 0; b < nblocks; b++) {
+        const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
+        for (int32_t k = 0; k < n_steps; k++) {
+#pragma omp simd
+            for (long i = lo; i < hi; i++) {
+                const double xi = x[i], yi = y[i], ti = th[i];
+                const double c = sin(ti + HALF_PI), s = sin(ti);
+                double u1;
+                const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
+                const double lim = fabs(u1) * T / L;
+                const double omega = fmin(fmax(w, -lim), lim);
+                const double half = 0.5 * omega * h;
+                const double sh = sin(half);
+                const double sinc = fabs(half) < 1e-4 ? 1.0 - half * half / 6.0 : sh / (half == 0.0 ? 1.0 : half);
+                const double ds = u1 * h * sinc;
+                const double mid = ti + half;
+                x[i] = xi + ds * sin(mid + HALF_PI);
+                y[i] = yi + ds * sin(mid);
+                th[i] = ti + 2.0 * half;
+            }
+        }
+    }
+}

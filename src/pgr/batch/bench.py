@@ -1,0 +1,73 @@
+"""``pgr bench``: robot-steps per second of the three ways to simulate PGR-O, in one run.
+
+* ``engine``: :func:`pgr.batch.simulate_batch` with the full hybrid behaviour (car, u2max = pi/6,
+  lambda2 switching), on ``starts`` random starts in [-5, 5] m x [-5, 5] m x [-pi, pi] (seed 0);
+* ``numpy``: the bare car-like PGR-O step with saturation (exact arc, no events), NumPy-vectorised
+  on one thread, on the first 20 000 of the same starts for 200 steps;
+* ``single``: :func:`pgr.simulate` on one of the starts for 300 s.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+
+import numpy as np
+
+from ..engines.single import simulate
+from ..hybrid.switching import SwitchingConfig
+from ..laws.pgr_origin import PGROrigin, PGROriginGains
+from ..models import Car
+from .engine import bare_numpy_steps, simulate_batch
+
+__all__ = ["run_bench"]
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return (
+        f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    )
+
+
+def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None) -> dict:
+    car = Car(0.256, math.pi / 6)
+    g = PGROriginGains(2, 0.5, 0.1, 0.1)
+    rng = np.random.default_rng(0)
+    S = np.column_stack(
+        [rng.uniform(-5, 5, starts), rng.uniform(-5, 5, starts), rng.uniform(-math.pi, math.pi, starts)]
+    )
+    sw = SwitchingConfig("lambda2", 0.02)
+    simulate_batch(car, g, S[:64], duration=0.1, control_period=0.01)  # build / load the kernel first
+    t0 = time.perf_counter()
+    b = simulate_batch(car, g, S, duration=horizon, control_period=0.01, switching=sw, threads=threads)
+    engine = b.steps / (time.perf_counter() - t0)
+    n_np = min(20_000, starts)
+    x, y, th = (S[:n_np, k].copy() for k in range(3))
+    t0 = time.perf_counter()
+    bare_numpy_steps(car, g, x, y, th, 0.01, 200)
+    numpy_rate = n_np * 200 / (time.perf_counter() - t0)
+    law = PGROrigin(g, Car(0.256))
+    t0 = time.perf_counter()
+    r = simulate(Car(0.256), law, (0.0, 1.0, 0.1), duration=300.0, control_period=0.01)
+    single = (len(r.t) - 1) / (time.perf_counter() - t0)
+    return {
+        "engine": engine,
+        "numpy": numpy_rate,
+        "single": single,
+        "ratio_engine_numpy": engine / numpy_rate,
+        "ratio_engine_single": engine / single,
+        "engine_kind": b.engine,
+        "starts": starts,
+        "horizon_s": horizon,
+        "robot_steps": b.steps,
+        "threads": threads or os.cpu_count(),
+        "machine": _machine(),
+    }

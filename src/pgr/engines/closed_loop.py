@@ -1,0 +1,216 @@
+"""The closed loop of Fig. 6.11 and the mission engine: the Regulator driven by an estimate.
+
+Every control period ``h``:
+
+1. the estimator adapter gives the pose the controller sees (:mod:`pgr.engines.estimators`: the
+   EKF-SLAM estimate, or the true pose);
+2. the :class:`pgr.Regulator` gives the command for it in the current goal's frame (the law, the
+   saturation, the rules and the switching at stops: :mod:`pgr.hybrid`); the recorder keeps the
+   sample and the events, with the true pose in the map frame and the estimate beside it;
+3. when the goal's run ends (``converged``, ``stopped``, ``timeout``, or a collision of the true
+   footprint with a pipe), the goal sequencer (:mod:`pgr.engines.goals`) closes the goal and
+   starts the next one (the robot stands for that period), or ends the run;
+4. the true robot moves along its exact arc (:func:`pgr.models.arc_step`); the estimator is told
+   the applied inputs (odometry, prediction) and scans the true site when a scan is due.
+
+The goal is reached when the controller's (estimated) pose is within the tolerances, or when the
+car stalls within ``termination.capture_radius`` of the goal (near the goal u1 = -lambda1 x
+cos(theta) - lambda2 y sin(theta) vanishes before a residual heading error does, and a car cannot
+turn on the spot). The result is a :class:`pgr.engines.result.ClosedLoopResult` of the **true**
+motion, with the estimate as extra columns, the map in ``result.estimate`` and the goals'
+records in ``result.goals``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..geometry.pose import as_pose, wrap
+from ..hybrid.events import Event, EventKind, EventLog, Outcome, Status
+from ..hybrid.regulator import Regulator
+from ..hybrid.rules import Termination
+from ..hybrid.switching import SwitchingConfig
+from ..laws.pgr_origin import PGROriginGains
+from ..models import Car, Unicycle
+from .estimators import EstimationSpec, PerfectEstimator, SlamEstimator
+from .goals import Body, Goal, GoalSequencer
+from .result import BASE_COLUMNS, ClosedLoopResult, Recorder
+from .single import check_run
+
+__all__ = ["run_goals", "simulate_closed_loop", "CLOSED_LOOP_COLUMNS"]
+
+#: the columns of a closed-loop run beyond :data:`pgr.engines.result.BASE_COLUMNS`
+CLOSED_LOOP_COLUMNS = ("est_x", "est_y", "est_theta", "std_x", "std_y", "std_theta", "landmarks", "goal")
+_LOOP_EVENTS = (EventKind.GOAL_START, EventKind.GOAL_REACHED, EventKind.GOAL_FAILED, EventKind.COLLISION)
+
+
+def simulate_closed_loop(
+    model: Unicycle | Car,
+    gains: PGROriginGains,
+    start,
+    spec: EstimationSpec,
+    *,
+    duration: float,
+    control_period: float,
+    termination: Termination | None = None,
+    switching: SwitchingConfig | None = None,
+) -> ClosedLoopResult:
+    """PGR-O with EKF-SLAM in the loop to the origin of the start frame (Fig. 6.11).
+
+    A stall within five times the position tolerance of the goal ends the run as converged (the
+    capture radius, see the module docstring)."""
+    term = termination or Termination()
+    if term.capture_radius == 0.0:
+        term = replace(term, capture_radius=5.0 * term.position_tolerance)
+    res = run_goals(
+        model,
+        gains,
+        start,
+        spec,
+        [Goal((0.0, 0.0, 0.0), "origin")],
+        duration=duration,
+        control_period=control_period,
+        termination=term,
+        switching=switching,
+        scan_record_every=1,
+    )
+    g = res.goals[0]
+    res.outcome = {"reached": Outcome.CONVERGED, "stopped": Outcome.STOPPED}.get(g.outcome, Outcome.TIMEOUT)
+    res.message = g.reason
+    return res
+
+
+def run_goals(
+    model: Unicycle | Car,
+    gains: PGROriginGains,
+    start,
+    spec: EstimationSpec | None,
+    goals: list[Goal],
+    *,
+    duration: float,
+    control_period: float,
+    termination: Termination | None = None,
+    switching: SwitchingConfig | None = None,
+    body: Body | None = None,
+    on_failure: str = "stop",
+    scan_record_every: int = 0,
+    estimator=None,
+) -> ClosedLoopResult:
+    """Drive to each goal in turn with the estimate in the loop (one filter, one map).
+
+    ``spec`` describes the EKF-SLAM (:class:`SlamEstimator`); ``estimator`` replaces it by another
+    adapter (``"perfect"``: :class:`PerfectEstimator`, the true pose). At each goal the gains are
+    reset. ``body`` enables collision checks of the true footprint against the pipes. Every
+    ``scan_record_every``-th scan is kept in ``result.estimate.scans`` (for animations and bags).
+    """
+    from threadpoolctl import threadpool_limits
+
+    pose = as_pose(start, "start")
+    run = check_run(duration, control_period)
+    reg = Regulator(model, gains, switching=switching, termination=termination)
+    seq = GoalSequencer(goals, reg, run.duration, on_failure)
+    if estimator is None or estimator == "slam":
+        estimator = SlamEstimator(model, spec or EstimationSpec(), pose, run.control_period, scan_record_every)
+    elif estimator == "perfect":
+        estimator = PerfectEstimator(model, pose)
+    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
+        return _drive(model, pose, run, reg, seq, estimator, spec, body)
+
+
+def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body) -> ClosedLoopResult:
+    x, y, th = pose
+    h = run.control_period
+    n_steps = int(math.ceil(run.duration / h - 1e-9))
+    rec = Recorder(BASE_COLUMNS + CLOSED_LOOP_COLUMNS)
+    log = EventLog()
+    odo_v: list[float] = []  # the odometry of the interval after each sample: measured speed and turn rate
+    odo_w: list[float] = []
+    pipes = spec.site.pipes if spec is not None else np.empty((0, 3))
+    log.note(seq.start(0.0, (x, y, th)))
+    for k in range(n_steps + 1):
+        t = k * h
+        xe, ye, the = est.pose()
+        cmd = reg.step(t, (xe, ye, the))
+        true_local = reg.to_goal_frame((x, y, th))
+        sx, sy, sth = est.pose_std()
+        rec.row(
+            t,
+            x,
+            y,
+            th,
+            cmd.u1,
+            cmd.u2,
+            cmd.u2_command,
+            reg.law.lyapunov(*true_local),
+            xe,
+            ye,
+            the,
+            sx,
+            sy,
+            sth,
+            est.n_landmarks,
+            seq.index,
+        )
+        est.sample(k, t)
+        for ev in cmd.records:  # the controller's events, at the true pose with the estimate beside
+            log.note(Event(ev.t, ev.type, (x, y, th), {**ev.data, "estimate": [xe, ye, the], "goal": seq.index}))
+        status = cmd.status
+        outcome = None
+        if status is not Status.DRIVING:
+            outcome, reason = seq.outcome_of(cmd), seq.reason(cmd, t)
+        elif body is not None:
+            j = body.hits(x, y, th, pipes)
+            if j >= 0:
+                log.note(Event(t, EventKind.COLLISION, (x, y, th), {"pipe": j, "goal": seq.index}))
+                outcome = "collision"
+                reason = f"the body hit pipe {j + 1} at ({pipes[j, 0]:g}, {pipes[j, 1]:g}) at t = {t:.2f} s"
+        if outcome is not None:
+            log.note(seq.finish(t, outcome, reason, (x, y, th), cmd.local_pose))
+            if not seq.advance(outcome) or k == n_steps:
+                break
+            log.note(seq.start(t, (x, y, th)))
+            continue  # the next sample commands towards the new goal
+        xn, yn, thn = model.step(x, y, th, cmd.u1, cmd.u2, h)
+        seq.distance += math.hypot(xn - x, yn - y)
+        x, y, th = xn, yn, thn
+        v_m, w_m = est.advance(cmd.u1, cmd.u2, h)
+        odo_v.append(v_m)
+        odo_w.append(w_m)
+        est.observe((x, y, th), k, t + h)
+    seq.not_attempted(t)
+    return _result(rec, log, seq, est, odo_v, odo_w)
+
+
+def _result(rec: Recorder, log: EventLog, seq: GoalSequencer, est, odo_v, odo_w) -> ClosedLoopResult:
+    results = seq.results
+    if all(g.outcome == "reached" for g in results):
+        outcome = Outcome.CONVERGED
+    else:
+        outcome = Outcome.STOPPED if any(g.outcome == "stopped" for g in results) else Outcome.TIMEOUT
+    res = rec.result(
+        outcome,
+        log,
+        "; ".join(f"{g.name}: {g.outcome} ({g.reason})" for g in results),
+        seq.reg.gains.to_dict(),
+        cls=ClosedLoopResult,
+    )
+    n = len(res.t)
+    res.extra["odo_v"] = np.pad(np.asarray(odo_v, dtype=float), (0, n - len(odo_v)))
+    res.extra["odo_w"] = np.pad(np.asarray(odo_w, dtype=float), (0, n - len(odo_w)))
+    ex = res.extra
+    err = np.hypot(ex["est_x"] - res.x, ex["est_y"] - res.y)
+    single = len(seq.goals) == 1
+    metrics = {
+        "estimate_rmse_m": float(np.sqrt(np.mean(err**2))),
+        "estimate_max_error_m": float(err.max()),
+        "final_estimate_error_m": float(err[-1]),
+        "final_heading_estimate_error_rad": float(abs(wrap(float(ex["est_theta"][-1] - res.theta[-1])))),
+        "final_true_position_error_m": results[-1].position_error_m if single else math.nan,
+        "final_true_heading_error_rad": results[-1].heading_error_rad if single else math.nan,
+    }
+    res.estimate = est.result(metrics)
+    res.goals = results
+    return res

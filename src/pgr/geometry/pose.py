@@ -1,0 +1,80 @@
+"""Poses, angles and frames: one convention for the whole package.
+
+A **pose** is ``(x, y, theta)``: position in metres and heading in radians, counter-clockwise from
+the x-axis. One robot's pose is a tuple of three floats (:data:`Pose`); many robots' poses are a
+float64 array of shape (N, 3). Headings are *not* wrapped by the models or the laws: the PGR laws use
+the continuous heading (the heading error e = theta - theta_r of (2-5)).
+
+:func:`wrap` is the one angle wrap of pgr: it maps to (-pi, pi] exactly (the same value as
+``math.remainder(a, 2 pi)``, but pi for -pi), for a float or an array.
+
+A **frame** is a pose ``(ox, oy, ophi)`` of its origin in the map frame. :func:`to_frame` gives a
+pose in that frame, :func:`from_frame` the inverse. The PGR-O laws regulate to the origin of their
+frame: a goal pose is reached by running them in the goal's frame.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = ["Pose", "wrap", "as_pose", "to_frame", "from_frame", "TWO_PI"]
+
+Pose = tuple[float, float, float]
+TWO_PI = 2.0 * math.pi
+_PI = math.pi
+
+
+def wrap(a):
+    """The angle ``a`` (a float or an array) in (-pi, pi], computed exactly: ``a - 2 pi k`` with no
+    rounding (fmod is exact, and so is the one subtraction after it), so an angle already inside is
+    returned unchanged. NaN for a non-finite angle."""
+    if type(a) is float or (isinstance(a, float | int) and not isinstance(a, bool)):
+        if -_PI < a <= _PI:
+            return float(a)
+        if not math.isfinite(a):
+            return math.nan
+        r = math.fmod(a, TWO_PI)
+        return r - TWO_PI if r > _PI else (r + TWO_PI if r <= -_PI else r)
+    arr = np.asarray(a, dtype=float)
+    with np.errstate(invalid="ignore"):
+        r = np.fmod(arr, TWO_PI)
+        r = np.where(r > _PI, r - TWO_PI, np.where(r <= -_PI, r + TWO_PI, r))
+    return r if r.ndim else float(r)
+
+
+def as_pose(value, name: str = "pose") -> Pose:
+    """``value`` as a :data:`Pose` of three finite floats, or :class:`ParameterError`."""
+    try:
+        vals = [v for v in value]
+    except TypeError:
+        raise ParameterError(name, value, "[x, y, theta] of finite numbers") from None
+    if len(vals) != 3 or not all(isinstance(v, Real) and not isinstance(v, bool) for v in vals):
+        raise ParameterError(name, value, "[x, y, theta] of finite numbers")
+    out = tuple(float(v) for v in vals)
+    if not all(math.isfinite(v) for v in out):
+        raise ParameterError(name, value, "[x, y, theta] of finite numbers")
+    return out  # type: ignore[return-value]
+
+
+def to_frame(pose, frame) -> Pose:
+    """``pose`` (map frame) in the frame whose origin is the pose ``frame``; the heading is not wrapped."""
+    x, y, th = pose
+    ox, oy, ophi = frame
+    if ox == 0.0 and oy == 0.0 and ophi == 0.0:
+        return x, y, th
+    c, s = math.cos(ophi), math.sin(ophi)
+    dx, dy = x - ox, y - oy
+    return c * dx + s * dy, -s * dx + c * dy, th - ophi
+
+
+def from_frame(local, frame) -> Pose:
+    """The inverse of :func:`to_frame`: a pose given in ``frame`` as a map-frame pose."""
+    xl, yl, thl = local
+    ox, oy, ophi = frame
+    c, s = math.cos(ophi), math.sin(ophi)
+    return ox + c * xl - s * yl, oy + s * xl + c * yl, thl + ophi

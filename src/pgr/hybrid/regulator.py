@@ -1,0 +1,293 @@
+"""The Regulator: PGR-O with steering saturation, stop detection and gain switching, as one object.
+
+This is the hybrid controller of the dissertation (Chapters 2, 4-6) for a real robot loop, and the
+single source of truth that every simulator calls: give it the measured or estimated pose in the map
+frame at each control sample, send the command it returns::
+
+    reg = pgr.Regulator.from_scenario("fig5-5-switching.toml", goal=(1.0, 2.0, 0.5))
+    while True:
+        cmd = reg.step(t, (x, y, theta))
+        robot.drive(cmd.u1, cmd.u2)      # m/s; car: steering angle within max_steer, unicycle: rad/s
+        if cmd.status != "driving":
+            break
+
+At each step (see :mod:`pgr.hybrid.rules` for the rules and their order):
+
+1. the pose is taken into the goal's frame (the law's origin moved to the goal pose); the heading is
+   followed continuously: the first heading after a reset is used as given when it lies within
+   [-pi, pi] of the goal heading, else moved there by a multiple of 2 pi, and a change of more than pi
+   between two steps is taken as a wrap of the measurement;
+2. PGR-O gives (u1, u2) (2-18)-(2-19) or (4-14)-(4-15); the car's steering is saturated to u2max;
+3. a ``y_axis_crossing`` since the last step is noted; the rules decide ``converged``, a singular
+   stop, ``timeout`` or ``driving``; at a singular stop the switching strategy (5-3)-(5-5), Section
+   6.7, switches the gains and the robot restarts from the same pose, or the run ends ``stopped``;
+4. a ``reversal`` is noted when u1 changes sign.
+
+A terminal status (``converged``, ``stopped``, ``timeout``) is latched: the command is u1 = u2 = 0
+(the robot stands) until :meth:`Regulator.reset` gives a new goal. ``cmd.events`` are the events of
+the step as ``summary.json`` writes them (``t``, ``type``, ``pose``: the pose given to ``step``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, replace
+
+from ..errors import ParameterError, PgrError
+from ..geometry.pose import TWO_PI, Pose, as_pose, to_frame, wrap
+from ..laws.pgr_origin import PGROrigin, PGROriginGains
+from ..models import Car, Unicycle
+from .events import Event, EventKind, Status, StatusCode
+from .rules import Termination, evaluate, reversal, y_axis_crossing
+from .switching import SwitchingConfig, restart_at_stop
+
+__all__ = ["Regulator", "Command"]
+
+_K = EventKind
+_STATUS = tuple(StatusCode(c).status for c in range(4))  # by status code
+_STOPPED = int(StatusCode.STOPPED)
+
+
+@dataclass(slots=True)
+class Command:
+    """What to send to the robot at one control sample, and why (read it; the Regulator made it).
+
+    ``u1`` (m/s) and ``u2`` (car: steering angle within ``max_steer``; two-wheeled: turn rate, rad/s)
+    are the inputs to apply; ``u2_command`` is the law's output before saturation; ``turn_rate`` the
+    resulting theta'. ``local_pose`` is the pose in the goal's frame, ``lyapunov`` V (2-11) there.
+    """
+
+    t: float
+    u1: float
+    u2: float
+    u2_command: float
+    status: Status
+    records: tuple[Event, ...] = ()
+    local_pose: Pose = (0.0, 0.0, 0.0)
+    turn_rate: float = 0.0
+    lyapunov: float = math.nan
+    message: str = ""
+
+    @property
+    def events(self) -> list[dict]:
+        """The events of this step, the same dicts as in ``summary.json``."""
+        return [e.to_dict() for e in self.records]
+
+
+def _timeout(value) -> float:
+    if value is None:
+        return math.inf
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (value > 0):
+        raise ParameterError("timeout", value, "> 0 s, or None for no time limit")
+    return float(value)
+
+
+class Regulator:
+    """The hybrid PGR-O controller for one robot (see the module docstring).
+
+    Parameters
+    ----------
+    model:
+        :class:`pgr.Unicycle` or :class:`pgr.Car` (its ``max_steer`` is the steering saturation).
+    gains:
+        :class:`pgr.PGROriginGains`: n, lambda, lambda1, lambda2; :meth:`reset` restores them.
+    switching:
+        :class:`pgr.SwitchingConfig`: what to do at a singular stop (default: nothing, the run stops).
+    termination:
+        :class:`pgr.Termination`: the tolerances of convergence and of the stop rule.
+    goal:
+        the goal pose (x, y, theta) in the map frame; default the origin.
+    timeout:
+        seconds allowed from the first step after a reset; ``None``: no limit.
+    law:
+        the law object (default ``PGROrigin(gains, model)``; a subclass may change ``command``).
+    """
+
+    def __init__(
+        self,
+        model: Unicycle | Car,
+        gains: PGROriginGains | None = None,
+        *,
+        switching: SwitchingConfig | None = None,
+        termination: Termination | None = None,
+        goal=(0.0, 0.0, 0.0),
+        timeout: float | None = None,
+        law: PGROrigin | None = None,
+    ) -> None:
+        if not isinstance(model, Unicycle | Car):
+            raise PgrError(f"model = {model!r}: expected pgr.Unicycle or pgr.Car")
+        if law is None:
+            if not isinstance(gains, PGROriginGains):
+                raise PgrError(f"gains = {gains!r}: expected pgr.PGROriginGains")
+            law = PGROrigin(gains, model)
+        self.model = model
+        self.switching = switching or SwitchingConfig()
+        self.termination = termination or Termination()
+        self._law0 = law
+        self.timeout = _timeout(timeout)
+        self.goal: Pose = as_pose(goal, "goal")
+        self.reset()
+
+    @classmethod
+    def from_scenario(cls, scenario, goal=(0.0, 0.0, 0.0), *, timeout: float | None = None) -> Regulator:
+        """The controller a scenario describes: its robot, gains, ``[switching]`` and tolerances.
+
+        ``scenario`` is a scenario file (a path; a shipped scenario's name such as
+        ``"fig5-5-switching.toml"`` also works where no such file exists) or a parsed
+        :class:`pgr.config.Scenario`. ``timeout`` defaults to the scenario's ``[run] duration``.
+        """
+        if isinstance(scenario, str | os.PathLike):
+            # the one import of the configuration layer from the core: this constructor reads a file
+            from ..config.scenario import load_scenario_or_builtin
+
+            scenario = load_scenario_or_builtin(scenario)
+        if getattr(scenario, "gains", None) is None:
+            raise PgrError(f"{scenario.source}: law {scenario.law!r} is not PGR-O; the Regulator drives PGR-O")
+        return cls(
+            scenario.model,
+            scenario.gains,
+            switching=scenario.switching,
+            termination=scenario.termination,
+            goal=goal,
+            timeout=scenario.duration if timeout is None else timeout,
+        )
+
+    # -- state -------------------------------------------------------------------------------------
+
+    def reset(self, goal=None, *, timeout: float | None = None, t0: float | None = None) -> None:
+        """Start over towards ``goal`` (default: the same goal): the scenario's gains, no switches, the
+        clock restarted at ``t0`` (default: the time of the next step); ``timeout`` (s) replaces the
+        time allowed."""
+        if goal is not None:
+            self.goal = as_pose(goal, "goal")
+        if timeout is not None:
+            self.timeout = _timeout(timeout)
+        self.law = self._law0
+        self.switches = 0
+        self.stops = 0
+        self.status = Status.DRIVING
+        self.message = ""
+        self._t0: float | None = t0
+        self._turns = 0
+        self._last_heading: float | None = None
+        self._prev_x: float | None = None
+        self._sign = 0.0
+        self._final: Command | None = None
+
+    @property
+    def gains(self) -> PGROriginGains:
+        """The gains in force (switched at stops)."""
+        return self.law.gains
+
+    @property
+    def initial_gains(self) -> PGROriginGains:
+        """The gains a reset restores."""
+        return self._law0.gains
+
+    def to_goal_frame(self, pose) -> Pose:
+        """``pose`` (map frame) in the goal's frame, with the heading on the branch the controller follows."""
+        xl, yl, thl = to_frame(pose, self.goal)
+        return xl, yl, thl - TWO_PI * self._turns
+
+    def _follow_heading(self, theta: float) -> None:
+        if self._last_heading is None:
+            rel = theta - self.goal[2]
+            self._turns = 0 if abs(rel) <= math.pi else round((rel - wrap(rel)) / TWO_PI)
+        else:
+            jump = theta - self._last_heading
+            if abs(jump) > math.pi:
+                self._turns += round(jump / TWO_PI)
+        self._last_heading = theta
+
+    # -- the step ----------------------------------------------------------------------------------
+
+    def step(self, t: float, pose) -> Command:
+        """The command for the pose (x, y, theta) measured or estimated at time ``t`` (s)."""
+        if self._final is not None:
+            return replace(self._final, t=t, records=())
+        try:
+            x, y, th = pose
+            ok = (x - x) + (y - y) + (th - th) + (t - t) == 0.0  # False for inf and NaN, never overflows
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ParameterError("pose", pose, "(x, y, theta) of finite numbers at a finite time t")
+        pose = (x, y, th)
+        if self._t0 is None:
+            self._t0 = t
+        if self._last_heading is None or abs(th - self._last_heading) > math.pi:
+            self._follow_heading(th)
+        self._last_heading = th
+        xl, yl, thl = to_frame(pose, self.goal)
+        thl -= TWO_PI * self._turns
+        tol, model = self.termination, self.model
+        records: list[Event] = []
+        if self._prev_x is not None and y_axis_crossing(self._prev_x, xl, yl, tol):
+            records.append(Event(t, _K.Y_AXIS_CROSSING, pose))
+        self._prev_x = xl
+        elapsed = t - self._t0
+        message = ""
+        while True:
+            u1, u2c, rho, V = self.law.evaluate(xl, yl, thl)
+            u2 = model.apply_limits(u2c)
+            w = model.turn_rate(u1, u2)
+            code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, self.timeout, tol)
+            if code != _STOPPED:
+                break
+            message = self._singular_stop(t, pose, (xl, yl, thl), u1, records)
+            if message:
+                break
+        status = _STATUS[code]
+        if status is Status.DRIVING:
+            rev, self._sign = reversal(self._sign, u1)
+            if rev:
+                records.append(Event(t, _K.REVERSAL, pose, {"u1": u1}))
+            return Command(t, u1, u2, u2c, status, tuple(records), (xl, yl, thl), w, V)
+        if status is Status.CONVERGED:
+            records.append(Event(t, _K.CONVERGED, pose, {} if at_goal else {"stalled": True}))
+            message = f"reached the goal at t = {t:.2f} s"
+            if not at_goal:
+                message = (
+                    f"stalled {math.hypot(xl, yl) * 1e3:.1f} mm and {abs(wrap(thl)):.3f} rad from the goal at "
+                    f"t = {t:.2f} s, inside the capture radius {tol.capture_radius:g} m"
+                )
+        elif status is Status.TIMEOUT:
+            records.append(Event(t, _K.TIMEOUT, pose))
+            message = f"not converged after {elapsed:.2f} s"
+        self.status, self.message = status, message
+        self._final = Command(t, 0.0, 0.0, u2c, status, tuple(records), (xl, yl, thl), 0.0, V, message)
+        return self._final
+
+    def _singular_stop(self, t: float, pose, local, u1: float, records: list) -> str:
+        """A singular stop at ``local``: switch the gains (the caller evaluates the rules again) and
+        return "", or return why the run ends here."""
+        self.stops += 1
+        gains = self.law.gains
+        records.append(Event(t, _K.SINGULAR_STOP, pose, {"u1": u1, "gains": gains.to_dict()}))
+        dec = restart_at_stop(
+            local,
+            gains,
+            u1,
+            self._sign,
+            self.switching,
+            self.switches,
+            self.model,
+            self.termination.stop_speed,
+            self._law0.gains,
+        )
+        if dec is None:
+            extra = f" (after {self.switches} switches, the maximum)" if self.switching.strategy != "none" else ""
+            return f"stuck at a singular point at t = {t:.2f} s{extra}"
+        if not dec.ok:
+            records.append(Event(t, _K.SWITCH_FAILED, pose, {"reason": dec.reason}))
+            return f"stuck at a singular point at t = {t:.2f} s; {dec.reason}"
+        self.switches += 1
+        self.law = replace(self.law, gains=dec.gains)
+        u1r = self.law.command(*local)[0]
+        data = {**dec.gains.to_dict(), "u1_restart": u1r, "strategy": self.switching.strategy, "reason": dec.reason}
+        if dec.prediction:
+            data["prediction"] = dec.prediction
+        records.append(Event(t, _K.GAIN_SWITCH, pose, data))
+        self._sign = 1.0 if u1r > 0 else -1.0
+        return ""

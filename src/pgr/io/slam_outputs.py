@@ -1,0 +1,45 @@
+"""The outputs of an EKF-SLAM run on a dataset or a bag: ``summary.json``, ``path.csv``, ``map.csv``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .outputs import write_summary
+
+__all__ = ["write_slam_outputs"]
+
+
+def write_slam_outputs(run, out: Path) -> dict:
+    """summary.json, path.csv and map.csv of a dataset run (:class:`pgr.estimation.runs.SlamRun`);
+    returns the summary. The figure (``slam.png``) is :func:`pgr.plotting.slam.slam_figure`."""
+
+    m = run.metrics
+    summary = {
+        "dataset": run.dataset,
+        "position_rmse_m": m["position_rmse_m"],
+        "dead_reckoning_rmse_m": m["dead_reckoning_rmse_m"],
+        "landmarks": int(run.landmarks.shape[0]),
+        "steps": int(run.counts.get("predictions", 0)),
+        "odometry_records": int(run.t.size),
+        "scans": int(run.counts.get("scans", 0)),
+        "seconds": run.seconds,
+        **{k: v for k, v in m.items() if k not in ("position_rmse_m", "dead_reckoning_rmse_m")},
+        "alignment": run.alignment.get("method", ""),
+        "counts": run.counts,
+    }
+    write_summary(out / "summary.json", summary)
+    cols = np.column_stack([run.t, run.poses, run.dead_reckoning])
+    np.savetxt(out / "path.csv", cols, delimiter=",", header="t,x,y,phi,dr_x,dr_y,dr_phi", comments="", fmt="%.6f")
+    lm = run.landmarks
+    rows = [
+        [str(lab), *(f"{v:.6f}" for v in lm[j]), *(f"{v:.6g}" for v in np.sqrt(np.diag(run.landmark_covs[j])))]
+        for j, lab in enumerate(run.labels)
+    ]
+    names = ["label", "x", "y"] + (["s"] if lm.shape[1] == 3 else [])
+    with open(out / "map.csv", "w") as f:
+        f.write(",".join(names + [f"std_{n}" for n in names[1:]]) + "\n")
+        for r in rows:
+            f.write(",".join(r) + "\n")
+    return summary
