@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from pgr.estimation import EKFSlam, MeasurementNoise
-from pgr.estimation.ekf_slam import predict_measurement
+from pgr.estimation.measurement import predict_measurement
 from pgr.estimation.motion import car_motion
 from pgr.estimation.reference import dense_predict, dense_update
 

@@ -13,9 +13,10 @@ from hypothesis import strategies as st
 from pgr.errors import ParameterError
 from pgr.estimation import AssociationConfig, EKFSlam, MeasurementNoise
 from pgr.estimation.association import associate, chi2_quantile
-from pgr.estimation.ekf_slam import _inverse_measurement, predict_measurement, wrap
+from pgr.estimation.measurement import inverse_measurement, predict_measurement
 from pgr.estimation.motion import car_motion, unicycle_motion, victoria_park_motion
 from pgr.estimation.reference import dense_predict, dense_update
+from pgr.geometry.pose import wrap
 
 
 def num_jac(f, x, eps=1e-6):
@@ -97,11 +98,11 @@ def test_printed_6_21_bearing_row_has_sign_slips():
 @pytest.mark.parametrize("signature", [False, True])
 def test_landmark_initialisation_round_trip_and_jacobians(signature):
     z = np.array([2.3, -0.6, 0.12]) if signature else np.array([2.3, -0.6])
-    lm, Gr, Gz = _inverse_measurement(POSE, z, signature)
+    lm, Gr, Gz = inverse_measurement(POSE, z, signature)
     back = predict_measurement(POSE, lm[None, :], signature)[0][0]
     np.testing.assert_allclose(back, z, atol=1e-12)
-    np.testing.assert_allclose(Gr, num_jac(lambda p: _inverse_measurement(p, z, signature)[0], POSE), atol=1e-8)
-    np.testing.assert_allclose(Gz, num_jac(lambda q: _inverse_measurement(POSE, q, signature)[0], z), atol=1e-8)
+    np.testing.assert_allclose(Gr, num_jac(lambda p: inverse_measurement(p, z, signature)[0], POSE), atol=1e-8)
+    np.testing.assert_allclose(Gz, num_jac(lambda q: inverse_measurement(POSE, q, signature)[0], z), atol=1e-8)
 
 
 def _random_filter(rng, n_lm, signature):

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from pgr.cli import main
-from pgr.mission.survey import MissionError, parse_mission, plan_order
+from pgr.config.mission import parse_mission
+from pgr.mission.survey import MissionError, plan_order
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "landfill_survey.toml"
@@ -183,7 +184,7 @@ def test_export_of_a_plain_run(tmp_path):
 
 
 def test_readme_documents_every_mission_key():
-    from pgr.mission.survey import mission_schema_table
+    from pgr.config.mission import mission_schema_table
 
     readme = (ROOT / "README.md").read_text()
     block = readme.split("<!-- mission-keys:start -->\n")[1].split("\n<!-- mission-keys:end -->")[0]

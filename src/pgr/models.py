@@ -38,9 +38,12 @@ import math
 from dataclasses import dataclass
 
 from ._backend import ops
-from .params import param, validate_fields
+from .params import Param, param, validate_fields
 
-__all__ = ["Unicycle", "Car", "arc_step", "THEORETICAL_MAX_STEER"]
+__all__ = ["Unicycle", "Car", "arc_step", "THEORETICAL_MAX_STEER", "MODEL_PARAM", "CHAPTER6_CAR"]
+
+#: the kinematic model a scenario or mission names
+MODEL_PARAM = Param("model", "kinematic model", kind="string", choices=("unicycle", "car"))
 
 #: Steering limit of PGR-O without a mechanical limit (Section 4.1): pi/2.
 THEORETICAL_MAX_STEER = math.pi / 2
@@ -146,3 +149,7 @@ class Car:
 
     def to_dict(self) -> dict:
         return {"model": self.kind, "wheelbase": self.wheelbase, "max_steer": self.max_steer}
+
+
+#: the robot car of Chapters 5-6: L = 256 mm, u2max = pi/6 (R = 443.4 mm (6-1))
+CHAPTER6_CAR = Car(0.256, math.pi / 6)

@@ -31,8 +31,10 @@ from .errors import ParameterError
 __all__ = [
     "Param",
     "param",
+    "param_of",
     "validate_fields",
     "declared",
+    "as_table",
     "format_number",
     "real",
     "positive",
@@ -61,6 +63,7 @@ class Param:
     """A user-settable parameter: ``key`` is the name users write (TOML key, error messages).
 
     ``lo``/``hi`` bound numbers (``lo_inclusive``/``hi_inclusive`` say whether the bound is allowed);
+    ``default`` is the value when the parameter is not given (a dataclass field's default);
     ``choices`` lists the values of a string; ``optional`` allows ``None`` (absent: the documented
     fallback), ``infinite_ok`` allows ``inf`` (no bound); ``note`` states a constraint that involves other parameters.
     """
@@ -77,12 +80,15 @@ class Param:
     optional: bool = False
     infinite_ok: bool = False
     note: str = ""
+    default: Any = None  # the value when absent; None: no default (required, or the documented fallback)
 
     @property
     def allowed(self) -> str:
         """The allowed range as text, e.g. ``0 < lambda1 <= 1e6`` or ``"none" / "lambda2"``."""
         if self.choices:
             text = " / ".join(f'"{c}"' for c in self.choices)
+        elif self.lo is not None and self.hi is None:
+            text = f"{self.key} {'>=' if self.lo_inclusive else '>'} {format_number(self.lo)}"
         elif self.lo is not None or self.hi is not None:
             text = ""
             if self.lo is not None:
@@ -150,11 +156,19 @@ _MISSING = dataclasses.MISSING
 
 def param(key: str, doc: str, *, default: Any = _MISSING, **kw: Any) -> Any:
     """A dataclass field declared by a :class:`Param` (``kw`` are its attributes)."""
-    md = {"param": Param(key, doc, **kw)}
+    md = {"param": Param(key, doc, default=None if default is _MISSING else default, **kw)}
     if default is _MISSING:
         return dataclasses.field(metadata=md)
     if isinstance(default, list | dict | set):
         return dataclasses.field(default_factory=lambda d=default: type(d)(d), metadata=md)
+    return dataclasses.field(default=default, metadata=md)
+
+
+def param_of(p: Param, *, default: Any = _MISSING) -> Any:
+    """A dataclass field declared by an existing :class:`Param` (a parameter two objects share)."""
+    md = {"param": dataclasses.replace(p, default=None if default is _MISSING else default)}
+    if default is _MISSING:
+        return dataclasses.field(metadata=md)
     return dataclasses.field(default=default, metadata=md)
 
 
@@ -181,6 +195,11 @@ def declared(cls: type) -> dict[str, tuple[str, Param, Any]]:
             d = _MISSING
         out[p.key] = (f.name, p, d)
     return out
+
+
+def as_table(obj: Any, only: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """``{key: value}`` of the declared fields of a dataclass instance, as a file would write them."""
+    return {k: getattr(obj, f) for k, (f, _, _) in declared(type(obj)).items() if only is None or k in only}
 
 
 # -- small validators for arguments that are not declared fields ------------------------------------

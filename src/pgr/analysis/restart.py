@@ -135,11 +135,17 @@ def analyze_restart(
             "does not drive on the minimum turning circle"
         )
         return res
-    # march along the circle in the direction of travel: vectorised over the headings of one turn,
-    # then the first event is refined by bisection with the scalar law
-    sign_u = 1.0 if u1_0 > 0 else -1.0
+    _march(res, gains, model, R, sigma, step, stop_speed)
+    return res
+
+
+def _march(res: RestartAnalysis, gains: PGROriginGains, model: Car, R: float, sigma: float, step: float, stop_speed):
+    """March along the circle in the direction of travel and set the prediction of ``res``: the headings
+    of one turn at once, then the first event refined by bisection with the scalar law."""
+    th0, centre, side, lim = res.pose[2], res.centre, res.side, model.max_steer
+    sign_u = 1.0 if res.restart_speed > 0 else -1.0
     n = int(math.ceil(TWO_PI / step))
-    ths = th0 + direction * step * np.arange(1, n + 1)
+    ths = th0 + res.direction * step * np.arange(1, n + 1)
     px, py = position_on_circle(ths, centre, R, side)
     u1s, u2cs = pgr_origin_car(px, py, ths, gains, model.wheelbase)
     slow = u1s * sign_u < stop_speed
@@ -156,7 +162,7 @@ def analyze_restart(
         res.prediction = "second_stop"
         res.second_stop_theta = float(b)
         res.second_stop_pose = (float(sx), float(sy), float(b))
-        root = any(abs(wrap(b - r_)) < 0.05 for r_ in roots)
+        root = any(abs(wrap(b - r_)) < 0.05 for r_ in res.roots)
         what = (
             "meets a root of F"
             if root
@@ -167,8 +173,7 @@ def analyze_restart(
             f"theta = {wrap(b):.3f} rad before the steering command comes back inside "
             "the limit"
         )
-        return res
-    if k_leave < n:
+    elif k_leave < n:
 
         def saturated(t: float) -> bool:
             mx, my = position_on_circle(t, centre, R, side)
@@ -183,7 +188,6 @@ def analyze_restart(
         res.reason = (
             f"the robot leaves the {side} minimum turning circle at theta = {wrap(b):.3f} rad before any root of F"
         )
-        return res
-    res.prediction = "circles"
-    res.reason = "the robot stays on the minimum turning circle for a full turn"
-    return res
+    else:
+        res.prediction = "circles"
+        res.reason = "the robot stays on the minimum turning circle for a full turn"

@@ -21,9 +21,42 @@ from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
-from . import simulate_batch
+from ..params import Param
+from .engine import ENGINES, simulate_batch
 
-__all__ = ["Grid", "Atlas", "run_atlas", "save_atlas", "load_atlas", "BYTES_PER_START", "check_memory"]
+__all__ = [
+    "Grid",
+    "Atlas",
+    "ATLAS_PARAMS",
+    "run_atlas",
+    "save_atlas",
+    "load_atlas",
+    "BYTES_PER_START",
+    "check_memory",
+]
+
+#: the [atlas] keys of a scenario: the start grid, the engine, the figures
+ATLAS_PARAMS = {
+    "x": Param("x", "start grid in x: [min, max, count]", kind="axis", units="m"),
+    "y": Param("y", "start grid in y: [min, max, count]", kind="axis", units="m"),
+    "theta": Param("theta", "start grid in theta: [min, max, count]", kind="axis", units="rad"),
+    "engine": Param(
+        "engine",
+        "batch engine: the compiled SIMD kernel, NumPy, or the first that works",
+        kind="string",
+        default="auto",
+        choices=ENGINES,
+    ),
+    "headings": Param(
+        "headings",
+        "number of headings drawn as x-y outcome maps",
+        kind="integer",
+        default=4,
+        lo=1,
+        lo_inclusive=True,
+        hi=16,
+    ),
+}
 
 #: bytes of results kept per start (outcome 1, time 4, stops 2, switches 2, crossings 4, final pose 12)
 BYTES_PER_START = 25

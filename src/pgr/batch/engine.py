@@ -37,7 +37,7 @@ from ..errors import PgrError
 from ..hybrid.events import Outcome, StatusCode
 from ..hybrid.rules import Termination, evaluate, steps_until_timeout, y_axis_crossing
 from ..hybrid.switching import SwitchingConfig, switch_stopped
-from ..laws.pgr_origin import PGROriginGains, car_steering, origin_evaluate, speed_and_turn_demand
+from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
 from ..models import Car, Unicycle, arc_step
 from .kernel import Params, kernel_available, kernel_error, load_kernel
 
@@ -252,11 +252,14 @@ def simulate_batch(
 
 
 def bare_numpy_steps(model: Car, gains: PGROriginGains, x, y, th, h: float, n_steps: int):
-    """The NumPy contender of the benchmark: the car step with saturation and no rules, on the
-    shared formulas (law, steering, saturation, exact arc)."""
+    """The NumPy contender of the benchmark: the car step with saturation and no rules. The law and
+    the exact arc are the shared formulas; the saturated turn rate is the C kernel's identity
+    theta' = clamp(w, +-|u1| tan(u2max) / L), which saves NumPy an arctan2 and a tan."""
     n, lam, l1, l2 = gains.n, gains.lam, gains.lam1, gains.lam2
+    k = math.tan(model.steer_limit) / model.wheelbase
     with np.errstate(all="ignore"):
         for _ in range(n_steps):
             u1, w = speed_and_turn_demand(x, y, th, n, lam, l1, l2)
-            x, y, th = model.step(x, y, th, u1, model.apply_limits(car_steering(u1, w, model.wheelbase)), h)
+            lim = np.abs(u1) * k
+            x, y, th = arc_step(x, y, th, u1, np.clip(w, -lim, lim), h)
     return x, y, th

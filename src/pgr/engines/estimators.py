@@ -24,9 +24,10 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..estimation.association import AssociationConfig
-from ..estimation.ekf_slam import EKFSlam, MeasurementNoise
+from ..estimation.ekf_slam import EKFSlam
 from ..estimation.features import CircleExtractor, extract_circles
 from ..estimation.laser import LaserParams, Site, scan, sensor_pose
+from ..estimation.measurement import MeasurementNoise
 from ..estimation.motion import car_motion, unicycle_motion
 from ..geometry.pose import Pose, wrap
 from ..models import Car

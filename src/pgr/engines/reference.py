@@ -1,6 +1,6 @@
 """Slow, obvious reference twins of the fast code, for tests and for the reproduction report.
 
-:func:`reference_simulate` is the closed loop of :func:`pgr.simulation.simulate` integrated by
+:func:`reference_simulate` is the closed loop of :func:`pgr.simulate` integrated by
 ``scipy.integrate.solve_ivp`` (DOP853, tight tolerances) over each control period instead of the
 closed-form arc: the same zero-order hold, the law evaluated on the reference's own state. The two
 agree to the integrator's tolerance, which shows that the simulator's result depends on the control

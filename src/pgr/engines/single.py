@@ -23,10 +23,13 @@ from ..hybrid.rules import Termination, steps_until_timeout
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin
 from ..models import Car, Unicycle, arc_step
-from ..params import param, validate_fields
+from ..params import Param, param, validate_fields
 from .result import BASE_COLUMNS, Recorder, SimulationResult
 
-__all__ = ["simulate", "RunSettings", "check_run"]
+__all__ = ["simulate", "RunSettings", "check_run", "START"]
+
+#: the start pose of a run
+START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose")
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ Nothing here imports plotting or the CLI. See :mod:`pgr.estimation.ekf_slam` for
 """
 
 from .association import AssociationConfig, associate
-from .ekf_slam import EKFSlam, MeasurementNoise, UpdateReport, predict_measurement, wrap
+from .ekf_slam import EKFSlam, UpdateReport
+from .measurement import MeasurementNoise, predict_measurement
 from .motion import car_motion, unicycle_motion, victoria_park_motion
 
 __all__ = [
@@ -17,5 +18,4 @@ __all__ = [
     "predict_measurement",
     "unicycle_motion",
     "victoria_park_motion",
-    "wrap",
 ]

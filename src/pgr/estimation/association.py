@@ -25,7 +25,9 @@ from functools import lru_cache
 import numpy as np
 
 from ..errors import ParameterError
+from ..geometry.pose import wrap
 from ..params import positive, real
+from .measurement import predict_measurement
 
 __all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
 
@@ -100,8 +102,6 @@ def _gather(ekf, cand: np.ndarray):
 
 def individual_d2(ekf, z: np.ndarray, R: np.ndarray, cand: np.ndarray) -> np.ndarray:
     """(k, Nc) Mahalanobis distances of every feature to every candidate landmark."""
-    from .ekf_slam import predict_measurement, wrap
-
     pose = ekf.pose
     zh, Hr, Hl = predict_measurement(pose, ekf.landmarks()[cand], ekf.signature)
     Prr = ekf.pose_cov
@@ -122,8 +122,6 @@ def individual_d2(ekf, z: np.ndarray, R: np.ndarray, cand: np.ndarray) -> np.nda
 
 def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray) -> float:
     """Joint Mahalanobis distance of a hypothesis (the pairs' stacked innovation)."""
-    from .ekf_slam import predict_measurement, wrap
-
     if not pairs:
         return 0.0
     d = ekf.d

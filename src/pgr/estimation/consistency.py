@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from .association import AssociationConfig
-from .ekf_slam import EKFSlam, MeasurementNoise, predict_measurement
+from .ekf_slam import EKFSlam
+from .measurement import MeasurementNoise, predict_measurement
 from .motion import unicycle_motion
 
 __all__ = ["simulate_landmark_run"]

@@ -19,59 +19,95 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import positive, real
+from ..geometry.pose import as_pose
+from ..params import Param, param, validate_fields
 
-__all__ = ["LaserParams", "Site", "scan", "sensor_pose", "beam_angles", "URG_04LX"]
+__all__ = ["LaserParams", "Site", "SITE_PARAMS", "scan", "sensor_pose", "beam_angles", "URG_04LX"]
 
 
 @dataclass(frozen=True)
 class LaserParams:
     """A planar laser scanner (defaults: Hokuyo URG-04LX)."""
 
-    fov: float = math.radians(240.0)
-    step: float = math.radians(360.0 / 1024.0)
-    range_min: float = 0.02
-    range_max: float = 4.0
-    range_noise: float = 0.01  # m, standard deviation floor
-    range_noise_fraction: float = 0.01  # of the range, beyond range_noise / fraction
-    scan_period: float = 0.1  # s
-    mount: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x, y, yaw in the vehicle frame
-    dropout: float = 0.0  # probability that a beam returns nothing
+    fov: float = param(
+        "fov",
+        "field of view; URG-04LX: 240 deg",
+        units="rad",
+        default=math.radians(240.0),
+        lo=0.0,
+        hi=2.0 * math.pi,
+    )
+    step: float = param(
+        "step",
+        "angle between beams; URG-04LX: 360/1024 deg",
+        units="rad",
+        default=math.radians(360.0 / 1024.0),
+        lo=0.0,
+        hi=math.pi,
+        note="step <= fov, at most 100000 beams",
+    )
+    range_min: float = param(
+        "range_min",
+        "shortest range",
+        units="m",
+        default=0.02,
+        lo=0.0,
+        lo_inclusive=True,
+        hi=1e4,
+        note="range_min < range_max",
+    )
+    range_max: float = param("range_max", "longest range; beyond: no return", units="m", default=4.0, lo=0.0, hi=1e4)
+    range_noise: float = param(
+        "range_noise",
+        "range noise standard deviation floor",
+        units="m",
+        default=0.01,
+        lo=0.0,
+        lo_inclusive=True,
+        hi=10.0,
+    )
+    range_noise_fraction: float = param(
+        "range_noise_fraction",
+        "range noise as a fraction of the range",
+        default=0.01,
+        lo=0.0,
+        lo_inclusive=True,
+        hi=10.0,
+    )
+    scan_period: float = param(
+        "scan_period",
+        "time between scans",
+        units="s",
+        default=0.1,
+        lo=0.0,
+        hi=1e3,
+        note="control_period <= scan_period",
+    )
+    mount: tuple[float, float, float] = param(
+        "mount",
+        "laser position and yaw in the vehicle frame [x m, y m, yaw rad] (from the rear axle)",
+        kind="pose",
+        default=(0.0, 0.0, 0.0),
+    )
+    dropout: float = param(
+        "dropout",
+        "probability that a beam returns nothing",
+        default=0.0,
+        lo=0.0,
+        lo_inclusive=True,
+        hi=1.0,
+        hi_inclusive=False,
+    )
 
     def __post_init__(self) -> None:
-        fov = real("fov", self.fov)
-        if not (0.0 < fov <= 2.0 * math.pi):
-            raise ParameterError("fov", self.fov, "0 < fov <= 2 pi rad")
-        object.__setattr__(self, "fov", fov)
-        st = real("step", self.step)
-        if not (0.0 < st <= fov):
-            raise ParameterError("step", self.step, f"0 < step <= fov ({fov:.4g} rad)")
-        object.__setattr__(self, "step", st)
-        if fov / st > 100_000:
+        validate_fields(self)
+        if self.step > self.fov:
+            raise ParameterError("step", self.step, f"0 < step <= fov ({self.fov:.4g} rad)")
+        if self.fov / self.step > 100_000:
             raise ParameterError("step", self.step, "at most 100000 beams per scan")
-        rmin = real("range_min", self.range_min)
-        rmax = real("range_max", self.range_max)
-        if not (0.0 <= rmin < rmax <= 1e4):
-            raise ParameterError("range_max", self.range_max, f"range_min ({rmin:g}) < range_max <= 10000 m")
-        object.__setattr__(self, "range_min", rmin)
-        object.__setattr__(self, "range_max", rmax)
-        for name in ("range_noise", "range_noise_fraction"):
-            v = real(name, getattr(self, name))
-            if not (0.0 <= v <= 10.0):
-                raise ParameterError(name, v, "0 <= value <= 10")
-            object.__setattr__(self, name, v)
-        object.__setattr__(self, "scan_period", positive("scan_period", self.scan_period, 1e3))
-        try:
-            mnt = tuple(float(v) for v in self.mount)
-        except (TypeError, ValueError):
-            raise ParameterError("mount", self.mount, "[x, y, yaw] of finite numbers") from None
-        if len(mnt) != 3 or not all(math.isfinite(v) for v in mnt):
-            raise ParameterError("mount", self.mount, "[x, y, yaw] of finite numbers")
-        object.__setattr__(self, "mount", mnt)
-        d = real("dropout", self.dropout)
-        if not (0.0 <= d < 1.0):
-            raise ParameterError("dropout", self.dropout, "0 <= dropout < 1")
-        object.__setattr__(self, "dropout", d)
+        if not self.range_min < self.range_max:
+            raise ParameterError("range_max", self.range_max, f"range_min ({self.range_min:g}) < range_max <= 10000 m")
+        object.__setattr__(self, "mount", as_pose(self.mount, "mount"))
 
     @property
     def n_beams(self) -> int:
@@ -88,6 +124,24 @@ def beam_angles(p: LaserParams) -> np.ndarray:
     """Beam directions in the sensor frame, centred on its x axis."""
     n = p.n_beams
     return -0.5 * (n - 1) * p.step + p.step * np.arange(n)
+
+
+#: the [site] keys of scenario and mission files: what the laser sees besides walls
+SITE_PARAMS = {
+    "pipes": Param("pipes", "pipe centres [[x, y], ...] (m), or [[x, y, diameter], ...]", kind="points"),
+    "pipe_diameter": Param(
+        "pipe_diameter",
+        "diameter of pipes given as [x, y]; the dissertation's: 0.115",
+        units="m",
+        default=0.115,
+        lo=0.0,
+        hi=100.0,
+    ),
+    "walls": Param("walls", "wall segments [[x1, y1, x2, y2], ...] (m) that the laser also sees", kind="segments"),
+    "clutter": Param(
+        "clutter", "other round objects the laser sees [[x, y] or [x, y, diameter], ...] (not visited)", kind="points"
+    ),
+}
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ekf_slam import predict_measurement, wrap
+from ..geometry.pose import wrap
+from .measurement import predict_measurement
 
 __all__ = ["dense_predict", "dense_update"]
 

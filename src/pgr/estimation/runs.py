@@ -28,9 +28,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry.pose import wrap
 from .association import AssociationConfig
 from .datasets import VICTORIA_PARK_VEHICLE, MRCLAMRobot, VictoriaPark
-from .ekf_slam import EKFSlam, MeasurementNoise, wrap
+from .ekf_slam import EKFSlam
+from .measurement import MeasurementNoise
 from .motion import unicycle_motion, victoria_park_motion
 
 __all__ = [

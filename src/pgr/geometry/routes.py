@@ -18,9 +18,9 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import ParameterError
-from ..params import positive, real
+from ..params import Param, param, real, validate_fields
 
-__all__ = ["Line", "Arc", "Route", "JOIN_TOLERANCE", "s_shaped_passage"]
+__all__ = ["Line", "Arc", "Route", "JOIN_TOLERANCE", "S_SHAPE_PARAMS", "s_shaped_passage"]
 
 #: Largest gap (m) between the end of one piece and the start of the next.
 JOIN_TOLERANCE = 1e-3
@@ -32,8 +32,8 @@ _TWO_PI = 2.0 * math.pi
 class Line:
     """A straight piece from ``start`` to ``end`` (both (x, y) in m)."""
 
-    start: tuple[float, float]
-    end: tuple[float, float]
+    start: tuple[float, float] = param("start", "line: first point [x, y]", kind="point", units="m")
+    end: tuple[float, float] = param("end", "line: last point [x, y]", kind="point", units="m")
     kind = "line"
 
     def __post_init__(self) -> None:
@@ -69,23 +69,25 @@ class Line:
 class Arc:
     """An arc of a circle (3-1), (3-2); ``direction`` is ``"ccw"`` (sigma = +1) or ``"cw"``."""
 
-    center: tuple[float, float]
-    radius: float
-    direction: str = "ccw"
-    gamma: float = 0.0
-    central_angle: float = _TWO_PI
+    center: tuple[float, float] = param("center", "arc: centre [x0, y0]", kind="point", units="m")
+    radius: float = param("radius", "arc: radius r", units="m", lo=0.0, hi=1e6)
+    direction: str = param(
+        "direction", "arc: sigma, direction of travel", kind="string", default="ccw", choices=("ccw", "cw")
+    )
+    gamma: float = param("gamma", "arc: angle of the start point seen from the centre (3-1)", units="rad", default=0.0)
+    central_angle: float = param(
+        "central_angle",
+        "arc: theta, angle swept; 2 pi = the whole circle",
+        units="rad",
+        default=_TWO_PI,
+        lo=0.0,
+        hi=_TWO_PI,
+    )
     kind = "arc"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", (real("center x", self.center[0]), real("center y", self.center[1])))
-        object.__setattr__(self, "radius", positive("radius", self.radius))
-        if self.direction not in ("ccw", "cw"):
-            raise ParameterError("direction", self.direction, '"ccw" or "cw"')
-        object.__setattr__(self, "gamma", real("gamma", self.gamma))
-        ca = real("central_angle", self.central_angle)
-        if not (0.0 < ca <= _TWO_PI + 1e-12):
-            raise ParameterError("central_angle", self.central_angle, "0 < central_angle <= 2 pi")
-        object.__setattr__(self, "central_angle", ca)
+        validate_fields(self)
 
     @property
     def sigma(self) -> float:
@@ -162,6 +164,22 @@ class Route:
     def closed(self) -> bool:
         last = self.pieces[-1]
         return len(self.pieces) == 1 and isinstance(last, Arc) and last.closed
+
+
+#: the keys of the S-shaped passage of Section 3.3.4 (the arguments of :func:`s_shaped_passage`)
+S_SHAPE_PARAMS = {
+    "center1": Param("center1", "s-shape: centre o1 of the first (ccw) arc", kind="point", units="m"),
+    "center2": Param("center2", "s-shape: centre o2 of the second (cw) arc", kind="point", units="m"),
+    "gamma1": Param("gamma1", "s-shape: start angle on the first arc", units="rad"),
+    "central_angle2": Param(
+        "central_angle2",
+        "s-shape: angle swept on the second arc; 2 pi: the robot keeps circling o2",
+        units="rad",
+        default=math.pi,
+        lo=0.0,
+        hi=_TWO_PI,
+    ),
+}
 
 
 def s_shaped_passage(

@@ -55,7 +55,8 @@ class Command:
 
     ``u1`` (m/s) and ``u2`` (car: steering angle within ``max_steer``; two-wheeled: turn rate, rad/s)
     are the inputs to apply; ``u2_command`` is the law's output before saturation; ``turn_rate`` the
-    resulting theta'. ``local_pose`` is the pose in the goal's frame, ``lyapunov`` V (2-11) there.
+    resulting theta'. ``local_pose`` is the pose in the goal's frame, ``lyapunov`` V (2-11) there
+    (a diagnostic: it overflows to inf beyond about 1e154 m, where the commands stay finite).
     """
 
     t: float

@@ -1,4 +1,4 @@
-"""Writers for run outputs: ``summary.json`` and ``trajectory.csv`` (no plotting here)."""
+"""Writers for run outputs: ``summary.json``, ``trajectory.csv``, ``scans.npz`` (no plotting here)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
 from ..engines.result import SimulationResult
 from ..errors import PgrError
-from ..geometry.pose import wrap as wrap_angle
 
-__all__ = ["run_summary", "write_summary", "write_trajectory_csv", "ensure_out_dir", "json_ready"]
+__all__ = ["write_summary", "write_trajectory_csv", "write_scans", "ensure_out_dir", "json_ready"]
 
 
 def json_ready(obj: Any) -> Any:
@@ -44,114 +42,6 @@ def ensure_out_dir(path: str | Path) -> Path:
     except OSError as exc:
         raise PgrError(f"{p}: cannot create the output folder ({exc.strerror or exc})") from None
     return p
-
-
-def run_summary(result: SimulationResult, scenario=None, wall_seconds: float | None = None) -> dict:
-    """The content of ``summary.json`` for one run."""
-    x, y, th = result.final_pose
-    d: dict[str, Any] = {
-        "outcome": result.outcome,
-        "final_pose": [x, y, th],
-        "time": result.time,
-        "events": [e.to_dict() for e in result.events],
-        "message": result.message,
-        "event_counts": dict(result.event_counts),
-        "final_position_error_m": math.hypot(x, y),
-        "final_heading_error_rad": abs(wrap_angle(th)),
-        "steps": int(len(result.t) - 1),
-        "pgr_version": __version__,
-    }
-    if scenario is not None:
-        m = scenario.model
-        robot = {"model": m.kind, **({"wheelbase": m.wheelbase, "max_steer": m.max_steer} if m.kind == "car" else {})}
-        head = {"name": scenario.name, "scenario": scenario.source}
-        common = {
-            "robot": robot,
-            "start": list(scenario.start),
-            "duration": scenario.duration,
-            "control_period": scenario.control_period,
-        }
-        if scenario.passage is None:
-            d = {
-                **head,
-                **d,
-                **common,
-                "controller": {
-                    "law": scenario.law,
-                    "n": scenario.gains.n,
-                    "lambda": scenario.gains.lam,
-                    "lambda1": scenario.gains.lam1,
-                    "lambda2": scenario.gains.lam2,
-                },
-                "switching": {
-                    "strategy": scenario.switching.strategy,
-                    "restart_speed": scenario.switching.restart_speed,
-                    "max_switches": scenario.switching.max_switches,
-                    "stop_speed": scenario.termination.stop_speed,
-                },
-                "switches": result.event_counts.get("gain_switch", 0),
-                "final_gains": result.final_gains,
-            }
-        else:
-            from dataclasses import asdict
-
-            from ..engines.passage import passage_metrics
-
-            ps = scenario.passage
-            met = passage_metrics(result, ps.settle_time, ps.band)
-            e = np.abs(result.extra["cross_track"])
-            last = result.t >= result.t[-1] - 10.0
-            met["converged_to_path"] = bool(e[last].max() <= ps.convergence_tolerance)
-            met["convergence_tolerance_m"] = ps.convergence_tolerance
-            params = asdict(ps.tracker.params)
-            params["lambda"] = params.pop("lam")
-            d = {
-                **head,
-                **d,
-                **met,
-                **common,
-                "controller": {"law": scenario.law, **params, "frame_interval": ps.tracker.frame_interval},
-                "path": _route_dict(ps.tracker.route, ps.tracker.width_convention),
-                "disturbance": asdict(ps.disturbance) if ps.disturbance else None,
-            }
-            d.pop("final_position_error_m", None)
-            d.pop("final_heading_error_rad", None)
-    est = getattr(result, "estimate", None)
-    if est is not None:
-        d.update(est.metrics)
-        d["estimation"] = {
-            "counts": est.counts,
-            "map": [list(map(float, m)) for m in est.landmarks],
-            "pipes": [list(map(float, p)) for p in est.pipes],
-        }
-        if scenario is not None and scenario.estimation is not None:
-            from dataclasses import asdict
-
-            d["estimation"]["laser"] = asdict(scenario.estimation.laser)
-            d["estimation"]["estimator"] = asdict(scenario.estimation.estimator)
-    if wall_seconds is not None:
-        d["wall_seconds"] = wall_seconds
-    return d
-
-
-def _route_dict(route, convention: str) -> dict:
-    pieces = []
-    for p in route.pieces:
-        if p.kind == "line":
-            pieces.append({"type": "line", "start": list(p.start), "end": list(p.end), "length": p.length})
-        else:
-            pieces.append(
-                {
-                    "type": "arc",
-                    "center": list(p.center),
-                    "radius": p.radius,
-                    "direction": p.direction,
-                    "gamma": p.gamma,
-                    "central_angle": p.central_angle,
-                    "length": p.length,
-                }
-            )
-    return {"pieces": pieces, "length": route.length, "width_convention": convention}
 
 
 def write_summary(path: str | Path, summary: dict) -> None:
@@ -186,3 +76,6 @@ def write_scans(path: str | Path, estimate, laser) -> None:
         range_max=laser.range_max,
         mount=np.asarray(laser.mount),
     )
+
+
+from .summaries import run_summary  # noqa: E402, F401  (moved to pgr.io.summaries; kept while callers move)

@@ -122,17 +122,119 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     return {h: data[:, i] for i, h in enumerate(head)}
 
 
+def _read_summary(run: Path) -> dict:
+    if not (run / "summary.json").is_file():
+        raise BagError(f"{run}: not a pgr output folder (no summary.json)")
+    try:
+        return json.loads((run / "summary.json").read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BagError(f"{run / 'summary.json'}: not valid JSON ({exc})") from None
+
+
+def _put_trajectory(put, ts, c: dict, is_car: bool, L: float) -> None:
+    """/odom, /ground_truth (runs with an estimate), /tf, /cmd_vel, /ackermann_cmd of ``trajectory.csv``."""
+    T = ts.types
+    t = c["t"]
+    has_est = "est_x" in c
+    for i in range(t.size):
+        u1 = float(c["u1"][i]) if "u1" in c else 0.0
+        u2 = float(c["u2"][i]) if "u2" in c else 0.0
+        wz = u1 * math.tan(u2) / L if is_car else u2
+        # /odom carries the odometry the robot measured where the run recorded it
+        ov = float(c["odo_v"][i]) if "odo_v" in c else u1
+        ow = float(c["odo_w"][i]) if "odo_w" in c else wz
+        truth = (float(c["x"][i]), float(c["y"][i]), float(c["theta"][i]))
+        if has_est:
+            pose = (float(c["est_x"][i]), float(c["est_y"][i]), float(c["est_theta"][i]))
+            cov = (float(c["std_x"][i]) ** 2, float(c["std_y"][i]) ** 2, float(c["std_theta"][i]) ** 2)
+            put("/odom", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *pose, ov, ow, cov))
+            put("/ground_truth", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *truth, u1, wz))
+        else:
+            pose = truth
+            put("/odom", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *pose, ov, ow))
+        put("/tf", "tf2_msgs/msg/TFMessage", t[i], _tf(ts, t[i], *pose, "map", "base_link"))
+        twist = T["geometry_msgs/msg/Twist"](
+            linear=T["geometry_msgs/msg/Vector3"](x=u1, y=0.0, z=0.0),
+            angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=wz),
+        )
+        put("/cmd_vel", "geometry_msgs/msg/Twist", t[i], twist)
+        if is_car:
+            drive = T["ackermann_msgs/msg/AckermannDrive"](
+                steering_angle=u2, steering_angle_velocity=0.0, speed=u1, acceleration=0.0, jerk=0.0
+            )
+            msg = T["ackermann_msgs/msg/AckermannDriveStamped"](header=_header(ts, t[i], "base_link"), drive=drive)
+            put("/ackermann_cmd", "ackermann_msgs/msg/AckermannDriveStamped", t[i], msg)
+
+
+def _put_slam_path(put, ts, c: dict) -> np.ndarray:
+    """/odom, /dead_reckoning and /tf of a ``pgr slam`` folder's ``path.csv``; returns the times."""
+    t = c["t"] - c["t"][0]
+    for i in range(t.size):
+        pose = (float(c["x"][i]), float(c["y"][i]), float(c["phi"][i]))
+        put("/odom", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *pose))
+        dr = (float(c["dr_x"][i]), float(c["dr_y"][i]), float(c["dr_phi"][i]))
+        put("/dead_reckoning", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *dr))
+        put("/tf", "tf2_msgs/msg/TFMessage", t[i], _tf(ts, t[i], *pose, "map", "base_link"))
+    return t
+
+
+def _put_scans(put, ts, path: Path) -> None:
+    """/scan (sensor_msgs/LaserScan) of ``scans.npz``."""
+    with np.load(path) as zf:  # read each array once (npz members decompress on access)
+        z = {k: zf[k] for k in zf.files}
+    T = ts.types
+    for k in range(z["t"].size):
+        msg = T["sensor_msgs/msg/LaserScan"](
+            header=_header(ts, float(z["t"][k]), "laser"),
+            angle_min=float(z["angle_min"]),
+            angle_max=float(z["angle_max"]),
+            angle_increment=float(z["angle_increment"]),
+            time_increment=0.0,
+            scan_time=float(z["scan_time"]),
+            range_min=float(z["range_min"]),
+            range_max=float(z["range_max"]),
+            ranges=z["ranges"][k].astype(np.float32),
+            intensities=np.zeros(0, dtype=np.float32),
+        )
+        put("/scan", "sensor_msgs/msg/LaserScan", float(z["t"][k]), msg)
+
+
+def _marker(ts, j: int, mx: float, my: float, tend: float):
+    """A visualization_msgs/Marker cylinder for landmark ``j``."""
+    T = ts.types
+    return T["visualization_msgs/msg/Marker"](
+        header=_header(ts, tend, "map"),
+        ns="pgr_map",
+        id=j,
+        type=3,
+        action=0,
+        pose=T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=mx, y=my, z=0.2), orientation=_quat(ts, 0.0)
+        ),
+        scale=T["geometry_msgs/msg/Vector3"](x=0.115, y=0.115, z=0.4),
+        color=T["std_msgs/msg/ColorRGBA"](r=0.3, g=0.7, b=0.3, a=1.0),
+        lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+        frame_locked=False,
+        points=[],
+        colors=[],
+        texture_resource="",
+        texture=T["sensor_msgs/msg/CompressedImage"](
+            header=_header(ts, tend, ""), format="", data=np.zeros(0, dtype=np.uint8)
+        ),
+        uv_coordinates=[],
+        text="",
+        mesh_resource="",
+        mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
+        mesh_use_embedded_materials=False,
+    )
+
+
 def export_run(run_dir, bag_dir) -> dict:
     """Write the run in ``run_dir`` as a ROS 2 bag (MCAP) in ``bag_dir``; returns the message counts."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     run = Path(run_dir)
-    if not (run / "summary.json").is_file():
-        raise BagError(f"{run}: not a pgr output folder (no summary.json)")
-    try:
-        summary = json.loads((run / "summary.json").read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BagError(f"{run / 'summary.json'}: not valid JSON ({exc})") from None
+    summary = _read_summary(run)
     bag = Path(bag_dir)
     if bag.exists():
         raise BagError(f"{bag}: exists; rosbag2 writes a new folder (remove it or choose another)")
@@ -141,6 +243,8 @@ def export_run(run_dir, bag_dir) -> dict:
     robot = summary.get("robot") or {}
     is_car = robot.get("model", "car" if "mission" in summary else "") == "car"
     L = float(robot.get("wheelbase") or 0.256)
+    est = summary.get("estimation") or {}
+    mount = tuple(est["laser"].get("mount", (0.0, 0.0, 0.0))) if "laser" in est else (0.0, 0.0, 0.0)
     with Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP) as w:
         conns: dict[str, object] = {}
 
@@ -150,136 +254,26 @@ def export_run(run_dir, bag_dir) -> dict:
             w.write(conns[topic], int(round(t * 1e9)), ts.serialize_cdr(msg, msgtype))
             counts[topic] = counts.get(topic, 0) + 1
 
-        mount = (0.0, 0.0, 0.0)
-        est = summary.get("estimation") or {}
-        if "laser" in est:
-            mount = tuple(est["laser"].get("mount", mount))
         if (run / "trajectory.csv").is_file():
             c = _read_csv(run / "trajectory.csv")
             t = c["t"]
-            has_est = "est_x" in c
-            for i in range(t.size):
-                u1 = float(c["u1"][i]) if "u1" in c else 0.0
-                u2 = float(c["u2"][i]) if "u2" in c else 0.0
-                wz = u1 * math.tan(u2) / L if is_car else u2
-                # /odom carries the odometry the robot measured where the run recorded it
-                ov = float(c["odo_v"][i]) if "odo_v" in c else u1
-                ow = float(c["odo_w"][i]) if "odo_w" in c else wz
-                if has_est:
-                    ex, ey, eth = float(c["est_x"][i]), float(c["est_y"][i]), float(c["est_theta"][i])
-                    cov = (float(c["std_x"][i]) ** 2, float(c["std_y"][i]) ** 2, float(c["std_theta"][i]) ** 2)
-                    put("/odom", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], ex, ey, eth, ov, ow, cov))
-                    put(
-                        "/ground_truth",
-                        "nav_msgs/msg/Odometry",
-                        t[i],
-                        _odom(ts, t[i], float(c["x"][i]), float(c["y"][i]), float(c["theta"][i]), u1, wz),
-                    )
-                    pose = (ex, ey, eth)
-                else:
-                    pose = (float(c["x"][i]), float(c["y"][i]), float(c["theta"][i]))
-                    put("/odom", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *pose, ov, ow))
-                put("/tf", "tf2_msgs/msg/TFMessage", t[i], _tf(ts, t[i], *pose, "map", "base_link"))
-                T = ts.types
-                put(
-                    "/cmd_vel",
-                    "geometry_msgs/msg/Twist",
-                    t[i],
-                    T["geometry_msgs/msg/Twist"](
-                        linear=T["geometry_msgs/msg/Vector3"](x=u1, y=0.0, z=0.0),
-                        angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=wz),
-                    ),
-                )
-                if is_car:
-                    drive = T["ackermann_msgs/msg/AckermannDrive"](
-                        steering_angle=u2, steering_angle_velocity=0.0, speed=u1, acceleration=0.0, jerk=0.0
-                    )
-                    put(
-                        "/ackermann_cmd",
-                        "ackermann_msgs/msg/AckermannDriveStamped",
-                        t[i],
-                        T["ackermann_msgs/msg/AckermannDriveStamped"](
-                            header=_header(ts, t[i], "base_link"), drive=drive
-                        ),
-                    )
+            _put_trajectory(put, ts, c, is_car, L)
         elif (run / "path.csv").is_file():  # pgr slam
-            c = _read_csv(run / "path.csv")
-            t = c["t"] - c["t"][0]
-            for i in range(t.size):
-                pose = (float(c["x"][i]), float(c["y"][i]), float(c["phi"][i]))
-                put("/odom", "nav_msgs/msg/Odometry", t[i], _odom(ts, t[i], *pose))
-                put(
-                    "/dead_reckoning",
-                    "nav_msgs/msg/Odometry",
-                    t[i],
-                    _odom(ts, t[i], float(c["dr_x"][i]), float(c["dr_y"][i]), float(c["dr_phi"][i])),
-                )
-                put("/tf", "tf2_msgs/msg/TFMessage", t[i], _tf(ts, t[i], *pose, "map", "base_link"))
+            t = _put_slam_path(put, ts, _read_csv(run / "path.csv"))
         else:
             raise BagError(f"{run}: neither trajectory.csv nor path.csv: nothing to export")
-        put(
-            "/tf_static",
-            "tf2_msgs/msg/TFMessage",
-            0.0,
-            _tf(ts, 0.0, mount[0], mount[1], mount[2], "base_link", "laser"),
-        )
+        put("/tf_static", "tf2_msgs/msg/TFMessage", 0.0, _tf(ts, 0.0, *mount, "base_link", "laser"))
         if (run / "scans.npz").is_file():
-            with np.load(run / "scans.npz") as zf:  # read each array once (npz members decompress on access)
-                z = {k: zf[k] for k in zf.files}
-            T = ts.types
-            for k in range(z["t"].size):
-                r = z["ranges"][k].astype(np.float32)
-                msg = T["sensor_msgs/msg/LaserScan"](
-                    header=_header(ts, float(z["t"][k]), "laser"),
-                    angle_min=float(z["angle_min"]),
-                    angle_max=float(z["angle_max"]),
-                    angle_increment=float(z["angle_increment"]),
-                    time_increment=0.0,
-                    scan_time=float(z["scan_time"]),
-                    range_min=float(z["range_min"]),
-                    range_max=float(z["range_max"]),
-                    ranges=r,
-                    intensities=np.zeros(0, dtype=np.float32),
-                )
-                put("/scan", "sensor_msgs/msg/LaserScan", float(z["t"][k]), msg)
+            _put_scans(put, ts, run / "scans.npz")
         lm = _landmarks(run, summary)
         if lm is not None and len(lm):
-            T = ts.types
             tend = float(t[-1]) if len(t) else 0.0
-            markers = []
-            for j, (mx, my) in enumerate(lm):
-                markers.append(
-                    T["visualization_msgs/msg/Marker"](
-                        header=_header(ts, tend, "map"),
-                        ns="pgr_map",
-                        id=j,
-                        type=3,
-                        action=0,
-                        pose=T["geometry_msgs/msg/Pose"](
-                            position=T["geometry_msgs/msg/Point"](x=mx, y=my, z=0.2), orientation=_quat(ts, 0.0)
-                        ),
-                        scale=T["geometry_msgs/msg/Vector3"](x=0.115, y=0.115, z=0.4),
-                        color=T["std_msgs/msg/ColorRGBA"](r=0.3, g=0.7, b=0.3, a=1.0),
-                        lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
-                        frame_locked=False,
-                        points=[],
-                        colors=[],
-                        texture_resource="",
-                        texture=T["sensor_msgs/msg/CompressedImage"](
-                            header=_header(ts, tend, ""), format="", data=np.zeros(0, dtype=np.uint8)
-                        ),
-                        uv_coordinates=[],
-                        text="",
-                        mesh_resource="",
-                        mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
-                        mesh_use_embedded_materials=False,
-                    )
-                )
+            markers = [_marker(ts, j, mx, my, tend) for j, (mx, my) in enumerate(lm)]
             put(
                 "/landmarks",
                 "visualization_msgs/msg/MarkerArray",
                 tend,
-                T["visualization_msgs/msg/MarkerArray"](markers=markers),
+                ts.types["visualization_msgs/msg/MarkerArray"](markers=markers),
             )
     return counts
 
@@ -318,53 +312,49 @@ def read_bag(bag_dir) -> dict[str, list]:
     return out
 
 
-def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom", truth_topic: str = "/ground_truth"):
-    """Run pgr's EKF-SLAM offline on a bag of LaserScan and Odometry messages; returns a SlamRun."""
-    from ..estimation.association import AssociationConfig
-    from ..estimation.ekf_slam import EKFSlam, MeasurementNoise
-    from ..estimation.features import CircleExtractor, extract_circles
-    from ..estimation.laser import LaserParams
-    from ..estimation.motion import unicycle_motion
-    from ..estimation.runs import SlamRun, _interp_xy, _landmark_arrays, _rmse, filter_loop
+def _yaw(q) -> float:
+    return 2.0 * math.atan2(q.z, q.w)
 
-    msgs = read_bag(bag_dir)
-    for topic in (scan_topic, odom_topic):
-        if topic not in msgs:
-            raise BagError(f"{bag_dir}: no messages on {topic} (topics: {', '.join(sorted(msgs)) or 'none'})")
-    start = _time.perf_counter()
-    odo = msgs[odom_topic]
-    ot = np.array([t for t, _ in odo])
-    controls = np.array([[m.twist.twist.linear.x, m.twist.twist.angular.z] for _, m in odo])
-    m0 = odo[0][1].pose.pose
-    yaw0 = 2.0 * math.atan2(m0.orientation.z, m0.orientation.w)
+
+def _laser_mount(msgs) -> tuple[float, float, float]:
+    """The base_link -> laser transform of /tf_static (zero without one)."""
     mount = (0.0, 0.0, 0.0)
     for _, tfm in msgs.get("/tf_static", []):
         for tr in tfm.transforms:
             if tr.child_frame_id == "laser":
-                q = tr.transform.rotation
-                mount = (tr.transform.translation.x, tr.transform.translation.y, 2.0 * math.atan2(q.z, q.w))
-    c, s = math.cos(yaw0), math.sin(yaw0)
-    x0 = (m0.position.x + c * mount[0] - s * mount[1], m0.position.y + s * mount[0] + c * mount[1], yaw0 + mount[2])
-    first = msgs[scan_topic][0][1]
+                mount = (tr.transform.translation.x, tr.transform.translation.y, _yaw(tr.transform.rotation))
+    return mount
+
+
+def _bag_laser(bag_dir, scan_topic: str, first):
+    """The laser of the bag's first scan (the beam count from the ranges: the float32 angle fields round)."""
+    from ..estimation.laser import LaserParams
+
     n_first = len(first.ranges)
     if n_first < 2 or not first.angle_increment > 0:
         raise BagError(
             f"{bag_dir}: {scan_topic} holds scans of {n_first} beams with angle_increment "
             f"{first.angle_increment}: not a planar laser scan"
         )
-    # the beam count from the ranges themselves (the float32 angle fields round)
-    lp = LaserParams(
+    return LaserParams(
         fov=float(first.angle_increment) * (n_first - 1) * (1.0 + 1e-9),
         step=float(first.angle_increment),
         range_min=float(first.range_min),
         range_max=float(first.range_max),
         scan_period=max(first.scan_time, 1e-3),
     )
+
+
+def _bag_features(bag_dir, scan_topic: str, scans_in, lp, mount):
+    """(times, features (range, bearing from the heading), their covariances by id, bad scans)."""
+    from ..estimation.features import CircleExtractor, extract_circles
+    from ..estimation.measurement import MeasurementNoise
+
     ex = CircleExtractor(known_radius=None)
     floor = MeasurementNoise(0.01, math.radians(0.5)).matrix(False)
     scan_t, scans, covs = [], [], {}
     bad = 0
-    for t, m in msgs[scan_topic]:
+    for t, m in scans_in:
         r = np.asarray(m.ranges, dtype=float)
         if r.size != lp.n_beams:
             bad += 1
@@ -377,6 +367,45 @@ def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom",
         covs[id(z)] = f.covs()[:, :2, :2] + floor[None]
     if not scans:
         raise BagError(f"{bag_dir}: none of the {bad} scans on {scan_topic} has {lp.n_beams} beams like the first")
+    return scan_t, scans, covs, bad
+
+
+def _bag_reference(msgs, truth_topic: str, odo, ot, mount):
+    """(times, positions) the path is compared with: the truth's laser point, else the odometry."""
+    if truth_topic not in msgs:
+        xy = np.column_stack([[m.pose.pose.position.x for _, m in odo], [m.pose.pose.position.y for _, m in odo]])
+        return ot, xy
+    gt = msgs[truth_topic]
+    rt = np.array([t for t, _ in gt])
+    ref = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in gt])
+    # the filter tracks the laser; compare the laser point of the truth
+    yaw = np.array([_yaw(m.pose.pose.orientation) for _, m in gt])
+    c, s = np.cos(yaw), np.sin(yaw)
+    return rt, ref + np.column_stack([c * mount[0] - s * mount[1], s * mount[0] + c * mount[1]])
+
+
+def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom", truth_topic: str = "/ground_truth"):
+    """Run pgr's EKF-SLAM offline on a bag of LaserScan and Odometry messages; returns a SlamRun."""
+    from ..estimation.association import AssociationConfig
+    from ..estimation.ekf_slam import EKFSlam
+    from ..estimation.motion import unicycle_motion
+    from ..estimation.runs import SlamRun, _interp_xy, _landmark_arrays, _rmse, filter_loop
+
+    msgs = read_bag(bag_dir)
+    for topic in (scan_topic, odom_topic):
+        if topic not in msgs:
+            raise BagError(f"{bag_dir}: no messages on {topic} (topics: {', '.join(sorted(msgs)) or 'none'})")
+    start = _time.perf_counter()
+    odo = msgs[odom_topic]
+    ot = np.array([t for t, _ in odo])
+    controls = np.array([[m.twist.twist.linear.x, m.twist.twist.angular.z] for _, m in odo])
+    m0 = odo[0][1].pose.pose
+    yaw0 = _yaw(m0.orientation)
+    mount = _laser_mount(msgs)
+    c, s = math.cos(yaw0), math.sin(yaw0)
+    x0 = (m0.position.x + c * mount[0] - s * mount[1], m0.position.y + s * mount[0] + c * mount[1], yaw0 + mount[2])
+    lp = _bag_laser(bag_dir, scan_topic, msgs[scan_topic][0][1])
+    scan_t, scans, covs, bad = _bag_features(bag_dir, scan_topic, msgs[scan_topic], lp, mount)
     ekf = EKFSlam(x0, np.eye(3) * 1e-8, association=AssociationConfig())
 
     def motion(pose, v, w, dt):
@@ -389,29 +418,15 @@ def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom",
     )
     seconds = _time.perf_counter() - start
     lms, lcovs = _landmark_arrays(ekf)
-    if truth_topic in msgs:
-        gt = msgs[truth_topic]
-        rt = np.array([t for t, _ in gt])
-        ref = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in gt])
-        # the filter tracks the laser; compare the laser point of the truth
-        yaw = np.array([2.0 * math.atan2(m.pose.pose.orientation.z, m.pose.pose.orientation.w) for _, m in gt])
-        ref = ref + np.column_stack(
-            [np.cos(yaw) * mount[0] - np.sin(yaw) * mount[1], np.sin(yaw) * mount[0] + np.cos(yaw) * mount[1]]
-        )
-    else:
-        rt, ref = (
-            ot,
-            np.column_stack([[m.pose.pose.position.x for _, m in odo], [m.pose.pose.position.y for _, m in odo]]),
-        )
-    est = _interp_xy(ot, poses, rt)
-    drx = _interp_xy(ot, dr, rt)
+    rt, ref = _bag_reference(msgs, truth_topic, odo, ot, mount)
     metrics = {
-        "position_rmse_m": _rmse(est, ref),
-        "dead_reckoning_rmse_m": _rmse(drx, ref),
+        "position_rmse_m": _rmse(_interp_xy(ot, poses, rt), ref),
+        "dead_reckoning_rmse_m": _rmse(_interp_xy(ot, dr, rt), ref),
         "reference": truth_topic if truth_topic in msgs else odom_topic,
     }
     counts = dict(ekf.counts)
     counts.update({"scans": len(msgs[scan_topic]), "scans_with_features": used, "scans_bad": bad})
+    alignment = {"method": "none: the filter starts at the first odometry pose"}
     return SlamRun(
         "rosbag",
         ot,
@@ -426,6 +441,6 @@ def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom",
         ref,
         metrics,
         counts,
-        {"method": "none: the filter starts at the first odometry pose"},
+        alignment,
         seconds,
     )

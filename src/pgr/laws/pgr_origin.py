@@ -59,11 +59,13 @@ from dataclasses import dataclass, replace
 
 from .._backend import ops
 from ..models import Car, Unicycle
-from ..params import param, validate_fields
+from ..params import Param, param, param_of, validate_fields
 
 __all__ = [
     "PGROriginGains",
     "PGROrigin",
+    "HEADING_GAIN",
+    "CHAPTER6_GAINS",
     "target_angle",
     "path_coefficient",
     "path_family_curve",
@@ -79,13 +81,16 @@ __all__ = [
 
 _HALF_PI = math.pi / 2
 
+#: lambda, the gain of the heading-error dynamics e' = -lambda e (2-6), (2-24): PGR-O's and PGR-S's
+HEADING_GAIN = Param("lambda", "lambda, heading-error gain", units="1/s", lo=0.0, hi=1e6)
+
 
 @dataclass(frozen=True)
 class PGROriginGains:
     """Parameters of PGR-O: ``n`` > 1 and ``lam``, ``lam1``, ``lam2`` > 0 (lambda, lambda1, lambda2)."""
 
     n: float = param("n", "exponent of the path family y = a x^n (pgr-origin)", default=2.0, lo=1.0, hi=100.0)
-    lam: float = param("lambda", "lambda, heading-error gain", units="1/s", default=0.1, lo=0.0, hi=1e6)
+    lam: float = param_of(HEADING_GAIN, default=0.1)
     lam1: float = param("lambda1", "lambda1, weight of x^2 in V (2-11) (pgr-origin)", default=0.1, lo=0.0, hi=1e6)
     lam2: float = param("lambda2", "lambda2, weight of y^2 in V (2-11) (pgr-origin)", default=0.1, lo=0.0, hi=1e6)
 
@@ -245,3 +250,8 @@ class PGROrigin:
 
     def singular_index(self, x, y, theta):
         return singular_index(x, y, theta, self.gains.lam1, self.gains.lam2)
+
+
+#: the gains of the Chapter 6 studies (Table 6.1 is lost; calibrated, see the report): n = 2,
+#: lambda = 0.5, lambda1 = lambda2 = 0.1
+CHAPTER6_GAINS = PGROriginGains(2.0, 0.5, 0.1, 0.1)

@@ -43,7 +43,8 @@ import math
 from dataclasses import dataclass
 
 from ..errors import ParameterError
-from ..params import param, validate_fields
+from ..params import param, param_of, validate_fields
+from .pgr_origin import HEADING_GAIN
 
 __all__ = ["PGRSParams", "pgr_straight", "target_heading", "target_heading_slope"]
 
@@ -85,7 +86,7 @@ class PGRSParams:
     K_m: float = param(
         "K_m", "weight of the advance-near-the-axis part of (2-28)", default=1.0, lo=0.0, lo_inclusive=True, hi=1.0
     )
-    lam: float = param("lambda", "lambda, heading-error gain", units="1/s", default=0.5, lo=0.0, hi=1e6)
+    lam: float = param_of(HEADING_GAIN, default=0.5)
 
     def __post_init__(self) -> None:
         validate_fields(self)

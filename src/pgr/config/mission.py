@@ -1,0 +1,175 @@
+"""Mission files: the site, the robot, the laser, the estimator, the plan and the pipes to visit.
+
+The keys are the declarations of the objects they set (:mod:`pgr.params`), as for scenarios
+(:mod:`pgr.config.scenario`, whose [laser] and [estimator] tables a mission shares); a mission's
+defaults are the Chapter 6 robot car (:data:`pgr.models.CHAPTER6_CAR`), its gains
+(:data:`pgr.laws.pgr_origin.CHAPTER6_GAINS`) and the extended switching. Every goal is checked
+before driving (:func:`pgr.mission.survey.check_mission`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..engines.estimators import EstimationSpec
+from ..engines.goals import Body
+from ..engines.single import START, RunSettings
+from ..errors import PgrError, ScenarioError
+from ..estimation.laser import SITE_PARAMS, Site
+from ..hybrid.rules import Termination
+from ..hybrid.switching import SwitchingConfig
+from ..laws.pgr_origin import CHAPTER6_GAINS, PGROriginGains
+from ..mission.survey import Mission, PipeTarget, check_mission, plan_order
+from ..models import CHAPTER6_CAR, MODEL_PARAM, Car, Unicycle
+from .scenario import SCHEMA, estimator_from_table, laser_from_table, site_pipes
+from .schema import Key, build, coerce, key, key_table, keys_of, nearest, read_toml, validate_tables
+
+__all__ = ["MISSION_SCHEMA", "PIPE_KEYS", "parse_mission", "load_mission", "mission_schema_table"]
+
+_CAR_ONLY = ("robot", "model", ("car",))
+_MISSION_DEFAULTS = {"control_period": 0.05, "duration": 1e4}
+
+MISSION_SCHEMA: dict[str, dict[str, Key]] = {
+    "": SCHEMA[""],
+    "robot": {
+        "model": key(MODEL_PARAM, default="car"),
+        **keys_of(Car, defaults=CHAPTER6_CAR, only_for=_CAR_ONLY),
+        **keys_of(Body),
+        **keys_of(Mission, only=("arm_offset",)),
+    },
+    "controller": keys_of(PGROriginGains, defaults=CHAPTER6_GAINS),
+    "switching": {
+        **keys_of(SwitchingConfig, defaults=SwitchingConfig("extended")),
+        **keys_of(Termination, only=("stop_speed", "stop_turn_rate", "stop_ratio")),
+    },
+    "laser": SCHEMA["laser"],
+    "estimator": SCHEMA["estimator"],
+    "site": {
+        **{k: key(SITE_PARAMS[k]) for k in ("pipe_diameter", "walls", "clutter")},
+        **keys_of(Mission, only=("bounds",)),
+    },
+    "mission": {
+        "start": key(START, required=True),
+        **keys_of(Mission, only=("order",)),
+        **{k: Key(k_.param, False, _MISSION_DEFAULTS[k]) for k, k_ in keys_of(RunSettings).items()},
+        **keys_of(Mission, only=("goal_timeout",)),
+        **keys_of(Termination, only=("position_tolerance", "heading_tolerance")),
+        **keys_of(Mission, only=("accept_position", "accept_heading", "on_failure")),
+    },
+}
+# the table order of the README: start, order, control_period, goal_timeout, duration, ...
+_m = MISSION_SCHEMA["mission"]
+MISSION_SCHEMA["mission"] = {
+    k: _m[k]
+    for k in (
+        "start",
+        "order",
+        "control_period",
+        "goal_timeout",
+        "duration",
+        "position_tolerance",
+        "heading_tolerance",
+        "accept_position",
+        "accept_heading",
+        "on_failure",
+    )
+}
+
+#: the keys of one [[pipes]] table; ``diameter`` defaults to [site] pipe_diameter
+PIPE_KEYS = {
+    **keys_of(PipeTarget, required=("position",), exclude=("diameter",)),
+    **keys_of(PipeTarget, only=("diameter",), no_defaults=True),
+}
+PIPE_KEYS = {k: PIPE_KEYS[k] for k in ("name", "position", "diameter", "standoff", "approach", "side")}
+
+
+def mission_schema_table() -> str:
+    """The mission keys as a Markdown table (the README's)."""
+    return key_table({**MISSION_SCHEMA, "[pipes]": PIPE_KEYS}, with_required=False)
+
+
+def _targets(path: str, pipes_raw, pipe_diameter: float) -> list[PipeTarget]:
+    if not isinstance(pipes_raw, list) or not pipes_raw or not all(isinstance(p, dict) for p in pipes_raw):
+        raise ScenarioError(path, "missing [[pipes]]: a mission needs at least one pipe to visit ([[pipes]] tables)")
+    targets = []
+    for i, p in enumerate(pipes_raw):
+        vals: dict[str, Any] = {}
+        for name, value in p.items():
+            if name not in PIPE_KEYS:
+                raise ScenarioError(
+                    path,
+                    f"unknown key '{name}' in [[pipes]] {i + 1}{nearest(name, PIPE_KEYS)}; valid keys: "
+                    + ", ".join(PIPE_KEYS),
+                )
+            vals[name] = coerce(path, f"pipes[{i + 1}]", name, PIPE_KEYS[name], value)
+        if "position" not in vals:
+            raise ScenarioError(path, f"missing key [[pipes]] {i + 1} position")
+        vals.setdefault("name", f"P{i + 1}")
+        vals.setdefault("diameter", pipe_diameter)
+        vals["position"] = tuple(vals["position"])
+        targets.append(build(PipeTarget, vals))
+    names = [tg.name for tg in targets]
+    if len(set(names)) != len(names):
+        raise ScenarioError(path, "[[pipes]] names must be unique")
+    return targets
+
+
+def _model(robot: dict) -> Car | Unicycle:
+    return build(Car, robot) if robot["model"] == "car" else Unicycle()
+
+
+def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
+    """Validate a parsed mission document and check every goal before driving."""
+    t = validate_tables(path, {k: v for k, v in data.items() if k != "pipes"}, MISSION_SCHEMA, ("mission",))
+    rb, ctl, sw, ms, si = t["robot"], t["controller"], t["switching"], t["mission"], t["site"]
+    targets = _targets(path, data.get("pipes"), si["pipe_diameter"])
+    try:
+        model = _model(rb)
+        gains = build(PGROriginGains, ctl)
+        switching = build(SwitchingConfig, sw)
+        term = build(Termination, {**ms, **sw})
+        laser = laser_from_table(t["laser"])
+        seen = [[tg.position[0], tg.position[1], 0.5 * tg.diameter] for tg in targets] + site_pipes(si, "clutter")
+        site = Site(pipes=seen, walls=si.get("walls") or [])
+        est = estimator_from_table(t["estimator"])
+        run = build(RunSettings, ms) if ms["control_period"] <= ms["duration"] else None
+    except ScenarioError:
+        raise
+    except PgrError as exc:
+        raise ScenarioError(path, str(exc)) from None
+    if laser.scan_period < ms["control_period"] - 1e-12:
+        raise ScenarioError(
+            path,
+            f"[laser] scan_period = {laser.scan_period!r}: out of range "
+            f"(allowed: scan_period >= [mission] control_period = {ms['control_period']!r})",
+        )
+    order = plan_order(ms["start"][:2], [tg.position for tg in targets], ms["order"])
+    mission = build(
+        Mission,
+        {**rb, **ms, **si},
+        name=t[""].get("name") or Path(path).stem,
+        model=model,
+        body=build(Body, rb),
+        gains=gains,
+        switching=switching,
+        termination=term,
+        spec=EstimationSpec(laser, site, est),
+        targets=tuple(targets),
+        order=tuple(order),
+        start=tuple(ms["start"]),
+        control_period=ms["control_period"],
+        duration=run.duration if run is not None else ms["duration"],
+        bounds=tuple(si["bounds"]) if "bounds" in si else None,
+        description=t[""].get("description", ""),
+        source=path,
+        raw=dict(data),
+    )
+    check_mission(mission)
+    return mission
+
+
+def load_mission(path) -> Mission:
+    """Read, validate and check a mission file (see :func:`parse_mission`)."""
+    p = Path(path)
+    return parse_mission(read_toml(p, "mission"), str(p))

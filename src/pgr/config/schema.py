@@ -1,0 +1,378 @@
+"""The machinery of scenario and mission files: keys derived from the declarations, type checks,
+tables with defaults, and the key tables of ``pgr scenarios keys`` and the README.
+
+A :class:`Key` is a declared parameter (:class:`pgr.params.Param`) placed in a table of a file, with
+what the file kind adds: whether it is required, its default there (a mission defaults to the
+Chapter 6 car, a scenario asks for the gains) and the other key it depends on (``only_for``). The
+range, units, meaning and choices are the declaration's: they are written once.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import ScenarioError
+from ..geometry.routes import Arc, Line
+from ..params import Param, declared
+
+__all__ = [
+    "Key",
+    "key",
+    "keys_of",
+    "build",
+    "validate_tables",
+    "key_table",
+    "read_toml",
+    "coerce",
+    "nearest",
+]
+
+_FROM_PARAM = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """A key of a file's table: a declared parameter, and what this kind of file says about it."""
+
+    param: Param
+    required: bool = False
+    default: Any = None
+    only_for: tuple[str, str, tuple[str, ...]] | None = None  # (table, key, values) where it applies
+
+    @property
+    def kind(self) -> str:
+        return self.param.kind
+
+    @property
+    def doc(self) -> str:
+        return self.param.meaning
+
+    @property
+    def allowed(self) -> str:
+        return self.param.allowed
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        return self.param.choices
+
+    def check(self, value: Any) -> bool:
+        return self.param.contains(value)
+
+
+def key(p: Param, *, required: bool = False, default: Any = _FROM_PARAM, only_for=None) -> Key:
+    """The key of a parameter; its default is the declaration's unless given."""
+    return Key(p, required, p.default if default is _FROM_PARAM else default, only_for)
+
+
+def keys_of(
+    cls: type,
+    *,
+    only: tuple[str, ...] | None = None,
+    exclude: tuple[str, ...] = (),
+    required: tuple[str, ...] = (),
+    defaults: Any = None,
+    no_defaults: bool = False,
+    only_for=None,
+) -> dict[str, Key]:
+    """The keys of the declared fields of the dataclass ``cls``, in field order.
+
+    ``defaults`` (an instance of ``cls``) gives the file's defaults instead of the declarations';
+    ``no_defaults`` leaves them to the builder (a key whose default depends on another key).
+    """
+    out = {}
+    for k, (fname, p, _) in declared(cls).items():
+        if (only is not None and k not in only) or k in exclude:
+            continue
+        if no_defaults or k in required:
+            d = None
+        elif defaults is not None:
+            d = getattr(defaults, fname)
+        else:
+            d = p.default
+        if isinstance(d, tuple):
+            d = list(d)  # as TOML gives it
+        out[k] = Key(p, k in required, d, only_for)
+    return out
+
+
+def build(cls: type, table: Mapping[str, Any], **extra: Any):
+    """``cls(...)`` from a validated table: every declared field whose key the table has."""
+    kwargs = {fname: table[k] for k, (fname, _, _) in declared(cls).items() if k in table}
+    kwargs.update(extra)
+    return cls(**kwargs)
+
+
+def key_table(schema: Mapping[str, Mapping[str, Key]], with_required: bool = True) -> str:
+    """The keys as a Markdown table: the README's and ``pgr scenarios keys``."""
+    head = (
+        "| key | type | required | default | allowed | meaning |"
+        if with_required
+        else ("| key | type | default | allowed | meaning |")
+    )
+    lines = [head, "|---|---|---|---|---|---|" if with_required else "|---|---|---|---|---|"]
+    for table, keys in schema.items():
+        for name, k in keys.items():
+            full = f"{table}.{name}" if table else name
+            default = "" if k.default is None else repr(k.default)
+            req = ("yes | " if k.required else " | ") if with_required else ""
+            lines.append(f"| `{full}` | {k.kind} | {req}{default} | {k.allowed} | {k.doc} |")
+    return "\n".join(lines)
+
+
+def nearest(name: str, options) -> str:
+    m = difflib.get_close_matches(name, list(options), n=1, cutoff=0.5)
+    return f" (did you mean '{m[0]}'?)" if m else ""
+
+
+def _label(table: str, key: str) -> str:
+    return f"[{table}] {key}" if table else key
+
+
+class _Bad(Exception):
+    """A value that does not fit its key: the text after ``[table] key = value: ``."""
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _numbers(value: Any, n: int, what: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != n or not all(_is_num(v) for v in value):
+        raise _Bad(f"wrong type (expected {what})")
+    vals = [float(v) for v in value]
+    if not all(math.isfinite(v) for v in vals):
+        raise _Bad("must be finite numbers")
+    return vals
+
+
+def _number(k: Key, value: Any):
+    integer = k.kind == "integer"
+    if not (isinstance(value, int) if integer else isinstance(value, int | float)) or isinstance(value, bool):
+        raise _Bad(f"wrong type (expected {'an integer' if integer else 'a number'})")
+    v = int(value) if integer else float(value)
+    if not math.isfinite(v):
+        raise _Bad(f"must be finite ({k.allowed})")
+    if not k.check(v):
+        raise _Bad(f"out of range (allowed: {k.allowed})")
+    return v
+
+
+def _string(k: Key, value: Any):
+    if not isinstance(value, str):
+        raise _Bad("wrong type (expected a string)")
+    if k.choices and value not in k.choices:
+        opts = ", ".join(f'"{c}"' for c in k.choices)
+        raise _Bad(f"unknown value{nearest(value, k.choices)} (allowed: {opts})")
+    return value
+
+
+def _bool(k: Key, value: Any):
+    if not isinstance(value, bool):
+        raise _Bad("wrong type (expected true or false)")
+    return value
+
+
+def _pair(k: Key, value: Any):
+    vals = _numbers(value, 2, ("[x, y]" if k.kind == "point" else "[low, high]") + ", two numbers")
+    if k.kind == "range" and vals[0] > vals[1]:
+        raise _Bad("low is above high (expected [low, high])")
+    return vals
+
+
+def _axis(k: Key, value: Any):
+    if (
+        not isinstance(value, list)
+        or len(value) != 3
+        or not all(_is_num(v) for v in value[:2])
+        or isinstance(value[2], bool)
+        or not isinstance(value[2], int)
+    ):
+        raise _Bad("wrong type (expected [min, max, count], count an integer)")
+    lo, hi, n = float(value[0]), float(value[1]), int(value[2])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise _Bad("min and max must be finite")
+    if n < 1:
+        raise _Bad("empty grid (allowed: count >= 1)")
+    if hi < lo:
+        raise _Bad("inverted grid (allowed: min <= max)")
+    if n > 1 and hi == lo:
+        raise _Bad(f"zero resolution (min = max with count = {n} > 1)")
+    return [lo, hi, n]
+
+
+def _bounds(k: Key, value: Any):
+    if not isinstance(value, list) or len(value) != 4 or not all(_is_num(v) and math.isfinite(v) for v in value):
+        raise _Bad("wrong type (expected [xmin, xmax, ymin, ymax])")
+    x0, x1, y0, y1 = (float(v) for v in value)
+    if not (x0 < x1 and y0 < y1):
+        raise _Bad("empty or inverted (allowed: xmin < xmax, ymin < ymax)")
+    return [x0, x1, y0, y1]
+
+
+def _nonneg3(k: Key, value: Any):
+    if not isinstance(value, list) or len(value) != 3 or not all(_is_num(v) for v in value):
+        raise _Bad("wrong type (expected three numbers)")
+    vals = [float(v) for v in value]
+    if not all(math.isfinite(v) and v >= 0 for v in vals):
+        raise _Bad("out of range (allowed: each finite and >= 0)")
+    return vals
+
+
+_COERCE = {
+    "number": _number,
+    "integer": _number,
+    "string": _string,
+    "bool": _bool,
+    "pose": lambda k, v: _numbers(v, 3, "[x, y, theta], three numbers"),
+    "point": _pair,
+    "range": _pair,
+    "axis": _axis,
+    "bounds": _bounds,
+    "nonneg3": _nonneg3,
+}
+
+
+def _rows(path: str, label: str, k: Key, value: Any) -> list[list[float]]:
+    """Points ([x, y] or [x, y, diameter]) or wall segments, row by row."""
+    points = k.kind == "points"
+    width = (2, 3) if points else (4,)
+    what = "[[x, y], ...] or [[x, y, diameter], ...]" if points else "[[x1, y1, x2, y2], ...]"
+    if not isinstance(value, list):
+        raise ScenarioError(path, f"{label} = {value!r}: wrong type (expected {what})")
+    rows = []
+    for i, row in enumerate(value):
+        where = f"{label}[{i + 1}] = {row!r}"
+        if not isinstance(row, list) or len(row) not in width or not all(_is_num(v) for v in row):
+            raise ScenarioError(path, f"{where}: wrong type (expected {what})")
+        vals = [float(v) for v in row]
+        if not all(math.isfinite(v) for v in vals):
+            raise ScenarioError(path, f"{where}: must be finite numbers")
+        if points and len(vals) == 3 and vals[2] <= 0:
+            raise ScenarioError(path, f"{where}: out of range (allowed: diameter > 0)")
+        if not points and vals[:2] == vals[2:]:
+            raise ScenarioError(path, f"{where}: a wall of zero length")
+        rows.append(vals)
+    return rows
+
+
+def coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
+    """``value`` (as TOML gave it) checked against the key and converted, or :class:`ScenarioError`."""
+    label = _label(table, name)
+    if k.kind in ("points", "segments"):
+        return _rows(path, label, k, value)
+    if k.kind == "pieces":
+        if not isinstance(value, list) or not value or not all(isinstance(v, dict) for v in value):
+            raise ScenarioError(path, f"{label}: expected an array of tables [[path.pieces]] with at least one piece")
+        return [coerce_piece(path, i, piece) for i, piece in enumerate(value)]
+    try:
+        return _COERCE[k.kind](k, value)
+    except _Bad as bad:
+        raise ScenarioError(path, f"{label} = {value!r}: {bad}") from None
+
+
+#: the keys of one piece of a route ([[path.pieces]]): a line or an arc, every field required
+PIECE_KEYS = {
+    "line": {"type": Key(Param("type", "line", kind="string")), **keys_of(Line, required=("start", "end"))},
+    "arc": {
+        "type": Key(Param("type", "arc", kind="string")),
+        **keys_of(Arc, required=("center", "radius", "direction", "gamma", "central_angle")),
+    },
+}
+
+
+def coerce_piece(path: str, i: int, piece: dict) -> dict:
+    label = f"path.pieces[{i + 1}]"
+    kind = piece.get("type")
+    if kind not in PIECE_KEYS:
+        raise ScenarioError(
+            path,
+            f'[{label}] type = {kind!r}: unknown piece type{nearest(str(kind), PIECE_KEYS)} (allowed: "line", "arc")',
+        )
+    keys = PIECE_KEYS[kind]
+    out = {}
+    for name, value in piece.items():
+        if name not in keys:
+            raise ScenarioError(
+                path,
+                f"unknown key '{name}' in [{label}] ({kind}){nearest(name, keys)}; valid keys: " + ", ".join(keys),
+            )
+        out[name] = coerce(path, label, name, keys[name], value) if name != "type" else value
+    for name, k in keys.items():
+        if k.required and name not in out:
+            raise ScenarioError(path, f"missing key [{label}] {name} (a {kind} piece needs it)")
+    return out
+
+
+def validate_tables(path: str, data: Mapping[str, Any], schema, required: tuple[str, ...]) -> dict[str, dict]:
+    """Check ``data`` (a parsed TOML document) against ``schema``; return the tables with defaults.
+
+    ``required`` lists the tables that must be present (default: robot, controller, run)."""
+    out: dict[str, dict] = {t: {} for t in schema}
+    tables = [t for t in schema if t]
+    for key, value in data.items():
+        if key in schema[""]:
+            out[""][key] = coerce(path, "", key, schema[""][key], value)
+        elif key in schema and key:
+            if not isinstance(value, dict):
+                raise ScenarioError(path, f"[{key}] must be a table, not {value!r}")
+        else:
+            hint = nearest(key, tables + list(schema[""]))
+            raise ScenarioError(path, f"unknown key '{key}'{hint}")
+    for table in tables:
+        given = data.get(table)
+        if given is None:
+            if table in required:
+                raise ScenarioError(path, f"missing table [{table}]")
+            given = {}
+        for name, value in given.items():
+            if name not in schema[table]:
+                hint = nearest(name, schema[table])
+                valid = ", ".join(schema[table])
+                raise ScenarioError(path, f"unknown key '{name}' in [{table}]{hint}; valid keys: {valid}")
+            out[table][name] = coerce(path, table, name, schema[table][name], value)
+    for table in schema:
+        for name, k in schema[table].items():
+            present = name in out[table]
+            if k.only_for is not None:
+                t2, k2, values = k.only_for
+                applies = out.get(t2, {}).get(k2) in values
+                if present and not applies:
+                    raise ScenarioError(
+                        path, f"{_label(table, name)} is only for {k2} = " + " or ".join(f'"{v}"' for v in values)
+                    )
+                if k.required and applies and not present:
+                    raise ScenarioError(path, f"missing key {_label(table, name)} ({k.doc})")
+                if applies and not present and k.default is not None:
+                    out[table][name] = k.default
+                continue
+            if not present:
+                if k.required:
+                    raise ScenarioError(path, f"missing key {_label(table, name)} ({k.doc})")
+                if k.default is not None:
+                    out[table][name] = k.default
+    return out
+
+
+def read_toml(path: str | Path, what: str = "scenario") -> dict:
+    """Read a TOML file; every failure is a :class:`ScenarioError` naming the file."""
+    p = Path(path)
+    try:
+        text = p.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(str(p), "no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(str(p), f"is a directory, not a {what} file") from None
+    except OSError as exc:
+        raise ScenarioError(str(p), f"cannot read: {exc.strerror or exc}") from None
+    try:
+        return tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(str(p), "not a text file (TOML must be UTF-8)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(p), f"not valid TOML: {exc}") from None

@@ -1,0 +1,99 @@
+"""The measurement model of the EKF-SLAM (6-18)-(6-22): range, bearing and signature of a pipe.
+
+``predict_measurement`` is h(X, j) (6-18) with its Jacobian split into the pose and landmark blocks
+(6-20)-(6-21), corrected (the printed bearing row has sign slips; tests compare with central
+differences); ``inverse_measurement`` is (6-22), a landmark from a pose and a feature. Bearings are
+measured from the heading, counter-clockwise, wrapped to (-pi, pi] (see :mod:`pgr.estimation.ekf_slam`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.pose import wrap
+from ..params import positive
+
+__all__ = ["MeasurementNoise", "predict_measurement", "measurement_jacobians", "inverse_measurement"]
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """Standard deviations of a range-bearing(-signature) feature (6-18)."""
+
+    range_std: float = 0.05
+    bearing_std: float = math.radians(1.0)
+    signature_std: float = 0.02
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "range_std", positive("range_std", self.range_std, 1e3))
+        object.__setattr__(self, "bearing_std", positive("bearing_std", self.bearing_std, math.pi))
+        object.__setattr__(self, "signature_std", positive("signature_std", self.signature_std, 1e3))
+
+    def matrix(self, signature: bool) -> np.ndarray:
+        d = [self.range_std**2, self.bearing_std**2]
+        if signature:
+            d.append(self.signature_std**2)
+        return np.diag(d)
+
+
+def predict_measurement(pose, landmarks: np.ndarray, signature: bool):
+    """h(X, j) (6-18) for landmarks ``(k, 2|3)``: returns ``(z_hat (k, m), Hr (k, m, 3), Hl (k, m, d))``."""
+    lm = np.atleast_2d(np.asarray(landmarks, dtype=float))
+    dx = lm[:, 0] - pose[0]
+    dy = lm[:, 1] - pose[1]
+    q = np.maximum(dx * dx + dy * dy, 1e-12)
+    r = np.sqrt(q)
+    k = lm.shape[0]
+    m = 3 if signature else 2
+    z = np.empty((k, m))
+    z[:, 0] = r
+    z[:, 1] = wrap(np.arctan2(dy, dx) - pose[2])
+    Hr = np.zeros((k, m, 3))
+    Hl = np.zeros((k, m, m))
+    Hr[:, 0, 0] = -dx / r
+    Hr[:, 0, 1] = -dy / r
+    Hr[:, 1, 0] = dy / q
+    Hr[:, 1, 1] = -dx / q
+    Hr[:, 1, 2] = -1.0
+    Hl[:, 0, 0] = dx / r
+    Hl[:, 0, 1] = dy / r
+    Hl[:, 1, 0] = -dy / q
+    Hl[:, 1, 1] = dx / q
+    if signature:
+        z[:, 2] = lm[:, 2]
+        Hl[:, 2, 2] = 1.0
+    return z, Hr, Hl
+
+
+def measurement_jacobians(pose, landmark, signature: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The blocks (Hr, Hl) of (6-20)-(6-21), corrected, for one landmark."""
+    _, Hr, Hl = predict_measurement(pose, np.asarray(landmark, dtype=float)[None, :], signature)
+    return Hr[0], Hl[0]
+
+
+def inverse_measurement(pose, z: np.ndarray, signature: bool):
+    """(6-22): landmark from the pose and one feature, with its Jacobians (Gr wrt pose, Gz wrt z)."""
+    r, b = float(z[0]), float(z[1])
+    ang = b + float(pose[2])
+    c, s = math.cos(ang), math.sin(ang)
+    d = 3 if signature else 2
+    lm = np.empty(d)
+    lm[0] = pose[0] + r * c
+    lm[1] = pose[1] + r * s
+    Gr = np.zeros((d, 3))
+    Gr[0, 0] = 1.0
+    Gr[1, 1] = 1.0
+    Gr[0, 2] = -r * s
+    Gr[1, 2] = r * c
+    Gz = np.zeros((d, d))
+    Gz[0, 0] = c
+    Gz[0, 1] = -r * s
+    Gz[1, 0] = s
+    Gz[1, 1] = r * c
+    if signature:
+        lm[2] = z[2]
+        Gz[2, 2] = 1.0
+    return lm, Gr, Gz
