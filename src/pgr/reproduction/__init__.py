@@ -1,20 +1,36 @@
 """``pgr reproduce``: every study pgr implements, regenerated into one folder with one report.
 
 Each chapter module has ``run(out: Path, quick: bool) -> Section``; a section carries Markdown text,
-its figures (already written into ``out``) and rows of the dissertation-versus-pgr table. This
-package sits at the edge with the CLI: it imports plotting, the numerics never import it.
+its figures (already written into ``out``) and rows of the dissertation-versus-pgr table. ``run`` is
+a table of contents: it calls one function per study of the dissertation, each of which writes its
+figures and returns a :class:`Study` (its Markdown text and its rows), and joins them with
+:func:`section`. This package sits at the edge with the CLI: it imports plotting, the numerics never
+import it.
+
+Sections, in the order of the report, and their modules:
+
+* Chapter 2: ``ch2_origin``;
+* Chapter 3: ``ch3_passages``;
+* Chapters 4-5, the singular stop: ``ch5_car``;
+* Chapters 5-6, gain switching and steering saturation: ``ch6_saturation`` (the entry point), with
+  the studies of Chapter 5 in ``ch5_switching`` and conditions 1-4 in ``ch6_conditions``, on the car
+  of ``saturated_car``;
+* Section 6.3, EKF-SLAM: ``ch6_slam``;
+* Section 1.1, the survey mission: ``ch1_mission``;
+* Fig. 5.2 and Chapter 6 at scale: ``ch_atlas``.
 """
 
 from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..io.outputs import ensure_out_dir
 
-__all__ = ["Row", "Section", "reproduce"]
+__all__ = ["Row", "Section", "Study", "reproduce", "section"]
 
 
 @dataclass
@@ -34,6 +50,27 @@ class Section:
     body: str
     rows: list[Row] = field(default_factory=list)
     seconds: float = 0.0
+
+
+@dataclass
+class Study:
+    """One study of a chapter: its Markdown text and its rows of the comparison table (a study
+    function has written its figures before it returns one)."""
+
+    text: str
+    rows: list[Row] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, lines: list[str], rows: list[Row] | None = None) -> Study:
+        """A study from its Markdown lines."""
+        return cls("\n".join(lines), list(rows or []))
+
+
+def section(title: str, studies: Iterable[Study | None]) -> Section:
+    """A chapter's section: the studies' texts one after another and their rows in the same order;
+    ``None`` stands for a study that does not apply (e.g. a dataset that is not there)."""
+    done = [s for s in studies if s is not None]
+    return Section(title, "\n".join(s.text for s in done), [r for s in done for r in s.rows])
 
 
 def _table(rows: list[Row]) -> str:

@@ -1,4 +1,13 @@
-"""Section 1.1: the survey mission, with EKF-SLAM in the loop, and the same mission with a worse laser."""
+"""Section 1.1: the survey mission, with EKF-SLAM in the loop, and the same mission with a worse laser.
+
+The application of Section 1.1 (Figs. 1.1-1.3), one function per study:
+
+* :func:`survey_mission`: ``examples/landfill_survey.toml``, six monitoring pipes visited on the
+  EKF-SLAM estimate, with the tolerances and the goal table;
+* :func:`survey_with_worse_lasers`: the same mission with noisier, shorter-range lasers over noise
+  seeds;
+* :func:`ros2_export_note`: how a run folder becomes a ROS 2 bag and back.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +17,21 @@ import time
 import tomllib
 from pathlib import Path
 
-from ..mission.survey import mission_summary, parse_mission, run_mission
+from ..config.mission import parse_mission
+from ..io.summaries import mission_summary
+from ..mission.survey import run_mission
 from ..plotting import save
-from . import Row, Section
+from . import Row, Section, Study, section
 
 __all__ = ["run", "EXAMPLE"]
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "landfill_survey.toml"
+#: the lasers of the worse-laser study: label, changes to the mission's [laser] table
+LASERS = [
+    ("URG-04LX (1 cm, 4 m)", {}),
+    ("3 cm, 2.5 m", {"range_noise": 0.03, "range_noise_fraction": 0.03, "range_max": 2.5}),
+    ("5 cm, 2 m", {"range_noise": 0.05, "range_noise_fraction": 0.05, "range_max": 2.0}),
+]
 
 
 def _example_text() -> str:
@@ -41,10 +58,18 @@ def _goal_table(s: dict) -> list[str]:
 
 
 def run(out: Path, quick: bool) -> Section:
-    from ..plotting.mission import mission_animation, mission_figure
-
     fig_dir = out / "figures"
     raw = tomllib.loads(_example_text())
+    return section(
+        "Section 1.1: the survey mission",
+        [survey_mission(fig_dir, quick, raw), survey_with_worse_lasers(fig_dir, quick, raw), ros2_export_note()],
+    )
+
+
+def survey_mission(fig_dir: Path, quick: bool, raw: dict) -> Study:
+    """The survey mission of ``raw`` (the example's TOML) with EKF-SLAM in the loop."""
+    from ..plotting.mission import mission_animation, mission_figure
+
     t0 = time.perf_counter()
     m = parse_mission(raw, "examples/landfill_survey.toml")
     res = run_mission(m)
@@ -52,44 +77,6 @@ def run(out: Path, quick: bool) -> Section:
     save(mission_figure(m, res, s), fig_dir / "mission.png")
     if not quick:
         mission_animation(m, res, fig_dir / "mission.gif", frames=90)
-    # the same mission with worse lasers, over several noise seeds (one run is one draw of the drift)
-    seeds = (1,) if quick else (1, 2, 3)
-    lasers = [
-        ("URG-04LX (1 cm, 4 m)", {}),
-        ("3 cm, 2.5 m", {"range_noise": 0.03, "range_noise_fraction": 0.03, "range_max": 2.5}),
-        ("5 cm, 2 m", {"range_noise": 0.05, "range_noise_fraction": 0.05, "range_max": 2.0}),
-    ]
-    study = []
-    for label, change in lasers:
-        for seed in seeds:
-            d = copy.deepcopy(raw)
-            d["laser"].update(change)
-            d["estimator"]["seed"] = seed
-            mw = parse_mission(d, f"landfill_survey ({label}, seed {seed})")
-            rw = run_mission(mw, scan_record_every=0)
-            study.append((label, seed, mw, rw, mission_summary(mw, rw)))
-    worst_label = lasers[-1][0]
-    _, _, mw, rw, sw = next(x for x in study if x[0] == worst_label)
-    ok = "success" if sw["success"] else "failed"
-    save(mission_figure(mw, rw, sw, f"laser {worst_label}: {ok}"), fig_dir / "mission-worse-laser.png")
-    ltab = [
-        "| laser | seed | success | goals within tolerance | worst goal error (mm) | mean goal error (mm) |"
-        " estimate RMS (mm) | map RMS (mm) | map matched / spurious |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    agg: dict[str, list[float]] = {}
-    for label, seed, _mw, _rw, ss in study:
-        errs = [g["position_error_m"] for g in ss["goals"] if not math.isnan(g["position_error_m"])]
-        mean_e = sum(errs) / len(errs) if errs else math.nan
-        agg.setdefault(label, []).append(mean_e)
-        ltab.append(
-            f"| {label} | {seed} | {'yes' if ss['success'] else 'no'} |"
-            f" {sum(g['within_tolerance'] for g in ss['goals'])} of {len(ss['goals'])} |"
-            f" {ss['max_position_error_m'] * 1e3:.0f} | {mean_e * 1e3:.0f} | {ss['estimate_rmse_m'] * 1e3:.0f} |"
-            f" {ss['map_rmse_m'] * 1e3:.0f} | {ss['map_matched']} / {ss['map_spurious']} |"
-        )
-    means = {k: sum(v) / len(v) for k, v in agg.items()}
-    mean_text = ", ".join(f"{k}: {v * 1e3:.0f} mm" for k, v in means.items())
     rows = [
         Row(
             "Survey mission: every pipe reached with the estimate in the loop",
@@ -99,8 +86,7 @@ def run(out: Path, quick: bool) -> Section:
             f"{math.degrees(s['tolerances']['accept_heading_rad']):.1f} deg",
             f"worst {s['max_position_error_m'] * 1e3:.0f} mm",
             "new",
-        ),
-        Row("... mean goal error against the laser", "", mean_text, f"{len(seeds)} seed(s) each", "new"),
+        )
     ]
     body = [
         "`pgr mission examples/landfill_survey.toml --out DIR`: the robot car of Chapter 6 visits six monitoring"
@@ -134,6 +120,49 @@ def run(out: Path, quick: bool) -> Section:
         "![mission](figures/mission.png)",
         "",
         *(["![mission animation](figures/mission.gif)", ""] if not quick else []),
+    ]
+    return Study.of(body, rows)
+
+
+def survey_with_worse_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
+    """The same mission with the lasers of :data:`LASERS`, over several noise seeds (one run is one
+    draw of the drift)."""
+    from ..plotting.mission import mission_figure
+
+    seeds = (1,) if quick else (1, 2, 3)
+    study = []
+    for label, change in LASERS:
+        for seed in seeds:
+            d = copy.deepcopy(raw)
+            d["laser"].update(change)
+            d["estimator"]["seed"] = seed
+            mw = parse_mission(d, f"landfill_survey ({label}, seed {seed})")
+            rw = run_mission(mw, scan_record_every=0)
+            study.append((label, seed, mw, rw, mission_summary(mw, rw)))
+    worst_label = LASERS[-1][0]
+    _, _, mw, rw, sw = next(x for x in study if x[0] == worst_label)
+    ok = "success" if sw["success"] else "failed"
+    save(mission_figure(mw, rw, sw, f"laser {worst_label}: {ok}"), fig_dir / "mission-worse-laser.png")
+    ltab = [
+        "| laser | seed | success | goals within tolerance | worst goal error (mm) | mean goal error (mm) |"
+        " estimate RMS (mm) | map RMS (mm) | map matched / spurious |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    agg: dict[str, list[float]] = {}
+    for label, seed, _mw, _rw, ss in study:
+        errs = [g["position_error_m"] for g in ss["goals"] if not math.isnan(g["position_error_m"])]
+        mean_e = sum(errs) / len(errs) if errs else math.nan
+        agg.setdefault(label, []).append(mean_e)
+        ltab.append(
+            f"| {label} | {seed} | {'yes' if ss['success'] else 'no'} |"
+            f" {sum(g['within_tolerance'] for g in ss['goals'])} of {len(ss['goals'])} |"
+            f" {ss['max_position_error_m'] * 1e3:.0f} | {mean_e * 1e3:.0f} | {ss['estimate_rmse_m'] * 1e3:.0f} |"
+            f" {ss['map_rmse_m'] * 1e3:.0f} | {ss['map_matched']} / {ss['map_spurious']} |"
+        )
+    means = {k: sum(v) / len(v) for k, v in agg.items()}
+    mean_text = ", ".join(f"{k}: {v * 1e3:.0f} mm" for k, v in means.items())
+    rows = [Row("... mean goal error against the laser", "", mean_text, f"{len(seeds)} seed(s) each", "new")]
+    body = [
         "#### The same mission with worse lasers",
         "",
         f"Range noise and range of the laser changed, everything else equal, {len(seeds)} noise seed(s) each"
@@ -145,8 +174,14 @@ def run(out: Path, quick: bool) -> Section:
         "",
         "![worse laser](figures/mission-worse-laser.png)",
         "",
+    ]
+    return Study.of(body, rows)
+
+
+def ros2_export_note() -> Study:
+    """The bridge to ROS 2: ``pgr export`` writes a run as a bag, ``pgr slam rosbag`` reads one."""
+    return Study(
         "`pgr export DIR --out BAG` writes any run folder as a ROS 2 bag in MCAP storage (Foxglove, `ros2 bag"
         " play`): /odom, /ground_truth, /tf, /tf_static, /scan, /cmd_vel, /ackermann_cmd, /landmarks; `pgr slam"
-        " rosbag BAG --out DIR` runs pgr's EKF-SLAM offline on a bag of LaserScan and Odometry messages.",
-    ]
-    return Section("Section 1.1: the survey mission", "\n".join(body), rows)
+        " rosbag BAG --out DIR` runs pgr's EKF-SLAM offline on a bag of LaserScan and Odometry messages."
+    )

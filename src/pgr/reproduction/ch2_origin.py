@@ -1,16 +1,24 @@
-"""Chapter 2 (and the car of Chapter 4): PGR-O studies for the report.
+"""Chapter 2 (and the car of Chapter 4): PGR-O to the origin, one function per study.
 
-* Fig. 2.2: several starts with n = 2, lambda = 4, lambda1 = 2, lambda2 = 1 (and n = 3 in state 6);
-* Fig. 2.4: the experiment's start; the turning point of the backing-up manoeuvre;
-* the Lyapunov function (2-11) along two-wheeled runs;
-* the simulator against a tight-tolerance ``solve_ivp`` reference;
-* a finding: the sliding mode of the paper's law on the y-axis.
+* :func:`fig2_2_several_starts`: Fig. 2.2 (Section 2.1.2), several starts with n = 2, lambda = 4,
+  lambda1 = 2, lambda2 = 1 (and n = 3 in state 6);
+* :func:`fig2_4_experiment_start`: Fig. 2.4 (Section 2.1.3), the experiment's start and the turning
+  point of the backing-up manoeuvre;
+* :func:`lyapunov_function_2_11`: the Lyapunov function (2-11) along two-wheeled runs (Section 2.1.1,
+  (2-11)-(2-14));
+* :func:`simulator_against_solve_ivp`: the simulator against a tight-tolerance ``solve_ivp`` reference
+  (Figs. 2.4 and 5.5);
+* :func:`y_axis_oscillation`: a finding, the sliding mode of the paper's law on the y-axis
+  (theta_r of (2-17), (2-19) is discontinuous on x = 0);
+* :func:`car_without_steering_limit`: the car-like law (4-14), (4-15) without a steering limit is
+  the two-wheeled closed loop.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,9 +28,15 @@ from ..engines.single import simulate
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car, Unicycle
 from ..plotting import multi_trajectory_figure, save, trajectory_figure
-from . import Row, Section
+from . import Row, Section, Study, section
+
+if TYPE_CHECKING:
+    from ..config.scenario import Scenario
+    from ..engines.result import SimulationResult
 
 __all__ = ["run", "lyapunov_study", "integration_check"]
+
+LYAPUNOV_STEPS = (0.02, 0.01)  # s, the control periods of the Lyapunov study
 
 
 def lyapunov_study(gains: PGROriginGains, starts: np.ndarray, h: float, duration: float) -> dict:
@@ -77,12 +91,25 @@ def _random_starts(n: int, seed: int, span: float) -> np.ndarray:
 
 def run(out: Path, quick: bool) -> Section:
     fig_dir = out / "figures"
-    rows: list[Row] = []
-    body: list[str] = []
+    fig22 = [load_scenario(builtin_scenario_path(f"fig2-2-state{i}")) for i in range(1, 7)]
+    fig24 = load_scenario(builtin_scenario_path("fig2-4"))
+    several_starts = fig2_2_several_starts(fig_dir, fig22)
+    experiment_start, r24 = fig2_4_experiment_start(fig_dir, fig24)
+    return section(
+        "Chapter 2: PGR to the origin, two-wheeled robot",
+        [
+            several_starts,
+            experiment_start,
+            lyapunov_function_2_11(quick, fig24.gains, fig22[0].gains),
+            simulator_against_solve_ivp(),
+            y_axis_oscillation(fig_dir, quick, fig24.gains, fig22[0].gains),
+            car_without_steering_limit(fig24, r24.time),
+        ],
+    )
 
-    # ---- Fig. 2.2 --------------------------------------------------------------------------
-    names = [f"fig2-2-state{i}" for i in range(1, 7)]
-    scs = [load_scenario(builtin_scenario_path(n)) for n in names]
+
+def fig2_2_several_starts(fig_dir: Path, scs: list[Scenario]) -> Study:
+    """Fig. 2.2: the six shipped starts ``fig2-2-state1`` ... ``fig2-2-state6``, all should converge."""
     res = [run_scenario(s) for s in scs]
     labels = [
         f"state {i + 1}: start ({s.start[0]:g}, {s.start[1]:g}, {s.start[2]:.2f}), n = {s.gains.n:g}"
@@ -94,7 +121,7 @@ def run(out: Path, quick: bool) -> Section:
     )
     conv = sum(r.outcome == "converged" for r in res)
     fwd_back = [i + 1 for i, r in enumerate(res) if r.u1[0] > 0 and r.events_of("reversal")]
-    rows.append(
+    rows = [
         Row(
             "Fig. 2.2: starts that converge",
             "all",
@@ -102,8 +129,8 @@ def run(out: Path, quick: bool) -> Section:
             "none" if conv == len(res) else f"{len(res) - conv} do not",
             "agrees" if conv == len(res) else "differs",
         )
-    )
-    body += [
+    ]
+    body = [
         "### Fig. 2.2: two-wheeled PGR-O from several starts",
         "",
         "The figure's starts are not in the text; ours are in the shipped scenarios "
@@ -120,9 +147,11 @@ def run(out: Path, quick: bool) -> Section:
             f"{r.outcome} | {r.time:.2f} | {len(r.events_of('reversal'))} | {fb} |"
         )
     body += ["", "![Fig. 2.2](figures/fig2-2.png)", ""]
+    return Study.of(body, rows)
 
-    # ---- Fig. 2.4 --------------------------------------------------------------------------
-    sc = load_scenario(builtin_scenario_path("fig2-4"))
+
+def fig2_4_experiment_start(fig_dir: Path, sc: Scenario) -> tuple[Study, SimulationResult]:
+    """Fig. 2.4: the experiment's start; where the robot stops backing up. Returns the study and the run."""
     r = run_scenario(sc)
     rev = r.events_of("reversal")
     save(
@@ -132,25 +161,23 @@ def run(out: Path, quick: bool) -> Section:
         fig_dir / "fig2-4.png",
     )
     turn_x = rev[0].pose[0] if rev else float("nan")
-    rows.append(
+    rows = [
         Row(
             "Fig. 2.4: x where the robot stops backing up (m)",
             "about -0.5",
             f"{turn_x:.4f}",
             f"{abs(turn_x + 0.5):.4f} m",
             "agrees (< 0.05 m)" if abs(turn_x + 0.5) < 0.05 else "differs",
-        )
-    )
-    rows.append(
+        ),
         Row(
             "Fig. 2.4: converges to the origin",
             "yes",
             f"{r.outcome} at t = {r.time:.1f} s",
             "",
             "agrees" if r.success else "differs",
-        )
-    )
-    body += [
+        ),
+    ]
+    body = [
         "### Fig. 2.4: the experiment's start",
         "",
         f"The robot backs up (u1 < 0) until t = {rev[0].t:.2f} s at "
@@ -163,14 +190,17 @@ def run(out: Path, quick: bool) -> Section:
         "![Fig. 2.4](figures/fig2-4.png)",
         "",
     ]
+    return Study.of(body, rows), r
 
-    # ---- Lyapunov ----------------------------------------------------------------------------
+
+def lyapunov_function_2_11(quick: bool, fig24_gains: PGROriginGains, fig22_gains: PGROriginGains) -> Study:
+    """(2-11) along two-wheeled runs from random starts: V rises only by the sampling error, away from x = 0."""
     n_starts = 40 if quick else 200
     starts = _random_starts(n_starts, seed=1, span=2.0)
     lyap = {}
-    for label, g, dur in (("Fig. 2.4 gains", sc.gains, 120.0), ("Fig. 2.2 gains", scs[0].gains, 20.0)):
-        lyap[label] = [lyapunov_study(g, starts, h, dur) for h in (0.02, 0.01)]
-    body += [
+    for label, g, dur in (("Fig. 2.4 gains", fig24_gains, 120.0), ("Fig. 2.2 gains", fig22_gains, 20.0)):
+        lyap[label] = [lyapunov_study(g, starts, h, dur) for h in LYAPUNOV_STEPS]
+    body = [
         "### The Lyapunov function (2-11) along two-wheeled runs",
         "",
         f"{n_starts} random starts (seed 1) in [-2, 2] m x [-2, 2] m x [-pi, pi]. V = (e^2 + "
@@ -185,7 +215,7 @@ def run(out: Path, quick: bool) -> Section:
         "|---|---|---|---|---|---|---|",
     ]
     for label, studies in lyap.items():
-        for h, st in zip((0.02, 0.01), studies, strict=True):
+        for h, st in zip(LYAPUNOV_STEPS, studies, strict=True):
             body.append(
                 f"| {label} | {h} | {st['steps']} | {st['max_increase']:.2e} | "
                 f"{st['max_increase_over_h3']:.2e} | {st['crossing_steps']} | "
@@ -210,14 +240,17 @@ def run(out: Path, quick: bool) -> Section:
         "piecewise, on each side of x = 0.",
         "",
     ]
+    return Study.of(body)
 
-    # ---- integration accuracy ------------------------------------------------------------------
+
+def simulator_against_solve_ivp() -> Study:
+    """The exact-arc simulator against DOP853 at rtol = 1e-12 on the runs of Figs. 2.4 and 5.5."""
     checks = {n: integration_check(n) for n in ("fig2-4", "fig5-5")}
-    body += [
+    body = [
         "### The simulator against a tight-tolerance solve_ivp run",
         "",
         "Same zero-order hold, the law evaluated on the reference's own state, each period "
-        "integrated by DOP853 with rtol = 1e-12 (`pgr.reference.reference_simulate`).",
+        "integrated by DOP853 with rtol = 1e-12 (`pgr.engines.reference.reference_simulate`).",
         "",
         "| scenario | steps | max position difference (m) | max heading difference (rad) |",
         "|---|---|---|---|",
@@ -225,13 +258,15 @@ def run(out: Path, quick: bool) -> Section:
     for n, c in checks.items():
         body.append(f"| {n} | {c['steps']} | {c['max_position_m']:.1e} | {c['max_heading_rad']:.1e} |")
     body.append("")
+    return Study.of(body)
 
-    # ---- the y-axis ----------------------------------------------------------------------------
-    g22 = scs[0].gains
+
+def y_axis_oscillation(fig_dir: Path, quick: bool, fig24_gains: PGROriginGains, fig22_gains: PGROriginGains) -> Study:
+    """Finding: theta_r = atan(n y / x) is discontinuous on x = 0 and the law slides along the y-axis."""
     u = Unicycle()
     ys = []
     for h in (0.01, 0.001):
-        ry = simulate(u, PGROrigin(g22, u), (0.0, 1.0, 0.0), duration=30.0, control_period=h)
+        ry = simulate(u, PGROrigin(fig22_gains, u), (0.0, 1.0, 0.0), duration=30.0, control_period=h)
         ys.append((h, ry))
     save(
         trajectory_figure(
@@ -239,19 +274,9 @@ def run(out: Path, quick: bool) -> Section:
         ),
         fig_dir / "yaxis-sliding.png",
     )
-    # convergence statistics over random starts
     n_rand = 50 if quick else 200
-    rs_starts = _random_starts(n_rand, seed=2, span=2.0)
-    stats = []
-    for label, g, dur in (("Fig. 2.4 gains", sc.gains, 300.0), ("Fig. 2.2 gains", g22, 60.0)):
-        conv_n = 0
-        osc = 0
-        for s0 in rs_starts:
-            rr = simulate(u, PGROrigin(g, u), s0, duration=dur, control_period=0.01)
-            conv_n += rr.success
-            osc += (not rr.success) and rr.event_counts.get("y_axis_crossing", 0) > 10
-        stats.append((label, dur, conv_n, osc))
-    body += [
+    stats = _random_start_convergence(_random_starts(n_rand, seed=2, span=2.0), fig24_gains, fig22_gains)
+    body = [
         "### Finding: the paper's law oscillates across the y-axis",
         "",
         "theta_r = atan(n y / x) is discontinuous on x = 0, while x' = u1 cos(theta) is not. Near "
@@ -283,14 +308,33 @@ def run(out: Path, quick: bool) -> Section:
     for label, dur, cn, osc in stats:
         body.append(f"| {label} | {dur:g} | {cn} of {n_rand} | {osc} |")
     body += ["", "![y-axis](figures/yaxis-sliding.png)", ""]
-    # the car without a steering limit behaves like the unicycle (continuous limit)
+    return Study.of(body)
+
+
+def _random_start_convergence(starts: np.ndarray, fig24_gains, fig22_gains) -> list[tuple[str, float, int, int]]:
+    """(gains, horizon, converged, oscillating across the y-axis) of unicycle runs from ``starts``."""
+    u = Unicycle()
+    stats = []
+    for label, g, dur in (("Fig. 2.4 gains", fig24_gains, 300.0), ("Fig. 2.2 gains", fig22_gains, 60.0)):
+        conv_n = 0
+        osc = 0
+        for s0 in starts:
+            rr = simulate(u, PGROrigin(g, u), s0, duration=dur, control_period=0.01)
+            conv_n += rr.success
+            osc += (not rr.success) and rr.event_counts.get("y_axis_crossing", 0) > 10
+        stats.append((label, dur, conv_n, osc))
+    return stats
+
+
+def car_without_steering_limit(fig24: Scenario, unicycle_time: float) -> Study:
+    """The car-like law (4-14), (4-15) without a steering limit from Fig. 2.4's start: the unicycle's loop."""
     car = Car(0.256)
-    rc = simulate(car, PGROrigin(sc.gains, car), sc.start, duration=300.0, control_period=0.01)
-    body += [
+    rc = simulate(car, PGROrigin(fig24.gains, car), fig24.start, duration=300.0, control_period=0.01)
+    body = [
         "The car-like law (4-14), (4-15) without a steering limit gives theta' = -lambda e + "
         "(d theta_r/ds) u1, the two-wheeled closed loop: from Fig. 2.4's start the car "
-        f"{rc.outcome} at t = {rc.time:.2f} s (unicycle: {r.time:.2f} s). Singular stops need "
+        f"{rc.outcome} at t = {rc.time:.2f} s (unicycle: {unicycle_time:.2f} s). Singular stops need "
         "saturation (Chapter 5).",
         "",
     ]
-    return Section("Chapter 2: PGR to the origin, two-wheeled robot", "\n".join(body), rows)
+    return Study.of(body)

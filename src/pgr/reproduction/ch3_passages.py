@@ -2,12 +2,23 @@
 
 Tables 3.2-3.5 in both directions with a verdict against each finding of Section 3.3.5, the
 fluctuation ranges beside the reported ones, the arc centre the text does not state (and a check
-that the verdicts do not hinge on it), a multi-piece route, and car-like robots on passages.
+that the verdicts do not hinge on it), a multi-piece route, and car-like robots on passages. One
+function per study, in the order of the report:
+
+* :func:`table3_1_settings`: the default settings (Table 3.1) and the metrics;
+* :func:`table3_2_coefficient_lambda`: Section 3.3.1, Table 3.2, Figs. 3.6-3.9;
+* :func:`table3_3_frame_interval`: Section 3.3.2, the interval d_t, Table 3.3, Figs. 3.10-3.13;
+* :func:`table3_4_input_disturbance`: Section 3.3.3, Table 3.4, Figs. 3.14-3.17;
+* :func:`table3_5_s_shaped_passage`: Section 3.3.4, Table 3.5, Figs. 3.18, 3.19;
+* :func:`unstated_arc_centre`: the verdicts of Table 3.2 for other arc centres and starts;
+* :func:`route_of_lines_and_arcs`: beyond the dissertation, a route of five pieces;
+* :func:`cars_on_passages`: beyond the dissertation, car-like robots (Chapter 4's model) on the arc.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +30,7 @@ from ..laws.pgr_straight import PGRSParams
 from ..models import Car, Unicycle
 from ..plotting import save
 from ..plotting.passage import passage_figure
-from . import Row, Section
+from . import Row, Section, Study, section
 
 __all__ = ["run", "ARC_CENTRE", "START", "S_SHAPE"]
 
@@ -83,56 +94,89 @@ SEP = "|---|---|---|---|---|---|---|---|---|---|---|"
 
 def run(out: Path, quick: bool) -> Section:
     fig_dir = out / "figures"
-    rows: list[Row] = []
-    body: list[str] = [
-        "Settings (Table 3.1): r = 4 m, W1 = W2 = 2.5 m, a = 1, epsilon = 0.001, V_m = 1 m/s, c = c_m = 1, "
-        "K_m = 1, gamma = pi/4, central angle 2 pi, start (0, -1, -pi/4), 40 s then u1 = u2 = 0; control period "
-        f"10 ms. The arc centre is not in the text: we use c = {ARC_CENTRE}, which puts the start 1 m outside "
-        "the arc (checked against other centres below). Metrics after the settling time of 5 s (the text reads "
-        "its fluctuations after 5 s): RMS and max of the cross-track error, the mean of d - r (positive = "
-        "outside the arc), the max over the last 10 s (converged to the path when below 1 cm), whether the "
-        "robot stayed between the walls, the peak-to-peak range of u1 and u2, and how often the robot crossed "
-        "the path (oscillation).",
-        "",
-    ]
+    return section(
+        "Chapter 3: passage tracking, PGR-A and the adjustable look-ahead",
+        [
+            table3_1_settings(),
+            table3_2_coefficient_lambda(fig_dir),
+            table3_3_frame_interval(fig_dir),
+            table3_4_input_disturbance(fig_dir),
+            table3_5_s_shaped_passage(fig_dir),
+            unstated_arc_centre(quick),
+            route_of_lines_and_arcs(fig_dir),
+            cars_on_passages(fig_dir),
+        ],
+    )
 
-    # ---- Table 3.2: lambda ---------------------------------------------------------------------------
-    lams = (0.2, 0.5, 0.9)
-    t32 = {}
-    body += ["### Table 3.2: the coefficient lambda (d_t = 0.1 s), Figs. 3.6-3.9", "", HEAD, SEP]
+
+def _both_directions(
+    fig_dir: Path, stem: str, keys, label: Callable, run_kwargs: Callable, title: str
+) -> tuple[dict, list[str]]:
+    """Both directions x both methods x ``keys``: the metrics by (direction, method, key), the table
+    lines, and one figure per direction and method, ``figures/{stem}-{method}-{direction}.png``.
+    ``label(key)`` names a case in the table and the legend; ``run_kwargs(key)`` are its arguments of
+    :func:`_run`, made afresh for every run."""
+    metrics = {}
+    lines = []
     for direction in ("ccw", "cw"):
         for method in ("arc", "lookahead"):
             runs = []
-            for lam in lams:
-                r, m, tr = _run(method, lam=lam, direction=direction)
-                t32[(direction, method, lam)] = m
-                runs.append((r, f"lambda = {lam}"))
-                body.append(f"| lambda = {lam} | {METHODS[method]} | {direction} | {_fmt(m)} |")
-            fig = passage_figure(
-                runs, tr.route, [tr.widths(p) for p in tr.route.pieces], f"{METHODS[method]}, {direction}, d_t = 0.1 s"
+            for key in keys:
+                r, m, tr = _run(method, direction=direction, **run_kwargs(key))
+                metrics[(direction, method, key)] = m
+                runs.append((r, label(key)))
+                lines.append(f"| {label(key)} | {METHODS[method]} | {direction} | {_fmt(m)} |")
+            save(
+                passage_figure(
+                    runs, tr.route, [tr.widths(p) for p in tr.route.pieces], f"{METHODS[method]}, {direction}, {title}"
+                ),
+                fig_dir / f"{stem}-{method}-{direction}.png",
             )
-            save(fig, fig_dir / f"table3-2-{method}-{direction}.png")
+    return metrics, lines
+
+
+def _verdict(quantity: str, paper: str, ok: bool, ours: str | None = None) -> Row:
+    """A row for a finding of Section 3.3.5: ours is yes/no unless given."""
+    return Row(
+        quantity, paper, ours if ours is not None else ("yes" if ok else "no"), "", "agrees" if ok else "differs"
+    )
+
+
+def table3_1_settings() -> Study:
+    """Table 3.1's settings, the unstated arc centre we use, and what the tables report."""
+    return Study.of(
+        [
+            "Settings (Table 3.1): r = 4 m, W1 = W2 = 2.5 m, a = 1, epsilon = 0.001, V_m = 1 m/s, c = c_m = 1, "
+            "K_m = 1, gamma = pi/4, central angle 2 pi, start (0, -1, -pi/4), 40 s then u1 = u2 = 0; control period "
+            f"10 ms. The arc centre is not in the text: we use c = {ARC_CENTRE}, which puts the start 1 m outside "
+            "the arc (checked against other centres below). Metrics after the settling time of 5 s (the text reads "
+            "its fluctuations after 5 s): RMS and max of the cross-track error, the mean of d - r (positive = "
+            "outside the arc), the max over the last 10 s (converged to the path when below 1 cm), whether the "
+            "robot stayed between the walls, the peak-to-peak range of u1 and u2, and how often the robot crossed "
+            "the path (oscillation).",
+            "",
+        ]
+    )
+
+
+def table3_2_coefficient_lambda(fig_dir: Path) -> Study:
+    """Section 3.3.1: lambda = 0.2, 0.5, 0.9 at d_t = 0.1 s (Table 3.2, Figs. 3.6-3.9)."""
+    lams = (0.2, 0.5, 0.9)
+    t32, lines = _both_directions(
+        fig_dir, "table3-2", lams, lambda lam: f"lambda = {lam}", lambda lam: {"lam": lam}, "d_t = 0.1 s"
+    )
     f1 = all(_stays_outside(t32[(d, "arc", lam)]) for d in ("ccw", "cw") for lam in lams)
     best09 = all(t32[(d, "arc", 0.9)]["outward_mean_m"] < t32[(d, "arc", 0.2)]["outward_mean_m"] for d in ("ccw", "cw"))
     f2 = all(t32[(d, "lookahead", lam)]["converged_to_path"] for d in ("ccw", "cw") for lam in lams)
-    rows.append(
-        Row(
+    rows = [
+        _verdict(
             "Table 3.2: PGR-A stays outside, does not converge (lambda 0.2, 0.5, 0.9; both directions)",
             "yes, best at 0.9",
+            f1 and best09,
             f"{'yes' if f1 else 'no'}, {'best at 0.9' if best09 else 'not best at 0.9'}",
-            "",
-            "agrees" if f1 and best09 else "differs",
-        )
-    )
-    rows.append(
-        Row(
-            "Table 3.2: improved PGR-A converges for lambda 0.2, 0.5, 0.9 (both directions)",
-            "yes",
-            "yes" if f2 else "no",
-            "",
-            "agrees" if f2 else "differs",
-        )
-    )
+        ),
+        _verdict("Table 3.2: improved PGR-A converges for lambda 0.2, 0.5, 0.9 (both directions)", "yes", f2),
+    ]
     for lam, u1p, u2p in ((0.5, 0.04, 0.3), (0.9, 0.09, 0.5)):
         m = t32[("ccw", "lookahead", lam)]
         rows.append(
@@ -144,7 +188,12 @@ def run(out: Path, quick: bool) -> Section:
                 "differs (see text)",
             )
         )
-    body += [
+    body = [
+        "### Table 3.2: the coefficient lambda (d_t = 0.1 s), Figs. 3.6-3.9",
+        "",
+        HEAD,
+        SEP,
+        *lines,
         "",
         "![](figures/table3-2-arc-ccw.png) ![](figures/table3-2-lookahead-ccw.png)",
         "![](figures/table3-2-arc-cw.png) ![](figures/table3-2-lookahead-cw.png)",
@@ -158,28 +207,15 @@ def run(out: Path, quick: bool) -> Section:
         'fluctuation to the same cause ("the local coordinate system changing constantly").',
         "",
     ]
+    return Study.of(body, rows)
 
-    # ---- Table 3.3: d_t ------------------------------------------------------------------------------
+
+def table3_3_frame_interval(fig_dir: Path) -> Study:
+    """Section 3.3.2: the frame interval d_t = 0.1, 0.5, 1 s at lambda = 0.5 (Table 3.3, Figs. 3.10-3.13)."""
     dts = (0.1, 0.5, 1.0)
-    t33 = {}
-    body += ["### Table 3.3: the frame interval d_t (lambda = 0.5), Figs. 3.10-3.13", "", HEAD, SEP]
-    for direction in ("ccw", "cw"):
-        for method in ("arc", "lookahead"):
-            runs = []
-            for dt in dts:
-                r, m, tr = _run(method, lam=0.5, dt=dt, direction=direction)
-                t33[(direction, method, dt)] = m
-                runs.append((r, f"d_t = {dt} s"))
-                body.append(f"| d_t = {dt} s | {METHODS[method]} | {direction} | {_fmt(m)} |")
-            save(
-                passage_figure(
-                    runs,
-                    tr.route,
-                    [tr.widths(p) for p in tr.route.pieces],
-                    f"{METHODS[method]}, {direction}, lambda = 0.5",
-                ),
-                fig_dir / f"table3-3-{method}-{direction}.png",
-            )
+    t33, lines = _both_directions(
+        fig_dir, "table3-3", dts, lambda dt: f"d_t = {dt} s", lambda dt: {"lam": 0.5, "dt": dt}, "lambda = 0.5"
+    )
     f3a = all(
         t33[(d, "arc", 0.1)]["outward_mean_m"] < t33[(d, "arc", 1.0)]["outward_mean_m"]
         and not t33[(d, "arc", dt)]["converged_to_path"]
@@ -192,25 +228,21 @@ def run(out: Path, quick: bool) -> Section:
         not t33[(d, "lookahead", 1.0)]["converged_to_path"] and t33[(d, "lookahead", 1.0)]["last10_range"] > TOL
         for d in ("ccw", "cw")
     )
-    rows.append(
-        Row(
-            "Table 3.3: PGR-A improves as d_t shrinks, never converges",
-            "yes",
-            "yes" if f3a else "no",
-            "",
-            "agrees" if f3a else "differs",
-        )
-    )
-    rows.append(
-        Row(
+    rows = [
+        _verdict("Table 3.3: PGR-A improves as d_t shrinks, never converges", "yes", f3a),
+        _verdict(
             "Table 3.3: improved PGR-A converges at d_t = 0.1 s, oscillates about the arc at 1 s",
             "yes",
+            f3b and f3c,
             f"{'converges' if f3b else 'does not converge'} / {'oscillates' if f3c else 'does not oscillate'}",
-            "",
-            "agrees" if f3b and f3c else "differs",
-        )
-    )
-    body += [
+        ),
+    ]
+    body = [
+        "### Table 3.3: the frame interval d_t (lambda = 0.5), Figs. 3.10-3.13",
+        "",
+        HEAD,
+        SEP,
+        *lines,
         "",
         "At d_t = 1 s the frozen frame turns the path into a chain of straight pieces: the improved method's "
         "offset swings with the period d_t (peak-to-peak over the last 10 s: "
@@ -222,28 +254,20 @@ def run(out: Path, quick: bool) -> Section:
         "![](figures/table3-3-arc-cw.png) ![](figures/table3-3-lookahead-cw.png)",
         "",
     ]
+    return Study.of(body, rows)
 
-    # ---- Table 3.4: disturbance -----------------------------------------------------------------------
+
+def table3_4_input_disturbance(fig_dir: Path) -> Study:
+    """Section 3.3.3: uniform noise on u1 and u2 (Table 3.4, Figs. 3.14-3.17)."""
     dists = {"(a) 0.2 rand - 0.1": (-0.1, 0.1), "(b) 0.5 rand - 0.25": (-0.25, 0.25)}
-    t34 = {}
-    body += ["### Table 3.4: input disturbance (lambda = 0.5, d_t = 0.1 s, seed 1), Figs. 3.14-3.17", "", HEAD, SEP]
-    for direction in ("ccw", "cw"):
-        for method in ("arc", "lookahead"):
-            runs = []
-            for lab, rng_ in dists.items():
-                r, m, tr = _run(method, direction=direction, disturbance=Disturbance(rng_, rng_, 1))
-                t34[(direction, method, lab)] = m
-                runs.append((r, lab))
-                body.append(f"| {lab} | {METHODS[method]} | {direction} | {_fmt(m)} |")
-            save(
-                passage_figure(
-                    runs,
-                    tr.route,
-                    [tr.widths(p) for p in tr.route.pieces],
-                    f"{METHODS[method]}, {direction}, disturbance",
-                ),
-                fig_dir / f"table3-4-{method}-{direction}.png",
-            )
+    t34, lines = _both_directions(
+        fig_dir,
+        "table3-4",
+        dists,
+        lambda lab: lab,
+        lambda lab: {"disturbance": Disturbance(dists[lab], dists[lab], 1)},
+        "disturbance",
+    )
     f4a = all(
         t34[(d, "arc", lab)]["outside_fraction"] > 0.9 and t34[(d, "arc", lab)]["inside_walls"]
         for d in ("ccw", "cw")
@@ -254,25 +278,16 @@ def run(out: Path, quick: bool) -> Section:
         for d in ("ccw", "cw")
         for lab in dists
     )
-    rows.append(
-        Row(
-            "Table 3.4: disturbance does not change PGR-A's trajectory (still outside, inside walls)",
-            "yes",
-            "yes" if f4a else "no",
-            "",
-            "agrees" if f4a else "differs",
-        )
-    )
-    rows.append(
-        Row(
-            "Table 3.4: improved PGR-A still follows the arc (max offset < 0.1 m)",
-            "yes",
-            "yes" if f4b else "no",
-            "",
-            "agrees" if f4b else "differs",
-        )
-    )
-    body += [
+    rows = [
+        _verdict("Table 3.4: disturbance does not change PGR-A's trajectory (still outside, inside walls)", "yes", f4a),
+        _verdict("Table 3.4: improved PGR-A still follows the arc (max offset < 0.1 m)", "yes", f4b),
+    ]
+    body = [
+        "### Table 3.4: input disturbance (lambda = 0.5, d_t = 0.1 s, seed 1), Figs. 3.14-3.17",
+        "",
+        HEAD,
+        SEP,
+        *lines,
         "",
         "Disturbance: e1 ~ U[-0.1, 0.1] (a) or U[-0.25, 0.25] (b) added to u1 (m/s) and e2 from the same range to "
         "u2 (rad/s) at every 10 ms control period, seed 1. The fluctuation ranges now include the noise itself.",
@@ -280,8 +295,11 @@ def run(out: Path, quick: bool) -> Section:
         "![](figures/table3-4-arc-ccw.png) ![](figures/table3-4-lookahead-ccw.png)",
         "",
     ]
+    return Study.of(body, rows)
 
-    # ---- Table 3.5: S-shape ---------------------------------------------------------------------------
+
+def table3_5_s_shaped_passage(fig_dir: Path) -> Study:
+    """Section 3.3.4: the S-shaped passage, lambda = 0.35, 50 s (Table 3.5, Figs. 3.18, 3.19)."""
     route_s = s_shaped_passage(S_SHAPE[0], S_SHAPE[1], S_SHAPE[2], central_angle2=2 * math.pi)
     runs = []
     t35 = {}
@@ -300,16 +318,8 @@ def run(out: Path, quick: bool) -> Section:
         fig_dir / "table3-5.png",
     )
     f5 = t35["lookahead"][0]["cross_track_max_m"] < 0.05 and (t35["arc"][0]["outward_mean_m"] or 0) > 0.05
-    rows.append(
-        Row(
-            "Table 3.5: S-shape followed by the improved method only",
-            "yes",
-            "yes" if f5 else "no",
-            "",
-            "agrees" if f5 else "differs",
-        )
-    )
-    body += [
+    rows = [_verdict("Table 3.5: S-shape followed by the improved method only", "yes", f5)]
+    body = [
         "### Table 3.5: the S-shaped passage, Fig. 3.19",
         "",
         f"Not stated in the text: o1 = {S_SHAPE[0]}, o2 = {S_SHAPE[1]}, r1 = r2 = 4 m; the robot starts at the "
@@ -330,8 +340,11 @@ def run(out: Path, quick: bool) -> Section:
         "As in the text, u2 jumps once at the switch for the improved method; PGR-A runs outside both arcs.",
         "",
     ]
+    return Study.of(body, rows)
 
-    # ---- robustness to the unstated centre and start -----------------------------------------------------
+
+def unstated_arc_centre(quick: bool) -> Study:
+    """The verdicts of Table 3.2 for other arc centres and starts than the ones we chose."""
     centres = [(0.0, 4.0), (0.0, 3.0), (0.0, 5.0), (2.0, 4.0), (-2.83, -3.83)]
     starts = [START, (1.0, -2.0, 0.0)]
     if quick:
@@ -348,7 +361,7 @@ def run(out: Path, quick: bool) -> Section:
                 hold += ok
                 if not ok:
                     bad.append((c, s, d, ma, ml))
-    rows.append(
+    rows = [
         Row(
             "Verdicts of Table 3.2 for other centres and starts",
             "(centre not stated)",
@@ -356,8 +369,8 @@ def run(out: Path, quick: bool) -> Section:
             "",
             "agrees" if hold == total else "see text",
         )
-    )
-    body += [
+    ]
+    body = [
         "### The unstated arc centre",
         "",
         f"Centres {centres}, starts {starts}, both directions, lambda = 0.5, d_t = 0.1 s: the two verdicts of "
@@ -371,8 +384,11 @@ def run(out: Path, quick: bool) -> Section:
             f"look-ahead max over the last 10 s {ml['last10_max']:.3f} m"
         )
     body.append("")
+    return Study.of(body, rows)
 
-    # ---- a multi-piece route --------------------------------------------------------------------------
+
+def route_of_lines_and_arcs(fig_dir: Path) -> Study:
+    """Beyond the dissertation: a route of lines and ccw and cw arcs, handed from piece to piece."""
     route = Route(
         (
             Line((0, 0), (10, 0)),
@@ -397,7 +413,7 @@ def run(out: Path, quick: bool) -> Section:
     )
     ml = rr["lookahead"][1]
     bound = 0.05
-    rows.append(
+    rows = [
         Row(
             "Route of 5 pieces (lines, ccw, cw arcs), improved PGR-A: max offset after 5 s",
             "(beyond the text)",
@@ -405,8 +421,8 @@ def run(out: Path, quick: bool) -> Section:
             f"bound {bound} m",
             "within" if ml["cross_track_max_m"] < bound else "exceeds",
         )
-    )
-    body += [
+    ]
+    body = [
         "### Beyond the dissertation: a route of lines and arcs",
         "",
         "Line (0, 0)-(10, 0); arc ccw, centre (10, 5), r = 5 m, a quarter turn; line (15, 5)-(15, 15); arc cw, centre "
@@ -426,9 +442,12 @@ def run(out: Path, quick: bool) -> Section:
         "![](figures/route.png)",
         "",
     ]
+    return Study.of(body, rows)
 
-    # ---- car-like robots ----------------------------------------------------------------------------------
-    body += [
+
+def cars_on_passages(fig_dir: Path) -> Study:
+    """Beyond the dissertation: car-like robots with u2max = pi/6 on the arc of Table 3.2, improved PGR-A."""
+    body = [
         "### Beyond the dissertation: car-like robots on passages",
         "",
         "The law's turn rate omega becomes the steering angle atan(L omega / u1), clipped at u2max = pi/6. The arc "
@@ -469,4 +488,4 @@ def run(out: Path, quick: bool) -> Section:
         "![](figures/cars-on-arc.png)",
         "",
     ]
-    return Section("Chapter 3: passage tracking, PGR-A and the adjustable look-ahead", "\n".join(body), rows)
+    return Study.of(body)

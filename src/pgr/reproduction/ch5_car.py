@@ -1,16 +1,26 @@
-"""Chapters 4-5: the car-like PGR-O and its singular stop (Fig. 5.5)."""
+"""Chapters 4-5: the car-like PGR-O and its singular stop (Fig. 5.5), one function per study.
+
+* :func:`fig5_5_singular_stop`: the shipped scenario ``fig5-5``, the stop on S1 (5-1) against the
+  paper's P1 (Section 5.2, Fig. 5.5);
+* :func:`calibration_of_unstated_gains`: the stop against the unstated lambda1 and lambda;
+* :func:`stop_sensitivity`: the stop against the control period and the stop threshold.
+"""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from ..engines.single import simulate
 from ..hybrid.rules import Termination
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..plotting import save, trajectory_figure
-from . import Row, Section
+from . import Row, Section, Study, section
+
+if TYPE_CHECKING:
+    from ..config.scenario import Scenario
 
 __all__ = ["run", "PAPER_P1"]
 
@@ -31,8 +41,15 @@ def _stop(car, gains, start, h=0.01, stop_speed=1e-3):
 
 
 def run(out: Path, quick: bool) -> Section:
-    fig_dir = out / "figures"
     sc = load_scenario(builtin_scenario_path("fig5-5"))
+    return section(
+        "Chapters 4-5: PGR-O for the car-like robot, the singular stop",
+        [fig5_5_singular_stop(out / "figures", sc), calibration_of_unstated_gains(sc, quick), stop_sensitivity(sc)],
+    )
+
+
+def fig5_5_singular_stop(fig_dir: Path, sc: Scenario) -> Study:
+    """Fig. 5.5: the car backs up with the steering saturated and stalls on S1; the stop against P1."""
     r = run_scenario(sc)
     x, y, th = r.final_pose
     d = math.hypot(x - PAPER_P1[0], y - PAPER_P1[1])
@@ -57,26 +74,6 @@ def run(out: Path, quick: bool) -> Section:
         ),
         Row("Fig. 5.5: heading at P1 (rad)", "1.1", f"{th:.3f}", f"{abs(th - 1.1):.3f} rad", "see text"),
     ]
-    # sensitivity and calibration
-    car = sc.model
-    lam_grid = (0.1, 0.2, 0.3, 0.5, 1.0, 2.0)
-    lam1_grid = (0.08, 0.09, 0.1, 0.11, 0.12, 0.123, 0.13)
-    if quick:
-        lam_grid, lam1_grid = (0.1, 0.5, 1.0), (0.1, 0.11, 0.123)
-    calib = []
-    for lam1 in lam1_grid:
-        for lam in lam_grid:
-            g = PGROriginGains(2, lam, lam1, 0.1)
-            rr = _stop(car, g, sc.start)
-            px, py, pth = rr.final_pose
-            calib.append((lam1, lam, rr.outcome, px, py, pth, math.hypot(px - PAPER_P1[0], py - PAPER_P1[1])))
-    best = min(calib, key=lambda c: c[6])
-    sens = []
-    for h in (0.02, 0.01, 0.005):
-        for ss in (1e-2, 1e-3, 1e-4):
-            rr = _stop(car, sc.gains, sc.start, h=h, stop_speed=ss)
-            px, py, pth = rr.final_pose
-            sens.append((h, ss, rr.outcome, px, py, pth, rr.time))
     body = [
         "### Fig. 5.5: the car stalls on S1",
         "",
@@ -95,6 +92,24 @@ def run(out: Path, quick: bool) -> Section:
         "",
         "![Fig. 5.5](figures/fig5-5.png)",
         "",
+    ]
+    return Study.of(body, rows)
+
+
+def calibration_of_unstated_gains(sc: Scenario, quick: bool) -> Study:
+    """The distance of the stop from P1 over the unstated lambda1 and lambda (n = 2, lambda2 = 0.1)."""
+    lam_grid = (0.1, 0.2, 0.3, 0.5, 1.0, 2.0)
+    lam1_grid = (0.08, 0.09, 0.1, 0.11, 0.12, 0.123, 0.13)
+    if quick:
+        lam_grid, lam1_grid = (0.1, 0.5, 1.0), (0.1, 0.11, 0.123)
+    calib = []
+    for lam1 in lam1_grid:
+        for lam in lam_grid:
+            rr = _stop(sc.model, PGROriginGains(2, lam, lam1, 0.1), sc.start)
+            px, py, pth = rr.final_pose
+            calib.append((lam1, lam, rr.outcome, px, py, pth, math.hypot(px - PAPER_P1[0], py - PAPER_P1[1])))
+    best = min(calib, key=lambda c: c[6])
+    body = [
         "**Calibration of the unstated gains** (n = 2, lambda2 = 0.1): distance of the stop from the paper's P1.",
         "",
         "| lambda1 | lambda | outcome | stop x (mm) | stop y (mm) | stop theta (rad) | distance to P1 (mm) |",
@@ -111,6 +126,19 @@ def run(out: Path, quick: bool) -> Section:
         "elsewhere and the position already agrees within the 50 mm the reported rounding and "
         "experiment allow.",
         "",
+    ]
+    return Study.of(body)
+
+
+def stop_sensitivity(sc: Scenario) -> Study:
+    """The stop of the shipped scenario against the control period h and the stop threshold."""
+    sens = []
+    for h in (0.02, 0.01, 0.005):
+        for ss in (1e-2, 1e-3, 1e-4):
+            rr = _stop(sc.model, sc.gains, sc.start, h=h, stop_speed=ss)
+            px, py, pth = rr.final_pose
+            sens.append((h, ss, rr.outcome, px, py, pth, rr.time))
+    body = [
         "**Sensitivity of the stop to the control period and the stop threshold** (shipped gains):",
         "",
         "| h (s) | stop_speed (m/s) | outcome | x (mm) | y (mm) | theta (rad) | t (s) |",
@@ -119,4 +147,4 @@ def run(out: Path, quick: bool) -> Section:
     for h, ss, oc, px, py, pth, tt in sens:
         body.append(f"| {h} | {ss:g} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.4f} | {tt:.2f} |")
     body.append("")
-    return Section("Chapters 4-5: PGR-O for the car-like robot, the singular stop", "\n".join(body), rows)
+    return Study.of(body)

@@ -1,4 +1,16 @@
-"""Section 6.3: EKF-SLAM on pipes, its closed loop with PGR-O (Fig. 6.11), and the real datasets."""
+"""Section 6.3: EKF-SLAM on pipes, its closed loop with PGR-O (Fig. 6.11), and the real datasets.
+
+One function per study, in the order of the report:
+
+* :func:`fig6_11_closed_loop`: Section 6.3.2, PGR-O driven by the EKF-SLAM estimate (Fig. 6.11);
+* :func:`closed_loop_from_stopping_starts`: the same loop from the starts of Figs. 5.3/5.4, each of
+  which needs a switch;
+* :func:`circle_features`: the laser's circle features of pipes (the extraction Section 6.3.2 cites,
+  reference (34) of the list), detection and centre error;
+* :func:`ekf_slam_consistency`: the pose NEES of the filter of Section 6.3.1 over Monte-Carlo runs;
+* the real datasets, when they are found: :func:`datasets_missing` if not,
+  :func:`victoria_park_whole_run` (skipped in quick mode) and :func:`mrclam_dataset6`.
+"""
 
 from __future__ import annotations
 
@@ -21,9 +33,20 @@ from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car
 from ..plotting import save
-from . import Row, Section
+from . import Row, Section, Study, section
 
-__all__ = ["run"]
+__all__ = [
+    "run",
+    "circle_features",
+    "closed_loop_from_stopping_starts",
+    "datasets_missing",
+    "ekf_slam_consistency",
+    "fig6_11_closed_loop",
+    "mrclam_dataset6",
+    "victoria_park_whole_run",
+]
+
+TITLE = "Section 6.3: EKF-SLAM, the closed loop and real data"
 
 CAR = Car(0.256, math.pi / 6)
 GAINS = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -62,21 +85,32 @@ def _nees_study(runs: int, steps: int):
 
 
 def run(out: Path, quick: bool, data_dir=None) -> Section:
-    import matplotlib.pyplot as plt
-
-    from ..io.slam_outputs import write_slam_outputs
-    from ..plotting.slam import closed_loop_figure, slam_figure
-
     fig_dir = out / "figures"
-    rows: list[Row] = []
-    body: list[str] = []
+    studies = [
+        fig6_11_closed_loop(fig_dir),
+        closed_loop_from_stopping_starts(fig_dir, quick),
+        circle_features(fig_dir, quick),
+        ekf_slam_consistency(fig_dir, quick),
+    ]
+    data = find_data_dir(data_dir)
+    if data is None:
+        return section(TITLE, [*studies, datasets_missing()])
+    if quick:
+        studies.append(Study.of(["*Quick mode: Victoria Park is skipped and MRCLAM runs robot 1 only.*", ""]))
+    studies.append(victoria_park_whole_run(out, data / "victoria_park", quick))
+    studies.append(mrclam_dataset6(fig_dir, data / "mrclam" / "MRCLAM_Dataset6", quick))
+    return section(TITLE, studies)
 
-    # ---------------------------------------------------------------- the closed loop of Fig. 6.11
+
+def fig6_11_closed_loop(fig_dir: Path) -> Study:
+    """Fig. 6.11: the shipped scenario ``fig6-11-closed-loop``, PGR-O on the EKF-SLAM estimate."""
+    from ..plotting.slam import closed_loop_figure
+
     sc = load_scenario(builtin_scenario_path("fig6-11-closed-loop"))
     r = run_scenario(sc)
     m = r.estimate.metrics
     save(closed_loop_figure(r, "Fig. 6.11: PGR-O on the EKF-SLAM estimate, Fig. 5.5 start"), fig_dir / "fig6-11.png")
-    rows.append(
+    rows = [
         Row(
             "Fig. 6.11: closed loop PGR-O + EKF-SLAM reaches the goal",
             "yes (Section 6.6 experiments)",
@@ -85,8 +119,8 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
             "",
             "agrees" if r.outcome == "converged" else "differs",
         )
-    )
-    body += [
+    ]
+    body = [
         "### Fig. 6.11: PGR-O driven by the EKF-SLAM estimate",
         "",
         "`pgr run fig6-11-closed-loop` (shipped scenario): the car of Chapter 6 from the Fig. 5.5 start,"
@@ -105,8 +139,11 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
         "![Fig. 6.11](figures/fig6-11.png)",
         "",
     ]
+    return Study.of(body, rows)
 
-    # the eight starts of Figs. 5.3/5.4, each needs a switch, all with the estimate in the loop
+
+def closed_loop_from_stopping_starts(fig_dir: Path, quick: bool) -> Study:
+    """The starts of Figs. 5.3/5.4 (each stops without switching) with EKF-SLAM and lambda2 switching."""
     starts = STARTS[:4] if quick else STARTS
     sw = SwitchingConfig("lambda2", 0.03)
     term = Termination(0.01, 0.05)
@@ -123,11 +160,12 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
     ]
     n_ok = 0
     n_truth = sum(t.outcome == "converged" for t in truth)
-    fig, ax = plt.subplots(figsize=(9, 7.5))
-    for i, (s, tr) in enumerate(zip(starts, truth, strict=True)):
+    runs = []
+    for s, tr in zip(starts, truth, strict=True):
         rr = simulate_closed_loop(
             CAR, GAINS, s, spec, duration=400, control_period=0.05, termination=term, switching=sw
         )
+        runs.append(rr)
         mm = rr.estimate.metrics
         stalled = " (stalled within 50 mm)" if "stalled" in rr.message else ""
         n_ok += rr.outcome == "converged" and rr.event_counts.get("gain_switch", 0) >= 1
@@ -138,6 +176,40 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
             f" {mm['estimate_rmse_m'] * 1e3:.1f} | {mm['map_matched']} / {mm['map_spurious']},"
             f" {mm['map_rmse_m'] * 1e3:.1f} |"
         )
+    _closed_loop_starts_figure(starts, runs, site, fig_dir / "closed-loop-starts.png")
+    rows = [
+        Row(
+            "Closed loop from starts that need a switch (Figs. 5.3/5.4 starts)",
+            "(not studied)",
+            f"{n_ok} of {len(starts)} switch and converge (truth in the loop: {n_truth})",
+            "",
+            "new",
+        )
+    ]
+    body = [
+        f"#### {len(starts)} starts that stop on a singular surface without switching",
+        "",
+        "A run also ends when the car stalls with its estimate within 50 mm of the goal (five times the 10 mm"
+        " tolerance; near the goal u1 vanishes before a residual heading error does). The single-run simulator"
+        " with the truth in the loop has no such rule: its 'stopped' can be such a stall close to the goal.",
+        "",
+        f"A site of {len(site.pipes)} pipes on a jittered 1.6 m grid (none within 0.45 m of a path),"
+        " the same laser and filter, lambda2 switching with u1' = 30 mm/s.",
+        "",
+        *tab,
+        "",
+        "![closed loop starts](figures/closed-loop-starts.png)",
+        "",
+    ]
+    return Study.of(body, rows)
+
+
+def _closed_loop_starts_figure(starts, runs, site: Site, path: Path) -> None:
+    """Truth (solid) and estimate (dashed) of each closed-loop run, its switches, the pipes."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 7.5))
+    for i, (s, rr) in enumerate(zip(starts, runs, strict=True)):
         c = f"C{i}"
         ax.plot(rr.x, rr.y, color=c, lw=1.2)
         ax.plot(rr.extra["est_x"], rr.extra["est_y"], "--", color=c, lw=0.8)
@@ -158,36 +230,53 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
         fontsize=9,
     )
     fig.tight_layout()
-    save(fig, fig_dir / "closed-loop-starts.png")
-    rows.append(
-        Row(
-            "Closed loop from starts that need a switch (Figs. 5.3/5.4 starts)",
-            "(not studied)",
-            f"{n_ok} of {len(starts)} switch and converge (truth in the loop: {n_truth})",
-            "",
-            "new",
-        )
-    )
-    body += [
-        f"#### {len(starts)} starts that stop on a singular surface without switching",
-        "",
-        "A run also ends when the car stalls with its estimate within 50 mm of the goal (five times the 10 mm"
-        " tolerance; near the goal u1 vanishes before a residual heading error does). The single-run simulator"
-        " with the truth in the loop has no such rule: its 'stopped' can be such a stall close to the goal.",
-        "",
-        f"A site of {len(site.pipes)} pipes on a jittered 1.6 m grid (none within 0.45 m of a path),"
-        " the same laser and filter, lambda2 switching with u1' = 30 mm/s.",
-        "",
-        *tab,
-        "",
-        "![closed loop starts](figures/closed-loop-starts.png)",
-        "",
-    ]
+    save(fig, path)
 
-    # ---------------------------------------------------------------- circle features
+
+def circle_features(fig_dir: Path, quick: bool) -> Study:
+    """Circle features of a 115 mm pipe from the laser: detection rate, centre error, false positives."""
     t0 = time.perf_counter()
     ev = evaluate_extractor(scans=60 if quick else 200, known_radius=None)
     evk = evaluate_extractor(scans=60 if quick else 200, known_radius=0.0575)
+    _circle_features_figure(ev, evk, fig_dir / "circle-features.png")
+    fp = max(e["false_positives_per_scan"] for e in ev + evk)
+    ftab = [
+        "| noise (mm) | range (m) | detection | centre error, free radius (mm) | known radius (mm) |",
+        "|---|---|---|---|---|",
+    ]
+    for e, k in zip(ev, evk, strict=True):
+        ftab.append(
+            f"| {e['noise_m'] * 1e3:g} | {e['range_m']:g} | {e['detection_rate']:.2f} | {e['centre_error_mm']:.1f} |"
+            f" {k['centre_error_mm']:.1f} |"
+        )
+    rows = [
+        Row("Circle features: false positives from walls and corners", "(not given)", f"{fp:.3f} per scan", "", "new")
+    ]
+    body = [
+        "### Circle features from the laser (the method [34] cites)",
+        "",
+        "Segmentation at adaptive range jumps, the inscribed-angle-variance test (mean 90-140 deg, spread"
+        " below 8.6 deg plus the spread the range noise alone explains), a Kasa + Gauss-Newton circle fit, the"
+        " radius filter (30-120 mm), and two tests of an object standing in front (both neighbour beams"
+        " farther or empty, and not at the range limit). Each scan: one pipe at the given range and a random"
+        f" bearing, two walls meeting in a corner and a short L-shaped corner ({'60' if quick else '200'} scans"
+        f" per cell; {time.perf_counter() - t0:.1f} s).",
+        "",
+        *ftab,
+        "",
+        f"False positives from the walls and corners: at most {fp:.3f} per scan in any cell. Refitting the"
+        " centre with the known 57.5 mm radius halves the centre error at 1 m.",
+        "",
+        "![circle features](figures/circle-features.png)",
+        "",
+    ]
+    return Study.of(body, rows)
+
+
+def _circle_features_figure(ev: list[dict], evk: list[dict], path: Path) -> None:
+    """Detection rate and centre error against range, per noise level, free and known radius."""
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.3))
     for ci, sigma in enumerate(sorted({e["noise_m"] for e in ev})):
         a = [e for e in ev if e["noise_m"] == sigma]
@@ -208,44 +297,16 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
         a_.grid(alpha=0.3)
     fig.suptitle("Circle features of a 115 mm pipe, URG-04LX geometry, walls and corners as clutter", fontsize=10)
     fig.tight_layout()
-    save(fig, fig_dir / "circle-features.png")
-    fp = max(e["false_positives_per_scan"] for e in ev + evk)
-    ftab = [
-        "| noise (mm) | range (m) | detection | centre error, free radius (mm) | known radius (mm) |",
-        "|---|---|---|---|---|",
-    ]
-    for e, k in zip(ev, evk, strict=True):
-        ftab.append(
-            f"| {e['noise_m'] * 1e3:g} | {e['range_m']:g} | {e['detection_rate']:.2f} | {e['centre_error_mm']:.1f} |"
-            f" {k['centre_error_mm']:.1f} |"
-        )
-    rows.append(
-        Row("Circle features: false positives from walls and corners", "(not given)", f"{fp:.3f} per scan", "", "new")
-    )
-    body += [
-        "### Circle features from the laser (the method [34] cites)",
-        "",
-        "Segmentation at adaptive range jumps, the inscribed-angle-variance test (mean 90-140 deg, spread"
-        " below 8.6 deg plus the spread the range noise alone explains), a Kasa + Gauss-Newton circle fit, the"
-        " radius filter (30-120 mm), and two tests of an object standing in front (both neighbour beams"
-        " farther or empty, and not at the range limit). Each scan: one pipe at the given range and a random"
-        f" bearing, two walls meeting in a corner and a short L-shaped corner ({'60' if quick else '200'} scans"
-        f" per cell; {time.perf_counter() - t0:.1f} s).",
-        "",
-        *ftab,
-        "",
-        f"False positives from the walls and corners: at most {fp:.3f} per scan in any cell. Refitting the"
-        " centre with the known 57.5 mm radius halves the centre error at 1 m.",
-        "",
-        "![circle features](figures/circle-features.png)",
-        "",
-    ]
+    save(fig, path)
 
-    # ---------------------------------------------------------------- consistency
-    runs, steps = (6, 600) if quick else (20, 1500)
-    N = _nees_study(runs, steps)
+
+def ekf_slam_consistency(fig_dir: Path, quick: bool) -> Study:
+    """The average pose NEES of the filter over Monte-Carlo runs with known association, and its 95 % band."""
+    import matplotlib.pyplot as plt
     from scipy.stats import chi2
 
+    runs, steps = (6, 600) if quick else (20, 1500)
+    N = _nees_study(runs, steps)
     lo, hi = chi2.ppf([0.025, 0.975], 3 * runs) / runs
     mean_t = N.mean(axis=0)
     inside = float(np.mean((mean_t[100:] > lo) & (mean_t[100:] < hi)))
@@ -259,7 +320,7 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     save(fig, fig_dir / "nees.png")
-    rows.append(
+    rows = [
         Row(
             "EKF-SLAM consistency: average pose NEES (3 expected)",
             "(not given)",
@@ -267,8 +328,8 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
             "",
             "new",
         )
-    )
-    body += [
+    ]
+    body = [
         "### Consistency",
         "",
         f"{runs} Monte-Carlo runs of a unicycle among 25 landmarks (odometry noise 0.1 m/s and 0.05 rad/s,"
@@ -279,123 +340,140 @@ def run(out: Path, quick: bool, data_dir=None) -> Section:
         "![NEES](figures/nees.png)",
         "",
     ]
+    return Study.of(body, rows)
 
-    # ---------------------------------------------------------------- real data
-    data = find_data_dir(data_dir)
-    if data is None:
-        body += [
+
+def datasets_missing() -> Study:
+    """Where the real datasets should be, when they are not found."""
+    return Study.of(
+        [
             "### Real datasets",
             "",
             "Not found: pass `--data DIR` (a folder with `victoria_park/` and `mrclam/MRCLAM_Dataset6/`) or"
             " set `PGR_DATA_DIR`; see the README for where to obtain them.",
             "",
         ]
-        return Section("Section 6.3: EKF-SLAM, the closed loop and real data", "\n".join(body), rows)
-    vp = data / "victoria_park"
-    if quick:
-        body += ["*Quick mode: Victoria Park is skipped and MRCLAM runs robot 1 only.*", ""]
-    if (vp / "aa3_dr.mat").is_file() and not quick:
-        run_vp = run_victoria_park(load_victoria_park(vp))
-        d_vp = out / "slam-victoria-park"
-        d_vp.mkdir(exist_ok=True)
-        s = write_slam_outputs(run_vp, d_vp)
-        slam_figure(run_vp, fig_dir / "victoria-park.png", reference_label="GPS")
-        mv = run_vp.metrics
-        rows.append(
-            Row(
-                "Victoria Park, whole run: path RMS error against GPS",
-                "(not in the dissertation)",
-                f"{mv['position_rmse_m']:.2f} m ({s['landmarks']} trees mapped)",
-                f"dead reckoning {mv['dead_reckoning_rmse_m']:.1f} m",
-                "new",
-            )
+    )
+
+
+def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
+    """Victoria Park (ACFR), the whole run, against GPS; ``None`` in quick mode or without the data."""
+    from ..io.slam_outputs import write_slam_outputs
+    from ..plotting.slam import slam_figure
+
+    if not (vp / "aa3_dr.mat").is_file() or quick:
+        return None
+    run_vp = run_victoria_park(load_victoria_park(vp))
+    d_vp = out / "slam-victoria-park"
+    d_vp.mkdir(exist_ok=True)
+    s = write_slam_outputs(run_vp, d_vp)
+    slam_figure(run_vp, out / "figures" / "victoria-park.png", reference_label="GPS")
+    mv = run_vp.metrics
+    rows = [
+        Row(
+            "Victoria Park, whole run: path RMS error against GPS",
+            "(not in the dissertation)",
+            f"{mv['position_rmse_m']:.2f} m ({s['landmarks']} trees mapped)",
+            f"dead reckoning {mv['dead_reckoning_rmse_m']:.1f} m",
+            "new",
         )
-        body += [
-            "### Victoria Park (ACFR): the whole run",
-            "",
-            "`pgr slam victoria-park DATA/victoria_park --out DIR`: the car model (6-10) with the laser offsets"
-            " a = 3.78 m, b = 0.5 m and the encoder offset H = 0.76 m, the tree detections of the dataset"
-            " (range, bearing; up to 30 m), unknown association by JCBB, new trees after two sightings.",
-            "",
-            f"- {s['steps']} filter steps ({run_vp.t.size} odometry records, {s['scans']} scans) in"
-            f" **{run_vp.seconds:.1f} s**; {s['landmarks']} trees in the map;",
-            f"- path RMS error against the {mv['gps_fixes']} GPS fixes **{mv['position_rmse_m']:.2f} m** (median"
-            f" {mv['position_error_median_m']:.2f} m, 95th percentile {mv['position_error_p95_m']:.2f} m) after the"
-            f" rigid fit ({mv['alignment_rotation_deg']:.2f} deg, translation"
-            f" ({mv['alignment_translation_m'][0]:.2f}, {mv['alignment_translation_m'][1]:.2f}) m);"
-            f' {mv["gps_jumps_rejected"]} GPS jumps (a fix 10 m from the median of its neighbours; info.txt: "the'
-            f' gps unit was failing") are left out; over all fixes {mv["position_rmse_all_fixes_m"]:.2f} m; in the'
-            f" start frame without a fit {mv['position_rmse_anchored_m']:.2f} m;",
-            f"- dead reckoning, same model and fit: {mv['dead_reckoning_rmse_m']:.1f} m:"
-            f" **{mv['improvement_over_dead_reckoning']:.0f} times** better with SLAM.",
-            "",
-            "![Victoria Park](figures/victoria-park.png)",
-            "",
-        ]
-    mr = data / "mrclam" / "MRCLAM_Dataset6"
-    if (mr / "Barcodes.dat").is_file():
-        tab = [
-            "| robot | association | path RMS (m) | dead reckoning (m) | heading RMS (rad) | landmark RMS (m) |"
-            " landmarks (matched / spurious) | rejected readings | seconds |",
-            "|---|---|---|---|---|---|---|---|---|",
-        ]
-        res = {}
-        for k in mrclam_robots(mr)[:1] if quick else mrclam_robots(mr):
-            d = load_mrclam(mr, k)
-            for assoc in ("known", "unknown"):
-                rk = run_mrclam(d, assoc)
-                res[(k, assoc)] = rk
-                mk = rk.metrics
-                tab.append(
-                    f"| {k} | {assoc} | {mk['position_rmse_m']:.3f} | {mk['dead_reckoning_rmse_m']:.3f} |"
-                    f" {mk['heading_rmse_rad']:.3f} | {mk['landmark_rmse_m']:.3f} |"
-                    f" {mk['landmarks_matched']} / {mk['spurious_landmarks']} | {rk.counts['rejected']} |"
-                    f" {rk.seconds:.1f} |"
-                )
-        slam_figure(res[(1, "known")], fig_dir / "mrclam-robot1.png", reference_label="Vicon", aligned=False)
-        known = [v.metrics for (k, a), v in res.items() if a == "known"]
-        unk = [v.metrics for (k, a), v in res.items() if a == "unknown"]
-        better_known = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in known)
-        better_unk = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in unk)
-        rows.append(
-            Row(
-                "MRCLAM Dataset 6, known association: path RMS error (5 robots)",
-                "(not in the dissertation)",
-                f"{np.mean([m_['position_rmse_m'] for m_ in known]):.2f} m mean; landmarks"
-                f" {np.mean([m_['landmark_rmse_m'] for m_ in known]):.2f} m",
-                f"dead reckoning {np.mean([m_['dead_reckoning_rmse_m'] for m_ in known]):.2f} m",
-                f"better than dead reckoning for {better_known} of {len(known)}",
+    ]
+    body = [
+        "### Victoria Park (ACFR): the whole run",
+        "",
+        "`pgr slam victoria-park DATA/victoria_park --out DIR`: the car model (6-10) with the laser offsets"
+        " a = 3.78 m, b = 0.5 m and the encoder offset H = 0.76 m, the tree detections of the dataset"
+        " (range, bearing; up to 30 m), unknown association by JCBB, new trees after two sightings.",
+        "",
+        f"- {s['steps']} filter steps ({run_vp.t.size} odometry records, {s['scans']} scans) in"
+        f" **{run_vp.seconds:.1f} s**; {s['landmarks']} trees in the map;",
+        f"- path RMS error against the {mv['gps_fixes']} GPS fixes **{mv['position_rmse_m']:.2f} m** (median"
+        f" {mv['position_error_median_m']:.2f} m, 95th percentile {mv['position_error_p95_m']:.2f} m) after the"
+        f" rigid fit ({mv['alignment_rotation_deg']:.2f} deg, translation"
+        f" ({mv['alignment_translation_m'][0]:.2f}, {mv['alignment_translation_m'][1]:.2f}) m);"
+        f' {mv["gps_jumps_rejected"]} GPS jumps (a fix 10 m from the median of its neighbours; info.txt: "the'
+        f' gps unit was failing") are left out; over all fixes {mv["position_rmse_all_fixes_m"]:.2f} m; in the'
+        f" start frame without a fit {mv['position_rmse_anchored_m']:.2f} m;",
+        f"- dead reckoning, same model and fit: {mv['dead_reckoning_rmse_m']:.1f} m:"
+        f" **{mv['improvement_over_dead_reckoning']:.0f} times** better with SLAM.",
+        "",
+        "![Victoria Park](figures/victoria-park.png)",
+        "",
+    ]
+    return Study.of(body, rows)
+
+
+def mrclam_dataset6(fig_dir: Path, mr: Path, quick: bool) -> Study | None:
+    """MRCLAM Dataset 6 (UTIAS): five robots (robot 1 in quick mode), known and unknown association
+    against Vicon; ``None`` without the data."""
+    from ..plotting.slam import slam_figure
+
+    if not (mr / "Barcodes.dat").is_file():
+        return None
+    tab = [
+        "| robot | association | path RMS (m) | dead reckoning (m) | heading RMS (rad) | landmark RMS (m) |"
+        " landmarks (matched / spurious) | rejected readings | seconds |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    res = {}
+    for k in mrclam_robots(mr)[:1] if quick else mrclam_robots(mr):
+        d = load_mrclam(mr, k)
+        for assoc in ("known", "unknown"):
+            rk = run_mrclam(d, assoc)
+            res[(k, assoc)] = rk
+            mk = rk.metrics
+            tab.append(
+                f"| {k} | {assoc} | {mk['position_rmse_m']:.3f} | {mk['dead_reckoning_rmse_m']:.3f} |"
+                f" {mk['heading_rmse_rad']:.3f} | {mk['landmark_rmse_m']:.3f} |"
+                f" {mk['landmarks_matched']} / {mk['spurious_landmarks']} | {rk.counts['rejected']} |"
+                f" {rk.seconds:.1f} |"
             )
-        )
-        rows.append(
-            Row(
-                "MRCLAM Dataset 6, unknown association",
-                "(not in the dissertation)",
-                f"{np.mean([m_['position_rmse_m'] for m_ in unk]):.2f} m mean",
-                "",
-                f"better than dead reckoning for {better_unk} of {len(unk)}",
-            )
-        )
-        body += [
-            "### MRCLAM Dataset 6 (UTIAS): five robots, known and unknown association",
+    slam_figure(res[(1, "known")], fig_dir / "mrclam-robot1.png", reference_label="Vicon", aligned=False)
+    known = [v.metrics for (k, a), v in res.items() if a == "known"]
+    unk = [v.metrics for (k, a), v in res.items() if a == "unknown"]
+    body = [
+        "### MRCLAM Dataset 6 (UTIAS): five robots, known and unknown association",
+        "",
+        "`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot K --association known|unknown --out DIR`: the"
+        " unicycle model on the logged (v, omega), range-bearing to the 15 landmarks (measurements of the"
+        " other robots are skipped and counted), filter started at the Vicon pose (so the map frame is the"
+        " ground-truth frame, no fit), errors against Vicon over the whole run.",
+        "",
+        *tab,
+        "",
+        "Known association: SLAM beats dead reckoning on every robot. The odometry is the *commanded*"
+        " velocity, which the robots follow with a lag of about 0.2 s (measured against Vicon), so the"
+        " filter needs a large process noise (a pose random walk of 0.1 m and 5 deg per sqrt(s)); even"
+        " localisation on the surveyed map gives 0.3-0.5 m. With unknown association that same noise makes"
+        " every landmark of a cluster (the landmarks stand 0.15-0.25 m apart, within two standard deviations"
+        " of a reading) compatible with every reading; the unknown-association setting trusts the odometry"
+        " more, and the result is mixed: a clear gain on some robots, merged or spurious landmarks and a"
+        " path worse than dead reckoning on others. JCBB cannot separate landmarks that the sensor cannot.",
+        "",
+        "![MRCLAM robot 1](figures/mrclam-robot1.png)",
+        "",
+    ]
+    return Study.of(body, _mrclam_rows(known, unk))
+
+
+def _mrclam_rows(known: list[dict], unk: list[dict]) -> list[Row]:
+    """The comparison rows of MRCLAM: mean errors, and how often SLAM beats dead reckoning."""
+    better_known = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in known)
+    better_unk = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in unk)
+    return [
+        Row(
+            "MRCLAM Dataset 6, known association: path RMS error (5 robots)",
+            "(not in the dissertation)",
+            f"{np.mean([m_['position_rmse_m'] for m_ in known]):.2f} m mean; landmarks"
+            f" {np.mean([m_['landmark_rmse_m'] for m_ in known]):.2f} m",
+            f"dead reckoning {np.mean([m_['dead_reckoning_rmse_m'] for m_ in known]):.2f} m",
+            f"better than dead reckoning for {better_known} of {len(known)}",
+        ),
+        Row(
+            "MRCLAM Dataset 6, unknown association",
+            "(not in the dissertation)",
+            f"{np.mean([m_['position_rmse_m'] for m_ in unk]):.2f} m mean",
             "",
-            "`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot K --association known|unknown --out DIR`: the"
-            " unicycle model on the logged (v, omega), range-bearing to the 15 landmarks (measurements of the"
-            " other robots are skipped and counted), filter started at the Vicon pose (so the map frame is the"
-            " ground-truth frame, no fit), errors against Vicon over the whole run.",
-            "",
-            *tab,
-            "",
-            "Known association: SLAM beats dead reckoning on every robot. The odometry is the *commanded*"
-            " velocity, which the robots follow with a lag of about 0.2 s (measured against Vicon), so the"
-            " filter needs a large process noise (a pose random walk of 0.1 m and 5 deg per sqrt(s)); even"
-            " localisation on the surveyed map gives 0.3-0.5 m. With unknown association that same noise makes"
-            " every landmark of a cluster (the landmarks stand 0.15-0.25 m apart, within two standard deviations"
-            " of a reading) compatible with every reading; the unknown-association setting trusts the odometry"
-            " more, and the result is mixed: a clear gain on some robots, merged or spurious landmarks and a"
-            " path worse than dead reckoning on others. JCBB cannot separate landmarks that the sensor cannot.",
-            "",
-            "![MRCLAM robot 1](figures/mrclam-robot1.png)",
-            "",
-        ]
-    return Section("Section 6.3: EKF-SLAM, the closed loop and real data", "\n".join(body), rows)
+            f"better than dead reckoning for {better_unk} of {len(unk)}",
+        ),
+    ]

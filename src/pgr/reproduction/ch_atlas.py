@@ -1,4 +1,13 @@
-"""Fig. 5.2 and the region findings of Chapter 6 at scale, with the batch engine."""
+"""Fig. 5.2 and the region findings of Chapter 6 at scale, with the batch engine.
+
+One function per study, in the order of the report:
+
+* :func:`fig5_2_convergence_atlas`: Fig. 5.2 (Section 5.1) over a grid of starts, without switching,
+  with lambda2 switching (Section 5.2) and, on a coarser grid, with extended switching (Section 6.7);
+* :func:`region_findings_at_scale`: every first stop of that grid, the region of its right
+  minimum-turning-circle centre (Section 6.1.3, Fig. 6.8) and the outcome after one restart, against
+  the summary of Section 6.7.
+"""
 
 from __future__ import annotations
 
@@ -15,19 +24,26 @@ from ..laws.pgr_origin import PGROriginGains
 from ..models import Car
 from ..plotting import save
 from ..plotting.atlas import comparison_figure, fraction_vs_heading, outcome_maps
-from . import Row, Section
+from . import Row, Section, Study, section
 
-__all__ = ["run"]
+__all__ = ["run", "fig5_2_convergence_atlas", "region_findings_at_scale"]
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 
 
 def run(out: Path, quick: bool) -> Section:
-    fig_dir = out / "figures"
     n_xy, n_th = (12, 12) if quick else (40, 36)
     grid = Grid((-5.0, 5.0, n_xy), (-5.0, 5.0, n_xy), (-math.pi, math.pi * (1 - 2 / n_th), n_th))
-    xs, ys, ts = grid.axes()
+    return section(
+        "Fig. 5.2 and Chapter 6 at scale: the convergence atlas",
+        [fig5_2_convergence_atlas(out / "figures", quick, grid), region_findings_at_scale(grid)],
+    )
+
+
+def fig5_2_convergence_atlas(fig_dir: Path, quick: bool, grid: Grid) -> Study:
+    """Fig. 5.2 at scale: the outcome of every start of ``grid`` without and with lambda2 switching, and
+    lambda2 against extended switching on a coarser grid."""
     res = {}
     for st in ("none", "lambda2"):
         res[st] = run_atlas(CAR, G, grid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
@@ -39,48 +55,8 @@ def run(out: Path, quick: bool) -> Section:
         st: run_atlas(CAR, G, cgrid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
         for st in ("lambda2", "extended")
     }
-    rows_cmp = [(k, a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in res.items()]
-    rows_cmp += [
-        (f"{k} ({cgrid.size:,} starts)", a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in coarse.items()
-    ]
-    save(
-        comparison_figure(rows_cmp, f"robot car, u2max = pi/6, {grid.size:,} starts, 200 s"),
-        fig_dir / "atlas-strategies.png",
-    )
-    save(
-        outcome_maps(
-            res["none"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "Fig. 5.2 at scale: no switching (red: stops on S1/S2)"
-        ),
-        fig_dir / "atlas-none.png",
-    )
-    save(
-        outcome_maps(res["lambda2"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "with lambda2 switching"),
-        fig_dir / "atlas-lambda2.png",
-    )
-    save(
-        fraction_vs_heading(
-            ts,
-            {k: np.mean(a.outcome == 1, axis=(0, 1)) for k, a in res.items()},
-            "converged fraction against the start heading",
-        ),
-        fig_dir / "atlas-heading.png",
-    )
-    # the region findings: every first stop, its right-circle centre's region, the outcome after the restart
-    starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
-    b = simulate_batch(
-        CAR, G, starts, duration=200.0, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02, 1)
-    )
-    stopped_once = np.isfinite(b.first_stop[:, 0])
-    R = CAR.min_turning_radius
-    per: dict[str, list[int]] = {}
-    for pose, oc, nst in zip(b.first_stop[stopped_once], b.outcome[stopped_once], b.stops[stopped_once], strict=True):
-        reg = region_of_centre(*turning_circles(*pose, R)[1], R)[:-1]
-        c = per.setdefault(reg, [0, 0, 0, 0, 0])
-        c[0] += 1
-        c[1] += oc == 1
-        c[2] += (oc == 2) & (nst >= 2)  # a second singular stop
-        c[3] += oc == 3
-        c[4] += (oc == 2) & (nst == 1)  # the switch was refused (no positive gain within the ratio)
+    _atlas_figures(fig_dir, grid, res, coarse, cgrid)
+    n_xy, _, n_th = grid.shape
     rows = [
         Row(
             "Fig. 5.2 at scale: starts that reach the origin without switching",
@@ -126,6 +102,73 @@ def run(out: Path, quick: bool) -> Section:
         "slowly; the switching strategy turns stops into slow convergence, not always into arrival within the "
         "horizon.",
         "",
+    ]
+    return Study.of(body, rows)
+
+
+def _atlas_figures(fig_dir: Path, grid: Grid, res: dict, coarse: dict, cgrid: Grid) -> None:
+    """The strategies compared, the outcome maps without and with lambda2 switching, and the converged
+    fraction against the start heading."""
+    xs, ys, ts = grid.axes()
+    rows_cmp = [(k, a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in res.items()]
+    rows_cmp += [
+        (f"{k} ({cgrid.size:,} starts)", a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in coarse.items()
+    ]
+    save(
+        comparison_figure(rows_cmp, f"robot car, u2max = pi/6, {grid.size:,} starts, 200 s"),
+        fig_dir / "atlas-strategies.png",
+    )
+    save(
+        outcome_maps(
+            res["none"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "Fig. 5.2 at scale: no switching (red: stops on S1/S2)"
+        ),
+        fig_dir / "atlas-none.png",
+    )
+    save(
+        outcome_maps(res["lambda2"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "with lambda2 switching"),
+        fig_dir / "atlas-lambda2.png",
+    )
+    save(
+        fraction_vs_heading(
+            ts,
+            {k: np.mean(a.outcome == 1, axis=(0, 1)) for k, a in res.items()},
+            "converged fraction against the start heading",
+        ),
+        fig_dir / "atlas-heading.png",
+    )
+
+
+def region_findings_at_scale(grid: Grid) -> Study:
+    """Every start of ``grid`` that stops once, restarted by one lambda2 switch: the outcome by the region
+    of the first stop's right-circle centre (6-4), (6-5)."""
+    xs, ys, ts = grid.axes()
+    starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
+    b = simulate_batch(
+        CAR, G, starts, duration=200.0, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02, 1)
+    )
+    stopped_once = np.isfinite(b.first_stop[:, 0])
+    R = CAR.min_turning_radius
+    per: dict[str, list[int]] = {}
+    for pose, oc, nst in zip(b.first_stop[stopped_once], b.outcome[stopped_once], b.stops[stopped_once], strict=True):
+        reg = region_of_centre(*turning_circles(*pose, R)[1], R)[:-1]
+        c = per.setdefault(reg, [0, 0, 0, 0, 0])
+        c[0] += 1
+        c[1] += oc == 1
+        c[2] += (oc == 2) & (nst >= 2)  # a second singular stop
+        c[3] += oc == 3
+        c[4] += (oc == 2) & (nst == 1)  # the switch was refused (no positive gain within the ratio)
+    rows = []
+    if "I" in per and per["I"][0]:
+        rows.append(
+            Row(
+                "Region I: restarts that stop a second time",
+                "none (converges)",
+                f"{100 * per['I'][2] / per['I'][0]:.1f} %",
+                "",
+                "see text",
+            )
+        )
+    body = [
         "**The region findings of Chapter 6 at scale.** Every start that stops once is restarted by one lambda2 "
         "switch; the first stop's right minimum-turning-circle centre gives its region (6-4), (6-5):",
         "",
@@ -141,14 +184,4 @@ def run(out: Path, quick: bool) -> Section:
         "a second singular point. The table shows how often each happens over the whole start space.",
         "",
     ]
-    if "I" in per and per["I"][0]:
-        rows.append(
-            Row(
-                "Region I: restarts that stop a second time",
-                "none (converges)",
-                f"{100 * per['I'][2] / per['I'][0]:.1f} %",
-                "",
-                "see text",
-            )
-        )
-    return Section("Fig. 5.2 and Chapter 6 at scale: the convergence atlas", "\n".join(body), rows)
+    return Study.of(body, rows)
