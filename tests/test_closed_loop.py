@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+import math
 
+import numpy as np
 import pytest
 
+from pgr import Car, PGROrigin, PGROriginGains, SwitchingConfig, simulate
 from pgr.cli import main
 from pgr.config.scenario import builtin_scenario_path, load_scenario, parse_scenario, run_scenario
+from pgr.engines.closed_loop import run_goals
+from pgr.engines.goals import Goal
 from pgr.errors import ScenarioError
 
 
@@ -68,3 +73,44 @@ BASE = {
 def test_bad_closed_loop_scenarios(extra, match):
     with pytest.raises(ScenarioError, match=match):
         parse_scenario({**BASE, **extra}, "bad.toml")
+
+
+HYBRID = ("converged", "singular_stop", "timeout", "reversal", "y_axis_crossing", "gain_switch", "switch_failed")
+
+
+@pytest.mark.parametrize(
+    "start, strategy",
+    [
+        ((-4.0, 3.0, 5 * math.pi / 6), "lambda2"),  # Fig. 5.5: a stop on S1, a switch, convergence
+        ((-1.5753, -0.0812, 1.71), "extended"),  # condition 3 of Chapter 6
+        ((1.2, -0.8, 0.4), "none"),
+        ((0.0, 1.0, 0.0), "none"),  # on the y-axis: crossings
+    ],
+)
+def test_closed_loop_with_a_perfect_estimator_is_the_single_run(start, strategy):
+    """The closed loop and the single-run simulator run one hybrid core: with the true pose as the
+    estimate they give the same events (kind, time, pose) and the same final pose."""
+    car = Car(0.256, math.pi / 6)
+    g = PGROriginGains(2, 0.5, 0.1, 0.1)
+    sw = SwitchingConfig(strategy, 0.03)
+    ref = simulate(car, PGROrigin(g, car), start, duration=120.0, control_period=0.01, switching=sw)
+    res = run_goals(
+        car,
+        g,
+        start,
+        None,
+        [Goal((0.0, 0.0, 0.0), "origin")],
+        duration=120.0,
+        control_period=0.01,
+        switching=sw,
+        estimator="perfect",
+    )
+    ev = [(e.type, e.t, e.pose) for e in res.events if e.type in HYBRID]
+    ev_ref = [(e.type, e.t, e.pose) for e in ref.events]
+    assert [e[0] for e in ev] == [e[0] for e in ev_ref]
+    for (_, t, p), (_, t_ref, p_ref) in zip(ev, ev_ref, strict=True):
+        assert t == pytest.approx(t_ref, abs=1e-9) and math.dist(p[:2], p_ref[:2]) < 1e-9
+    assert math.dist(res.final_pose[:2], ref.final_pose[:2]) < 1e-9
+    assert res.goals[0].outcome == {"converged": "reached"}.get(ref.outcome, ref.outcome)
+    assert res.event_counts.get("gain_switch", 0) == ref.event_counts.get("gain_switch", 0)
+    assert np.array_equal(res.u1, ref.u1) and np.array_equal(res.x, ref.x)
