@@ -243,3 +243,21 @@ def test_bad_routes(tmp_path):
 
 def test_path_on_pgr_origin_is_rejected(tmp_path):
     assert "[path] is only for the passage laws" in err(tmp_path, BASE + '[path]\ntype = "arc"\n')
+
+
+def test_max_gain_ratio_of_a_scenario_reaches_the_run():
+    """`pgr run` once ignored [switching] max_gain_ratio (a scenario with 3 ran with 100). Condition 3's
+    switch needs lambda2' = 5.8 x lambda2: refused at 3, made at the default 100."""
+    import tomllib
+
+    from pgr.config.scenario import run_scenario
+
+    raw = tomllib.loads(builtin_scenario_path("fig6-condition3").read_text())
+    raw["run"]["duration"] = 60.0
+    made = run_scenario(parse_scenario(raw, "c3.toml"))
+    raw["switching"]["max_gain_ratio"] = 3.0
+    sc = parse_scenario(raw, "c3.toml")
+    assert sc.switching.max_gain_ratio == 3.0
+    refused = run_scenario(sc)
+    assert made.event_counts.get("gain_switch", 0) >= 1
+    assert refused.outcome == "stopped" and "at most 3 x lambda2" in refused.message
