@@ -102,7 +102,7 @@ class Regulator:
     timeout:
         seconds allowed from the first step after a reset; ``None``: no limit.
     law:
-        the law object (default ``PGROrigin(gains, model)``; a subclass may change ``command``).
+        the law object (default ``PGROrigin(gains, model)``; a subclass may change ``evaluate``).
     """
 
     def __init__(
@@ -136,7 +136,7 @@ class Regulator:
 
         ``scenario`` is a scenario file (a path; a shipped scenario's name such as
         ``"fig5-5-switching.toml"`` also works where no such file exists) or a parsed
-        :class:`pgr.config.Scenario`. ``timeout`` defaults to the scenario's ``[run] duration``.
+        :class:`pgr.config.scenario.Scenario`. ``timeout`` defaults to the scenario's ``[run] duration``.
         """
         if isinstance(scenario, str | os.PathLike):
             # the one import of the configuration layer from the core: this constructor reads a file
@@ -158,8 +158,8 @@ class Regulator:
 
     def reset(self, goal=None, *, timeout: float | None = None, t0: float | None = None) -> None:
         """Start over towards ``goal`` (default: the same goal): the scenario's gains, no switches, the
-        clock restarted at ``t0`` (default: the time of the next step); ``timeout`` (s) replaces the
-        time allowed."""
+        clock restarted at ``t0`` (default: the time of the next step); ``timeout`` (s, ``math.inf`` for
+        none) replaces the time allowed."""
         if goal is not None:
             self.goal = as_pose(goal, "goal")
         if timeout is not None:
