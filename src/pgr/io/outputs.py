@@ -76,6 +76,3 @@ def write_scans(path: str | Path, estimate, laser) -> None:
         range_max=laser.range_max,
         mount=np.asarray(laser.mount),
     )
-
-
-from .summaries import run_summary  # noqa: E402, F401  (moved to pgr.io.summaries; kept while callers move)

@@ -31,7 +31,7 @@ def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dic
     }
     if scenario is not None:
         m = scenario.model
-        robot = {"model": m.kind, **({"wheelbase": m.wheelbase, "max_steer": m.max_steer} if m.kind == "car" else {})}
+        robot = m.to_dict()
         head = {"name": scenario.name, "scenario": scenario.source}
         common = {
             "robot": robot,
@@ -168,10 +168,7 @@ def mission_summary(m, res, wall_seconds: float | None = None) -> dict:
             "pipes": [list(map(float, q)) for q in est.pipes],
             "laser": {"mount": list(m.spec.laser.mount)},
         },
-        "robot": {
-            "model": m.model.kind,
-            **({"wheelbase": m.model.wheelbase, "max_steer": m.model.max_steer} if m.model.kind == "car" else {}),
-        },
+        "robot": m.model.to_dict(),
         "event_counts": res.event_counts,
         "events": [e.to_dict() for e in res.events if e.type not in ("reversal",)],
         "pgr_version": __version__,

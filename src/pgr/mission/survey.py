@@ -248,21 +248,3 @@ def run_mission(m: Mission, scan_record_every: int = 1):
         on_failure=m.on_failure,
         scan_record_every=scan_record_every,
     )
-
-
-def load_mission(path):  # pragma: no cover - moved to pgr.config.mission; kept while callers move
-    from ..config.mission import load_mission as _load
-
-    return _load(path)
-
-
-def parse_mission(data, path="<mission>"):  # pragma: no cover - moved to pgr.config.mission
-    from ..config.mission import parse_mission as _parse
-
-    return _parse(data, path)
-
-
-def mission_summary(m, res, wall_seconds=None):  # pragma: no cover - moved to pgr.io.summaries
-    from ..io.summaries import mission_summary as _summary
-
-    return _summary(m, res, wall_seconds)

@@ -1,0 +1,37 @@
+"""``pgr bench``: robot-steps per second of the batch engine, plain NumPy and the single-run simulator."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``pgr bench``."""
+    be = subparsers.add_parser(
+        "bench",
+        help="robot-steps per second of the batch engine, plain NumPy and the single-run simulator",
+        description="Measure, in one run on the same starts, the robot-steps per second of the batch engine (full "
+        "hybrid behaviour), a plain NumPy-vectorised car-like PGR-O step with saturation (one thread, no events) "
+        "and the single-run simulator.",
+    )
+    be.add_argument("--json", action="store_true", help="print one JSON object")
+    be.add_argument("--starts", type=int, default=200_000)
+    be.add_argument("--horizon", type=float, default=20.0, help="seconds simulated per start")
+    be.add_argument("--threads", type=int, default=None)
+    be.set_defaults(func=_cmd_bench)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from ..batch.bench import run_bench
+
+    res = run_bench(starts=args.starts, horizon=args.horizon, threads=args.threads)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"machine: {res['machine']}")
+        for k in ("engine", "numpy", "single"):
+            print(f"{k:>8}: {res[k] / 1e6:10.2f} M robot-steps/s")
+        print(f"engine / numpy: {res['ratio_engine_numpy']:.1f}x; engine / single: {res['ratio_engine_single']:.0f}x")
+    return 0

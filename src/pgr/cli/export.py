@@ -1,0 +1,26 @@
+"""``pgr export``: a run folder (pgr run, pgr mission or pgr slam) as a ROS 2 bag in MCAP storage."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``pgr export``."""
+    ex = subparsers.add_parser(
+        "export",
+        help="export a run folder to a ROS 2 bag (MCAP) for Foxglove or ros2 bag play",
+        description="Read the output folder of pgr run, pgr mission or pgr slam and write a ROS 2 bag in MCAP "
+        "storage: /odom, /ground_truth, /tf, /tf_static, /scan, /cmd_vel, /ackermann_cmd, /landmarks.",
+    )
+    ex.add_argument("run_dir", metavar="RUN_DIR")
+    ex.add_argument("--out", required=True, metavar="BAG_DIR", help="the bag folder (must not exist)")
+    ex.set_defaults(func=_cmd_export)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from ..io.rosbag import export_run
+
+    counts = export_run(args.run_dir, args.out)
+    print(f"wrote {args.out} (MCAP): " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    return 0

@@ -1,0 +1,68 @@
+"""``pgr mission``: check and drive a survey mission (every pipe in turn, EKF-SLAM in the loop) and
+write summary.json, goals.csv, trajectory.csv, scans.npz, mission.png and mission.gif.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``pgr mission``."""
+    mi = subparsers.add_parser(
+        "mission",
+        help="drive a survey mission: every pipe in turn, localised by EKF-SLAM",
+        description="Check the mission (impossible goals are refused before driving), drive it, and write "
+        "summary.json, goals.csv, trajectory.csv, scans.npz, mission.png and mission.gif. Exit code 1 when a "
+        "goal is not reached within the mission's tolerances.",
+    )
+    mi.add_argument("mission", metavar="MISSION.toml")
+    mi.add_argument("--out", required=True, metavar="DIR")
+    mi.add_argument("--no-figure", action="store_true", help="skip mission.png and mission.gif")
+    mi.add_argument("--no-animation", action="store_true", help="skip mission.gif")
+    mi.add_argument("--frames", type=int, default=120, help="frames of mission.gif")
+    mi.set_defaults(func=_cmd_mission)
+
+
+def _cmd_mission(args: argparse.Namespace) -> int:
+    """Exit code 0 on success, 1 when a goal is not reached within the tolerances."""
+    from ..config.mission import load_mission
+    from ..io.outputs import ensure_out_dir, write_scans, write_summary, write_trajectory_csv
+    from ..io.summaries import mission_summary
+    from ..mission.survey import run_mission
+
+    mission = load_mission(args.mission)  # refuses impossible goals before driving
+    out = ensure_out_dir(args.out)
+    t0 = time.perf_counter()
+    res = run_mission(mission)
+    wall = time.perf_counter() - t0
+    summary = mission_summary(mission, res, wall)
+    write_summary(out / "summary.json", summary)
+    write_trajectory_csv(out / "trajectory.csv", res)
+    write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
+    with open(out / "goals.csv", "w") as f:
+        f.write("name,outcome,within_tolerance,position_error_m,heading_error_rad,time_s,distance_m,stops,switches\n")
+        for g in summary["goals"]:
+            f.write(
+                f"{g['name']},{g['outcome']},{g['within_tolerance']},{g['position_error_m']:.6f},"
+                f"{g['heading_error_rad']:.6f},{g['time_s']:.3f},{g['distance_m']:.3f},{g['stops']},{g['switches']}\n"
+            )
+    if not args.no_figure:
+        from ..plotting import save
+        from ..plotting.mission import mission_animation, mission_figure
+
+        save(mission_figure(mission, res, summary), out / "mission.png")
+        if not args.no_animation:
+            mission_animation(mission, res, out / "mission.gif", frames=args.frames)
+    worst = max(g["position_error_m"] for g in summary["goals"])
+    line = (
+        f"{mission.name}: {'success' if summary['success'] else 'FAILED'}; {len(summary['goals'])} goals, "
+        f"{summary['total_time_s']:.1f} s, worst true error {worst * 1e3:.1f} mm"
+    )
+    if summary["failed_goal"]:
+        fg = summary["failed_goal"]
+        line += f"; {fg['name']} {fg['outcome']}: {fg['reason']}"
+    print(line)
+    print(f"wrote {out}/")
+    return 0 if summary["success"] else 1

@@ -1,0 +1,94 @@
+"""``pgr slam``: pgr's EKF-SLAM offline on a real dataset (``victoria-park``, ``mrclam``) or on a
+ROS 2 bag (``rosbag``), written as summary.json, path.csv, map.csv and slam.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ._common import _Parser
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``pgr slam`` with its datasets victoria-park, mrclam and rosbag."""
+    sl = subparsers.add_parser(
+        "slam",
+        help="EKF-SLAM on a real dataset (Victoria Park, MRCLAM) or a ROS 2 bag",
+        description="Run pgr's EKF-SLAM over a dataset folder as shipped and write summary.json, "
+        "path.csv, map.csv and slam.png. The data are not part of pgr: pass their folder.",
+    )
+    ssub = sl.add_subparsers(dest="dataset", metavar="DATASET", parser_class=_Parser, required=True)
+    vp = ssub.add_parser("victoria-park", help="the ACFR Victoria Park run (car-like, tree detections)")
+    vp.add_argument("data_dir", metavar="DATA_DIR", help="folder with aa3_dr.mat, aa3_gpsx.mat, detections/")
+    vp.add_argument("--out", required=True, metavar="DIR")
+    vp.add_argument("--no-figure", action="store_true")
+    vp.set_defaults(func=_cmd_slam)
+    mr = ssub.add_parser("mrclam", help="one robot of an UTIAS MRCLAM dataset (unicycle, 15 landmarks)")
+    mr.add_argument("data_dir", metavar="DATA_DIR", help="an MRCLAM_Dataset folder (Robot*_*.dat, Barcodes.dat)")
+    mr.add_argument("--robot", type=int, required=True, metavar="K", help="robot number (1-5 in Dataset 6)")
+    mr.add_argument(
+        "--association",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: landmark identities from the barcodes; unknown: JCBB on the measurements",
+    )
+    mr.add_argument("--out", required=True, metavar="DIR")
+    mr.add_argument("--no-figure", action="store_true")
+    mr.set_defaults(func=_cmd_slam)
+    rb = ssub.add_parser("rosbag", help="a ROS 2 bag with sensor_msgs/LaserScan and nav_msgs/Odometry")
+    rb.add_argument("bag", metavar="BAG_DIR")
+    rb.add_argument("--out", required=True, metavar="DIR")
+    rb.add_argument("--scan-topic", default="/scan")
+    rb.add_argument("--odom-topic", default="/odom")
+    rb.add_argument("--no-figure", action="store_true")
+    rb.set_defaults(func=_cmd_slam_rosbag)
+
+
+def _cmd_slam(args: argparse.Namespace) -> int:
+    """``pgr slam victoria-park`` and ``pgr slam mrclam``."""
+    from ..estimation.datasets import load_mrclam, load_victoria_park
+    from ..estimation.runs import run_mrclam, run_victoria_park
+    from ..io.outputs import ensure_out_dir
+    from ..io.slam_outputs import write_slam_outputs
+
+    out = ensure_out_dir(args.out)
+    if args.dataset == "victoria-park":
+        run = run_victoria_park(load_victoria_park(args.data_dir))
+        label = "GPS"
+    else:
+        run = run_mrclam(load_mrclam(args.data_dir, args.robot), association=args.association)
+        label = "Vicon ground truth"
+    s = write_slam_outputs(run, out)
+    if not args.no_figure:
+        from ..plotting.slam import slam_figure
+
+        slam_figure(run, out / "slam.png", reference_label=label)
+    line = (
+        f"{run.dataset}: position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
+        f"{s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks, {s['steps']} steps in {s['seconds']:.1f} s"
+    )
+    if "landmark_rmse_m" in s:
+        line += f"; landmark RMS error {s['landmark_rmse_m']:.3f} m"
+    print(line)
+    print(f"wrote {out / 'summary.json'}")
+    return 0
+
+
+def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
+    """``pgr slam rosbag``."""
+    from ..io.outputs import ensure_out_dir
+    from ..io.rosbag import slam_from_bag
+    from ..io.slam_outputs import write_slam_outputs
+
+    run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic)
+    out = ensure_out_dir(args.out)
+    s = write_slam_outputs(run, out)
+    if not args.no_figure:
+        from ..plotting.slam import slam_figure
+
+        slam_figure(run, out / "slam.png", reference_label=run.metrics["reference"])
+    print(
+        f"rosbag: position RMS error {s['position_rmse_m']:.3f} m against {run.metrics['reference']} "
+        f"(dead reckoning {s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks; wrote {out}/"
+    )
+    return 0
