@@ -6,7 +6,7 @@ ratios against baselines measured in the same run:
 * ``pgr run`` of a full 300 s scenario at a 10 ms control period (30 000 steps), in a fresh
   process (first call after install included), with and without the figure;
 * the single-run simulator alone, robot-steps per second, against the same closed loop integrated
-  by ``scipy.integrate.solve_ivp`` per control period (``pgr.reference``);
+  by ``scipy.integrate.solve_ivp`` per control period (``pgr.engines.reference``);
 * ``import pgr`` against ``import numpy`` (the floor: pgr's core needs numpy).
 """
 

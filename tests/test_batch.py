@@ -1,7 +1,7 @@
 """The batch engine against the single-run simulator: one semantics.
 
 Stated tolerance: the same outcome, the same number of gain switches and a final position within
-1e-9 m of :func:`pgr.simulation.simulate`, for every start (measured: within 3e-15 m).
+1e-9 m of :func:`pgr.simulate`, for every start (measured: within 3e-15 m).
 """
 
 import math

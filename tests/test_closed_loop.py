@@ -114,3 +114,15 @@ def test_closed_loop_with_a_perfect_estimator_is_the_single_run(start, strategy)
     assert res.goals[0].outcome == {"converged": "reached"}.get(ref.outcome, ref.outcome)
     assert res.event_counts.get("gain_switch", 0) == ref.event_counts.get("gain_switch", 0)
     assert np.array_equal(res.u1, ref.u1) and np.array_equal(res.x, ref.x)
+
+
+def test_closed_loop_and_single_run_end_at_the_same_sample_for_any_duration():
+    """One time-out rule: a duration that is not a multiple of the period ends both at the same sample."""
+    car = Car(0.256, math.pi / 6)
+    g = PGROriginGains(2, 0.5, 0.1, 0.1)
+    start = (-1.0, 1.0, 0.3)
+    ref = simulate(car, PGROrigin(g, car), start, duration=1.000000000005, control_period=0.1)
+    res = run_goals(
+        car, g, start, None, [Goal((0.0, 0.0, 0.0))], duration=1.000000000005, control_period=0.1, estimator="perfect"
+    )
+    assert len(res.t) == len(ref.t) and res.goals[0].outcome == "timeout" and ref.outcome == "timeout"

@@ -7,6 +7,7 @@ import re
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -226,3 +227,88 @@ def test_termination_capture_radius_counts_a_stall_as_arrival():
     assert cmd.status == "converged" and cmd.events[0].get("stalled") is True and "capture radius" in cmd.message
     # without a capture radius the same pose is neither converged (heading) nor a stop (inside the tolerance)
     assert Regulator(CAR, G).step(0.0, (0.003, 0.001, 0.3)).status == "driving"
+
+
+@pytest.mark.parametrize(
+    "pose",
+    [(1 + 2j, 0.0, 0.0), np.zeros((3, 1)), np.zeros((3, 2)), (True, 0.0, 0.0), ("1", 0.0, 0.0), None, 3.0],
+    ids=["complex", "shape-3x1", "shape-3x2", "bool", "string", "none", "scalar"],
+)
+def test_odd_poses_are_clear_errors(pose):
+    with pytest.raises(ParameterError, match="pose"):
+        Regulator(CAR, G).step(0.0, pose)
+
+
+def test_numpy_poses_and_times_are_accepted():
+    a = Regulator(CAR, G).step(np.float64(0.0), np.array([-1.0, 1.0, 0.3]))
+    b = Regulator(CAR, G).step(0, (-1, 1, 0.3))
+    assert a.u1 == b.u1 and a.u2 == b.u2
+    assert Regulator(CAR, G, timeout=np.int64(3)).timeout == 3.0
+
+
+def test_time_must_be_finite_and_must_not_run_backwards():
+    reg = Regulator(CAR, G)
+    with pytest.raises(ParameterError, match=r"^t = nan"):
+        reg.step(math.nan, (1.0, 1.0, 0.0))
+    reg.step(5.0, (1.0, 1.0, 0.0))
+    with pytest.raises(ParameterError, match="previous step"):
+        reg.step(4.0, (1.0, 1.0, 0.0))
+    reg.reset()
+    reg.step(0.0, (1.0, 1.0, 0.0))  # a reset restarts the clock
+    with pytest.raises(ParameterError, match="t0"):
+        reg.reset(t0="a")
+
+
+def test_a_pose_too_far_from_the_goal_is_an_error_not_nan():
+    with pytest.raises(ParameterError, match="finite distance from the goal"):
+        Regulator(CAR, G, goal=(1e308, 0.0, 0.0)).step(0.0, (-1e308, 0.0, 0.0))
+
+
+def test_wrong_objects_are_clear_errors():
+    with pytest.raises(PgrError, match="switching"):
+        Regulator(CAR, G, switching="lambda2")
+    with pytest.raises(PgrError, match="termination"):
+        Regulator(CAR, G, termination={})
+    with pytest.raises(PgrError, match="law"):
+        Regulator(CAR, law=PGROrigin(G, Unicycle()))
+    with pytest.raises(PgrError, match="differ"):
+        Regulator(CAR, PGROriginGains(2, 1, 1, 1), law=PGROrigin(G, CAR))
+    with pytest.raises(PgrError, match="scenario"):
+        Regulator.from_scenario(42)
+    with pytest.raises(ParameterError, match="heading"):
+        Regulator(CAR, G, heading="wrapped")
+
+
+def test_a_restart_slower_than_the_stop_speed_is_refused():
+    """It would stop again at once and spend every switch at the same pose."""
+    with pytest.raises(ParameterError, match="restart_speed > stop_speed"):
+        Regulator(CAR, G, switching=SwitchingConfig("lambda2", 5e-4))
+    Regulator(CAR, G, switching=SwitchingConfig("none", 5e-4))  # no switching: no restart
+
+
+def test_continuous_headings_keep_real_turns_of_more_than_pi():
+    """With lambda h = 1.5 the heading moves more than pi in one period: a simulator's heading is
+    continuous, so that is a turn, not a wrap (the single run and the batch engine agree)."""
+    import numpy as np
+
+    from pgr.batch import simulate_batch
+
+    u, g = Unicycle(), PGROriginGains(2, 15, 0.1, 0.1)
+    for start in ((1.0, 0.01, 2.6), (-1.0, 0.5, -2.9)):
+        r = simulate(u, PGROrigin(g, u), start, duration=100.0, control_period=0.1)
+        b = simulate_batch(u, g, np.array([start]), duration=100.0, control_period=0.1, engine="numpy")
+        assert r.outcome == "converged" and b.outcome_names()[0] == "converged" and r.time == b.time[0]
+
+
+def test_a_start_heading_beyond_pi_is_taken_into_the_goal_frame_by_every_engine():
+    import numpy as np
+
+    from pgr.batch import simulate_batch
+
+    u, g = Unicycle(), PGROriginGains(2, 0.5, 0.1, 0.1)
+    r = simulate(u, PGROrigin(g, u), (1.0, 1.0, 4.0), duration=100.0, control_period=0.05)
+    r2 = simulate(u, PGROrigin(g, u), (1.0, 1.0, 4.0 - 2 * math.pi), duration=100.0, control_period=0.05)
+    b = simulate_batch(u, g, np.array([[1.0, 1.0, 4.0]]), duration=100.0, control_period=0.05)
+    assert r.time == r2.time == b.time[0]
+    assert r.final_pose[2] == pytest.approx(r2.final_pose[2] + 2 * math.pi)
+    assert b.final_pose[0, 2] == pytest.approx(r.final_pose[2])

@@ -261,3 +261,22 @@ def test_max_gain_ratio_of_a_scenario_reaches_the_run():
     refused = run_scenario(sc)
     assert made.event_counts.get("gain_switch", 0) >= 1
     assert refused.outcome == "stopped" and "at most 3 x lambda2" in refused.message
+
+
+def test_declared_integers_refuse_inf_and_nan_with_a_clear_error():
+    from pgr import SwitchingConfig
+    from pgr.errors import ParameterError
+
+    for v in (math.inf, math.nan, 2.5):
+        with pytest.raises(ParameterError, match="max_switches"):
+            SwitchingConfig(max_switches=v)
+
+
+def test_a_restart_slower_than_the_stop_speed_is_refused_in_a_file(tmp_path):
+    text = BASE + '[switching]\nstrategy = "lambda2"\nrestart_speed = 0.0005\n'
+    assert "restart_speed > stop_speed" in err(tmp_path, text)
+
+
+def test_a_document_that_is_not_a_table_is_a_clear_error():
+    with pytest.raises(ScenarioError, match="document of tables"):
+        parse_scenario([1, 2], "x.toml")

@@ -10,7 +10,8 @@ run agree to rounding of the elementary functions.
 The formulas do not branch on values: a special case is a mask that works on both (``s + (s ==
 0.0)`` is ``s``, or 1 where ``s`` is 0; ``v * (x != 0.0)`` keeps ``v`` where ``x`` is not 0), so both
 backends run the same lines, and the masks leave every other value bit for bit unchanged. The
-backend is chosen by the type of the formula's first array-valued argument (:func:`ops`).
+backend is chosen by the type of one argument of the formula, its position (``x``): pass arrays
+there to evaluate arrays (:func:`ops`); gains may be arrays or floats either way.
 """
 
 from __future__ import annotations

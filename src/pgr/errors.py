@@ -19,11 +19,15 @@ class ParameterError(PgrError, ValueError):
     The message names the parameter, the value and the allowed range.
     """
 
-    def __init__(self, name: str, value: object, allowed: str) -> None:
+    def __init__(self, name: str, value: object, allowed: str, reason: str | None = None) -> None:
         self.name = name
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{name} = {value!r} is not allowed (allowed: {allowed})")
+        self.reason = reason
+        if reason is None:
+            super().__init__(f"{name} = {value!r} is not allowed (allowed: {allowed})")
+        else:
+            super().__init__(f"{name} = {value!r}: {reason}")
 
 
 class ScenarioError(PgrError):

@@ -21,9 +21,10 @@ This module is at the bottom of the package: it imports nothing of pgr but the e
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass
-from numbers import Real
+from numbers import Integral, Real
 from typing import Any
 
 from .errors import ParameterError
@@ -36,14 +37,11 @@ __all__ = [
     "declared",
     "as_table",
     "format_number",
+    "nearest",
     "real",
     "positive",
     "in_open",
 ]
-
-#: kinds a :class:`Param` checks itself; the others (poses, point lists, grids) are checked by the
-#: object or parser that reads them
-SCALAR_KINDS = ("number", "integer", "string", "bool")
 
 
 def format_number(v: float) -> str:
@@ -118,37 +116,146 @@ class Param:
                 return False
         return True
 
-    def check(self, value: Any) -> Any:
-        """``value`` converted to the parameter's type, or :class:`ParameterError` naming the range."""
+    def problem(self, value: Any) -> tuple[Any, str | None]:
+        """``(value converted, None)``, or ``(None, what is wrong with it)``: the one check of a value,
+        shared by the dataclasses (:meth:`check`) and the file parsers (:mod:`pgr.config.schema`).
+
+        Numbers, integers, strings and booleans; poses (three numbers), points and ranges (two),
+        ``nonneg3`` (three numbers >= 0), ``bounds`` [xmin, xmax, ymin, ymax] and grid axes
+        [min, max, count]. Lists and tuples are accepted for the structured kinds; they come back as
+        lists. Other kinds come back as given (their owner checks them)."""
         if value is None and self.optional:
-            return None
-        kind = self.kind
-        if kind in ("number", "integer"):
-            if isinstance(value, bool) or not isinstance(value, Real):
-                raise ParameterError(
-                    self.key, value, self.allowed or f"a finite {'integer' if kind == 'integer' else 'number'}"
-                )
-            if kind == "integer":
-                if int(value) != value:
-                    raise ParameterError(self.key, value, self.allowed or "an integer")
-                v: Any = int(value)
-            else:
-                v = float(value)
-                if not math.isfinite(v) and not (self.infinite_ok and v == math.inf):
-                    raise ParameterError(self.key, value, self.allowed or "a finite real number")
-        elif kind == "string":
-            if not isinstance(value, str):
-                raise ParameterError(self.key, value, self.allowed or "a string")
-            v = value
-        elif kind == "bool":
-            if not isinstance(value, bool):
-                raise ParameterError(self.key, value, "true or false")
-            v = value
-        else:
-            return value
-        if not self.contains(v):
-            raise ParameterError(self.key, value, self.allowed)
+            return None, None
+        check = _KIND_CHECKS.get(self.kind)
+        if check is None:
+            return value, None
+        try:
+            return check(self, value), None
+        except _Bad as bad:
+            return None, str(bad)
+
+    def check(self, value: Any) -> Any:
+        """``value`` converted to the parameter's type, or :class:`ParameterError` saying why."""
+        v, why = self.problem(value)
+        if why is not None:
+            raise ParameterError(self.key, value, self.allowed, why)
+        if isinstance(v, list):
+            v = tuple(v)
         return v
+
+
+class _Bad(Exception):
+    """What is wrong with a value (the text after ``key = value: ``)."""
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, Real) and not isinstance(v, bool)
+
+
+def _number(p: Param, value: Any):
+    integer = p.kind == "integer"
+    if not (isinstance(value, Integral) if integer else isinstance(value, Real)) or isinstance(value, bool):
+        raise _Bad(f"wrong type (expected {'an integer' if integer else 'a number'})")
+    v = int(value) if integer else float(value)
+    if not math.isfinite(v) and not (p.infinite_ok and v == math.inf):
+        raise _Bad(f"must be finite ({p.allowed})" if p.allowed else "must be finite")
+    if not p.contains(v):
+        raise _Bad(f"out of range (allowed: {p.allowed})")
+    return v
+
+
+def _string(p: Param, value: Any):
+    if not isinstance(value, str):
+        raise _Bad("wrong type (expected a string)")
+    if p.choices and value not in p.choices:
+        opts = ", ".join(f'"{c}"' for c in p.choices)
+        raise _Bad(f"unknown value{nearest(value, p.choices)} (allowed: {opts})")
+    return value
+
+
+def _bool(p: Param, value: Any):
+    if not isinstance(value, bool):
+        raise _Bad("wrong type (expected true or false)")
+    return value
+
+
+def _numbers(value: Any, n: int, what: str) -> list[float]:
+    if not isinstance(value, list | tuple) or len(value) != n or not all(_is_num(v) for v in value):
+        raise _Bad(f"wrong type (expected {what})")
+    vals = [float(v) for v in value]
+    if not all(math.isfinite(v) for v in vals):
+        raise _Bad("must be finite numbers")
+    return vals
+
+
+def _pair(p: Param, value: Any):
+    vals = _numbers(value, 2, ("[x, y]" if p.kind == "point" else "[low, high]") + ", two numbers")
+    if p.kind == "range" and vals[0] > vals[1]:
+        raise _Bad("low is above high (expected [low, high])")
+    return vals
+
+
+def _nonneg3(p: Param, value: Any):
+    if not isinstance(value, list | tuple) or len(value) != 3 or not all(_is_num(v) for v in value):
+        raise _Bad("wrong type (expected three numbers)")
+    vals = [float(v) for v in value]
+    if not all(math.isfinite(v) and v >= 0 for v in vals):
+        raise _Bad("out of range (allowed: each finite and >= 0)")
+    return vals
+
+
+def _bounds(p: Param, value: Any):
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 4
+        or not all(_is_num(v) and math.isfinite(v) for v in value)
+    ):
+        raise _Bad("wrong type (expected [xmin, xmax, ymin, ymax])")
+    x0, x1, y0, y1 = (float(v) for v in value)
+    if not (x0 < x1 and y0 < y1):
+        raise _Bad("empty or inverted (allowed: xmin < xmax, ymin < ymax)")
+    return [x0, x1, y0, y1]
+
+
+def _axis(p: Param, value: Any):
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 3
+        or not all(_is_num(v) for v in value[:2])
+        or isinstance(value[2], bool)
+        or not isinstance(value[2], Integral)
+    ):
+        raise _Bad("wrong type (expected [min, max, count], count an integer)")
+    lo, hi, n = float(value[0]), float(value[1]), int(value[2])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise _Bad("min and max must be finite")
+    if n < 1:
+        raise _Bad("empty grid (allowed: count >= 1)")
+    if hi < lo:
+        raise _Bad("inverted grid (allowed: min <= max)")
+    if n > 1 and hi == lo:
+        raise _Bad(f"zero resolution (min = max with count = {n} > 1)")
+    return [lo, hi, n]
+
+
+_KIND_CHECKS = {
+    "number": _number,
+    "integer": _number,
+    "string": _string,
+    "bool": _bool,
+    "pose": lambda p, v: _numbers(v, 3, "[x, y, theta], three numbers"),
+    "point": _pair,
+    "range": _pair,
+    "nonneg3": _nonneg3,
+    "bounds": _bounds,
+    "axis": _axis,
+}
+
+
+def nearest(name: str, options) -> str:
+    """`` (did you mean 'x'?)`` for the nearest of ``options``, or empty."""
+    m = difflib.get_close_matches(name, list(options), n=1, cutoff=0.5)
+    return f" (did you mean '{m[0]}'?)" if m else ""
 
 
 _MISSING = dataclasses.MISSING
@@ -164,19 +271,21 @@ def param(key: str, doc: str, *, default: Any = _MISSING, **kw: Any) -> Any:
     return dataclasses.field(default=default, metadata=md)
 
 
-def param_of(p: Param, *, default: Any = _MISSING) -> Any:
-    """A dataclass field declared by an existing :class:`Param` (a parameter two objects share)."""
-    md = {"param": dataclasses.replace(p, default=None if default is _MISSING else default)}
+def param_of(p: Param, *, default: Any = _MISSING, **changes: Any) -> Any:
+    """A dataclass field declared by an existing :class:`Param` (a parameter two objects share: the
+    range and units stay the declaration's; ``changes`` may name it or describe it for this object)."""
+    md = {"param": dataclasses.replace(p, default=None if default is _MISSING else default, **changes)}
     if default is _MISSING:
         return dataclasses.field(metadata=md)
     return dataclasses.field(default=default, metadata=md)
 
 
 def validate_fields(obj: Any) -> None:
-    """Check and convert every declared scalar field of a frozen dataclass in place."""
+    """Check and convert every declared field of a frozen dataclass in place (structured values
+    become tuples)."""
     for f in dataclasses.fields(obj):
         p = f.metadata.get("param")
-        if p is not None and p.kind in SCALAR_KINDS:
+        if p is not None and p.kind in _KIND_CHECKS:
             object.__setattr__(obj, f.name, p.check(getattr(obj, f.name)))
 
 

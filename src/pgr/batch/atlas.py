@@ -9,7 +9,6 @@ axes; :func:`save_atlas` writes them into one compressed ``.npz`` (reload with :
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
-from ..params import Param
+from ..params import Param, param_of, validate_fields
 from .engine import ENGINES, simulate_batch
 
 __all__ = [
@@ -66,21 +65,12 @@ BYTES_PER_START = 25
 class Grid:
     """Axes of the start grid: each ``(min, max, count)``."""
 
-    x: tuple[float, float, int]
-    y: tuple[float, float, int]
-    theta: tuple[float, float, int]
+    x: tuple[float, float, int] = param_of(ATLAS_PARAMS["x"])
+    y: tuple[float, float, int] = param_of(ATLAS_PARAMS["y"])
+    theta: tuple[float, float, int] = param_of(ATLAS_PARAMS["theta"])
 
     def __post_init__(self) -> None:
-        for name in ("x", "y", "theta"):
-            lo, hi, n = getattr(self, name)
-            if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-                raise PgrError(f"[atlas] {name} = {[lo, hi, n]}: the count must be an integer >= 1")
-            if not (math.isfinite(lo) and math.isfinite(hi)):
-                raise PgrError(f"[atlas] {name} = {[lo, hi, n]}: min and max must be finite")
-            if hi < lo:
-                raise PgrError(f"[atlas] {name} = {[lo, hi, n]}: inverted (max < min)")
-            if n > 1 and hi == lo:
-                raise PgrError(f"[atlas] {name} = {[lo, hi, n]}: zero resolution (min = max with {n} points)")
+        validate_fields(self)
 
     def axes(self):
         return tuple(np.linspace(lo, hi, int(n)) for lo, hi, n in (self.x, self.y, self.theta))
@@ -160,7 +150,7 @@ def run_atlas(
     """Simulate every start of ``grid``; ``progress(done, total, elapsed)`` after each chunk.
 
     ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
-    returning results in order (see :mod:`pgr.cluster`); without it the chunks run here.
+    returning results in order (see :mod:`pgr.batch.cluster`); without it the chunks run here.
     """
     check_memory(grid.size)
     xs, ys, ts = grid.axes()

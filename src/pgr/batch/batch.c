@@ -2,7 +2,7 @@
  * two-wheeled), zero-order hold with the exact arc of pgr.models.arc_step, and the hybrid rules of
  * pgr.hybrid.rules in their order (converged or captured, singular stop, time-out) plus y-axis
  * crossings. This file is the one hand copy of those rules and of the law
- * (pgr.laws.pgr_origin.speed_and_turn_demand); tests pin it to the NumPy engine, which calls them.
+ * (pgr.laws.pgr_origin.origin_evaluate); tests pin it to the NumPy engine, which calls them.
  *
  * The inner loop runs across robots and is branch-free (selects), so gcc vectorises it with
  * glibc's vector math (libmvec: sin, atan in AVX-512 / AVX2). cos(x) is written sin(x + pi/2):
@@ -81,7 +81,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
             const double lim = fabs(u1) * T / L;
             const double omega = is_car ? fmin(fmax(w, -lim), lim) : w; /* is_car is loop-invariant */
-            /* the rules at this sample, in the order of pgr.hybrid.rules.classify */
+            /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
             const double r2 = xi * xi + yi * yi;
             const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
             const double at_goal = ((r2 <= pos_tol2) ? 1.0 : 0.0) * ((fabs(wrapped) <= head_tol) ? 1.0 : 0.0);

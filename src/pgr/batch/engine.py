@@ -2,7 +2,7 @@
 
 One semantics with the single-run simulator: the NumPy engine evaluates, on arrays of robots, the
 same functions the :class:`pgr.Regulator` evaluates for one robot: the law
-(:func:`pgr.laws.pgr_origin.speed_and_turn_demand`), the model's saturation and exact arc
+(:func:`pgr.laws.pgr_origin.origin_evaluate`), the model's saturation and exact arc
 (:mod:`pgr.models`), the rules and their order (:mod:`pgr.hybrid.rules`) and the switching formulas
 (:func:`pgr.hybrid.switching.switch_stopped`). The C kernel (:mod:`pgr.batch.kernel`) is their one
 hand copy, vectorised across robots. Per run it returns the outcome, the number of stops and
@@ -33,10 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engines.single import check_run
 from ..errors import PgrError
 from ..hybrid.events import Outcome, StatusCode
-from ..hybrid.rules import Termination, evaluate, steps_until_timeout, y_axis_crossing
-from ..hybrid.switching import SwitchingConfig, switch_stopped
+from ..hybrid.rules import Termination, evaluate, reversal, start_heading, steps_until_timeout, y_axis_crossing
+from ..hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
 from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
 from ..models import Car, Unicycle, arc_step
 from .kernel import Params, kernel_available, kernel_error, load_kernel
@@ -144,7 +145,8 @@ def numpy_chunk(model, gains: PGROriginGains, term: Termination, h: float, durat
             xn, yn, tn = arc_step(x, y, th, u1, omega, h)
             s.status[idx] = code
             s.u1_at_stop[idx] = np.where(code == StatusCode.STOPPED, u1, s.u1_at_stop[idx])
-            s.u1_sign[idx] = np.where(go & (u1 != 0), np.sign(u1), s.u1_sign[idx])
+            _, sign = reversal(s.u1_sign[idx], u1)  # the sign memory of the reversal rule
+            s.u1_sign[idx] = np.where(go, sign, s.u1_sign[idx])
             gi = idx[go]
             s.x[gi], s.y[gi], s.th[gi] = xn[go], yn[go], tn[go]
             s.steps[gi] += 1.0
@@ -175,9 +177,9 @@ def simulate_batch(
         raise PgrError("starts must be finite numbers")
     term = termination or Termination()
     sw = switching or SwitchingConfig()
-    h = float(control_period)
-    if not (0 < h <= duration):
-        raise PgrError(f"control_period = {control_period!r}: out of range (allowed: 0 < control_period <= duration)")
+    check_restart_speed(sw, term)
+    run = check_run(duration, control_period)
+    h, duration = run.control_period, run.duration
     n_steps = steps_until_timeout(duration, h)
     lib = None
     if engine in ("auto", "c"):
@@ -187,6 +189,10 @@ def simulate_batch(
     used = "c" if lib is not None else "numpy"
     threads = int(threads or os.cpu_count() or 1)
     N = len(starts)
+    # the Regulator's rule for the first heading; the final heading is reported on the start's branch
+    turns = starts[:, 2] - start_heading(starts[:, 2])
+    starts = starts.copy()
+    starts[:, 2] -= turns
     s = _Lanes(starts, gains)
     stops = np.zeros(N, dtype=np.int32)
     switches = np.zeros(N, dtype=np.int32)
@@ -241,7 +247,7 @@ def simulate_batch(
         stops=stops,
         switches=switches,
         crossings=out["crossings"].astype(np.int64),
-        final_pose=np.column_stack([out["x"], out["y"], out["th"]]),
+        final_pose=np.column_stack([out["x"], out["y"], out["th"] + turns]),
         final_lambda1=out["lam1"],
         final_lambda2=out["lam2"],
         first_stop=first_stop,

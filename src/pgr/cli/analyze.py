@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import replace
 from typing import Any
 
 from ..errors import PgrError
@@ -118,12 +119,12 @@ def _restart_analysis(scenario: Any, pose, u1_before: str) -> tuple[Any, Any, st
     Returns the analysis, the switching decision, the strategy used and the car.
     """
     from ..analysis import analyze_restart
-    from ..hybrid.switching import SwitchingConfig, switch_gains
+    from ..hybrid.switching import switch_gains
 
     car = _car_with_limit(scenario)
     sw = scenario.switching
     strategy = sw.strategy if sw.strategy != "none" else "lambda2"
-    cfg = SwitchingConfig(strategy, sw.restart_speed, sw.max_switches, sw.extended_max_factor, sw.max_gain_ratio)
+    cfg = replace(sw, strategy=strategy)
     signs = {"negative": [-1.0], "positive": [1.0], "auto": [-1.0, 1.0]}[u1_before]
     decision = None
     for sign in signs:

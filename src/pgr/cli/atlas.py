@@ -9,11 +9,12 @@ import argparse
 import math
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from ..errors import PgrError
-from ..params import as_table
+from ..io.summaries import switching_block
 from ._common import _progress_printer
 
 
@@ -121,10 +122,7 @@ def _params(sc: Any, grid: Any) -> dict[str, Any]:
         "name": sc.name,
         "robot": m.to_dict(),
         "gains": sc.gains.to_dict(),
-        "switching": {
-            **as_table(sc.switching),
-            **as_table(sc.termination, ("stop_speed", "stop_turn_rate", "stop_ratio")),
-        },
+        "switching": switching_block(sc.switching, sc.termination),
         "duration": sc.duration,
         "control_period": sc.control_period,
         "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
@@ -190,7 +188,6 @@ def _comparisons(sc: Any, atlas_of: Callable[..., Any], axes: tuple, series: dic
     import numpy as np
 
     from ..batch.atlas import Grid
-    from ..hybrid.switching import SwitchingConfig
     from ..models import Car
     from ..plotting import save
     from ..plotting.atlas import comparison_figure
@@ -206,13 +203,7 @@ def _comparisons(sc: Any, atlas_of: Callable[..., Any], axes: tuple, series: dic
     cts = cg.axes()[2]
     strat = []
     for st in ("none", "lambda2", "extended"):
-        cfg = SwitchingConfig(
-            st,
-            sc.switching.restart_speed,
-            sc.switching.max_switches,
-            sc.switching.extended_max_factor,
-            sc.switching.max_gain_ratio,
-        )
+        cfg = replace(sc.switching, strategy=st)
         r = atlas_of(m, cfg, cg)
         strat.append((st, r.fraction(1), r.fraction(2), r.fraction(3)))
         series[f"{st} (coarse grid)"] = np.interp(ts, cts, np.mean(r.outcome == 1, axis=(0, 1)))

@@ -17,8 +17,8 @@ from ..engines.goals import Body
 from ..engines.single import START, RunSettings
 from ..errors import PgrError, ScenarioError
 from ..estimation.laser import SITE_PARAMS, Site
-from ..hybrid.rules import Termination
-from ..hybrid.switching import SwitchingConfig
+from ..hybrid.rules import STOP_KEYS, Termination
+from ..hybrid.switching import SwitchingConfig, check_restart_speed
 from ..laws.pgr_origin import CHAPTER6_GAINS, PGROriginGains
 from ..mission.survey import Mission, PipeTarget, check_mission, plan_order
 from ..models import CHAPTER6_CAR, MODEL_PARAM, Car, Unicycle
@@ -41,7 +41,7 @@ MISSION_SCHEMA: dict[str, dict[str, Key]] = {
     "controller": keys_of(PGROriginGains, defaults=CHAPTER6_GAINS),
     "switching": {
         **keys_of(SwitchingConfig, defaults=SwitchingConfig("extended")),
-        **keys_of(Termination, only=("stop_speed", "stop_turn_rate", "stop_ratio")),
+        **keys_of(Termination, only=STOP_KEYS),
     },
     "laser": SCHEMA["laser"],
     "estimator": SCHEMA["estimator"],
@@ -129,21 +129,20 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         gains = build(PGROriginGains, ctl)
         switching = build(SwitchingConfig, sw)
         term = build(Termination, {**ms, **sw})
+        check_restart_speed(switching, term)
         laser = laser_from_table(t["laser"])
         seen = [[tg.position[0], tg.position[1], 0.5 * tg.diameter] for tg in targets] + site_pipes(si, "clutter")
         site = Site(pipes=seen, walls=si.get("walls") or [])
         est = estimator_from_table(t["estimator"])
-        run = build(RunSettings, ms) if ms["control_period"] <= ms["duration"] else None
+        run = build(RunSettings, ms)
     except ScenarioError:
         raise
     except PgrError as exc:
         raise ScenarioError(path, str(exc)) from None
-    if laser.scan_period < ms["control_period"] - 1e-12:
-        raise ScenarioError(
-            path,
-            f"[laser] scan_period = {laser.scan_period!r}: out of range "
-            f"(allowed: scan_period >= [mission] control_period = {ms['control_period']!r})",
-        )
+    try:
+        laser.check_period(ms["control_period"])
+    except PgrError as exc:
+        raise ScenarioError(path, f"[laser] {exc} ([mission] control_period)") from None
     order = plan_order(ms["start"][:2], [tg.position for tg in targets], ms["order"])
     mission = build(
         Mission,
@@ -159,7 +158,7 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         order=tuple(order),
         start=tuple(ms["start"]),
         control_period=ms["control_period"],
-        duration=run.duration if run is not None else ms["duration"],
+        duration=run.duration,
         bounds=tuple(si["bounds"]) if "bounds" in si else None,
         description=t[""].get("description", ""),
         source=path,

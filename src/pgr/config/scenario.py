@@ -26,8 +26,8 @@ from ..engines.single import START, RunSettings, simulate
 from ..errors import PgrError, ScenarioError
 from ..estimation.laser import SITE_PARAMS, LaserParams, Site
 from ..geometry.routes import S_SHAPE_PARAMS, Arc, Line, Route, s_shaped_passage
-from ..hybrid.rules import Termination
-from ..hybrid.switching import SwitchingConfig
+from ..hybrid.rules import STOP_KEYS, Termination
+from ..hybrid.switching import SwitchingConfig, check_restart_speed
 from ..laws.pgr_arc import PassageTracker
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..laws.pgr_straight import PGRSParams
@@ -116,7 +116,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "switching": {
         **keys_of(SwitchingConfig),
-        **keys_of(Termination, only=("stop_speed", "stop_turn_rate", "stop_ratio")),
+        **keys_of(Termination, only=STOP_KEYS),
     },
 }
 
@@ -135,18 +135,6 @@ class PassageSpec:
     tracker: PassageTracker
     disturbance: Disturbance | None = None
     metrics: PassageMetricsSpec = field(default_factory=PassageMetricsSpec)
-
-    @property
-    def settle_time(self) -> float:
-        return self.metrics.settle_time
-
-    @property
-    def band(self) -> float:
-        return self.metrics.band
-
-    @property
-    def convergence_tolerance(self) -> float:
-        return self.metrics.convergence_tolerance
 
 
 @dataclass(frozen=True)
@@ -256,15 +244,10 @@ def _passage(path: str, t: dict, law: str, run: RunSettings, given: set[str]) ->
     ctl = t["controller"]
     params = build(PGRSParams, ctl)
     dt = ctl.get("frame_interval", run.control_period)
-    if dt < run.control_period - 1e-12:
-        raise ScenarioError(
-            path,
-            f"[controller] frame_interval = {dt!r}: out of range (allowed: "
-            f"frame_interval >= control_period = {run.control_period!r})",
-        )
     route, convention = _build_route(path, law, t["path"])
     try:
         tracker = PassageTracker(route, params, _METHOD[law], dt, convention)
+        tracker.check_period(run.control_period)
     except PgrError as exc:
         raise ScenarioError(path, f"[controller] {exc}") from None
     dist = build(Disturbance, t["disturbance"]) if "disturbance" in given else None
@@ -290,6 +273,7 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         _check_tables(path, law, given)
         term = build(Termination, {**run_t, **sw})
         switching = build(SwitchingConfig, sw)
+        check_restart_speed(switching, term)
         gains = build(PGROriginGains, ctl) if law == "pgr-origin" else None
         passage = _passage(path, t, law, run, given) if law != "pgr-origin" else None
     except ScenarioError:
@@ -343,12 +327,10 @@ def _build_estimation(path: str, t: dict, run: dict) -> EstimationSpec:
         est = estimator_from_table(es)
     except PgrError as exc:
         raise ScenarioError(path, f"[laser]/[site]/[estimator] {exc}") from None
-    if laser.scan_period < run["control_period"] - 1e-12:
-        raise ScenarioError(
-            path,
-            f"[laser] scan_period = {laser.scan_period!r}: out of range "
-            f"(allowed: scan_period >= control_period = {run['control_period']!r})",
-        )
+    try:
+        laser.check_period(run["control_period"])
+    except PgrError as exc:
+        raise ScenarioError(path, f"[laser] {exc}") from None
     x0, y0 = run["start"][0], run["start"][1]
     for i, (px, py, pr) in enumerate(pipes):
         if math.hypot(x0 - px, y0 - py) <= pr:

@@ -9,7 +9,6 @@ range, units, meaning and choices are the declaration's: they are written once.
 
 from __future__ import annotations
 
-import difflib
 import math
 import tomllib
 from collections.abc import Mapping
@@ -19,7 +18,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from ..geometry.routes import Arc, Line
-from ..params import Param, declared
+from ..params import Param, declared, nearest
 
 __all__ = [
     "Key",
@@ -125,117 +124,12 @@ def key_table(schema: Mapping[str, Mapping[str, Key]], with_required: bool = Tru
     return "\n".join(lines)
 
 
-def nearest(name: str, options) -> str:
-    m = difflib.get_close_matches(name, list(options), n=1, cutoff=0.5)
-    return f" (did you mean '{m[0]}'?)" if m else ""
-
-
 def _label(table: str, key: str) -> str:
     return f"[{table}] {key}" if table else key
 
 
-class _Bad(Exception):
-    """A value that does not fit its key: the text after ``[table] key = value: ``."""
-
-
-def _is_num(v: Any) -> bool:
+def _num(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _numbers(value: Any, n: int, what: str) -> list[float]:
-    if not isinstance(value, list) or len(value) != n or not all(_is_num(v) for v in value):
-        raise _Bad(f"wrong type (expected {what})")
-    vals = [float(v) for v in value]
-    if not all(math.isfinite(v) for v in vals):
-        raise _Bad("must be finite numbers")
-    return vals
-
-
-def _number(k: Key, value: Any):
-    integer = k.kind == "integer"
-    if not (isinstance(value, int) if integer else isinstance(value, int | float)) or isinstance(value, bool):
-        raise _Bad(f"wrong type (expected {'an integer' if integer else 'a number'})")
-    v = int(value) if integer else float(value)
-    if not math.isfinite(v):
-        raise _Bad(f"must be finite ({k.allowed})")
-    if not k.check(v):
-        raise _Bad(f"out of range (allowed: {k.allowed})")
-    return v
-
-
-def _string(k: Key, value: Any):
-    if not isinstance(value, str):
-        raise _Bad("wrong type (expected a string)")
-    if k.choices and value not in k.choices:
-        opts = ", ".join(f'"{c}"' for c in k.choices)
-        raise _Bad(f"unknown value{nearest(value, k.choices)} (allowed: {opts})")
-    return value
-
-
-def _bool(k: Key, value: Any):
-    if not isinstance(value, bool):
-        raise _Bad("wrong type (expected true or false)")
-    return value
-
-
-def _pair(k: Key, value: Any):
-    vals = _numbers(value, 2, ("[x, y]" if k.kind == "point" else "[low, high]") + ", two numbers")
-    if k.kind == "range" and vals[0] > vals[1]:
-        raise _Bad("low is above high (expected [low, high])")
-    return vals
-
-
-def _axis(k: Key, value: Any):
-    if (
-        not isinstance(value, list)
-        or len(value) != 3
-        or not all(_is_num(v) for v in value[:2])
-        or isinstance(value[2], bool)
-        or not isinstance(value[2], int)
-    ):
-        raise _Bad("wrong type (expected [min, max, count], count an integer)")
-    lo, hi, n = float(value[0]), float(value[1]), int(value[2])
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise _Bad("min and max must be finite")
-    if n < 1:
-        raise _Bad("empty grid (allowed: count >= 1)")
-    if hi < lo:
-        raise _Bad("inverted grid (allowed: min <= max)")
-    if n > 1 and hi == lo:
-        raise _Bad(f"zero resolution (min = max with count = {n} > 1)")
-    return [lo, hi, n]
-
-
-def _bounds(k: Key, value: Any):
-    if not isinstance(value, list) or len(value) != 4 or not all(_is_num(v) and math.isfinite(v) for v in value):
-        raise _Bad("wrong type (expected [xmin, xmax, ymin, ymax])")
-    x0, x1, y0, y1 = (float(v) for v in value)
-    if not (x0 < x1 and y0 < y1):
-        raise _Bad("empty or inverted (allowed: xmin < xmax, ymin < ymax)")
-    return [x0, x1, y0, y1]
-
-
-def _nonneg3(k: Key, value: Any):
-    if not isinstance(value, list) or len(value) != 3 or not all(_is_num(v) for v in value):
-        raise _Bad("wrong type (expected three numbers)")
-    vals = [float(v) for v in value]
-    if not all(math.isfinite(v) and v >= 0 for v in vals):
-        raise _Bad("out of range (allowed: each finite and >= 0)")
-    return vals
-
-
-_COERCE = {
-    "number": _number,
-    "integer": _number,
-    "string": _string,
-    "bool": _bool,
-    "pose": lambda k, v: _numbers(v, 3, "[x, y, theta], three numbers"),
-    "point": _pair,
-    "range": _pair,
-    "axis": _axis,
-    "bounds": _bounds,
-    "nonneg3": _nonneg3,
-}
 
 
 def _rows(path: str, label: str, k: Key, value: Any) -> list[list[float]]:
@@ -248,7 +142,7 @@ def _rows(path: str, label: str, k: Key, value: Any) -> list[list[float]]:
     rows = []
     for i, row in enumerate(value):
         where = f"{label}[{i + 1}] = {row!r}"
-        if not isinstance(row, list) or len(row) not in width or not all(_is_num(v) for v in row):
+        if not isinstance(row, list) or len(row) not in width or not all(_num(v) for v in row):
             raise ScenarioError(path, f"{where}: wrong type (expected {what})")
         vals = [float(v) for v in row]
         if not all(math.isfinite(v) for v in vals):
@@ -262,7 +156,8 @@ def _rows(path: str, label: str, k: Key, value: Any) -> list[list[float]]:
 
 
 def coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
-    """``value`` (as TOML gave it) checked against the key and converted, or :class:`ScenarioError`."""
+    """``value`` (as TOML gave it) checked against the key's declaration (:meth:`pgr.params.Param.problem`)
+    and converted, or :class:`ScenarioError`."""
     label = _label(table, name)
     if k.kind in ("points", "segments"):
         return _rows(path, label, k, value)
@@ -270,10 +165,10 @@ def coerce(path: str, table: str, name: str, k: Key, value: Any) -> Any:
         if not isinstance(value, list) or not value or not all(isinstance(v, dict) for v in value):
             raise ScenarioError(path, f"{label}: expected an array of tables [[path.pieces]] with at least one piece")
         return [coerce_piece(path, i, piece) for i, piece in enumerate(value)]
-    try:
-        return _COERCE[k.kind](k, value)
-    except _Bad as bad:
-        raise ScenarioError(path, f"{label} = {value!r}: {bad}") from None
+    v, why = k.param.problem(value)
+    if why is not None:
+        raise ScenarioError(path, f"{label} = {value!r}: {why}")
+    return v
 
 
 #: the keys of one piece of a route ([[path.pieces]]): a line or an arc, every field required
@@ -312,7 +207,9 @@ def coerce_piece(path: str, i: int, piece: dict) -> dict:
 def validate_tables(path: str, data: Mapping[str, Any], schema, required: tuple[str, ...]) -> dict[str, dict]:
     """Check ``data`` (a parsed TOML document) against ``schema``; return the tables with defaults.
 
-    ``required`` lists the tables that must be present (default: robot, controller, run)."""
+    ``required`` lists the tables that must be present."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(path, f"expected a document of tables (a TOML file), not {type(data).__name__}")
     out: dict[str, dict] = {t: {} for t in schema}
     tables = [t for t in schema if t]
     for key, value in data.items():

@@ -31,7 +31,7 @@ import numpy as np
 from ..geometry.pose import as_pose, wrap
 from ..hybrid.events import Event, EventKind, EventLog, Outcome, Status
 from ..hybrid.regulator import Regulator
-from ..hybrid.rules import Termination
+from ..hybrid.rules import Termination, steps_until_timeout
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
@@ -45,6 +45,15 @@ __all__ = ["run_goals", "simulate_closed_loop", "CLOSED_LOOP_COLUMNS"]
 #: the columns of a closed-loop run beyond :data:`pgr.engines.result.BASE_COLUMNS`
 CLOSED_LOOP_COLUMNS = ("est_x", "est_y", "est_theta", "std_x", "std_y", "std_theta", "landmarks", "goal")
 _LOOP_EVENTS = (EventKind.GOAL_START, EventKind.GOAL_REACHED, EventKind.GOAL_FAILED, EventKind.COLLISION)
+
+
+#: a stall within this many position tolerances of a goal ends its approach (the capture radius)
+CAPTURE_TOLERANCES = 5.0
+
+
+def capture_radius(termination: Termination) -> float:
+    """The capture radius of the closed loop: :data:`CAPTURE_TOLERANCES` x the position tolerance."""
+    return CAPTURE_TOLERANCES * termination.position_tolerance
 
 
 def simulate_closed_loop(
@@ -64,7 +73,7 @@ def simulate_closed_loop(
     capture radius, see the module docstring)."""
     term = termination or Termination()
     if term.capture_radius == 0.0:
-        term = replace(term, capture_radius=5.0 * term.position_tolerance)
+        term = replace(term, capture_radius=capture_radius(term))
     res = run_goals(
         model,
         gains,
@@ -110,7 +119,7 @@ def run_goals(
 
     pose = as_pose(start, "start")
     run = check_run(duration, control_period)
-    reg = Regulator(model, gains, switching=switching, termination=termination)
+    reg = Regulator(model, gains, switching=switching, termination=termination, heading="continuous")
     seq = GoalSequencer(goals, reg, run.duration, on_failure)
     if estimator is None or estimator == "slam":
         estimator = SlamEstimator(model, spec or EstimationSpec(), pose, run.control_period, scan_record_every)
@@ -123,7 +132,7 @@ def run_goals(
 def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body) -> ClosedLoopResult:
     x, y, th = pose
     h = run.control_period
-    n_steps = int(math.ceil(run.duration / h - 1e-9))
+    n_steps = steps_until_timeout(run.duration, h)
     rec = Recorder(BASE_COLUMNS + CLOSED_LOOP_COLUMNS)
     log = EventLog()
     odo_v: list[float] = []  # the odometry of the interval after each sample: measured speed and turn rate

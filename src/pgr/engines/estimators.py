@@ -22,16 +22,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError
 from ..estimation.association import AssociationConfig
 from ..estimation.ekf_slam import EKFSlam
 from ..estimation.features import CircleExtractor, extract_circles
 from ..estimation.laser import LaserParams, Site, scan, sensor_pose
-from ..estimation.measurement import MeasurementNoise
+from ..estimation.measurement import BEARING_STD, RANGE_STD, SIGNATURE_STD, MeasurementNoise
 from ..estimation.motion import car_motion, unicycle_motion
 from ..geometry.pose import Pose, wrap
 from ..models import Car
-from ..params import param, validate_fields
+from ..params import param, param_of, validate_fields
 
 __all__ = [
     "EstimatorConfig",
@@ -75,15 +74,9 @@ class EstimatorConfig:
         lo_inclusive=True,
         hi=10.0,
     )
-    range_std: float = param(
-        "range_std", "filter: range noise floor added to each feature", units="m", default=0.005, lo=0.0, hi=10.0
-    )
-    bearing_std: float = param(
-        "bearing_std", "filter: bearing noise floor", units="rad", default=math.radians(0.2), lo=0.0, hi=10.0
-    )
-    signature_std: float = param(
-        "signature_std", "filter: signature noise floor", units="m", default=0.005, lo=0.0, hi=10.0
-    )
+    range_std: float = param_of(RANGE_STD, default=0.005, doc="filter: range noise floor added to each feature")
+    bearing_std: float = param_of(BEARING_STD, default=math.radians(0.2), doc="filter: bearing noise floor")
+    signature_std: float = param_of(SIGNATURE_STD, default=0.005, doc="filter: signature noise floor")
     pose_rate_std: float = param(
         "pose_rate_std",
         "unmodelled motion (Euler vs exact arc) per sqrt(s)",
@@ -134,13 +127,6 @@ class EstimatorConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
-        try:
-            s = tuple(float(v) for v in self.initial_pose_std)
-        except (TypeError, ValueError):
-            s = ()
-        if len(s) != 3 or not all(math.isfinite(v) and v >= 0 for v in s):
-            raise ParameterError("initial_pose_std", self.initial_pose_std, "[sx, sy, stheta], each >= 0")
-        object.__setattr__(self, "initial_pose_std", s)
         AssociationConfig(self.association, self.gate_probability, confirm_count=self.confirm_count)
 
 
@@ -195,8 +181,7 @@ class SlamEstimator:
 
     def __init__(self, model, spec: EstimationSpec, start: Pose, control_period: float, scan_record_every: int = 0):
         lp, site, ec = spec.laser, spec.site, spec.estimator
-        if lp.scan_period < control_period - 1e-12:
-            raise ParameterError("scan_period", lp.scan_period, f">= control_period ({control_period:g} s)")
+        lp.check_period(control_period)
         self.model, self.spec = model, spec
         self.rng = np.random.default_rng(ec.seed)
         err0 = self.rng.standard_normal(3) * np.asarray(ec.initial_pose_std)

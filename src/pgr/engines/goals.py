@@ -11,7 +11,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.pose import to_frame, wrap
 from ..hybrid.events import Event, EventKind, Status
-from ..hybrid.regulator import Command, Regulator
+from ..hybrid.regulator import Command, Regulator, arrival_message
+from ..hybrid.rules import timed_out
 from ..params import param, validate_fields
 
 __all__ = ["Goal", "GoalResult", "Body", "GoalSequencer", "ON_FAILURE"]
@@ -129,15 +130,11 @@ class GoalSequencer:
     def reason(self, cmd: Command, t: float) -> str:
         """Why the current goal ended with ``cmd`` (a terminal command of the Regulator)."""
         if cmd.status is Status.CONVERGED:
-            xl, yl, thl = cmd.local_pose
-            if any(e.data.get("stalled") for e in cmd.records):
-                return (
-                    f"stalled {math.hypot(xl, yl) * 1e3:.1f} mm and {abs(wrap(thl)):.3f} rad from {self.label} "
-                    f"(estimate) at t = {t:.2f} s, inside the capture radius {self.reg.termination.capture_radius:g} m"
-                )
-            return f"the estimate reached {self.label} at t = {t:.2f} s"
+            stalled = any(e.data.get("stalled") for e in cmd.records)
+            cap = self.reg.termination.capture_radius
+            return arrival_message(t, cmd.local_pose, not stalled, cap, self.label, "the estimate")
         if cmd.status is Status.TIMEOUT:
-            if t - self.t_start >= self.goal.timeout * (1 - 1e-12):
+            if timed_out(t - self.t_start, self.goal.timeout):
                 return f"not reached within its {self.goal.timeout:g} s"
             return f"not converged after {t:.2f} s"
         return cmd.message
@@ -167,7 +164,9 @@ class GoalSequencer:
         kind = EventKind.GOAL_REACHED if outcome == "reached" else EventKind.GOAL_FAILED
         return Event(t, kind, true_pose, {"goal": self.index, "name": g.name, "outcome": outcome, "reason": reason})
 
-    def outcome_of(self, cmd: Command) -> str:
+    @staticmethod
+    def outcome_of(cmd: Command) -> str:
+        """The goal's outcome for a terminal command."""
         return _OUTCOME[cmd.status]
 
     def advance(self, outcome: str) -> bool:

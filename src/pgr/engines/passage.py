@@ -17,13 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
 from ..geometry.pose import as_pose
 from ..geometry.routes import Arc
 from ..hybrid.events import Event, EventKind, EventLog, Outcome
+from ..hybrid.rules import steps_until_timeout
 from ..laws.pgr_arc import PassageTracker, passage_command
 from ..models import Car, Unicycle
-from ..params import param, positive, real, validate_fields
+from ..params import param, validate_fields
 from .result import Recorder, SimulationResult
 from .single import check_run
 
@@ -51,11 +51,6 @@ class Disturbance:
     seed: int = param("seed", "seed of the noise", kind="integer", default=0, lo=0, lo_inclusive=True)
 
     def __post_init__(self) -> None:
-        for name in ("u1", "u2"):
-            lo, hi = (real(f"{name} low", getattr(self, name)[0]), real(f"{name} high", getattr(self, name)[1]))
-            if lo > hi:
-                raise ParameterError(name, getattr(self, name), "[low, high] with low <= high")
-            object.__setattr__(self, name, (lo, hi))
         validate_fields(self)
 
 
@@ -87,8 +82,7 @@ def simulate_passage(
     x, y, th = as_pose(start, "start")
     run = check_run(duration, control_period)
     h = run.control_period
-    if tracker.frame_interval < h - 1e-12:
-        raise ParameterError("frame_interval", tracker.frame_interval, f"frame_interval >= control_period ({h:g} s)")
+    tracker.check_period(h)
     rng = np.random.default_rng(disturbance.seed) if disturbance else None
     pieces = tracker.route.pieces
     k_piece = 0
@@ -96,7 +90,7 @@ def simulate_passage(
     progress, last_s = _start_piece(piece, x, y)
     frame = tracker.frame(piece, x, y)
     lp = tracker.local_params(piece)
-    n_steps = int(math.ceil(run.duration / h - 1e-9))
+    n_steps = steps_until_timeout(run.duration, h)
     every = max(1, int(round(tracker.frame_interval / h)))
     rec = Recorder(_COLUMNS)
     log = EventLog()
@@ -183,7 +177,9 @@ class PassageMetricsSpec:
         validate_fields(self)
 
 
-def passage_metrics(r: SimulationResult, settle_time: float = 5.0, band: float = 0.1) -> dict:
+def passage_metrics(
+    r: SimulationResult, settle_time: float = 5.0, band: float = 0.1, convergence_tolerance: float = 0.01
+) -> dict:
     """Tracking metrics after ``settle_time`` s (the dissertation reads its fluctuations after 5 s).
 
     ``cross_track_*``: |offset from the path| after the settling time (mean, RMS, max);
@@ -192,10 +188,11 @@ def passage_metrics(r: SimulationResult, settle_time: float = 5.0, band: float =
     ``inside_walls``: the robot stayed between the walls for the whole run; ``u1_fluctuation``,
     ``u2_fluctuation``: peak-to-peak range of u1 and u2 after the settling time; ``band_entry_s``:
     first time |offset| <= band; ``band_settle_s``: time after which it stays within the band
-    (None if never); ``sign_changes``: crossings of the path after the settling time (oscillation).
+    (None if never); ``sign_changes``: crossings of the path after the settling time (oscillation);
+    ``converged_to_path``: |offset| below ``convergence_tolerance`` over the last 10 s.
     """
-    settle_time = real("settle_time", settle_time)
-    band = positive("band", band)
+    spec = PassageMetricsSpec(settle_time, band, convergence_tolerance)  # the declared ranges
+    settle_time, band = spec.settle_time, spec.band
     e = r.extra["cross_track"]
     t = r.t
     m = t >= settle_time
@@ -231,4 +228,6 @@ def passage_metrics(r: SimulationResult, settle_time: float = 5.0, band: float =
         "band_entry_s": entry,
         "band_settle_s": settle,
         "sign_changes": int(np.count_nonzero(np.diff(sgn))) if len(sgn) > 1 else 0,
+        "converged_to_path": bool(np.abs(e[t >= t[-1] - 10.0]).max() <= spec.convergence_tolerance),
+        "convergence_tolerance_m": spec.convergence_tolerance,
     }

@@ -79,7 +79,15 @@ def simulate(
     x, y, th = as_pose(start, "start")
     run = check_run(duration, control_period)
     h = run.control_period
-    reg = Regulator(model, law=law, switching=switching, termination=termination, goal=goal, timeout=run.duration)
+    reg = Regulator(
+        model,
+        law=law,
+        switching=switching,
+        termination=termination,
+        goal=goal,
+        timeout=run.duration,
+        heading="continuous",
+    )
     log = EventLog()
     rec = Recorder(BASE_COLUMNS)
     for k in range(steps_until_timeout(run.duration, h) + 1):

@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
-from ..geometry.pose import as_pose
 from ..params import Param, param, validate_fields
 
 __all__ = ["LaserParams", "Site", "SITE_PARAMS", "scan", "sensor_pose", "beam_angles", "URG_04LX"]
@@ -43,7 +42,7 @@ class LaserParams:
         units="rad",
         default=math.radians(360.0 / 1024.0),
         lo=0.0,
-        hi=math.pi,
+        hi=2.0 * math.pi,
         note="step <= fov, at most 100000 beams",
     )
     range_min: float = param(
@@ -107,7 +106,11 @@ class LaserParams:
             raise ParameterError("step", self.step, "at most 100000 beams per scan")
         if not self.range_min < self.range_max:
             raise ParameterError("range_max", self.range_max, f"range_min ({self.range_min:g}) < range_max <= 10000 m")
-        object.__setattr__(self, "mount", as_pose(self.mount, "mount"))
+
+    def check_period(self, control_period: float) -> None:
+        """A scan at most every control period: the loop takes one scan per period at the most."""
+        if self.scan_period < control_period - 1e-12:
+            raise ParameterError("scan_period", self.scan_period, f"scan_period >= control_period = {control_period!r}")
 
     @property
     def n_beams(self) -> int:

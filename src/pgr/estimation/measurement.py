@@ -14,23 +14,34 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.pose import wrap
-from ..params import positive
+from ..params import Param, param_of, validate_fields
 
-__all__ = ["MeasurementNoise", "predict_measurement", "measurement_jacobians", "inverse_measurement"]
+__all__ = [
+    "MeasurementNoise",
+    "RANGE_STD",
+    "BEARING_STD",
+    "SIGNATURE_STD",
+    "predict_measurement",
+    "measurement_jacobians",
+    "inverse_measurement",
+]
+
+
+RANGE_STD = Param("range_std", "standard deviation of a feature's range", units="m", lo=0.0, hi=1e3)
+BEARING_STD = Param("bearing_std", "standard deviation of a feature's bearing", units="rad", lo=0.0, hi=math.pi)
+SIGNATURE_STD = Param("signature_std", "standard deviation of a feature's signature", units="m", lo=0.0, hi=1e3)
 
 
 @dataclass(frozen=True)
 class MeasurementNoise:
     """Standard deviations of a range-bearing(-signature) feature (6-18)."""
 
-    range_std: float = 0.05
-    bearing_std: float = math.radians(1.0)
-    signature_std: float = 0.02
+    range_std: float = param_of(RANGE_STD, default=0.05)
+    bearing_std: float = param_of(BEARING_STD, default=math.radians(1.0))
+    signature_std: float = param_of(SIGNATURE_STD, default=0.02)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "range_std", positive("range_std", self.range_std, 1e3))
-        object.__setattr__(self, "bearing_std", positive("bearing_std", self.bearing_std, math.pi))
-        object.__setattr__(self, "signature_std", positive("signature_std", self.signature_std, 1e3))
+        validate_fields(self)
 
     def matrix(self, signature: bool) -> np.ndarray:
         d = [self.range_std**2, self.bearing_std**2]

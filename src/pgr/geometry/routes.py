@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import ParameterError
-from ..params import Param, param, real, validate_fields
+from ..params import Param, param, validate_fields
 
 __all__ = ["Line", "Arc", "Route", "JOIN_TOLERANCE", "S_SHAPE_PARAMS", "s_shaped_passage"]
 
@@ -37,12 +37,9 @@ class Line:
     kind = "line"
 
     def __post_init__(self) -> None:
-        s = (real("line start x", self.start[0]), real("line start y", self.start[1]))
-        e = (real("line end x", self.end[0]), real("line end y", self.end[1]))
-        if math.hypot(e[0] - s[0], e[1] - s[1]) <= 0.0:
-            raise ParameterError("line", (s, e), "start and end must differ")
-        object.__setattr__(self, "start", s)
-        object.__setattr__(self, "end", e)
+        validate_fields(self)
+        if self.start == self.end:
+            raise ParameterError("line", (self.start, self.end), "start and end must differ")
 
     @property
     def length(self) -> float:
@@ -86,7 +83,6 @@ class Arc:
     kind = "arc"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center", (real("center x", self.center[0]), real("center y", self.center[1])))
         validate_fields(self)
 
     @property

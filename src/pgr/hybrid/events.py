@@ -3,11 +3,12 @@
 Enums are :class:`enum.StrEnum`: they compare equal to, format as and serialise to the strings
 ``summary.json`` has always written (``Outcome.CONVERGED == "converged"``).
 
-Events (:class:`EventKind`) that end a run: ``converged``, ``singular_stop`` (when no restart is
-left), ``timeout``; events that explain it: ``reversal`` (u1 changed sign), ``y_axis_crossing`` (x
-changed sign away from the goal: theta_r jumps by pi), ``gain_switch`` and ``switch_failed`` (Chapter
-5's switching at a stop). The closed loop adds ``goal_start``, ``goal_reached``, ``goal_failed`` and
-``collision``; passage tracking ``left_passage``, ``piece_switch`` and ``route_completed``.
+Events (:class:`EventKind`): ``converged`` and ``timeout`` end a run; ``singular_stop`` is noted at
+every stop, and ends the run unless a ``gain_switch`` follows at the same sample (Chapter 5's
+switching; ``switch_failed`` when the strategy cannot restart the robot); ``reversal`` (u1 changed
+sign) and ``y_axis_crossing`` (x changed sign away from the goal: theta_r jumps by pi) explain it.
+The closed loop adds ``goal_start``, ``goal_reached``, ``goal_failed`` and ``collision``; passage
+tracking ``left_passage``, ``piece_switch`` and ``route_completed``.
 """
 
 from __future__ import annotations

@@ -15,8 +15,9 @@ At each step (see :mod:`pgr.hybrid.rules` for the rules and their order):
 
 1. the pose is taken into the goal's frame (the law's origin moved to the goal pose); the heading is
    followed continuously: the first heading after a reset is used as given when it lies within
-   [-pi, pi] of the goal heading, else moved there by a multiple of 2 pi, and a change of more than pi
-   between two steps is taken as a wrap of the measurement;
+   [-pi, pi] of the goal heading, else moved there by a multiple of 2 pi, and (``heading =
+   "measured"``, the default) a change of more than pi between two steps is taken as a wrap of the
+   measurement; the simulators, which integrate a continuous heading, say ``"continuous"``;
 2. PGR-O gives (u1, u2) (2-18)-(2-19) or (4-14)-(4-15); the car's steering is saturated to u2max;
 3. a ``y_axis_crossing`` since the last step is noted; the rules decide ``converged``, a singular
    stop, ``timeout`` or ``driving``; at a singular stop the switching strategy (5-3)-(5-5), Section
@@ -33,16 +34,17 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, replace
+from numbers import Real
 
 from ..errors import ParameterError, PgrError
 from ..geometry.pose import TWO_PI, Pose, as_pose, to_frame, wrap
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car, Unicycle
 from .events import Event, EventKind, Status, StatusCode
-from .rules import Termination, evaluate, reversal, y_axis_crossing
-from .switching import SwitchingConfig, restart_at_stop
+from .rules import Termination, evaluate, reversal, start_heading, y_axis_crossing
+from .switching import SwitchingConfig, check_restart_speed, restart_at_stop
 
-__all__ = ["Regulator", "Command"]
+__all__ = ["Regulator", "Command", "HEADINGS"]
 
 _K = EventKind
 _STATUS = tuple(StatusCode(c).status for c in range(4))  # by status code
@@ -79,9 +81,42 @@ class Command:
 def _timeout(value) -> float:
     if value is None:
         return math.inf
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (value > 0):
-        raise ParameterError("timeout", value, "> 0 s, or None for no time limit")
+    if isinstance(value, bool) or not isinstance(value, Real) or not (value > 0):
+        raise ParameterError("timeout", value, "> 0 s (inf: no time limit)")
     return float(value)
+
+
+def _time(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+        raise ParameterError(name, value, "a finite time (s)")
+    return float(value)
+
+
+HEADINGS = ("measured", "continuous")
+
+
+def arrival_message(t: float, local, at_goal: bool, capture: float, goal: str = "the goal", who: str = "") -> str:
+    """Why a run converged: within the tolerances, or stalled within the capture radius. ``who`` names
+    whose pose it is (the closed loop: "the estimate")."""
+    if at_goal:
+        return f"{who + ' ' if who else ''}reached {goal} at t = {t:.2f} s"
+    xl, yl, thl = local
+    return (
+        f"stalled {math.hypot(xl, yl) * 1e3:.1f} mm and {abs(wrap(thl)):.3f} rad from {goal}"
+        f"{' (' + who.removeprefix('the ') + ')' if who else ''} at t = {t:.2f} s, inside the capture radius "
+        f"{capture:g} m"
+    )
+
+
+def _pose(pose) -> Pose:
+    """``pose`` as three finite floats: the fast path for a tuple of floats, :func:`as_pose` else."""
+    try:
+        x, y, th = pose
+    except (TypeError, ValueError):
+        return as_pose(pose, "pose")
+    if type(x) is float and type(y) is float and type(th) is float and (x - x) + (y - y) + (th - th) == 0.0:  # noqa: E721
+        return x, y, th
+    return as_pose(pose, "pose")
 
 
 class Regulator:
@@ -101,6 +136,11 @@ class Regulator:
         the goal pose (x, y, theta) in the map frame; default the origin.
     timeout:
         seconds allowed from the first step after a reset; ``None``: no limit.
+    heading:
+        ``"measured"`` (a sensor's heading, wrapped or not: a change of more than pi between two steps
+        is taken as a wrap) or ``"continuous"`` (the heading is continuous already, as a simulator
+        integrates it: every change is real). Either way the first heading after a reset is taken
+        within [-pi, pi] of the goal heading (:func:`pgr.hybrid.rules.start_heading`).
     law:
         the law object (default ``PGROrigin(gains, model)``; a subclass may change ``evaluate``).
     """
@@ -114,6 +154,7 @@ class Regulator:
         termination: Termination | None = None,
         goal=(0.0, 0.0, 0.0),
         timeout: float | None = None,
+        heading: str = "measured",
         law: PGROrigin | None = None,
     ) -> None:
         if not isinstance(model, Unicycle | Car):
@@ -122,10 +163,21 @@ class Regulator:
             if not isinstance(gains, PGROriginGains):
                 raise PgrError(f"gains = {gains!r}: expected pgr.PGROriginGains")
             law = PGROrigin(gains, model)
+        elif not isinstance(law, PGROrigin) or law.model != model:
+            raise PgrError(f"law = {law!r}: expected a pgr.PGROrigin for the model {model!r}")
+        elif gains is not None and gains != law.gains:
+            raise PgrError("gains and law.gains differ: give one of them")
+        for name, value, cls in (("switching", switching, SwitchingConfig), ("termination", termination, Termination)):
+            if value is not None and not isinstance(value, cls):
+                raise PgrError(f"{name} = {value!r}: expected a pgr.{cls.__name__}")
+        if heading not in HEADINGS:
+            raise ParameterError("heading", heading, " / ".join(f'"{h}"' for h in HEADINGS))
         self.model = model
-        self.switching = switching or SwitchingConfig()
-        self.termination = termination or Termination()
+        self.switching = SwitchingConfig() if switching is None else switching
+        self.termination = Termination() if termination is None else termination
+        check_restart_speed(self.switching, self.termination)
         self._law0 = law
+        self.heading = heading
         self.timeout = _timeout(timeout)
         self.goal: Pose = as_pose(goal, "goal")
         self.reset()
@@ -143,7 +195,9 @@ class Regulator:
             from ..config.scenario import load_scenario_or_builtin
 
             scenario = load_scenario_or_builtin(scenario)
-        if getattr(scenario, "gains", None) is None:
+        if not all(hasattr(scenario, a) for a in ("model", "gains", "switching", "termination", "duration")):
+            raise PgrError(f"scenario = {scenario!r}: expected a scenario file or a parsed pgr scenario")
+        if scenario.gains is None:
             raise PgrError(f"{scenario.source}: law {scenario.law!r} is not PGR-O; the Regulator drives PGR-O")
         return cls(
             scenario.model,
@@ -164,12 +218,15 @@ class Regulator:
             self.goal = as_pose(goal, "goal")
         if timeout is not None:
             self.timeout = _timeout(timeout)
+        if t0 is not None:
+            t0 = _time("t0", t0)
         self.law = self._law0
         self.switches = 0
         self.stops = 0
         self.status = Status.DRIVING
         self.message = ""
         self._t0: float | None = t0
+        self._t_last = -math.inf if t0 is None else t0
         self._turns = 0
         self._last_heading: float | None = None
         self._prev_x: float | None = None
@@ -192,10 +249,11 @@ class Regulator:
         return xl, yl, thl - TWO_PI * self._turns
 
     def _follow_heading(self, theta: float) -> None:
+        """Keep the branch of the heading: the start rule at the first step, wraps of a measurement."""
         if self._last_heading is None:
             rel = theta - self.goal[2]
-            self._turns = 0 if abs(rel) <= math.pi else round((rel - wrap(rel)) / TWO_PI)
-        else:
+            self._turns = round((rel - start_heading(rel)) / TWO_PI)
+        elif self.heading == "measured":
             jump = theta - self._last_heading
             if abs(jump) > math.pi:
                 self._turns += round(jump / TWO_PI)
@@ -205,23 +263,20 @@ class Regulator:
 
     def step(self, t: float, pose) -> Command:
         """The command for the pose (x, y, theta) measured or estimated at time ``t`` (s)."""
+        if type(t) is not float or not t - t == 0.0:  # noqa: E721 (the fast path is exact floats)
+            t = _time("t", t)
+        if t < self._t_last:
+            raise ParameterError("t", t, f">= the time of the previous step ({self._t_last:g} s)")
+        self._t_last = t
         if self._final is not None:
             return replace(self._final, t=t, records=())
-        try:
-            x, y, th = pose
-            ok = (x - x) + (y - y) + (th - th) + (t - t) == 0.0  # False for inf and NaN, never overflows
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ParameterError("pose", pose, "(x, y, theta) of finite numbers at a finite time t")
-        pose = (x, y, th)
+        pose = _pose(pose)
         if self._t0 is None:
             self._t0 = t
-        if self._last_heading is None or abs(th - self._last_heading) > math.pi:
-            self._follow_heading(th)
-        self._last_heading = th
-        xl, yl, thl = to_frame(pose, self.goal)
-        thl -= TWO_PI * self._turns
+        self._follow_heading(pose[2])
+        xl, yl, thl = self.to_goal_frame(pose)
+        if not (xl - xl) + (yl - yl) == 0.0:
+            raise ParameterError("pose", pose, f"a pose at a finite distance from the goal {self.goal}")
         tol, model = self.termination, self.model
         records: list[Event] = []
         if self._prev_x is not None and y_axis_crossing(self._prev_x, xl, yl, tol):
@@ -247,12 +302,7 @@ class Regulator:
             return Command(t, u1, u2, u2c, status, tuple(records), (xl, yl, thl), w, V)
         if status is Status.CONVERGED:
             records.append(Event(t, _K.CONVERGED, pose, {} if at_goal else {"stalled": True}))
-            message = f"reached the goal at t = {t:.2f} s"
-            if not at_goal:
-                message = (
-                    f"stalled {math.hypot(xl, yl) * 1e3:.1f} mm and {abs(wrap(thl)):.3f} rad from the goal at "
-                    f"t = {t:.2f} s, inside the capture radius {tol.capture_radius:g} m"
-                )
+            message = arrival_message(t, (xl, yl, thl), at_goal, tol.capture_radius)
         elif status is Status.TIMEOUT:
             records.append(Event(t, _K.TIMEOUT, pose))
             message = f"not converged after {elapsed:.2f} s"

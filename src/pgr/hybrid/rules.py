@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .._backend import ops
 from ..geometry.pose import wrap
 from ..params import param, validate_fields
 from .events import StatusCode
@@ -39,12 +40,17 @@ __all__ = [
     "Termination",
     "evaluate",
     "timed_out",
+    "start_heading",
+    "STOP_KEYS",
     "reversal",
     "y_axis_crossing",
     "sign_before_stop",
     "steps_until_timeout",
     "TIME_RTOL",
 ]
+
+#: the [switching] keys that are tolerances of the stop rule
+STOP_KEYS = ("stop_speed", "stop_turn_rate", "stop_ratio")
 
 _CONVERGED, _STOPPED, _TIMEOUT = int(StatusCode.CONVERGED), int(StatusCode.STOPPED), int(StatusCode.TIMEOUT)
 
@@ -105,7 +111,7 @@ def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termin
     # 2. a singular stop: stuck away from the goal on a singular surface (5-1)
     stop = (r2 > p2) & slow & (abs(turn_rate) < tol.stop_turn_rate) & (rho < tol.stop_ratio)
     # 3. the time allowed has passed
-    tout = elapsed >= limit * (1.0 - TIME_RTOL)
+    tout = timed_out(elapsed, limit)
     # the order: converged before a stop before the time-out (status codes 0-3)
     not_conv = conv ^ True
     return _CONVERGED * conv + _STOPPED * (stop & not_conv) + _TIMEOUT * (tout & not_conv & (stop ^ True)), at_goal
@@ -114,6 +120,14 @@ def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termin
 def timed_out(elapsed, limit: float):
     """The time allowed (``limit`` s, ``inf`` for none) has passed: rule 3 of :func:`evaluate`."""
     return elapsed >= limit * (1.0 - TIME_RTOL)
+
+
+def start_heading(theta_rel):
+    """The heading relative to the goal at the first sample after a reset, taken within [-pi, pi]: as
+    given where it lies there (the dissertation's starts run as printed, pi and -pi included), else
+    moved there by a multiple of 2 pi. The laws then use the continuous heading from it (2-5)."""
+    xp = ops(theta_rel)
+    return xp.where(abs(theta_rel) <= math.pi, theta_rel, wrap(theta_rel))
 
 
 def reversal(prev_sign, u1):

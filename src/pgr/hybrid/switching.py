@@ -44,6 +44,7 @@ import numpy as np
 
 from .._backend import ops
 from ..analysis.restart import analyze_restart
+from ..errors import ParameterError
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
 from ..params import param, validate_fields
@@ -58,6 +59,7 @@ __all__ = [
     "lambda2_switch",
     "acceptable",
     "may_switch",
+    "check_restart_speed",
     "switch_gains",
     "restart_at_stop",
     "switch_stopped",
@@ -88,6 +90,7 @@ class SwitchingConfig:
         default=0.02,
         lo=0.0,
         hi=1e3,
+        note="restart_speed > stop_speed",
     )
     max_switches: int = param(
         "max_switches",
@@ -112,6 +115,20 @@ class SwitchingConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+
+
+def _extends(config: SwitchingConfig, model: Car | Unicycle) -> bool:
+    """Extended switching does more than a lambda2 switch only for a car with a steering limit."""
+    return config.strategy == "extended" and isinstance(model, Car) and model.max_steer is not None
+
+
+def check_restart_speed(config: SwitchingConfig, termination) -> None:
+    """A restart must be faster than the stop speed, or the restarted robot stops at once and every
+    switch is spent at the same pose."""
+    if config.strategy != "none" and config.restart_speed <= termination.stop_speed:
+        raise ParameterError(
+            "restart_speed", config.restart_speed, f"restart_speed > stop_speed ({termination.stop_speed:g} m/s)"
+        )
 
 
 @dataclass(frozen=True)
@@ -196,7 +213,7 @@ def switch_gains(
             False, gains, u1p, f"(5-4) gives lambda2' = {l2:.4g}, not a positive gain at most {ratio:g} x lambda2"
         )
     new = gains.with_gains(lam2=l2)
-    if strategy == "lambda2" or not isinstance(model, Car) or model.max_steer is None:
+    if not _extends(config, model):
         why = "lambda2 switched by (5-4)"
         if strategy == "extended":
             why += " (no steering limit: nothing to extend)"
@@ -294,8 +311,7 @@ def switch_stopped(
     before = sign_before_stop(u1_sign[idx], u1_at_stop[idx])
     u1p = -before * config.restart_speed
     xs, ys, ts = x[idx], y[idx], th[idx]
-    simple = config.strategy in ("lambda2", "lambda1") or not isinstance(model, Car) or model.max_steer is None
-    if simple:
+    if not _extends(config, model):
         if config.strategy == "lambda1":
             new = lambda1_switch(xs, ys, ts, lam2[idx], u1p)
             target, first_gain = lam1, first.lam1

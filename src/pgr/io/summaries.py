@@ -5,13 +5,17 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from .. import __version__
 from ..geometry.pose import wrap
+from ..hybrid.rules import STOP_KEYS
 from ..params import as_table
 
-__all__ = ["run_summary", "mission_summary"]
+__all__ = ["run_summary", "mission_summary", "switching_block"]
+
+
+def switching_block(switching, termination) -> dict:
+    """The [switching] block in force, every key of it (summary.json, atlas params)."""
+    return {**as_table(switching), **as_table(termination, STOP_KEYS)}
 
 
 def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dict:
@@ -45,10 +49,7 @@ def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dic
                 **d,
                 **common,
                 "controller": {"law": scenario.law, **scenario.gains.to_dict()},
-                "switching": {  # the block in force, every key of [switching]
-                    **as_table(scenario.switching),
-                    **as_table(scenario.termination, ("stop_speed", "stop_turn_rate", "stop_ratio")),
-                },
+                "switching": switching_block(scenario.switching, scenario.termination),
                 "switches": result.event_counts.get("gain_switch", 0),
                 "final_gains": result.final_gains,
             }
@@ -58,11 +59,8 @@ def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dic
             from ..engines.passage import passage_metrics
 
             ps = scenario.passage
-            met = passage_metrics(result, ps.settle_time, ps.band)
-            e = np.abs(result.extra["cross_track"])
-            last = result.t >= result.t[-1] - 10.0
-            met["converged_to_path"] = bool(e[last].max() <= ps.convergence_tolerance)
-            met["convergence_tolerance_m"] = ps.convergence_tolerance
+            m = ps.metrics
+            met = passage_metrics(result, m.settle_time, m.band, m.convergence_tolerance)
             params = asdict(ps.tracker.params)
             params["lambda"] = params.pop("lam")
             d = {

@@ -122,6 +122,13 @@ class PassageTracker:
                         f"below the arc radius {p.radius:g} m (W1 < r)",
                     )
 
+    def check_period(self, control_period: float) -> None:
+        """The frame is re-established at most every control period."""
+        if self.frame_interval < control_period - 1e-12:
+            raise ParameterError(
+                "frame_interval", self.frame_interval, f"frame_interval >= control_period = {control_period!r}"
+            )
+
     def widths(self, piece) -> tuple[float, float]:
         """(left, right) half-widths of the passage along ``piece``."""
         p = self.params

@@ -23,15 +23,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..engines.closed_loop import run_goals
+from ..engines.closed_loop import capture_radius, run_goals
 from ..engines.estimators import EstimationSpec
 from ..engines.goals import ON_FAILURE, Body, Goal
 from ..errors import PgrError
+from ..estimation.laser import SITE_PARAMS
 from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
-from ..params import param, validate_fields
+from ..params import param, param_of, validate_fields
 
 __all__ = ["Mission", "MissionError", "PipeTarget", "ORDERS", "plan_order", "check_mission", "run_mission"]
 
@@ -49,8 +50,8 @@ class PipeTarget:
 
     name: str = param("name", "label", kind="string")
     position: tuple[float, float] = param("position", "pipe centre [x, y]", kind="point", units="m")
-    diameter: float = param(
-        "diameter", "pipe diameter; default: [site] pipe_diameter", units="m", default=0.115, lo=0.0, hi=100.0
+    diameter: float = param_of(
+        SITE_PARAMS["pipe_diameter"], key="diameter", doc="pipe diameter; default: [site] pipe_diameter", default=0.115
     )
     standoff: float = param(
         "standoff", "pipe centre to the robot's centreline at the goal", units="m", default=0.35, lo=0.0, hi=100.0
@@ -136,7 +137,7 @@ class Mission:
     @property
     def capture_radius(self) -> float:
         """A stall this close to the goal (estimate) ends the approach: 5 x the controller's tolerance."""
-        return min(self.accept_position, 5.0 * self.termination.position_tolerance)
+        return min(self.accept_position, capture_radius(self.termination))
 
     def goals(self) -> list[Goal]:
         return [
@@ -206,13 +207,13 @@ def check_mission(m: Mission) -> None:
             for what, (qx, qy) in (("pipe", (px, py)), ("goal", (gx, gy))):
                 if not (x0 <= qx <= x1 and y0 <= qy <= y1):
                     raise MissionError(
-                        f"{where}: pipe {tg.name}: its {what} ({qx:.3f}, {qy:.3f}) is beyond the site "
+                        f"{where}: pipe {tg.name}: its {what} ({qx:g}, {qy:g}) is beyond the site "
                         f"{list(m.bounds)}: refused before driving"
                     )
         for ox, oy, orad in obstacles:
             if math.hypot(gx - ox, gy - oy) <= orad:
                 raise MissionError(
-                    f"{where}: pipe {tg.name}: the goal ({gx:.3f}, {gy:.3f}) is inside the object at "
+                    f"{where}: pipe {tg.name}: the goal ({gx:g}, {gy:g}) is inside the object at "
                     f"({ox:g}, {oy:g}) (radius {orad:g} m): refused before driving"
                 )
         j = m.body.hits(gx, gy, gp, obstacles)
@@ -228,8 +229,6 @@ def check_mission(m: Mission) -> None:
             raise MissionError(f"{where}: pipe {tg.name}: unreachable goal: {why}: refused before driving")
         if walls.size and m.body.hits(gx, gy, gp, walls) >= 0:
             raise MissionError(f"{where}: pipe {tg.name}: the body at the goal crosses a wall: refused before driving")
-    if m.duration < m.control_period:
-        raise MissionError(f"{where}: [mission] duration {m.duration:g} s is shorter than one control period")
 
 
 def run_mission(m: Mission, scan_record_every: int = 1):

@@ -64,10 +64,9 @@ def _run(
     r = simulate_passage(
         model or Unicycle(), tr, start, duration=duration, control_period=0.01, disturbance=disturbance
     )
-    m = passage_metrics(r)
+    m = passage_metrics(r, convergence_tolerance=TOL)
     e = abs(r.extra["cross_track"])
     last = r.t >= r.t[-1] - 10.0
-    m["converged_to_path"] = bool(e[last].max() <= TOL)
     m["last10_max"] = float(e[last].max())
     m["last10_range"] = float(np.ptp(r.extra["cross_track"][last])) if last.any() else 0.0
     return r, m, tr

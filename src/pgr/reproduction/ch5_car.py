@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..analysis import singular_surfaces
 from ..config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from ..engines.single import simulate
 from ..hybrid.rules import Termination
@@ -63,7 +64,7 @@ def fig5_5_singular_stop(fig_dir: Path, sc: Scenario) -> Study:
         ),
         fig_dir / "fig5-5.png",
     )
-    s1_theta = math.atan2(-sc.gains.lam1 * x, sc.gains.lam2 * y)
+    s1_theta = singular_surfaces(x, y, sc.gains)[0]
     rows = [
         Row(
             "Fig. 5.5: stop point P1 on S1 (mm)",
