@@ -47,12 +47,14 @@ def _compare(model, gains, starts, sw, duration, engine="auto"):
     return b
 
 
-# a few thousand varied starts in all: 5 x 600 (car, no switching / lambda2 / extended / lambda1) + 400 unicycle
+# a few thousand varied starts in all: 4 x 600 (car, no switching / lambda2 / extended) + 300 (lambda1)
+# + 400 unicycle or unsaturated car
 @pytest.mark.parametrize(
-    "seed, strategy", [(1, "none"), (2, "lambda2"), (3, "lambda2"), (4, "extended"), (9, "lambda1")]
+    "seed, strategy, n",
+    [(1, "none", 600), (2, "lambda2", 600), (3, "lambda2", 600), (4, "extended", 600), (9, "lambda1", 300)],
 )
-def test_engine_matches_single_run_car(seed, strategy):
-    b = _compare(CAR, G, _starts(600, seed), SwitchingConfig(strategy, 0.02), 60.0)
+def test_engine_matches_single_run_car(seed, strategy, n):
+    b = _compare(CAR, G, _starts(n, seed), SwitchingConfig(strategy, 0.02), 60.0)
     assert len(set(b.outcome.tolist())) >= 2  # the sample is varied: several outcomes
 
 

@@ -146,11 +146,11 @@ def gps_jumps(gps: np.ndarray, window: int = 5, threshold: float = 10.0) -> np.n
     return out
 
 
-def _interp_xy(t: np.ndarray, poses: np.ndarray, tq: np.ndarray) -> np.ndarray:
+def interp_xy(t: np.ndarray, poses: np.ndarray, tq: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(tq, t, poses[:, 0]), np.interp(tq, t, poses[:, 1])])
 
 
-def _rmse(a: np.ndarray, b: np.ndarray) -> float:
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1)))) if len(a) else math.nan
 
 
@@ -227,7 +227,7 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
     return poses, dr, np.asarray(cov_t), np.asarray(covs), scans_used
 
 
-def _landmark_arrays(ekf: EKFSlam):
+def landmark_arrays(ekf: EKFSlam):
     n = ekf.n_landmarks
     covs = np.array([ekf.landmark_cov(j) for j in range(n)]) if n else np.empty((0, ekf.d, ekf.d))
     return ekf.landmarks().copy(), covs
@@ -280,28 +280,28 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
         ekf, data.odometry_time, controls, motion, M, Q_rate, data.scan_time, scans, lambda z: R
     )
     seconds = _time.perf_counter() - start
-    lms, lcovs = _landmark_arrays(ekf)
+    lms, lcovs = landmark_arrays(ekf)
     # metrics against GPS within the run's time span
     t = data.odometry_time
     inside = (data.gps_time >= t[0]) & (data.gps_time <= t[-1])
     all_t, all_gps = data.gps_time[inside], data.gps[inside]
     jump = gps_jumps(all_gps)
     gt_t, gps = all_t[~jump], all_gps[~jump]
-    est = _interp_xy(t, poses, gt_t)
-    drx = _interp_xy(t, dr, gt_t)
+    est = interp_xy(t, poses, gt_t)
+    drx = interp_xy(t, dr, gt_t)
     Rm, tv = rigid_align(est, gps)
     Rd, td = rigid_align(drx, gps)
     est_al = est @ Rm.T + tv
     dr_al = drx @ Rd.T + td
     err = np.linalg.norm(est_al - gps, axis=1)
-    est_all = _interp_xy(t, poses, all_t) @ Rm.T + tv
+    est_all = interp_xy(t, poses, all_t) @ Rm.T + tv
     metrics = {
-        "position_rmse_m": _rmse(est_al, gps),
-        "dead_reckoning_rmse_m": _rmse(dr_al, gps),
-        "position_rmse_all_fixes_m": _rmse(est_all, all_gps),
+        "position_rmse_m": rmse(est_al, gps),
+        "dead_reckoning_rmse_m": rmse(dr_al, gps),
+        "position_rmse_all_fixes_m": rmse(est_all, all_gps),
         "gps_jumps_rejected": int(jump.sum()),
-        "position_rmse_anchored_m": _rmse(est, gps),
-        "dead_reckoning_rmse_anchored_m": _rmse(drx, gps),
+        "position_rmse_anchored_m": rmse(est, gps),
+        "dead_reckoning_rmse_anchored_m": rmse(drx, gps),
         "position_error_median_m": float(np.median(err)),
         "position_error_p95_m": float(np.percentile(err, 95)),
         "gps_fixes": int(gps.shape[0]),
@@ -385,12 +385,12 @@ def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig 
         ekf, odo[:, 0], odo[:, 1:3], unicycle_motion, M, Q_rate, scan_t, scans, lambda z: R, labels
     )
     seconds = _time.perf_counter() - start
-    lms, lcovs = _landmark_arrays(ekf)
+    lms, lcovs = landmark_arrays(ekf)
     t = odo[:, 0]
     inside = (gt[:, 0] >= t[0]) & (gt[:, 0] <= t[-1])
     gt_t, gxy = gt[inside, 0], gt[inside, 1:3]
-    est = _interp_xy(t, poses, gt_t)
-    drx = _interp_xy(t, dr, gt_t)
+    est = interp_xy(t, poses, gt_t)
+    drx = interp_xy(t, dr, gt_t)
     est_th = np.interp(gt_t, t, np.unwrap(poses[:, 2]))
     head_err = wrap(est_th - gt[inside, 3])
     if association == "known":
@@ -399,8 +399,8 @@ def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig 
     else:
         pairs, dists = _match_landmarks(lms, data.landmarks)
     metrics = {
-        "position_rmse_m": _rmse(est, gxy),
-        "dead_reckoning_rmse_m": _rmse(drx, gxy),
+        "position_rmse_m": rmse(est, gxy),
+        "dead_reckoning_rmse_m": rmse(drx, gxy),
         "heading_rmse_rad": float(np.sqrt(np.mean(head_err**2))) if head_err.size else math.nan,
         "landmark_rmse_m": float(np.sqrt(np.mean(dists**2))) if len(dists) else math.nan,
         "landmarks_matched": len(pairs),

@@ -389,7 +389,7 @@ def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom",
     from ..estimation.association import AssociationConfig
     from ..estimation.ekf_slam import EKFSlam
     from ..estimation.motion import unicycle_motion
-    from ..estimation.runs import SlamRun, _interp_xy, _landmark_arrays, _rmse, filter_loop
+    from ..estimation.runs import SlamRun, filter_loop, interp_xy, landmark_arrays, rmse
 
     msgs = read_bag(bag_dir)
     for topic in (scan_topic, odom_topic):
@@ -417,11 +417,11 @@ def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom",
         ekf, ot, controls, motion, M, Q, np.asarray(scan_t), scans, lambda z: covs[id(z)]
     )
     seconds = _time.perf_counter() - start
-    lms, lcovs = _landmark_arrays(ekf)
+    lms, lcovs = landmark_arrays(ekf)
     rt, ref = _bag_reference(msgs, truth_topic, odo, ot, mount)
     metrics = {
-        "position_rmse_m": _rmse(_interp_xy(ot, poses, rt), ref),
-        "dead_reckoning_rmse_m": _rmse(_interp_xy(ot, dr, rt), ref),
+        "position_rmse_m": rmse(interp_xy(ot, poses, rt), ref),
+        "dead_reckoning_rmse_m": rmse(interp_xy(ot, dr, rt), ref),
         "reference": truth_topic if truth_topic in msgs else odom_topic,
     }
     counts = dict(ekf.counts)

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from ..engines.result import SimulationResult
 from ..geometry.routes import Arc, Route
-from .trajectory import _decimate, _pose_arrow, _thin  # noqa: E402
+from .trajectory import decimate, pose_arrow, thin  # noqa: E402
 
 __all__ = ["passage_figure", "draw_route"]
 
@@ -60,13 +60,13 @@ def passage_figure(
     colors = ["tab:green", "tab:purple", "tab:blue", "tab:orange", "tab:brown"]
     for i, (r, lab) in enumerate(runs):
         c = colors[i % len(colors)]
-        ax.plot(*_thin(r.x, r.y), color=c, lw=1.3, label=lab)
-        a1.plot(*_decimate(r.t, r.u1), color=c, lw=1)
-        a2.plot(*_decimate(r.t, r.u2), color=c, lw=1)
+        ax.plot(*thin(r.x, r.y), color=c, lw=1.3, label=lab)
+        a1.plot(*decimate(r.t, r.u1), color=c, lw=1)
+        a2.plot(*decimate(r.t, r.u2), color=c, lw=1)
     r0 = runs[0][0]
     span = max(float(np.ptp(r0.x)), float(np.ptp(r0.y)), 1.0)
     ax.plot(r0.x[0], r0.y[0], "s", color="black", ms=6)
-    _pose_arrow(ax, r0.x[0], r0.y[0], r0.theta[0], 0.08 * span, "black", lw=2)
+    pose_arrow(ax, r0.x[0], r0.y[0], r0.theta[0], 0.08 * span, "black", lw=2)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x [m]")

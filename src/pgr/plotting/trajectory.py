@@ -27,7 +27,7 @@ _EVENT_STYLE = {
 }
 
 
-def _pose_arrow(ax, x, y, th, length, color, lw=1.5, zorder=5):
+def pose_arrow(ax, x, y, th, length, color, lw=1.5, zorder=5):
     # an invisible point at the tip makes autoscaling keep the whole arrow in view
     ax.plot([x + length * math.cos(th)], [y + length * math.sin(th)], alpha=0.0)
     ax.annotate(
@@ -39,7 +39,7 @@ def _pose_arrow(ax, x, y, th, length, color, lw=1.5, zorder=5):
     )
 
 
-def _decimate(t: np.ndarray, v: np.ndarray, buckets: int = 1500):
+def decimate(t: np.ndarray, v: np.ndarray, buckets: int = 1500):
     """Keep a long series drawable: per bucket of samples keep the first, min, max and last.
 
     The envelope of a chattering signal survives, and a figure of 30 000 samples renders in a
@@ -57,7 +57,7 @@ def _decimate(t: np.ndarray, v: np.ndarray, buckets: int = 1500):
     return t[idx], v[idx]
 
 
-def _thin(*arrays, limit: int = 6000):
+def thin(*arrays, limit: int = 6000):
     """Uniform stride so that at most ``limit`` points are drawn (the last point is kept)."""
     n = len(arrays[0])
     if n <= limit:
@@ -74,9 +74,9 @@ def _scale(results: Sequence[SimulationResult]) -> float:
 
 def _draw_path(ax, r: SimulationResult, color, label=None, arrows=8, span=None):
     span = span or _scale([r])
-    ax.plot(*_thin(r.x, r.y), "-", color=color, lw=1.6, label=label)
+    ax.plot(*thin(r.x, r.y), "-", color=color, lw=1.6, label=label)
     L = 0.06 * span
-    _pose_arrow(ax, r.x[0], r.y[0], r.theta[0], L, "black", lw=2.2, zorder=6)
+    pose_arrow(ax, r.x[0], r.y[0], r.theta[0], L, "black", lw=2.2, zorder=6)
     ax.plot(r.x[0], r.y[0], "s", color="black", ms=6, zorder=6)
     # heading arrows spaced by arc length
     seg = np.hypot(np.diff(r.x), np.diff(r.y))
@@ -85,8 +85,8 @@ def _draw_path(ax, r: SimulationResult, color, label=None, arrows=8, span=None):
         for target in np.linspace(0, s[-1], arrows + 2)[1:-1]:
             i = int(np.searchsorted(s, target))
             i = min(i, len(r.x) - 1)
-            _pose_arrow(ax, r.x[i], r.y[i], r.theta[i], 0.6 * L, color, lw=1.0)
-    _pose_arrow(ax, r.x[-1], r.y[-1], r.theta[-1], 0.6 * L, color, lw=1.0)
+            pose_arrow(ax, r.x[i], r.y[i], r.theta[i], 0.6 * L, color, lw=1.0)
+    pose_arrow(ax, r.x[-1], r.y[-1], r.theta[-1], 0.6 * L, color, lw=1.0)
 
 
 def _events(ax, r: SimulationResult, seen: set):
@@ -138,13 +138,13 @@ def trajectory_figure(
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "trajectory")
-    a1.plot(*_decimate(r.t, r.u1 * k), color="tab:blue")
+    a1.plot(*decimate(r.t, r.u1 * k), color="tab:blue")
     a1.axhline(0, color="grey", lw=0.8)
     a1.set_ylabel(f"u1 [{length_unit}/s]")
     a1.grid(True, alpha=0.3)
-    a2.plot(*_decimate(r.t, r.u2), color="tab:green", label="applied")
+    a2.plot(*decimate(r.t, r.u2), color="tab:green", label="applied")
     if not np.allclose(r.u2, r.u2_command):
-        a2.plot(*_decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label="commanded")
+        a2.plot(*decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label="commanded")
         a2.legend(fontsize=8, loc="best")
     a2.axhline(0, color="grey", lw=0.8)
     a2.set_ylabel(u2_label)
@@ -181,8 +181,8 @@ def multi_trajectory_figure(results: Sequence[SimulationResult], labels: Sequenc
         c = colors[i % len(colors)]
         _draw_path(ax, r, c, label=lab, arrows=5, span=span)
         _events(ax, r, seen)
-        a1.plot(*_decimate(r.t, r.u1), color=c)
-        a2.plot(*_decimate(r.t, r.u2), color=c)
+        a1.plot(*decimate(r.t, r.u1), color=c)
+        a2.plot(*decimate(r.t, r.u2), color=c)
     ax.plot(0, 0, "+", color="black", ms=14, mew=2, zorder=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
