@@ -66,6 +66,7 @@ if __name__ == "__main__":
     for k in ("law", "regulator_step", "simulate_step"):
         print(f"{k:>15}: {res[k]:7.2f} us per call")
     print(
-        f"Regulator.step / law: {res['ratio_regulator_law']:.1f}x; simulate step / law: {res['ratio_simulate_law']:.1f}x"
+        f"Regulator.step / law: {res['ratio_regulator_law']:.1f}x;"
+        f" simulate step / law: {res['ratio_simulate_law']:.1f}x"
     )
     print(json.dumps(res))
