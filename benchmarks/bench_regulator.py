@@ -33,18 +33,19 @@ def main() -> dict:
     law = pgr.PGROrigin(gains, car)
     r = pgr.simulate(car, law, (-4.0, 3.0, 5 * math.pi / 6), duration=9.0, control_period=0.01)
     poses = list(zip(r.x.tolist(), r.y.tolist(), r.theta.tolist(), strict=True))[:800]
+    m = len(poses)
     n = 20_000
 
     def bare(k):
         for i in range(k):
-            law.evaluate(*poses[i % 800])
+            law.evaluate(*poses[i % m])
 
     def regulator(k):
         reg = pgr.Regulator(car, gains, heading="continuous")
         for i in range(k):
-            if i % 800 == 0:
+            if i % m == 0:
                 reg.reset()
-            reg.step(0.01 * (i % 800), poses[i % 800])
+            reg.step(0.01 * (i % m), poses[i % m])
 
     def single(k):
         steps = 0
