@@ -147,7 +147,7 @@ def heading_error(x, y, theta, n: float):
 
 def speed_and_turn_demand(x, y, theta, n: float, lam, lam1, lam2):
     """(u1, w): the speed (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19)."""
-    u1, w, _, _ = origin_evaluate(x, y, theta, n, lam, lam1, lam2, None)
+    u1, w, _, _ = origin_evaluate(x, y, theta, n, lam, lam1, lam2, None, diagnostics=False)
     return u1, w
 
 
@@ -160,11 +160,12 @@ def car_steering(u1, w, wheelbase: float, xp=None):
     return (xp or ops(u1)).arctan2(num * (1.0 - 2.0 * (u1 < 0.0)), abs(u1))
 
 
-def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | None = None):
+def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | None = None, diagnostics: bool = True):
     """(u1, u2 commanded, rho, V) of PGR-O in one pass: the law for the unicycle (``wheelbase`` None:
     u2 is the turn rate w) or the car (u2 the steering angle of w), the singular index and V (2-11).
 
     Floats or arrays, the gains possibly per robot; the only evaluation of the law in pgr.
+    ``diagnostics=False`` skips rho and V (returned as None) where only the command is needed.
     """
     xp = ops(x)
     c = xp.cos(theta)
@@ -182,6 +183,8 @@ def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | N
     e = theta - target_angle(x, y, n, xp)  # (2-5)
     w = -lam * e + ff  # (2-19): the unicycle's u2, the car's theta'
     u2 = w if wheelbase is None else car_steering(u1, w, wheelbase, xp)  # (4-15)
+    if not diagnostics:
+        return u1, u2, None, None
     # singular index |u1| / |(lambda1 x, lambda2 y)| on (a, b) scaled by max(|a|, |b|); 1 at the origin
     a = lam1 * x
     b = lam2 * y
@@ -196,13 +199,13 @@ def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | N
 
 def pgr_origin_unicycle(x, y, theta, g: PGROriginGains):
     """(u1, u2) of the two-wheeled PGR-O (2-18), (2-19); u2 is the turn rate (rad/s)."""
-    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, None)
+    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, None, diagnostics=False)
     return u1, u2
 
 
 def pgr_origin_car(x, y, theta, g: PGROriginGains, wheelbase: float):
     """(u1, u2) of the car-like PGR-O (4-14), (4-15); u2 is the commanded steering angle (rad)."""
-    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, wheelbase)
+    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, wheelbase, diagnostics=False)
     return u1, u2
 
 
