@@ -1,7 +1,8 @@
 /* pgr batch kernel: PGR-O to the origin for many robots at once (car-like with saturation, or
  * two-wheeled), zero-order hold with the exact arc of pgr.models.arc_step, and the hybrid rules of
  * pgr.hybrid.rules in their order (converged or captured, singular stop, time-out) plus y-axis
- * crossings. This file is the one hand copy of those rules and of the law
+ * crossings, reversals, the path length and the peak curvature |theta'| / |u1| (the peak steering
+ * is atan(L kappa)). This file is the one hand copy of those rules and of the law
  * (pgr.laws.pgr_origin.origin_evaluate); tests pin it to the NumPy engine, which calls them.
  *
  * The inner loop runs across robots and is branch-free (selects), so gcc vectorises it with
@@ -28,6 +29,7 @@ typedef struct {
     double h;
     double n_steps; /* the first sample index that is timed out (pgr.hybrid.rules.steps_until_timeout) */
     double pos_tol2, head_tol, stop_speed, stop_turn, stop_ratio2, capture2;
+    double stall_at_goal; /* 1: a stall inside the position tolerance is a stop too (the complete strategy) */
 } pgr_params;
 
 /* u1 (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19), overflow-safe: the gradient
@@ -56,7 +58,8 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
                       double *restrict x, double *restrict y, double *restrict th,
                       const double *restrict lam1, const double *restrict lam2,
                       double *restrict status, double *restrict steps, double *restrict crossings,
-                      double *restrict u1_at_stop, double *restrict u1_sign)
+                      double *restrict u1_at_stop, double *restrict u1_sign, double *restrict reversals,
+                      double *restrict path, double *restrict kappa)
 {
     const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
     const int64_t is_car = p->is_car;
@@ -64,7 +67,8 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
     /* parameters as locals: loads through p inside the loop could alias the stores and block
        vectorisation */
     const double pos_tol2 = p->pos_tol2, head_tol = p->head_tol, stop_speed = p->stop_speed,
-                 stop_turn = p->stop_turn, stop_ratio2 = p->stop_ratio2, capture2 = p->capture2;
+                 stop_turn = p->stop_turn, stop_ratio2 = p->stop_ratio2, capture2 = p->capture2,
+                 stall_at_goal = p->stall_at_goal;
     for (int32_t k = 0; k < chunk; k++) {
         if ((k & 15) == 0) { /* stop early when the whole block is done (a sum vectorises; an OR reduction does not) */
             double running = 0.0;
@@ -91,8 +95,9 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             const double g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
             /* masks are 0.0 / 1.0 doubles combined by products: short-circuit logic, integer masks and
                integer arrays all stop gcc from vectorising this loop */
-            const double stop = (1.0 - conv) * ((r2 > pos_tol2) ? 1.0 : 0.0) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) *
-                                ((fabs(omega) < stop_turn) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0);
+            const double stop = (1.0 - conv) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) * ((fabs(omega) < stop_turn) ? 1.0 : 0.0) *
+                                (((r2 > pos_tol2) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0) +
+                                 stall_at_goal * ((r2 <= pos_tol2) ? 1.0 : 0.0));
             const double tout = (1.0 - conv) * (1.0 - stop) * ((steps[i] >= n_steps) ? 1.0 : 0.0);
             const double go = active * (1.0 - conv) * (1.0 - stop) * (1.0 - tout);
             /* exact arc over h (pgr.models.arc_step) */
@@ -111,6 +116,11 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
                                   ((xi > 0.0) ? 1.0 : 0.0) * ((xn < 0.0) ? 1.0 : 0.0)) *
                                  ((xn * xn + yn * yn > pos_tol2) ? 1.0 : 0.0);
             const double sg = u1 > 0.0 ? 1.0 : (u1 < 0.0 ? -1.0 : 0.0);
+            /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed */
+            const double prev = u1_sign[i];
+            const double rev = ((prev != 0.0) ? 1.0 : 0.0) * ((sg != 0.0) ? 1.0 : 0.0) * ((sg != prev) ? 1.0 : 0.0);
+            const double au1 = fabs(u1);
+            const double curv = fabs(omega) / ((au1 == 0.0) ? 1.0 : au1) * ((au1 == 0.0) ? 0.0 : 1.0);
             x[i] = (go != 0.0) ? xn : xi;
             y[i] = (go != 0.0) ? yn : yi;
             th[i] = (go != 0.0) ? tn : ti;
@@ -119,6 +129,9 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             u1_sign[i] = (go * sg != 0.0) ? sg : u1_sign[i];
             steps[i] += go;
             crossings[i] += go * cross;
+            reversals[i] += go * rev;
+            path[i] += go * au1 * h;
+            kappa[i] = fmax(kappa[i], go * curv);
         }
     }
 }
@@ -126,14 +139,63 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
 /* Run every robot for up to `chunk` samples; OpenMP threads over blocks of robots. */
 void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
                      double *x, double *y, double *th, const double *lam1, const double *lam2,
-                     double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign)
+                     double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
+                     double *reversals, double *path, double *kappa)
 {
     const long block = PGR_BLOCK;
     const long nblocks = (count + block - 1) / block;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
     for (long b = 0; b < nblocks; b++) {
         const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
-        run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign);
+        run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals,
+                  path, kappa);
+    }
+}
+
+/* The complete strategy's manoeuvres (pgr.hybrid.manoeuvre): robot i (lane[i] in the kernel's arrays) plays
+ * pieces of constant (u1, theta') = (pu1, pom)[i * width + k] up to arc length ends[i * width + k], from its
+ * sample k0[i] on, for up to `chunk` samples: the piece at a sample is the one that contains v (steps h - k0 h)
+ * (the number of ends <= it). state[i] is set to 1 when the manoeuvre is over (PGR-O takes over at that
+ * sample) and 2 when the time allowed has passed first; it stays 0 while the manoeuvre goes on. */
+void pgr_manoeuvre_chunk(long count, const pgr_params *p, int32_t chunk, int32_t width, double v,
+                         const double *lane, const double *k0, const double *ends, const double *pu1,
+                         const double *pom, const double *npieces, double *state,
+                         double *x, double *y, double *th, double *steps, double *crossings, double *u1_sign,
+                         double *reversals, double *path, double *kappa, int32_t nthreads)
+{
+    const double h = p->h, n_steps = p->n_steps, pos_tol2 = p->pos_tol2;
+#pragma omp parallel for schedule(dynamic, 64) num_threads(nthreads)
+    for (long i = 0; i < count; i++) {
+        const long l = (long)lane[i];
+        for (int32_t c = 0; c < chunk; c++) {
+            const double sarc = (steps[l] * h - k0[i] * h) * v;
+            int32_t k = 0;
+            while (k < width && ends[i * width + k] <= sarc) k++;
+            if (k >= (int32_t)npieces[i]) { state[i] = 1.0; break; }
+            if (steps[l] >= n_steps) { state[i] = 2.0; break; }
+            const double u1 = pu1[i * width + k], omega = pom[i * width + k];
+            const double xi = x[l], yi = y[l], ti = th[l];
+            /* exact arc over h (pgr.models.arc_step) */
+            const double half = 0.5 * omega * h;
+            const double hs = half * half;
+            const double sinc = fabs(half) < 1e-4 ? 1.0 - hs / 6.0 + hs * hs / 120.0 : sin(half) / half;
+            const double ds = u1 * h * sinc;
+            const double xn = xi + ds * cos(ti + half), yn = yi + ds * sin(ti + half);
+            const double cross = (((xi < 0.0) && (xn > 0.0)) || ((xi > 0.0) && (xn < 0.0))) &&
+                                 (xn * xn + yn * yn > pos_tol2);
+            const double sg = u1 > 0.0 ? 1.0 : (u1 < 0.0 ? -1.0 : 0.0);
+            const double prev = u1_sign[l];
+            reversals[l] += (prev != 0.0 && sg != 0.0 && sg != prev) ? 1.0 : 0.0;
+            if (sg != 0.0) u1_sign[l] = sg;
+            const double au1 = fabs(u1);
+            if (au1 != 0.0) kappa[l] = fmax(kappa[l], fabs(omega) / au1);
+            path[l] += au1 * h;
+            crossings[l] += cross;
+            x[l] = xn;
+            y[l] = yn;
+            th[l] = ti + 2.0 * half;
+            steps[l] += 1.0;
+        }
     }
 }
 

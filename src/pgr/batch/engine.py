@@ -35,8 +35,18 @@ import numpy as np
 
 from ..engines.single import check_run
 from ..errors import PgrError
+from ..geometry.pose import TWO_PI
 from ..hybrid.events import Outcome, StatusCode
-from ..hybrid.rules import Termination, evaluate, reversal, start_heading, steps_until_timeout, y_axis_crossing
+from ..hybrid.manoeuvre import piece_commands, plan_manoeuvre
+from ..hybrid.rules import (
+    Termination,
+    evaluate,
+    reversal,
+    start_heading,
+    steps_until_timeout,
+    timed_out,
+    y_axis_crossing,
+)
 from ..hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
 from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
 from ..models import Car, Unicycle, arc_step
@@ -49,6 +59,8 @@ ENGINES = ("auto", "c", "numpy")
 OUTCOME_CODES = {int(StatusCode[o.name]): str(o) for o in Outcome}
 #: a stopped robot that will not restart (no strategy, no switch left, or the switch failed)
 _FINAL_STOP = 4.0
+#: a robot in a manoeuvre of the complete strategy (played by :class:`_Manoeuvres`, not the kernel)
+_MANOEUVRE = 5.0
 #: the working set is compacted when fewer than this share of its robots is still running
 _COMPACT_BELOW = 0.85
 
@@ -69,6 +81,10 @@ class BatchResult:
     steps: int  # robot-steps simulated in all
     seconds: float
     engine: str
+    reversals: np.ndarray | None = None  # sign changes of u1
+    path_length: np.ndarray | None = None  # m driven (sum of |u1| h)
+    peak_steer: np.ndarray | None = None  # rad: the car's largest |u2| applied; two-wheeled: largest |theta'|/|u1|
+    manoeuvres: np.ndarray | None = None  # manoeuvres of the complete strategy
 
     def outcome_names(self) -> np.ndarray:
         return np.array([OUTCOME_CODES[int(c)] for c in self.outcome])
@@ -78,7 +94,9 @@ class BatchResult:
         return float(np.mean(self.outcome == code)) if len(self.outcome) else 0.0
 
 
-def kernel_params(model, gains: PGROriginGains, h: float, n_steps: int, term: Termination) -> Params:
+def kernel_params(
+    model, gains: PGROriginGains, h: float, n_steps: int, term: Termination, stall_at_goal: bool = False
+) -> Params:
     """The C kernel's parameter block for a run."""
     is_car = isinstance(model, Car)
     return Params(
@@ -95,13 +113,31 @@ def kernel_params(model, gains: PGROriginGains, h: float, n_steps: int, term: Te
         term.stop_turn_rate,
         term.stop_ratio**2,
         term.capture_radius**2,
+        1.0 if stall_at_goal else 0.0,
     )
 
 
 class _Lanes:
     """The state of the robots still running (a working set, compacted as robots finish)."""
 
-    ARRAYS = ("x", "y", "th", "lam1", "lam2", "status", "steps", "crossings", "u1_at_stop", "u1_sign")
+    ARRAYS = (
+        "x",
+        "y",
+        "th",
+        "lam1",
+        "lam2",
+        "status",
+        "steps",
+        "crossings",
+        "reversals",
+        "path",
+        "kappa",
+        "turns",
+        "u1_at_stop",
+        "u1_sign",
+    )
+    #: the arrays written back into the results (the rest is working state)
+    RESULTS = 12
 
     def __init__(self, starts: np.ndarray, gains: PGROriginGains) -> None:
         N = len(starts)
@@ -112,9 +148,9 @@ class _Lanes:
         self.lam1 = np.full(N, gains.lam1)
         self.lam2 = np.full(N, gains.lam2)
         # every per-robot array is float64 (the kernel vectorises only then; counts are exact to 2^53)
-        for name in ("status", "steps", "crossings", "u1_at_stop", "u1_sign"):
+        for name in self.ARRAYS[5:]:
             setattr(self, name, np.zeros(N))
-        self.out = {k: np.zeros(N) for k in self.ARRAYS[:8]}
+        self.out = {k: np.zeros(N) for k in self.ARRAYS[: self.RESULTS]}
 
     def write_back(self, sel) -> None:
         for k in self.out:
@@ -127,7 +163,16 @@ class _Lanes:
             setattr(self, k, np.ascontiguousarray(getattr(self, k)[keep]))
 
 
-def numpy_chunk(model, gains: PGROriginGains, term: Termination, h: float, duration: float, chunk: int, s: _Lanes):
+def numpy_chunk(
+    model,
+    gains: PGROriginGains,
+    term: Termination,
+    h: float,
+    duration: float,
+    chunk: int,
+    s: _Lanes,
+    stall_at_goal: bool = False,
+):
     """Up to ``chunk`` samples of every running robot, with the shared formulas on arrays."""
     n, lam = gains.n, gains.lam
     L = model.wheelbase if isinstance(model, Car) else None
@@ -140,18 +185,148 @@ def numpy_chunk(model, gains: PGROriginGains, term: Termination, h: float, durat
             u1, u2c, rho, _ = origin_evaluate(x, y, th, n, lam, l1, l2, L)
             u2 = model.apply_limits(u2c)
             omega = model.turn_rate(u1, u2)
-            code, _ = evaluate(x, y, th, u1, omega, rho, s.steps[idx] * h, duration, term)
+            code, _ = evaluate(x, y, th, u1, omega, rho, s.steps[idx] * h, duration, term, stall_at_goal)
             go = code == StatusCode.DRIVING
             xn, yn, tn = arc_step(x, y, th, u1, omega, h)
             s.status[idx] = code
             s.u1_at_stop[idx] = np.where(code == StatusCode.STOPPED, u1, s.u1_at_stop[idx])
-            _, sign = reversal(s.u1_sign[idx], u1)  # the sign memory of the reversal rule
+            rev, sign = reversal(s.u1_sign[idx], u1)
             s.u1_sign[idx] = np.where(go, sign, s.u1_sign[idx])
             gi = idx[go]
-            s.x[gi], s.y[gi], s.th[gi] = xn[go], yn[go], tn[go]
-            s.steps[gi] += 1.0
-            s.crossings[gi] += y_axis_crossing(x[go], xn[go], yn[go], term)
+            _advance(s, gi, xn[go], yn[go], tn[go], u1[go], omega[go], rev[go], h, term, x[go])
             idx = gi
+
+
+def _advance(s: _Lanes, gi, xn, yn, tn, u1, omega, rev, h: float, term: Termination, x_before) -> None:
+    """Robots ``gi`` drove one sample to (xn, yn, tn) with (u1, omega): their clocks and counters."""
+    s.x[gi], s.y[gi], s.th[gi] = xn, yn, tn
+    s.steps[gi] += 1.0
+    s.crossings[gi] += y_axis_crossing(x_before, xn, yn, term)
+    s.reversals[gi] += rev
+    au1 = np.abs(u1)
+    s.path[gi] += au1 * h
+    s.kappa[gi] = np.maximum(s.kappa[gi], np.abs(omega) / np.where(au1 == 0.0, 1.0, au1) * (au1 != 0.0))
+
+
+class _Manoeuvres:
+    """The robots in a manoeuvre of the complete strategy, each on its own clock: the pieces' commands
+    come from the function the Regulator plays (:func:`pgr.hybrid.manoeuvre.piece_commands`); the C
+    kernel plays them (``pgr_manoeuvre_chunk``), or the NumPy twin below."""
+
+    def __init__(self, model, config: SwitchingConfig, p: Params, duration: float, term: Termination, lib) -> None:
+        self.model, self.config, self.p, self.duration, self.term, self.lib = model, config, p, duration, term, lib
+        self.h = p.h
+        self.ids = np.zeros(0, dtype=np.int64)  # robot ids (positions in the starts)
+        self.k0 = np.zeros(0)  # the sample at which each manoeuvre started
+        self.ends = np.zeros((0, 1))  # arc length at the end of each piece, padded with inf
+        self.u1 = np.zeros((0, 1))  # each piece's u1 and theta'
+        self.omega = np.zeros((0, 1))
+        self.n = np.zeros(0)  # pieces in each manoeuvre
+
+    def add(self, s: _Lanes, lanes) -> None:
+        """Plan a manoeuvre for the robots in ``lanes`` (stalled at their current sample)."""
+        cfg, model = self.config, self.model
+        plans = [
+            plan_manoeuvre(
+                (float(s.x[i]), float(s.y[i]), float(s.th[i])), model, cfg.staging_distance, cfg.manoeuvre_speed
+            )
+            for i in lanes
+        ]
+        width = max([self.ends.shape[1]] + [len(p.segments) for p in plans])
+        ends = np.full((len(plans), width), np.inf)
+        u1 = np.zeros((len(plans), width))
+        omega = np.zeros((len(plans), width))
+        for k, p in enumerate(plans):
+            n = len(p.segments)
+            ends[k, :n] = p.ends()
+            a, b = piece_commands(
+                model,
+                p.radius,
+                p.speed,
+                np.array([g.direction for g in p.segments], dtype=float),
+                np.array([g.turn for g in p.segments], dtype=float),
+            )
+            u1[k, :n] = a
+            omega[k, :n] = model.turn_rate(a, b)
+        pad = width - self.ends.shape[1]
+        if pad:
+            self.ends = np.pad(self.ends, ((0, 0), (0, pad)), constant_values=np.inf)
+            self.u1 = np.pad(self.u1, ((0, 0), (0, pad)))
+            self.omega = np.pad(self.omega, ((0, 0), (0, pad)))
+        self.ids = np.concatenate([self.ids, s.ids[lanes]])
+        self.k0 = np.concatenate([self.k0, s.steps[lanes]])
+        self.n = np.concatenate([self.n, [float(len(p.segments)) for p in plans]])
+        self.ends = np.ascontiguousarray(np.vstack([self.ends, ends]))
+        self.u1 = np.ascontiguousarray(np.vstack([self.u1, u1]))
+        self.omega = np.ascontiguousarray(np.vstack([self.omega, omega]))
+        s.status[lanes] = _MANOEUVRE
+
+    def play(self, s: _Lanes, pos_of_id: np.ndarray, chunk: int, threads: int) -> None:
+        """Up to ``chunk`` samples of every manoeuvre; a finished one hands back to PGR-O (status 0) on
+        the heading's branch within [-pi, pi], as :meth:`pgr.Regulator.step` does."""
+        if len(self.ids) == 0:
+            return
+        lane = pos_of_id[self.ids]
+        state = np.zeros(len(self.ids))  # 0 playing, 1 over, 2 timed out
+        if self.lib is not None:
+            self.lib.pgr_manoeuvre_chunk(
+                len(lane),
+                ctypes.byref(self.p),
+                chunk,
+                self.ends.shape[1],
+                self.config.manoeuvre_speed,
+                lane.astype(np.float64),
+                self.k0,
+                self.ends,
+                self.u1,
+                self.omega,
+                self.n,
+                state,
+                s.x,
+                s.y,
+                s.th,
+                s.steps,
+                s.crossings,
+                s.u1_sign,
+                s.reversals,
+                s.path,
+                s.kappa,
+                threads,
+            )
+        else:
+            self._play_numpy(s, lane, state, chunk)
+        over = lane[state == 1.0]
+        th = s.th[over]
+        shift = np.round((th - start_heading(th)) / TWO_PI)
+        s.th[over] = th - TWO_PI * shift
+        s.turns[over] += shift
+        s.status[over] = 0.0
+        s.status[lane[state == 2.0]] = float(StatusCode.TIMEOUT)
+        keep = state == 0.0
+        self.ids, self.k0, self.n = self.ids[keep], self.k0[keep], self.n[keep]
+        self.ends, self.u1, self.omega = self.ends[keep], self.u1[keep], self.omega[keep]
+
+    def _play_numpy(self, s: _Lanes, lane, state, chunk: int) -> None:
+        h, v, term = self.h, self.config.manoeuvre_speed, self.term
+        rows = np.arange(len(lane))
+        with np.errstate(all="ignore"):
+            for _ in range(chunk):
+                ln = lane[rows]
+                k = (self.ends[rows] <= ((s.steps[ln] * h - self.k0[rows] * h) * v)[:, None]).sum(axis=1)
+                over = k >= self.n[rows]
+                state[rows[over]] = 1.0
+                tout = ~over & timed_out(s.steps[ln] * h, self.duration)
+                state[rows[tout]] = 2.0
+                go = ~over & ~tout
+                rows, ln, k = rows[go], ln[go], k[go]
+                if len(rows) == 0:
+                    break
+                u1, omega = self.u1[rows, k], self.omega[rows, k]
+                x = s.x[ln]
+                xn, yn, tn = arc_step(x, s.y[ln], s.th[ln], u1, omega, h)
+                rev, sign = reversal(s.u1_sign[ln], u1)
+                s.u1_sign[ln] = sign
+                _advance(s, ln, xn, yn, tn, u1, omega, rev, h, term, x)
 
 
 def simulate_batch(
@@ -196,8 +371,12 @@ def simulate_batch(
     s = _Lanes(starts, gains)
     stops = np.zeros(N, dtype=np.int32)
     switches = np.zeros(N, dtype=np.int32)
+    manoeuvres = np.zeros(N, dtype=np.int32)
     first_stop = np.full((N, 3), np.nan)
-    p = kernel_params(model, gains, h, n_steps, term)
+    complete = sw.manoeuvres
+    p = kernel_params(model, gains, h, n_steps, term, complete)
+    playing = _Manoeuvres(model, sw, p, duration, term, lib) if complete else None
+    pos_of_id = np.arange(N)
     t0 = time.perf_counter()
     while True:
         if lib is not None:
@@ -216,27 +395,40 @@ def simulate_batch(
                 s.crossings,
                 s.u1_at_stop,
                 s.u1_sign,
+                s.reversals,
+                s.path,
+                s.kappa,
             )
         else:
-            numpy_chunk(model, gains, term, h, duration, chunk, s)
+            numpy_chunk(model, gains, term, h, duration, chunk, s, complete)
         st = np.flatnonzero(s.status == StatusCode.STOPPED)
         if len(st):
             rid = s.ids[st]
             new = st[stops[rid] == 0]
             first_stop[s.ids[new]] = np.column_stack([s.x[new], s.y[new], s.th[new]])
             stops[rid] += 1
+        if len(st) and complete:
+            can = manoeuvres[rid] < sw.max_manoeuvres
+            s.status[st[~can]] = _FINAL_STOP
+            if can.any():
+                manoeuvres[rid[can]] += 1
+                playing.add(s, st[can])
+        elif len(st):
             count = switches[rid]
             restart = switch_stopped(
                 st, s.x, s.y, s.th, s.lam1, s.lam2, count, s.u1_at_stop, s.u1_sign, gains, sw, model, term.stop_speed
             )
             switches[rid] = count
             s.status[st] = np.where(restart, 0.0, _FINAL_STOP)
-        running = s.status == 0
+        if playing is not None:
+            playing.play(s, pos_of_id, chunk, threads)
+        running = (s.status == 0) | (s.status == _MANOEUVRE)
         if not running.any():
             s.write_back(np.ones(len(s.ids), dtype=bool))
             break
         if running.mean() < _COMPACT_BELOW:  # compacting costs a copy: only when enough lanes are idle
             s.compact(running)
+            pos_of_id[s.ids] = np.arange(len(s.ids))
     seconds = time.perf_counter() - t0
     out = s.out
     status = out["status"]
@@ -247,13 +439,17 @@ def simulate_batch(
         stops=stops,
         switches=switches,
         crossings=out["crossings"].astype(np.int64),
-        final_pose=np.column_stack([out["x"], out["y"], out["th"] + turns]),
+        final_pose=np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]),
         final_lambda1=out["lam1"],
         final_lambda2=out["lam2"],
         first_stop=first_stop,
         steps=int(steps.sum()),
         seconds=seconds,
         engine=used,
+        reversals=out["reversals"].astype(np.int64),
+        path_length=out["path"],
+        peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"],
+        manoeuvres=manoeuvres,
     )
 
 

@@ -55,6 +55,7 @@ class Params(ctypes.Structure):
         ("stop_turn", ctypes.c_double),
         ("stop_ratio2", ctypes.c_double),
         ("capture2", ctypes.c_double),
+        ("stall_at_goal", ctypes.c_double),
     ]
 
 
@@ -136,18 +137,19 @@ def load_kernel():
         ctypes.POINTER(Params),
         ctypes.c_int32,
         ctypes.c_int32,
-        dp,
-        dp,
-        dp,
-        dp,
-        dp,
-        dp,
-        dp,
-        dp,
-        dp,
-        dp,
+        *([dp] * 13),
     ]
     lib.pgr_batch_chunk.restype = None
+    lib.pgr_manoeuvre_chunk.argtypes = [
+        ctypes.c_long,
+        ctypes.POINTER(Params),
+        ctypes.c_int32,
+        ctypes.c_int32,
+        ctypes.c_double,
+        *([dp] * 16),
+        ctypes.c_int32,
+    ]
+    lib.pgr_manoeuvre_chunk.restype = None
     lib.pgr_bare_steps.argtypes = [
         ctypes.c_long,
         ctypes.POINTER(Params),

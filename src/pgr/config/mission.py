@@ -18,7 +18,7 @@ from ..engines.single import START, RunSettings
 from ..errors import PgrError, ScenarioError
 from ..estimation.laser import SITE_PARAMS, Site
 from ..hybrid.rules import STOP_KEYS, Termination
-from ..hybrid.switching import SwitchingConfig, check_restart_speed
+from ..hybrid.switching import SwitchingConfig, check_restart_speed, check_strategy_keys
 from ..laws.pgr_origin import CHAPTER6_GAINS, PGROriginGains
 from ..mission.survey import Mission, PipeTarget, check_mission, plan_order
 from ..models import CHAPTER6_CAR, MODEL_PARAM, Car, Unicycle
@@ -128,6 +128,7 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         model = _model(rb)
         gains = build(PGROriginGains, ctl)
         switching = build(SwitchingConfig, sw)
+        check_strategy_keys(switching.strategy, (data.get("switching") or {}).keys())
         term = build(Termination, {**ms, **sw})
         check_restart_speed(switching, term)
         laser = laser_from_table(t["laser"])

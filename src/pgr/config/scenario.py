@@ -27,7 +27,7 @@ from ..errors import PgrError, ScenarioError
 from ..estimation.laser import SITE_PARAMS, LaserParams, Site
 from ..geometry.routes import S_SHAPE_PARAMS, Arc, Line, Route, s_shaped_passage
 from ..hybrid.rules import STOP_KEYS, Termination
-from ..hybrid.switching import SwitchingConfig, check_restart_speed
+from ..hybrid.switching import SwitchingConfig, check_restart_speed, check_strategy_keys
 from ..laws.pgr_arc import PassageTracker
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..laws.pgr_straight import PGRSParams
@@ -273,6 +273,7 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         _check_tables(path, law, given)
         term = build(Termination, {**run_t, **sw})
         switching = build(SwitchingConfig, sw)
+        check_strategy_keys(switching.strategy, (data.get("switching") or {}).keys())
         check_restart_speed(switching, term)
         gains = build(PGROriginGains, ctl) if law == "pgr-origin" else None
         passage = _passage(path, t, law, run, given) if law != "pgr-origin" else None

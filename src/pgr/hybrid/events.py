@@ -5,7 +5,8 @@ Enums are :class:`enum.StrEnum`: they compare equal to, format as and serialise 
 
 Events (:class:`EventKind`): ``converged`` and ``timeout`` end a run; ``singular_stop`` is noted at
 every stop, and ends the run unless a ``gain_switch`` follows at the same sample (Chapter 5's
-switching; ``switch_failed`` when the strategy cannot restart the robot); ``reversal`` (u1 changed
+switching; ``switch_failed`` when the strategy cannot restart the robot) or a ``manoeuvre`` (the
+complete strategy); ``reversal`` (u1 changed
 sign) and ``y_axis_crossing`` (x changed sign away from the goal: theta_r jumps by pi) explain it.
 The closed loop adds ``goal_start``, ``goal_reached``, ``goal_failed`` and ``collision``; passage
 tracking ``left_passage``, ``piece_switch`` and ``route_completed``.
@@ -70,6 +71,7 @@ class EventKind(StrEnum):
     Y_AXIS_CROSSING = "y_axis_crossing"
     GAIN_SWITCH = "gain_switch"
     SWITCH_FAILED = "switch_failed"
+    MANOEUVRE = "manoeuvre"
     GOAL_START = "goal_start"
     GOAL_REACHED = "goal_reached"
     GOAL_FAILED = "goal_failed"

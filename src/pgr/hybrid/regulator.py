@@ -41,7 +41,8 @@ from ..geometry.pose import TWO_PI, Pose, as_pose, to_frame, wrap
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car, Unicycle
 from .events import Event, EventKind, Status, StatusCode
-from .rules import Termination, evaluate, reversal, start_heading, y_axis_crossing
+from .manoeuvre import Manoeuvre, command_at, plan_manoeuvre
+from .rules import Termination, evaluate, reversal, start_heading, timed_out, y_axis_crossing
 from .switching import SwitchingConfig, check_restart_speed, restart_at_stop
 
 __all__ = ["Regulator", "Command", "HEADINGS"]
@@ -232,6 +233,9 @@ class Regulator:
         self._prev_x: float | None = None
         self._sign = 0.0
         self._final: Command | None = None
+        self.manoeuvres = 0
+        self._plan: Manoeuvre | None = None
+        self._plan_t0 = 0.0
 
     @property
     def gains(self) -> PGROriginGains:
@@ -284,13 +288,28 @@ class Regulator:
         self._prev_x = xl
         elapsed = t - self._t0
         message = ""
+        if self._plan is not None:
+            cmd = self._manoeuvre_step(t, pose, elapsed, records)
+            if cmd is not None:
+                return cmd
+            xl, yl, thl = self.to_goal_frame(pose)  # PGR-O takes over, on the heading's new branch
+        complete = self.switching.manoeuvres
         while True:
             u1, u2c, rho, V = self.law.evaluate(xl, yl, thl)
             u2 = model.apply_limits(u2c)
             w = model.turn_rate(u1, u2)
-            code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, self.timeout, tol)
+            code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, self.timeout, tol, complete)
             if code != _STOPPED:
                 break
+            if complete:
+                message = self._plan_manoeuvre(t, pose, (xl, yl, thl), u1, records)
+                if message:
+                    break
+                cmd = self._manoeuvre_step(t, pose, elapsed, records)
+                if cmd is not None:
+                    return cmd
+                xl, yl, thl = self.to_goal_frame(pose)  # an empty manoeuvre: PGR-O again
+                continue
             message = self._singular_stop(t, pose, (xl, yl, thl), u1, records)
             if message:
                 break
@@ -309,6 +328,44 @@ class Regulator:
         self.status, self.message = status, message
         self._final = Command(t, 0.0, 0.0, u2c, status, tuple(records), (xl, yl, thl), 0.0, V, message)
         return self._final
+
+    def _plan_manoeuvre(self, t: float, pose, local, u1: float, records: list) -> str:
+        """A stall with the complete strategy: plan the manoeuvre (:mod:`pgr.hybrid.manoeuvre`) and
+        return "", or return why the run ends here."""
+        self.stops += 1
+        records.append(Event(t, _K.SINGULAR_STOP, pose, {"u1": u1, "gains": self.law.gains.to_dict()}))
+        sw = self.switching
+        if self.manoeuvres >= sw.max_manoeuvres:
+            return f"stuck at t = {t:.2f} s (after {self.manoeuvres} manoeuvres, the maximum)"
+        self.manoeuvres += 1
+        self._plan = plan_manoeuvre(local, self.model, sw.staging_distance, sw.manoeuvre_speed)
+        self._plan_t0 = t
+        records.append(Event(t, _K.MANOEUVRE, pose, self._plan.to_dict()))
+        return ""
+
+    def _manoeuvre_step(self, t: float, pose, elapsed: float, records: list) -> Command | None:
+        """The manoeuvre's command at ``t``, or ``None`` when it is over (PGR-O takes over)."""
+        plan = self._plan
+        uu = command_at(plan, self.model, t - self._plan_t0)
+        if uu is None:
+            self._plan = None
+            xl, yl, thl = self.to_goal_frame(pose)
+            self._turns += round((thl - start_heading(thl)) / TWO_PI)
+            return None
+        u1, u2 = uu
+        xl, yl, thl = self.to_goal_frame(pose)
+        if timed_out(elapsed, self.timeout):
+            records.append(Event(t, _K.TIMEOUT, pose))
+            self.status, self.message = Status.TIMEOUT, f"not converged after {elapsed:.2f} s (in a manoeuvre)"
+            V = self.law.evaluate(xl, yl, thl)[3]
+            self._final = Command(t, 0.0, 0.0, u2, Status.TIMEOUT, tuple(records), (xl, yl, thl), 0.0, V, self.message)
+            return self._final
+        rev, self._sign = reversal(self._sign, u1)
+        if rev:
+            records.append(Event(t, _K.REVERSAL, pose, {"u1": u1}))
+        w = self.model.turn_rate(u1, u2)
+        V = self.law.evaluate(xl, yl, thl)[3]
+        return Command(t, u1, u2, u2, Status.DRIVING, tuple(records), (xl, yl, thl), w, V)
 
     def _singular_stop(self, t: float, pose, local, u1: float, records: list) -> str:
         """A singular stop at ``local``: switch the gains (the caller evaluates the rules again) and

@@ -16,8 +16,10 @@ singular index rho (:func:`pgr.laws.pgr_origin.singular_index`), the run's statu
 2. ``stopped``: a singular stop: |(x, y)| > ``position_tolerance``,
    |u1| < ``stop_speed``, |theta'| < ``stop_turn_rate`` and rho < ``stop_ratio`` (rho is 0 on S1, S2
    and about 1 on the final approach, where u1 ~ lambda1 r is small only because r is). For the car
-   this is the stall on a singular surface (5-1) under steering saturation. A switching strategy may
-   then restart the robot (:mod:`pgr.hybrid.switching`), and the rules are evaluated again;
+   this is the stall on a singular surface (5-1) under steering saturation. With the complete
+   strategy a stall inside the position tolerance (heading outside its tolerance) is a stop too. A
+   switching strategy may then restart the robot (:mod:`pgr.hybrid.switching`; the complete
+   strategy's manoeuvre, :mod:`pgr.hybrid.manoeuvre`), and the rules are evaluated again;
 3. ``timeout``: the time allowed has passed (:func:`timed_out`, with a relative tolerance for the
    rounding of sample times k h);
 4. else ``driving``.
@@ -97,10 +99,12 @@ class Termination:
         validate_fields(self)
 
 
-def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termination):
+def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termination, stall_at_goal: bool = False):
     """(status code, at the goal): the rules at one sample, in their order (the module docstring).
 
-    ``at the goal`` (within the tolerances) tells a convergence from a capture."""
+    ``at the goal`` (within the tolerances) tells a convergence from a capture. ``stall_at_goal``
+    (the complete strategy) makes a stall inside the position tolerance with the heading outside
+    its tolerance a stop too (u1 = 0 there for any gains: the robot would wait for the time-out)."""
     r2 = x * x + y * y
     p2 = tol.position_tolerance * tol.position_tolerance
     slow = abs(u1) < tol.stop_speed
@@ -109,7 +113,8 @@ def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termin
     cap = tol.capture_radius
     conv = at_goal | ((r2 <= cap * cap) & slow & (cap > 0.0))
     # 2. a singular stop: stuck away from the goal on a singular surface (5-1)
-    stop = (r2 > p2) & slow & (abs(turn_rate) < tol.stop_turn_rate) & (rho < tol.stop_ratio)
+    singular = (r2 > p2) & (rho < tol.stop_ratio)
+    stop = slow & (abs(turn_rate) < tol.stop_turn_rate) & (singular | (stall_at_goal & (r2 <= p2)))
     # 3. the time allowed has passed
     tout = timed_out(elapsed, limit)
     # the order: converged before a stop before the time-out (status codes 0-3)

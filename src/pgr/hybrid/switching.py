@@ -44,7 +44,7 @@ import numpy as np
 
 from .._backend import ops
 from ..analysis.restart import analyze_restart
-from ..errors import ParameterError
+from ..errors import ParameterError, PgrError
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
 from ..params import param, validate_fields
@@ -54,6 +54,8 @@ __all__ = [
     "SwitchingConfig",
     "SwitchDecision",
     "STRATEGIES",
+    "STRATEGY_KEYS",
+    "check_strategy_keys",
     "GAIN_MAX",
     "lambda1_switch",
     "lambda2_switch",
@@ -65,7 +67,18 @@ __all__ = [
     "switch_stopped",
 ]
 
-STRATEGIES = ("none", "lambda2", "lambda1", "extended")
+STRATEGIES = ("none", "lambda2", "lambda1", "extended", "complete")
+#: the [switching] keys that apply only to some strategies (a scenario that sets one for another
+#: strategy is refused)
+STRATEGY_KEYS = {
+    "restart_speed": ("lambda2", "lambda1", "extended"),
+    "max_switches": ("lambda2", "lambda1", "extended"),
+    "max_gain_ratio": ("lambda2", "lambda1", "extended"),
+    "extended_max_factor": ("extended",),
+    "staging_distance": ("complete",),
+    "manoeuvre_speed": ("complete",),
+    "max_manoeuvres": ("complete",),
+}
 
 #: the largest gain a switch may produce: the upper bound of lambda1 and lambda2 in the declarations
 GAIN_MAX = 1e6
@@ -77,8 +90,8 @@ class SwitchingConfig:
 
     strategy: str = param(
         "strategy",
-        "what to do at a singular stop: nothing, switch lambda2 (5-4), switch lambda1, or the extended switching "
-        "of Section 6.7",
+        "what to do at a singular stop: nothing, switch lambda2 (5-4), switch lambda1, the extended switching "
+        "of Section 6.7, or complete: a Reeds-Shepp manoeuvre into PGR-O's funnel (pgr.hybrid.manoeuvre)",
         kind="string",
         default="none",
         choices=STRATEGIES,
@@ -113,8 +126,44 @@ class SwitchingConfig:
         hi=1e6,
     )
 
+    staging_distance: float = param(
+        "staging_distance",
+        "complete: d, the staging poses (-d, 0, 0) and (d, 0, 0) in the goal's frame, where PGR-O takes over",
+        units="m",
+        default=1.0,
+        lo=0.0,
+        hi=1e3,
+    )
+    manoeuvre_speed: float = param(
+        "manoeuvre_speed", "complete: the speed of the manoeuvre", units="m/s", default=0.2, lo=0.0, hi=1e3
+    )
+    max_manoeuvres: int = param(
+        "max_manoeuvres",
+        "complete: the most manoeuvres in one run; the next stop ends the run",
+        kind="integer",
+        default=5,
+        lo=0,
+        lo_inclusive=True,
+        hi=10_000,
+    )
+
     def __post_init__(self) -> None:
         validate_fields(self)
+
+    @property
+    def manoeuvres(self) -> bool:
+        """The complete strategy: stalls are met with a manoeuvre, not a gain switch."""
+        return self.strategy == "complete"
+
+
+def check_strategy_keys(strategy: str, keys) -> None:
+    """Refuse [switching] keys that only apply to another strategy (``keys``: the keys a file sets)."""
+    for k in keys:
+        for_ = STRATEGY_KEYS.get(k)
+        if for_ is not None and strategy not in for_:
+            raise PgrError(
+                f"[switching] {k}: only for strategy = {' / '.join(repr(x) for x in for_)}, not for {strategy!r}"
+            )
 
 
 def _extends(config: SwitchingConfig, model: Car | Unicycle) -> bool:
@@ -125,7 +174,7 @@ def _extends(config: SwitchingConfig, model: Car | Unicycle) -> bool:
 def check_restart_speed(config: SwitchingConfig, termination) -> None:
     """A restart must be faster than the stop speed, or the restarted robot stops at once and every
     switch is spent at the same pose."""
-    if config.strategy != "none" and config.restart_speed <= termination.stop_speed:
+    if config.strategy not in ("none", "complete") and config.restart_speed <= termination.stop_speed:
         raise ParameterError(
             "restart_speed", config.restart_speed, f"restart_speed > stop_speed ({termination.stop_speed:g} m/s)"
         )
@@ -170,7 +219,7 @@ def acceptable(new, old, first, ratio: float):
 
 def may_switch(switches, config: SwitchingConfig | None):
     """A restart may be tried: a strategy is set and fewer than ``max_switches`` have been made."""
-    if config is None or config.strategy == "none":
+    if config is None or config.strategy in ("none", "complete"):
         return switches < 0  # False, of the shape of ``switches``
     return switches < config.max_switches
 
