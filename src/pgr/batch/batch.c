@@ -30,6 +30,8 @@ typedef struct {
     double n_steps; /* the first sample index that is timed out (pgr.hybrid.rules.steps_until_timeout) */
     double pos_tol2, head_tol, stop_speed, stop_turn, stop_ratio2, capture2;
     double stall_at_goal; /* 1: a stall inside the position tolerance is a stop too (the complete strategy) */
+    double max_crossings; /* the complete strategy's chatter rule: a stop at this many crossings since cross_base;
+                             inf: off */
 } pgr_params;
 
 /* u1 (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19), overflow-safe: the gradient
@@ -59,7 +61,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
                       const double *restrict lam1, const double *restrict lam2,
                       double *restrict status, double *restrict steps, double *restrict crossings,
                       double *restrict u1_at_stop, double *restrict u1_sign, double *restrict reversals,
-                      double *restrict path, double *restrict kappa)
+                      double *restrict path, double *restrict kappa, const double *restrict cross_base)
 {
     const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
     const int64_t is_car = p->is_car;
@@ -68,7 +70,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
        vectorisation */
     const double pos_tol2 = p->pos_tol2, head_tol = p->head_tol, stop_speed = p->stop_speed,
                  stop_turn = p->stop_turn, stop_ratio2 = p->stop_ratio2, capture2 = p->capture2,
-                 stall_at_goal = p->stall_at_goal;
+                 stall_at_goal = p->stall_at_goal, max_crossings = p->max_crossings;
     for (int32_t k = 0; k < chunk; k++) {
         if ((k & 15) == 0) { /* stop early when the whole block is done (a sum vectorises; an OR reduction does not) */
             double running = 0.0;
@@ -95,9 +97,11 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             const double g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
             /* masks are 0.0 / 1.0 doubles combined by products: short-circuit logic, integer masks and
                integer arrays all stop gcc from vectorising this loop */
-            const double stop = (1.0 - conv) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) * ((fabs(omega) < stop_turn) ? 1.0 : 0.0) *
+            const double stall = (1.0 - conv) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) * ((fabs(omega) < stop_turn) ? 1.0 : 0.0) *
                                 (((r2 > pos_tol2) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0) +
                                  stall_at_goal * ((r2 <= pos_tol2) ? 1.0 : 0.0));
+            const double chatter = (crossings[i] - cross_base[i] >= max_crossings) ? 1.0 : 0.0;
+            const double stop = fmax(stall, (1.0 - conv) * chatter);
             const double tout = (1.0 - conv) * (1.0 - stop) * ((steps[i] >= n_steps) ? 1.0 : 0.0);
             const double go = active * (1.0 - conv) * (1.0 - stop) * (1.0 - tout);
             /* exact arc over h (pgr.models.arc_step) */
@@ -140,7 +144,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
 void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
                      double *x, double *y, double *th, const double *lam1, const double *lam2,
                      double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
-                     double *reversals, double *path, double *kappa)
+                     double *reversals, double *path, double *kappa, const double *cross_base)
 {
     const long block = PGR_BLOCK;
     const long nblocks = (count + block - 1) / block;
@@ -148,7 +152,7 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
     for (long b = 0; b < nblocks; b++) {
         const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
         run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals,
-                  path, kappa);
+                  path, kappa, cross_base);
     }
 }
 

@@ -40,6 +40,7 @@ from ..hybrid.events import Outcome, StatusCode
 from ..hybrid.manoeuvre import piece_commands, plan_manoeuvre
 from ..hybrid.rules import (
     Termination,
+    chattering,
     evaluate,
     reversal,
     start_heading,
@@ -95,7 +96,7 @@ class BatchResult:
 
 
 def kernel_params(
-    model, gains: PGROriginGains, h: float, n_steps: int, term: Termination, stall_at_goal: bool = False
+    model, gains: PGROriginGains, h: float, n_steps: int, term: Termination, config: SwitchingConfig | None = None
 ) -> Params:
     """The C kernel's parameter block for a run."""
     is_car = isinstance(model, Car)
@@ -113,7 +114,8 @@ def kernel_params(
         term.stop_turn_rate,
         term.stop_ratio**2,
         term.capture_radius**2,
-        1.0 if stall_at_goal else 0.0,
+        1.0 if config is not None and config.manoeuvres else 0.0,
+        float(config.max_crossings) if config is not None and config.manoeuvres else math.inf,
     )
 
 
@@ -135,6 +137,7 @@ class _Lanes:
         "turns",
         "u1_at_stop",
         "u1_sign",
+        "cross_base",
     )
     #: the arrays written back into the results (the rest is working state)
     RESULTS = 12
@@ -171,9 +174,10 @@ def numpy_chunk(
     duration: float,
     chunk: int,
     s: _Lanes,
-    stall_at_goal: bool = False,
+    config: SwitchingConfig | None = None,
 ):
     """Up to ``chunk`` samples of every running robot, with the shared formulas on arrays."""
+    complete = config is not None and config.manoeuvres
     n, lam = gains.n, gains.lam
     L = model.wheelbase if isinstance(model, Car) else None
     idx = np.flatnonzero(s.status == 0)
@@ -185,7 +189,10 @@ def numpy_chunk(
             u1, u2c, rho, _ = origin_evaluate(x, y, th, n, lam, l1, l2, L)
             u2 = model.apply_limits(u2c)
             omega = model.turn_rate(u1, u2)
-            code, _ = evaluate(x, y, th, u1, omega, rho, s.steps[idx] * h, duration, term, stall_at_goal)
+            chatter = complete & chattering(
+                s.crossings[idx] - s.cross_base[idx], config.max_crossings if complete else 0
+            )
+            code, _ = evaluate(x, y, th, u1, omega, rho, s.steps[idx] * h, duration, term, complete, chatter)
             go = code == StatusCode.DRIVING
             xn, yn, tn = arc_step(x, y, th, u1, omega, h)
             s.status[idx] = code
@@ -300,6 +307,7 @@ class _Manoeuvres:
         shift = np.round((th - start_heading(th)) / TWO_PI)
         s.th[over] = th - TWO_PI * shift
         s.turns[over] += shift
+        s.cross_base[over] = s.crossings[over]
         s.status[over] = 0.0
         s.status[lane[state == 2.0]] = float(StatusCode.TIMEOUT)
         keep = state == 0.0
@@ -374,7 +382,7 @@ def simulate_batch(
     manoeuvres = np.zeros(N, dtype=np.int32)
     first_stop = np.full((N, 3), np.nan)
     complete = sw.manoeuvres
-    p = kernel_params(model, gains, h, n_steps, term, complete)
+    p = kernel_params(model, gains, h, n_steps, term, sw)
     playing = _Manoeuvres(model, sw, p, duration, term, lib) if complete else None
     pos_of_id = np.arange(N)
     t0 = time.perf_counter()
@@ -398,9 +406,10 @@ def simulate_batch(
                 s.reversals,
                 s.path,
                 s.kappa,
+                s.cross_base,
             )
         else:
-            numpy_chunk(model, gains, term, h, duration, chunk, s, complete)
+            numpy_chunk(model, gains, term, h, duration, chunk, s, sw)
         st = np.flatnonzero(s.status == StatusCode.STOPPED)
         if len(st):
             rid = s.ids[st]

@@ -56,6 +56,7 @@ class Params(ctypes.Structure):
         ("stop_ratio2", ctypes.c_double),
         ("capture2", ctypes.c_double),
         ("stall_at_goal", ctypes.c_double),
+        ("max_crossings", ctypes.c_double),
     ]
 
 
@@ -137,7 +138,7 @@ def load_kernel():
         ctypes.POINTER(Params),
         ctypes.c_int32,
         ctypes.c_int32,
-        *([dp] * 13),
+        *([dp] * 14),
     ]
     lib.pgr_batch_chunk.restype = None
     lib.pgr_manoeuvre_chunk.argtypes = [

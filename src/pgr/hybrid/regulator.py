@@ -42,7 +42,7 @@ from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car, Unicycle
 from .events import Event, EventKind, Status, StatusCode
 from .manoeuvre import Manoeuvre, command_at, plan_manoeuvre
-from .rules import Termination, evaluate, reversal, start_heading, timed_out, y_axis_crossing
+from .rules import Termination, chattering, evaluate, reversal, start_heading, timed_out, y_axis_crossing
 from .switching import SwitchingConfig, check_restart_speed, restart_at_stop
 
 __all__ = ["Regulator", "Command", "HEADINGS"]
@@ -234,6 +234,7 @@ class Regulator:
         self._sign = 0.0
         self._final: Command | None = None
         self.manoeuvres = 0
+        self._crossings = 0  # y-axis crossings since the start or the last manoeuvre
         self._plan: Manoeuvre | None = None
         self._plan_t0 = 0.0
 
@@ -285,6 +286,7 @@ class Regulator:
         records: list[Event] = []
         if self._prev_x is not None and y_axis_crossing(self._prev_x, xl, yl, tol):
             records.append(Event(t, _K.Y_AXIS_CROSSING, pose))
+            self._crossings += 1
         self._prev_x = xl
         elapsed = t - self._t0
         message = ""
@@ -298,7 +300,8 @@ class Regulator:
             u1, u2c, rho, V = self.law.evaluate(xl, yl, thl)
             u2 = model.apply_limits(u2c)
             w = model.turn_rate(u1, u2)
-            code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, self.timeout, tol, complete)
+            chatter = complete and chattering(self._crossings, self.switching.max_crossings)
+            code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, self.timeout, tol, complete, chatter)
             if code != _STOPPED:
                 break
             if complete:
@@ -349,6 +352,7 @@ class Regulator:
         uu = command_at(plan, self.model, t - self._plan_t0)
         if uu is None:
             self._plan = None
+            self._crossings = 0
             xl, yl, thl = self.to_goal_frame(pose)
             self._turns += round((thl - start_heading(thl)) / TWO_PI)
             return None

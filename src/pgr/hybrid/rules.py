@@ -17,7 +17,8 @@ singular index rho (:func:`pgr.laws.pgr_origin.singular_index`), the run's statu
    |u1| < ``stop_speed``, |theta'| < ``stop_turn_rate`` and rho < ``stop_ratio`` (rho is 0 on S1, S2
    and about 1 on the final approach, where u1 ~ lambda1 r is small only because r is). For the car
    this is the stall on a singular surface (5-1) under steering saturation. With the complete
-   strategy a stall inside the position tolerance (heading outside its tolerance) is a stop too. A
+   strategy a stall inside the position tolerance (heading outside its tolerance) is a stop too, and
+   so is chattering across the y-axis (:func:`chattering`). A
    switching strategy may then restart the robot (:mod:`pgr.hybrid.switching`; the complete
    strategy's manoeuvre, :mod:`pgr.hybrid.manoeuvre`), and the rules are evaluated again;
 3. ``timeout``: the time allowed has passed (:func:`timed_out`, with a relative tolerance for the
@@ -47,6 +48,7 @@ __all__ = [
     "reversal",
     "y_axis_crossing",
     "sign_before_stop",
+    "chattering",
     "steps_until_timeout",
     "TIME_RTOL",
 ]
@@ -99,12 +101,15 @@ class Termination:
         validate_fields(self)
 
 
-def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termination, stall_at_goal: bool = False):
+def evaluate(
+    x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termination, stall_at_goal: bool = False, chatter=False
+):
     """(status code, at the goal): the rules at one sample, in their order (the module docstring).
 
     ``at the goal`` (within the tolerances) tells a convergence from a capture. ``stall_at_goal``
     (the complete strategy) makes a stall inside the position tolerance with the heading outside
-    its tolerance a stop too (u1 = 0 there for any gains: the robot would wait for the time-out)."""
+    its tolerance a stop too (u1 = 0 there for any gains: the robot would wait for the time-out), and
+    so is ``chatter`` (:func:`chattering`: PGR-O slides back and forth across the y-axis)."""
     r2 = x * x + y * y
     p2 = tol.position_tolerance * tol.position_tolerance
     slow = abs(u1) < tol.stop_speed
@@ -114,7 +119,7 @@ def evaluate(x, y, theta, u1, turn_rate, rho, elapsed, limit: float, tol: Termin
     conv = at_goal | ((r2 <= cap * cap) & slow & (cap > 0.0))
     # 2. a singular stop: stuck away from the goal on a singular surface (5-1)
     singular = (r2 > p2) & (rho < tol.stop_ratio)
-    stop = slow & (abs(turn_rate) < tol.stop_turn_rate) & (singular | (stall_at_goal & (r2 <= p2)))
+    stop = (slow & (abs(turn_rate) < tol.stop_turn_rate) & (singular | (stall_at_goal & (r2 <= p2)))) | chatter
     # 3. the time allowed has passed
     tout = timed_out(elapsed, limit)
     # the order: converged before a stop before the time-out (status codes 0-3)
@@ -147,6 +152,13 @@ def y_axis_crossing(x_before, x, y, tol: Termination):
     return (((x_before < 0.0) & (x > 0.0)) | ((x_before > 0.0) & (x < 0.0))) & (
         x * x + y * y > tol.position_tolerance * tol.position_tolerance
     )
+
+
+def chattering(crossings_since, max_crossings: int):
+    """The complete strategy's chatter rule: ``max_crossings`` y-axis crossings since the start or the
+    last manoeuvre (theta_r = atan(n y / x) jumps by pi at x = 0, and (0, y, 0) is a Filippov
+    equilibrium of the two-wheeled robot: it slides along the axis instead of converging)."""
+    return crossings_since >= max_crossings
 
 
 def sign_before_stop(prev_sign, u1):

@@ -78,6 +78,7 @@ STRATEGY_KEYS = {
     "staging_distance": ("complete",),
     "manoeuvre_speed": ("complete",),
     "max_manoeuvres": ("complete",),
+    "max_crossings": ("complete",),
 }
 
 #: the largest gain a switch may produce: the upper bound of lambda1 and lambda2 in the declarations
@@ -136,6 +137,16 @@ class SwitchingConfig:
     )
     manoeuvre_speed: float = param(
         "manoeuvre_speed", "complete: the speed of the manoeuvre", units="m/s", default=0.2, lo=0.0, hi=1e3
+    )
+    max_crossings: int = param(
+        "max_crossings",
+        "complete: this many y-axis crossings since the start or the last manoeuvre make a stall (PGR-O chatters "
+        "across the y-axis, where theta_r jumps by pi)",
+        kind="integer",
+        default=4,
+        lo=1,
+        lo_inclusive=True,
+        hi=10_000,
     )
     max_manoeuvres: int = param(
         "max_manoeuvres",
