@@ -15,13 +15,13 @@ import argparse
 import sys
 
 from ..errors import PgrError
-from . import analyze, atlas, bench, export, mission, reproduce, run, scenarios, slam
+from . import analyze, atlas, bench, compare, export, mission, reproduce, run, scenarios, slam
 from ._common import _Parser
 
 __all__ = ["main"]
 
 # in the order of ``pgr --help``
-_COMMANDS = (run, scenarios, analyze, atlas, bench, slam, mission, export, reproduce)
+_COMMANDS = (run, scenarios, analyze, atlas, compare, bench, slam, mission, export, reproduce)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -17,7 +17,9 @@ Sections, in the order of the report, and their modules:
   of ``saturated_car``;
 * Section 6.3, EKF-SLAM: ``ch6_slam``;
 * Section 1.1, the survey mission: ``ch1_mission``;
-* Fig. 5.2 and Chapter 6 at scale: ``ch_atlas``.
+* Fig. 5.2 and Chapter 6 at scale: ``ch_atlas``;
+* beyond the dissertation, reaching every goal (the complete strategy, the classical laws):
+  ``beyond_every_goal``.
 """
 
 from __future__ import annotations
@@ -85,13 +87,13 @@ def reproduce(out: str | Path, quick: bool = False, data_dir: str | Path | None 
     datasets (default: :func:`pgr.estimation.datasets.find_data_dir`)."""
     from functools import partial
 
-    from . import ch1_mission, ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch6_slam, ch_atlas
+    from . import beyond_every_goal, ch1_mission, ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch6_slam, ch_atlas
 
     outp = ensure_out_dir(out)
     (outp / "figures").mkdir(exist_ok=True)
     sections: list[Section] = []
     studies = [m.run for m in (ch2_origin, ch3_passages, ch5_car, ch6_saturation)]
-    studies += [partial(ch6_slam.run, data_dir=data_dir), ch1_mission.run, ch_atlas.run]
+    studies += [partial(ch6_slam.run, data_dir=data_dir), ch1_mission.run, ch_atlas.run, beyond_every_goal.run]
     for study in studies:
         t0 = time.perf_counter()
         sec = study(outp, quick)

@@ -1,0 +1,126 @@
+"""``pgr compare``: PGR-O (the scenario's strategy and the complete strategy) beside the classical
+posture laws on the scenario's ``[atlas]`` grid, with the Reeds-Shepp length as the yardstick."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``pgr compare``."""
+    cp = subparsers.add_parser(
+        "compare",
+        help="PGR-O beside the polar, graceful and Reeds-Shepp + pure pursuit controllers on an [atlas] grid",
+        description="Run pgr-paper (the scenario's [switching] strategy), pgr-complete, polar (Aicardi et al. "
+        "1995), graceful (Park and Kuipers 2011) and reeds-shepp-pursuit from every start of the scenario's "
+        "[atlas] grid with the same robot, steering limit, horizon and tolerances. Writes DIR/summary.json "
+        "(controllers: success_fraction, median/p95 time, median/p95 path length over the Reeds-Shepp length, "
+        "median reversals, max steering, median final errors), DIR/compare.npz (per start) and two figures.",
+    )
+    cp.add_argument("scenario")
+    cp.add_argument("--out", required=True, metavar="DIR")
+    cp.add_argument("--threads", type=int, default=None, help="threads of the C engine (default: all cores)")
+    cp.add_argument(
+        "--controllers",
+        default=None,
+        metavar="A,B",
+        help="a comma-separated subset (default: all five)",
+    )
+    cp.add_argument("--no-figures", action="store_true")
+    cp.set_defaults(func=_cmd_compare)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..batch.compare import CONTROLLERS, compare_controllers, controller_metrics, reeds_shepp_lengths
+    from ..config.scenario import load_scenario
+    from ..errors import PgrError
+    from ..io.outputs import ensure_out_dir, write_summary
+    from .atlas import _grid_of
+
+    sc = load_scenario(args.scenario)
+    grid = _grid_of(sc)
+    names = CONTROLLERS if args.controllers is None else tuple(c.strip() for c in args.controllers.split(","))
+    bad = [c for c in names if c not in CONTROLLERS]
+    if bad:
+        raise PgrError(f"--controllers {','.join(bad)}: unknown (allowed: {', '.join(CONTROLLERS)})")
+    out = ensure_out_dir(args.out)
+    xs, ys, ts = grid.axes()
+    starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
+    runs = compare_controllers(
+        sc.model,
+        sc.gains,
+        sc.switching,
+        starts,
+        duration=sc.duration,
+        control_period=sc.control_period,
+        termination=sc.termination,
+        controllers=names,
+        threads=args.threads,
+        progress=lambda n: print(f"pgr compare: {n} on {len(starts):,} starts", file=sys.stderr),
+    )
+    yard = reeds_shepp_lengths(sc.model, starts)
+    summary = {
+        "scenario": sc.name,
+        "starts": int(len(starts)),
+        "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
+        "model": sc.model.to_dict(),
+        "gains": sc.gains.to_dict(),
+        "paper_strategy": sc.switching.strategy,
+        "duration_s": sc.duration,
+        "control_period_s": sc.control_period,
+        "position_tolerance_m": sc.termination.position_tolerance,
+        "heading_tolerance_rad": sc.termination.heading_tolerance,
+        "yardstick": "Reeds-Shepp length (OMPL) with the car's minimum turning radius"
+        if sc.model.min_turning_radius > 0
+        else "straight-line distance (the robot turns on the spot)",
+        "controllers": {n: controller_metrics(r, yard) for n, r in runs.items()},
+    }
+    np.savez_compressed(
+        out / "compare.npz",
+        starts=starts,
+        yardstick=yard,
+        **{
+            f"{n}.{k}": getattr(r, k)
+            for n, r in runs.items()
+            for k in ("converged", "time", "path_length", "reversals")
+        },
+    )
+    if not args.no_figures:
+        from ..plotting import save
+        from ..plotting.compare import distributions, success_maps
+
+        shape = grid.shape
+        save(
+            success_maps(
+                {n: r.converged.reshape(shape) for n, r in runs.items()},
+                xs,
+                ys,
+                f"{sc.name}: {len(starts):,} starts, {sc.duration:g} s, arrival within "
+                f"{sc.termination.position_tolerance:g} m and {sc.termination.heading_tolerance:g} rad",
+            ),
+            out / "compare-success.png",
+        )
+        save(
+            distributions(
+                {n: (r.time[r.converged], len(starts)) for n, r in runs.items()},
+                {
+                    n: ((r.path_length / np.where(yard > 1e-9, yard, np.nan))[r.converged & (yard > 1e-9)], len(starts))
+                    for n, r in runs.items()
+                },
+                f"{sc.name}: the same starts, the same steering limit",
+            ),
+            out / "compare-distributions.png",
+        )
+    write_summary(out / "summary.json", summary)
+    for n, m in summary["controllers"].items():
+        t = m["median_time_s"]
+        pr = m["median_path_ratio"]
+        print(
+            f"{n:>20}: {100 * m['success_fraction']:5.1f} % arrive, median time "
+            f"{'-' if t is None else f'{t:.1f} s'}, median path ratio {'-' if pr is None else f'{pr:.2f}'}"
+        )
+    print(f"wrote {out}/")
+    return 0

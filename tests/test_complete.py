@@ -1,0 +1,188 @@
+"""The complete strategy: a Reeds-Shepp manoeuvre into PGR-O's funnel at every stall.
+
+One semantics in every engine (the single run through the Regulator, the C kernel and the NumPy
+engine), the Reeds-Shepp paths checked against closed-form cases, the starts the paper's strategies
+cannot handle, and the configuration rules of the strategy.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from pgr import Car, PGROrigin, PGROriginGains, Regulator, Unicycle, simulate
+from pgr.batch import kernel_available, simulate_batch
+from pgr.config.scenario import parse_scenario
+from pgr.errors import PgrError
+from pgr.geometry.reeds_shepp import reeds_shepp_length, reeds_shepp_segments, segments_end_pose
+from pgr.hybrid.manoeuvre import plan_manoeuvre
+from pgr.hybrid.switching import SwitchingConfig
+
+CAR = Car(0.256, math.pi / 6)
+R = CAR.min_turning_radius
+G = PGROriginGains(2, 0.5, 0.1, 0.1)
+COMPLETE = SwitchingConfig("complete")
+
+
+def _starts(n, seed, span=5.0):
+    rng = np.random.default_rng(seed)
+    return np.column_stack(
+        [rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-math.pi, math.pi, n)]
+    )
+
+
+# -- Reeds-Shepp ------------------------------------------------------------------------------------
+
+
+def test_reeds_shepp_closed_form_cases():
+    # a straight line, forward and backward
+    assert reeds_shepp_length((-1.0, 0.0, 0.0), R)[0] == pytest.approx(1.0, abs=1e-9)
+    assert reeds_shepp_length((2.0, 0.0, 0.0), R)[0] == pytest.approx(2.0, abs=1e-9)
+    # a quarter circle at full lock ends at (R, R, pi/2) from the origin: length pi R / 2
+    assert reeds_shepp_length((0.0, 0.0, 0.0), R, goal=(R, R, math.pi / 2))[0] == pytest.approx(
+        math.pi * R / 2, abs=1e-9
+    )
+    segs = reeds_shepp_segments((0.0, 0.0, 0.0), (R, R, math.pi / 2), R)
+    assert [(s.direction, s.turn) for s in segs] == [(1, 1)]
+    # no path is shorter than the straight-line distance, and reversing the path keeps its length
+    S = _starts(200, 3)
+    lengths = reeds_shepp_length(S, R)
+    assert np.all(lengths >= np.hypot(S[:, 0], S[:, 1]) - 1e-9)
+    for s in S[:20]:
+        back = reeds_shepp_length((0.0, 0.0, 0.0), R, goal=tuple(s))[0]
+        assert back == pytest.approx(reeds_shepp_length(s, R)[0], abs=1e-9)
+
+
+def test_reeds_shepp_segments_end_at_the_goal_and_are_as_long_as_ompl():
+    for i, s in enumerate(_starts(300, 4)):
+        goal = (-1.0, 0.0, 0.0) if i % 2 else (0.0, 0.0, 0.0)
+        segs = reeds_shepp_segments(s, goal, R)
+        end = segments_end_pose(s, segs, R)
+        assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 1e-8
+        assert abs(math.remainder(end[2] - goal[2], 2 * math.pi)) < 1e-8
+        assert sum(g.length for g in segs) == pytest.approx(reeds_shepp_length(s, R, goal)[0], abs=1e-6)
+        assert all(g.length > 0 and g.direction in (-1, 1) and g.turn in (-1, 0, 1) for g in segs)
+
+
+def test_manoeuvre_goes_to_the_nearer_staging_pose():
+    behind = plan_manoeuvre((-3.0, 0.5, 0.2), CAR, 1.0, 0.2)
+    ahead = plan_manoeuvre((3.0, 0.5, 0.2), CAR, 1.0, 0.2)
+    assert behind.staging == (-1.0, 0.0, 0.0) and ahead.staging == (1.0, 0.0, 0.0)
+    assert behind.duration == pytest.approx(behind.length / 0.2)
+
+
+# -- one semantics in every engine ------------------------------------------------------------------
+
+
+def _twin(model, gains, starts, duration, engine):
+    b = simulate_batch(model, gains, starts, duration=duration, control_period=0.01, switching=COMPLETE, engine=engine)
+    names = b.outcome_names()
+    for i, s in enumerate(starts):
+        r = simulate(model, PGROrigin(gains, model), s, duration=duration, control_period=0.01, switching=COMPLETE)
+        assert r.outcome == names[i], (i, s)
+        assert r.event_counts.get("manoeuvre", 0) == b.manoeuvres[i]
+        assert r.event_counts.get("reversal", 0) == b.reversals[i]
+        assert r.event_counts.get("y_axis_crossing", 0) == b.crossings[i]
+        assert math.hypot(r.final_pose[0] - b.final_pose[i, 0], r.final_pose[1] - b.final_pose[i, 1]) < 1e-9
+        assert abs(r.final_pose[2] - b.final_pose[i, 2]) < 1e-9
+        assert abs(r.time - b.time[i]) < 1e-9
+        path = float(np.sum(np.abs(r.u1[:-1])) * 0.01)
+        assert b.path_length[i] == pytest.approx(path, rel=1e-9, abs=1e-12)
+    return b
+
+
+@pytest.mark.parametrize("engine", ["c", "numpy"])
+def test_engines_match_the_single_run_car(engine):
+    if engine == "c" and not kernel_available()[0]:
+        pytest.skip("no C compiler here")
+    S = np.vstack([_starts(14, 11), [[0.0, 0.0, 2.0], [0.003, -0.002, -1.0], [-4.0, 3.0, 5 * math.pi / 6]]])
+    b = _twin(CAR, G, S, 300.0, engine)
+    assert (b.outcome_names() == "converged").all()
+    assert b.manoeuvres.max() >= 1  # the sample has stalls
+
+
+@pytest.mark.parametrize("engine", ["c", "numpy"])
+def test_engines_match_the_single_run_unicycle(engine):
+    if engine == "c" and not kernel_available()[0]:
+        pytest.skip("no C compiler here")
+    # Fig. 2.4 gains: these starts slide along the y-axis with the paper's law
+    S = np.array([[0.548, 1.909, 0.65], [-0.921, -1.76, 0.077], [0.174, -0.614, -0.95], [1.0, 1.0, 0.0]])
+    b = _twin(Unicycle(), PGROriginGains(2, 0.1, 0.1, 0.1), S, 300.0, engine)
+    assert (b.outcome_names() == "converged").all() and b.manoeuvres[:3].min() >= 1
+
+
+# -- what the paper's strategies cannot do ----------------------------------------------------------
+
+
+def test_car_at_the_goal_position_with_the_wrong_heading_arrives():
+    start = (0.0, 0.0, 2.0)
+    paper = simulate(
+        CAR, PGROrigin(G, CAR), start, duration=100, control_period=0.01, switching=SwitchingConfig("lambda2")
+    )
+    assert paper.outcome == "timeout"  # u1 = 0 for any gains
+    r = simulate(CAR, PGROrigin(G, CAR), start, duration=300, control_period=0.01, switching=COMPLETE)
+    assert r.outcome == "converged"
+    assert math.hypot(*r.final_pose[:2]) <= 0.01 and abs(math.remainder(r.final_pose[2], 2 * math.pi)) <= 0.05
+    ev = [e.to_dict() for e in r.events if e.type == "manoeuvre"]
+    assert len(ev) == 1 and ev[0]["staging"] in ([-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]) and ev[0]["length_m"] > 0
+
+
+def test_starts_the_paper_loses_are_reached():
+    S = _starts(300, 21)
+    kw = dict(duration=300.0, control_period=0.01)
+    paper = simulate_batch(CAR, G, S, switching=SwitchingConfig("lambda2"), **kw)
+    done = simulate_batch(CAR, G, S, switching=COMPLETE, **kw)
+    assert paper.fraction("converged") < 0.8
+    assert done.fraction("converged") == 1.0
+    ok = done.outcome_names() == "converged"
+    assert np.all(np.hypot(done.final_pose[ok, 0], done.final_pose[ok, 1]) <= 0.01)
+    assert np.all(np.abs(np.remainder(done.final_pose[ok, 2] + np.pi, 2 * np.pi) - np.pi) <= 0.05)
+    assert np.all(done.peak_steer <= CAR.max_steer + 1e-12)
+
+
+@given(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3), st.floats(-10.0, 10.0), st.floats(0.0, 1e3, allow_subnormal=False))
+def test_regulator_complete_commands_are_finite(x, y, th, t):
+    reg = Regulator(CAR, G, switching=COMPLETE)
+    for k in range(3):
+        cmd = reg.step(t + k, (x, y, th))
+        assert math.isfinite(cmd.u1) and math.isfinite(cmd.u2) and abs(cmd.u2) <= CAR.max_steer + 1e-15
+
+
+def test_max_manoeuvres_zero_stops_at_the_first_stall():
+    r = simulate(
+        CAR,
+        PGROrigin(G, CAR),
+        (0.0, 0.0, 2.0),
+        duration=50,
+        control_period=0.01,
+        switching=SwitchingConfig("complete", max_manoeuvres=0),
+    )
+    assert r.outcome == "stopped" and "manoeuvres" in r.message
+
+
+# -- configuration ----------------------------------------------------------------------------------
+
+_BASE = {
+    "robot": {"model": "car", "wheelbase": 0.256, "max_steer": math.pi / 6},
+    "controller": {"law": "pgr-origin", "n": 2, "lambda": 0.5, "lambda1": 0.1, "lambda2": 0.1},
+    "run": {"start": [1.0, 1.0, 0.0], "duration": 10.0, "control_period": 0.01},
+}
+
+
+def _scenario(sw):
+    return parse_scenario({**_BASE, "switching": sw}, "s.toml")
+
+
+def test_scenario_keys_of_the_complete_strategy():
+    s = _scenario({"strategy": "complete", "staging_distance": 2.0, "manoeuvre_speed": 0.1, "max_crossings": 6})
+    assert s.switching.staging_distance == 2.0 and s.switching.max_crossings == 6
+    with pytest.raises(PgrError, match="restart_speed: only for strategy"):
+        _scenario({"strategy": "complete", "restart_speed": 0.02})
+    with pytest.raises(PgrError, match="staging_distance: only for strategy = 'complete'"):
+        _scenario({"strategy": "lambda2", "staging_distance": 2.0})
+    with pytest.raises(PgrError, match="complete"):
+        _scenario({"strategy": "completely"})
+    with pytest.raises(PgrError, match="staging_distance"):
+        _scenario({"strategy": "complete", "staging_distance": -1.0})
