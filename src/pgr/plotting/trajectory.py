@@ -24,6 +24,7 @@ _EVENT_STYLE = {
     "singular_stop": dict(marker="X", color="tab:red", label="singular stop"),
     "y_axis_crossing": dict(marker="|", color="tab:purple", label="crosses the y-axis"),
     "gain_switch": dict(marker="*", color="tab:green", label="gain switch"),
+    "manoeuvre": dict(marker="D", color="tab:cyan", label="manoeuvre (Reeds-Shepp path to the staging pose)"),
 }
 
 
