@@ -20,7 +20,7 @@ LAYERS = [
     ("analysis",),
     ("hybrid",),
     ("estimation",),
-    ("engines",),
+    ("engines", "baselines"),
     ("batch",),
     ("mission",),
     ("config",),
