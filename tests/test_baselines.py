@@ -29,8 +29,8 @@ from pgr.baselines import (
     simulate_baseline_batch,
 )
 from pgr.baselines.classical import graceful_curvature, path_pose, plan_paths
-from pgr.baselines.reeds_shepp import LEFT, RIGHT, STRAIGHT
 from pgr.errors import ParameterError, PgrError
+from pgr.geometry.reeds_shepp import LEFT, RIGHT, STRAIGHT
 from pgr.models import CHAPTER6_CAR as CAR
 from pgr.models import Unicycle, arc_step
 

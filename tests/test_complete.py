@@ -1,7 +1,7 @@
 """The complete strategy: a Reeds-Shepp manoeuvre into PGR-O's funnel at every stall.
 
 One semantics in every engine (the single run through the Regulator, the C kernel and the NumPy
-engine), the Reeds-Shepp paths checked against closed-form cases, the starts the paper's strategies
+engine), the manoeuvres checked against OMPL (the Reeds-Shepp solver itself: tests/test_baselines.py), the starts the paper's strategies
 cannot handle, and the configuration rules of the strategy.
 """
 
@@ -16,7 +16,7 @@ from pgr import Car, PGROrigin, PGROriginGains, Regulator, Unicycle, simulate
 from pgr.batch import kernel_available, simulate_batch
 from pgr.config.scenario import parse_scenario
 from pgr.errors import PgrError
-from pgr.geometry.reeds_shepp import reeds_shepp_length, reeds_shepp_segments, segments_end_pose
+from pgr.geometry.reeds_shepp import ompl_available, path_poses, reeds_shepp_length
 from pgr.hybrid.manoeuvre import plan_manoeuvre
 from pgr.hybrid.switching import SwitchingConfig
 
@@ -33,37 +33,22 @@ def _starts(n, seed, span=5.0):
     )
 
 
-# -- Reeds-Shepp ------------------------------------------------------------------------------------
+# -- the manoeuvre ---------------------------------------------------------------------------------
 
 
-def test_reeds_shepp_closed_form_cases():
-    # a straight line, forward and backward
-    assert reeds_shepp_length((-1.0, 0.0, 0.0), R)[0] == pytest.approx(1.0, abs=1e-9)
-    assert reeds_shepp_length((2.0, 0.0, 0.0), R)[0] == pytest.approx(2.0, abs=1e-9)
-    # a quarter circle at full lock ends at (R, R, pi/2) from the origin: length pi R / 2
-    assert reeds_shepp_length((0.0, 0.0, 0.0), R, goal=(R, R, math.pi / 2))[0] == pytest.approx(
-        math.pi * R / 2, abs=1e-9
-    )
-    segs = reeds_shepp_segments((0.0, 0.0, 0.0), (R, R, math.pi / 2), R)
-    assert [(s.direction, s.turn) for s in segs] == [(1, 1)]
-    # no path is shorter than the straight-line distance, and reversing the path keeps its length
-    S = _starts(200, 3)
-    lengths = reeds_shepp_length(S, R)
-    assert np.all(lengths >= np.hypot(S[:, 0], S[:, 1]) - 1e-9)
-    for s in S[:20]:
-        back = reeds_shepp_length((0.0, 0.0, 0.0), R, goal=tuple(s))[0]
-        assert back == pytest.approx(reeds_shepp_length(s, R)[0], abs=1e-9)
-
-
-def test_reeds_shepp_segments_end_at_the_goal_and_are_as_long_as_ompl():
-    for i, s in enumerate(_starts(300, 4)):
-        goal = (-1.0, 0.0, 0.0) if i % 2 else (0.0, 0.0, 0.0)
-        segs = reeds_shepp_segments(s, goal, R)
-        end = segments_end_pose(s, segs, R)
-        assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 1e-8
-        assert abs(math.remainder(end[2] - goal[2], 2 * math.pi)) < 1e-8
-        assert sum(g.length for g in segs) == pytest.approx(reeds_shepp_length(s, R, goal)[0], abs=1e-6)
-        assert all(g.length > 0 and g.direction in (-1, 1) and g.turn in (-1, 0, 1) for g in segs)
+def test_manoeuvres_end_at_the_staging_pose_by_the_shortest_path():
+    S = _starts(300, 4)
+    for i, s in enumerate(S):
+        m = plan_manoeuvre(tuple(s), CAR, 1.0, 0.2)
+        x, y, th = path_poses(m.start, m.letters, m.lengths, R, [m.length])
+        assert math.hypot(x[0] - m.staging[0], y[0] - m.staging[1]) < 1e-7
+        assert abs(math.remainder(th[0] - m.staging[2], 2 * math.pi)) < 1e-7
+        # the shorter of the two staging poses, as long as OMPL's (independent) Reeds-Shepp path
+        if i < 40 and ompl_available():
+            other = (-m.staging[0], 0.0, 0.0)
+            shifted = [(s[0] - g[0], s[1], s[2]) for g in (m.staging, other)]
+            mine, theirs = reeds_shepp_length(np.array(shifted), R, backend="ompl")
+            assert m.length == pytest.approx(mine, abs=1e-7) and m.length <= theirs + 1e-9
 
 
 def test_manoeuvre_goes_to_the_nearer_staging_pose():

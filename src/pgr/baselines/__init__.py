@@ -12,9 +12,15 @@ This package sits beside :mod:`pgr.engines` (it uses the models, the rules and t
 never imports the configuration, I/O, plotting or the CLI.
 """
 
+from ..geometry.reeds_shepp import (
+    ReedsSheppPath,
+    ompl_available,
+    reeds_shepp_length,
+    reeds_shepp_path,
+    reeds_shepp_words,
+)
 from .batch import CONTROLLERS, OUTCOME_CODES, PARAMS, simulate_baseline_batch, summary
 from .classical import GracefulGains, PolarGains, PursuitParams, graceful_law, polar_law, pursuit_law
-from .reeds_shepp import ReedsSheppPath, ompl_available, reeds_shepp_length, reeds_shepp_path, reeds_shepp_words
 
 __all__ = [
     "CONTROLLERS",

@@ -60,9 +60,9 @@ import numpy as np
 
 from .._backend import ops
 from ..geometry.pose import wrap
+from ..geometry.reeds_shepp import reeds_shepp_words
 from ..models import Car, Unicycle, arc_step
 from ..params import param, validate_fields
-from .reeds_shepp import reeds_shepp_words
 
 __all__ = [
     "PolarGains",

@@ -161,7 +161,9 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
  * sample k0[i] on, for up to `chunk` samples: the piece at a sample is the one that contains v (steps h - k0 h)
  * (the number of ends <= it). state[i] is set to 1 when the manoeuvre is over (PGR-O takes over at that
  * sample) and 2 when the time allowed has passed first; it stays 0 while the manoeuvre goes on. */
-void pgr_manoeuvre_chunk(long count, const pgr_params *p, int32_t chunk, int32_t width, double v,
+/* no fused multiply-add here: the piece at a sample must be decided by the same roundings as
+   pgr.hybrid.manoeuvre.command_at, (t - t0) * v against the cumulated lengths */
+__attribute__((optimize("fp-contract=off"))) void pgr_manoeuvre_chunk(long count, const pgr_params *p, int32_t chunk, int32_t width, double v,
                          const double *lane, const double *k0, const double *ends, const double *pu1,
                          const double *pom, const double *npieces, double *state,
                          double *x, double *y, double *th, double *steps, double *crossings, double *u1_sign,

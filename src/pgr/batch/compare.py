@@ -13,7 +13,8 @@ the numbers ``pgr compare`` writes (a contract):
 ==================================  ================================================================
 
 Path ratio: the path length driven over the length of the Reeds-Shepp path from the start to the
-goal (:mod:`pgr.geometry.reeds_shepp`), the shortest a car of that turning radius can drive.
+goal (:mod:`pgr.geometry.reeds_shepp`: OMPL's where it is installed, else pgr's own solver, which
+agrees with it), the shortest a car of that turning radius can drive.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PgrError
-from ..geometry.reeds_shepp import reeds_shepp_length
+from ..geometry.reeds_shepp import ompl_available, reeds_shepp_length
 from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
@@ -150,7 +151,8 @@ def reeds_shepp_lengths(model: Car | Unicycle, starts) -> np.ndarray:
     r = model.min_turning_radius
     starts = np.asarray(starts, dtype=float)
     if r > 0.0:
-        return reeds_shepp_length(starts, r)
+        # OMPL where it is installed (the compare extra), else pgr's own solver: they agree to 1e-14 m
+        return reeds_shepp_length(starts, r, backend="ompl" if ompl_available() else "pgr")
     return np.hypot(starts[:, 0], starts[:, 1])
 
 

@@ -37,7 +37,7 @@ from ..engines.single import check_run
 from ..errors import PgrError
 from ..geometry.pose import TWO_PI
 from ..hybrid.events import Outcome, StatusCode
-from ..hybrid.manoeuvre import piece_commands, plan_manoeuvre
+from ..hybrid.manoeuvre import piece_commands, plan_manoeuvres
 from ..hybrid.rules import (
     Termination,
     chattering,
@@ -225,44 +225,34 @@ class _Manoeuvres:
         self.h = p.h
         self.ids = np.zeros(0, dtype=np.int64)  # robot ids (positions in the starts)
         self.k0 = np.zeros(0)  # the sample at which each manoeuvre started
-        self.ends = np.zeros((0, 1))  # arc length at the end of each piece, padded with inf
-        self.u1 = np.zeros((0, 1))  # each piece's u1 and theta'
-        self.omega = np.zeros((0, 1))
+        self.ends = np.zeros((0, 5))  # arc length at the end of each piece, padded with inf
+        self.u1 = np.zeros((0, 5))  # each piece's u1 and theta'
+        self.omega = np.zeros((0, 5))
         self.n = np.zeros(0)  # pieces in each manoeuvre
 
     def add(self, s: _Lanes, lanes) -> None:
-        """Plan a manoeuvre for the robots in ``lanes`` (stalled at their current sample)."""
+        """Plan a manoeuvre for the robots in ``lanes`` (stalled at their current sample), all at once."""
         cfg, model = self.config, self.model
-        plans = [
-            plan_manoeuvre(
-                (float(s.x[i]), float(s.y[i]), float(s.th[i])), model, cfg.staging_distance, cfg.manoeuvre_speed
-            )
-            for i in lanes
-        ]
-        width = max([self.ends.shape[1]] + [len(p.segments) for p in plans])
-        ends = np.full((len(plans), width), np.inf)
-        u1 = np.zeros((len(plans), width))
-        omega = np.zeros((len(plans), width))
-        for k, p in enumerate(plans):
-            n = len(p.segments)
-            ends[k, :n] = p.ends()
-            a, b = piece_commands(
-                model,
-                p.radius,
-                p.speed,
-                np.array([g.direction for g in p.segments], dtype=float),
-                np.array([g.turn for g in p.segments], dtype=float),
-            )
-            u1[k, :n] = a
-            omega[k, :n] = model.turn_rate(a, b)
+        local = np.column_stack([s.x[lanes], s.y[lanes], s.th[lanes]])
+        _, letters, lengths, r = plan_manoeuvres(local, model, cfg.staging_distance)
+        # the pieces of each row without the unused ones, in order (as Manoeuvre and command_at have them)
+        used = lengths != 0.0
+        order = np.argsort(~used, axis=1, kind="stable")
+        lengths = np.take_along_axis(lengths, order, axis=1)
+        letters = np.take_along_axis(letters.astype(float), order, axis=1)
+        n = used.sum(axis=1)
+        width = lengths.shape[1]
+        ends = np.where(np.arange(width) < n[:, None], np.cumsum(np.abs(lengths), axis=1), np.inf)
+        u1, u2 = piece_commands(model, r, cfg.manoeuvre_speed, np.where(lengths > 0, 1.0, -1.0), letters)
+        omega = model.turn_rate(u1, u2)
         pad = width - self.ends.shape[1]
-        if pad:
+        if pad > 0:
             self.ends = np.pad(self.ends, ((0, 0), (0, pad)), constant_values=np.inf)
             self.u1 = np.pad(self.u1, ((0, 0), (0, pad)))
             self.omega = np.pad(self.omega, ((0, 0), (0, pad)))
         self.ids = np.concatenate([self.ids, s.ids[lanes]])
         self.k0 = np.concatenate([self.k0, s.steps[lanes]])
-        self.n = np.concatenate([self.n, [float(len(p.segments)) for p in plans]])
+        self.n = np.concatenate([self.n, n.astype(float)])
         self.ends = np.ascontiguousarray(np.vstack([self.ends, ends]))
         self.u1 = np.ascontiguousarray(np.vstack([self.u1, u1]))
         self.omega = np.ascontiguousarray(np.vstack([self.omega, omega]))

@@ -33,10 +33,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.pose import Pose, wrap
-from ..geometry.reeds_shepp import Segment, reeds_shepp_length, reeds_shepp_segments
+from ..geometry.reeds_shepp import reeds_shepp_words
 from ..models import Car, Unicycle
 
-__all__ = ["Manoeuvre", "plan_manoeuvre", "manoeuvre_radius", "staging_poses", "piece_commands"]
+__all__ = [
+    "Manoeuvre",
+    "plan_manoeuvre",
+    "plan_manoeuvres",
+    "manoeuvre_radius",
+    "staging_poses",
+    "piece_commands",
+    "command_at",
+]
 
 
 def manoeuvre_radius(model: Car | Unicycle, staging_distance: float) -> float:
@@ -51,19 +59,47 @@ def staging_poses(staging_distance: float) -> tuple[Pose, Pose]:
     return (-staging_distance, 0.0, 0.0), (staging_distance, 0.0, 0.0)
 
 
+def plan_manoeuvres(local, model: Car | Unicycle, staging_distance: float):
+    """The manoeuvres from the poses ``local`` ((N, 3), goal frame) to the nearer staging pose.
+
+    Returns ``(staging_x, letters, lengths, radius)``: the staging pose's x (+-d) per robot, the
+    pieces' letters (N, 5: +1 left, 0 straight, -1 right; :mod:`pgr.geometry.reeds_shepp`) and signed
+    lengths (N, 5, m: + forward, - backward, unused 0), and the turning radius. The Reeds-Shepp paths
+    to both staging poses are solved at once (vectorised) and the shorter is kept.
+    """
+    local = np.atleast_2d(np.asarray(local, dtype=float))
+    r = manoeuvre_radius(model, staging_distance)
+    best = None
+    for sx in (-staging_distance, staging_distance):
+        # the path to (sx, 0, 0) is the path to the origin from the pose shifted by -sx along x
+        shifted = np.column_stack([local[:, 0] - sx, local[:, 1], wrap(local[:, 2])])
+        letters, lengths = reeds_shepp_words(shifted, r)
+        total = np.abs(lengths).sum(axis=1)
+        if best is None:
+            best = [np.full(len(local), sx), letters, lengths, total]
+        else:
+            take = total < best[3]
+            best[0] = np.where(take, sx, best[0])
+            best[1] = np.where(take[:, None], letters, best[1])
+            best[2] = np.where(take[:, None], lengths, best[2])
+            best[3] = np.where(take, total, best[3])
+    return best[0], best[1], best[2], r
+
+
 @dataclass(frozen=True)
 class Manoeuvre:
     """A planned manoeuvre in the goal's frame: the pieces, driven at ``speed`` from ``start``."""
 
     start: Pose
     staging: Pose
-    segments: tuple[Segment, ...]
+    letters: tuple[int, ...]  # +1 left, 0 straight, -1 right
+    lengths: tuple[float, ...]  # signed (m): + forward, - backward
     speed: float
     radius: float
 
     @property
     def length(self) -> float:
-        return sum(s.length for s in self.segments)
+        return float(sum(abs(v) for v in self.lengths))
 
     @property
     def duration(self) -> float:
@@ -71,26 +107,32 @@ class Manoeuvre:
 
     def ends(self) -> np.ndarray:
         """Arc length at the end of each piece (m)."""
-        return np.cumsum([s.length for s in self.segments])
+        return np.cumsum(np.abs(np.asarray(self.lengths, dtype=float)))
 
     def to_dict(self) -> dict:
         return {
             "staging": list(self.staging),
             "length_m": self.length,
             "duration_s": self.duration,
-            "word": " ".join(f"{'LSR'[1 - s.turn]}{'+' if s.direction > 0 else '-'}" for s in self.segments),
-            "pieces_m": [s.length for s in self.segments],
+            "word": " ".join(
+                f"{'RSL'[t + 1]}{'+' if ln > 0 else '-'}" for t, ln in zip(self.letters, self.lengths, strict=True)
+            ),
+            "pieces_m": list(self.lengths),
         }
+
+
+def _pieces(letters, lengths):
+    """The used pieces of one planned row: (letters, signed lengths) without the zero-length ones."""
+    keep = [k for k in range(len(lengths)) if lengths[k] != 0.0]
+    return tuple(int(letters[k]) for k in keep), tuple(float(lengths[k]) for k in keep)
 
 
 def plan_manoeuvre(local: Pose, model: Car | Unicycle, staging_distance: float, speed: float) -> Manoeuvre:
     """The manoeuvre from ``local`` (goal frame) to the nearer staging pose (see the module docstring)."""
-    r = manoeuvre_radius(model, staging_distance)
+    sx, letters, lengths, r = plan_manoeuvres([local], model, staging_distance)
+    lt, ln = _pieces(letters[0], lengths[0])
     start = (float(local[0]), float(local[1]), float(wrap(local[2])))
-    cands = staging_poses(staging_distance)
-    lengths = [float(reeds_shepp_length(start, r, c)[0]) for c in cands]
-    staging = cands[int(np.argmin(lengths))]
-    return Manoeuvre(start, staging, reeds_shepp_segments(start, staging, r), speed, r)
+    return Manoeuvre(start, (float(sx[0]), 0.0, 0.0), lt, ln, speed, r)
 
 
 def piece_commands(model: Car | Unicycle, radius: float, speed: float, direction, turn):
@@ -105,9 +147,8 @@ def piece_commands(model: Car | Unicycle, radius: float, speed: float, direction
 def command_at(plan: Manoeuvre, model: Car | Unicycle, tau: float):
     """(u1, u2) at time ``tau`` after the start of ``plan``; ``None`` when the manoeuvre is over."""
     s = tau * plan.speed
-    ends = plan.ends()
-    k = int(np.searchsorted(ends, s, side="right"))
-    if k >= len(plan.segments):
+    k = int(np.searchsorted(plan.ends(), s, side="right"))
+    if k >= len(plan.lengths):
         return None
-    seg = plan.segments[k]
-    return piece_commands(model, plan.radius, plan.speed, seg.direction, seg.turn)
+    ln = plan.lengths[k]
+    return piece_commands(model, plan.radius, plan.speed, 1.0 if ln > 0 else -1.0, float(plan.letters[k]))
