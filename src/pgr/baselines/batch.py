@@ -128,7 +128,7 @@ def simulate_baseline_batch(
     p2 = tol.position_tolerance**2
     robot_steps = 0
 
-    def command(sel=None):
+    def command():
         x, y, th = lane["x"], lane["y"], lane["th"]
         if name == "polar":
             u1, u2 = polar_law(model, x, y, th, params, lane["sign"])
@@ -213,8 +213,10 @@ def simulate_baseline_batch(
 
 
 def summary(result: dict, rs_length: np.ndarray | None = None) -> dict[str, float]:
-    """Summary numbers of a :func:`simulate_baseline_batch` result (times and ratios over the
-    converged runs; ``rs_length``: the Reeds-Shepp length of each start, for the path ratio)."""
+    """The numbers ``pgr compare`` reports for a :func:`simulate_baseline_batch` result: times, path
+    ratios and reversals over the converged runs, the peak steering and the final errors over all
+    runs; ``rs_length``: the Reeds-Shepp length of each start, for the path ratio (path length /
+    Reeds-Shepp length; it can be a little below 1, since a run ends within the tolerances)."""
     ok = result["outcome"] == StatusCode.CONVERGED
     out = {
         "success_fraction": float(ok.mean()) if len(ok) else 0.0,

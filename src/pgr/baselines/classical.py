@@ -39,16 +39,21 @@ kappa                 ``kappa``              2 y_l / (x_l^2 + y_l^2), (x_l, y_l)
 **Backward motion.** The polar and the graceful law drive backward when the goal is behind the robot
 (|alpha| > pi/2, as PythonRobotics and Nav2's ``allow_backward`` do): the law is then applied to the
 robot turned by pi (its tail is its nose) aiming at the goal turned by pi, and the speed is negated;
-the turn rate is the same, the curvature omega / u1 changes sign.
+the turn rate is the same, the curvature omega / u1 changes sign. With ``gear_hysteresis`` (our
+addition; 0 gives the published rule) the threshold pi/2 moves by that angle towards the gear in
+use, passed in as ``gear`` (the sign of the last nonzero u1): without it a car near the goal
+changes gear at almost every sample.
 
 **The car.** The laws are written for a robot that can turn at any rate; the car turns at
 omega = u1 tan(u2) / L, so it gets u2 = atan(L omega / u1) (0 at u1 = 0), saturated at u2max: the
-classical laws do not know the steering limit, which is what the comparison measures.
+polar and graceful laws do not know the steering limit (but the graceful speed profile may see the
+curvature the car can apply, ``applied_curvature``), which is what the comparison measures; pure
+pursuit follows a path planned for it.
 
 Default gains: tuned on the Chapter 6 car (L = 0.256 m, u2max = pi/6, R = 0.443 m) with a 0.5 m/s
 speed limit (PGR-O's speeds there, lambda1 x for |x| <= 5 m) by a grid search on 200 random starts
-in [-5, 5] m x [-5, 5] m x [-pi, pi] (seed 1), 300 s, h = 0.05 s, for the largest share converged
-(1 cm, 0.05 rad), then the shortest median time; see each dataclass.
+in [-5, 5] m x [-5, 5] m x [-pi, pi] (seed 1; not the evaluation starts), 150 s, h = 0.05 s, for
+the largest share converged (1 cm, 0.05 rad), then the shortest median time; see each dataclass.
 """
 
 from __future__ import annotations
@@ -150,12 +155,16 @@ class GracefulGains:
 
     Nav2's defaults are k_phi = 2, k_delta = 1, beta = 0.4, lambda = 2, v in [0.1, 0.5] m/s,
     slowdown radius 1.5 m, with the goal reached within 0.25 m and the heading corrected by turning
-    on the spot (which a car cannot do). The tuning here (module docstring) keeps beta = 0.4 and
-    lambda = 2 and gives k_phi = 1.5, k_delta = 3, slowdown radius 1 m, no minimum speed.
+    on the spot (which a car cannot do). Tuned (module docstring) with beta = 0.4, lambda = 2 over
+    k_phi in {1, 1.5, 2, 3}, k_delta in {1, 2, 3, 5, 8, 12}, the slowdown radius in {0.5, 1, 1.5} m,
+    the minimum speed in {0, 0.005, 0.02} m/s and ``applied_curvature``: k_phi = 2, k_delta = 8,
+    0.5 m, 0, true (93 % converged; k_delta = 1: 64 %; the slowdown radius and the minimum speed
+    change the time only; with the law's curvature in the speed profile the same starts fail, by a
+    stall instead of a time-out).
     """
 
-    k_phi: float = param("k_phi", "k1: weight of the goal heading phi", default=1.5, lo=0.0, hi=1e3)
-    k_delta: float = param("k_delta", "k2: gain of the heading error delta", default=3.0, lo=0.0, hi=1e3)
+    k_phi: float = param("k_phi", "k1: weight of the goal heading phi", default=2.0, lo=0.0, hi=1e3)
+    k_delta: float = param("k_delta", "k2: gain of the heading error delta", default=8.0, lo=0.0, hi=1e3)
     beta: float = param(
         "beta",
         "slow-down with curvature: v = vmax / (1 + beta |kappa|^lambda)",
@@ -176,7 +185,7 @@ class GracefulGains:
         hi=1e3,
     )
     slowdown_radius: float = param(
-        "slowdown_radius", "v <= vmax r / this near the goal", units="m", default=1.0, lo=0.0, hi=1e3
+        "slowdown_radius", "v <= vmax r / this near the goal", units="m", default=0.5, lo=0.0, hi=1e3
     )
     backward: bool = _backward_param()
     gear_hysteresis: float = _hysteresis_param(0.3)
@@ -196,7 +205,8 @@ class PursuitParams:
     """Parameters of plan-then-track: the Reeds-Shepp path followed by pure pursuit.
 
     The path is planned with the radius ``plan_radius`` (absent: the car's minimum turning radius
-    times ``radius_factor``; the two-wheeled robot, which has none, plans with 0.2 m). A piece ends
+    times ``radius_factor``; a robot without one, the two-wheeled robot or a car without a steering
+    limit, plans with 0.2 m). A piece ends
     (the gear changes at a cusp) when the robot reaches the piece's end along its end tangent, within
     ``cusp_tolerance``; the final alignment rule: a robot that passes the goal outside the
     tolerances plans a new path from where it is, at most ``max_replans`` times, then it stops.
@@ -249,7 +259,7 @@ class PursuitParams:
     )
     plan_radius: float | None = param(
         "plan_radius",
-        "the planning radius; absent = car's R x radius_factor, 0.2 m for the two-wheeled robot",
+        "the planning radius; absent = the car's R x radius_factor, or 0.2 m without a minimum turning radius",
         units="m",
         default=None,
         lo=0.0,
