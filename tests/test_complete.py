@@ -1,7 +1,8 @@
 """The complete strategy: a Reeds-Shepp manoeuvre into PGR-O's funnel at every stall.
 
 One semantics in every engine (the single run through the Regulator, the C kernel and the NumPy
-engine), the manoeuvres checked against OMPL (the Reeds-Shepp solver itself: tests/test_baselines.py), the starts the paper's strategies
+engine), the manoeuvres checked against OMPL (the Reeds-Shepp solver itself:
+tests/test_baselines.py), the starts the paper's strategies
 cannot handle, and the configuration rules of the strategy.
 """
 

@@ -92,11 +92,11 @@ def _pgr(name, model, gains, starts, switching, duration, h, term, threads) -> C
 
 
 def _baseline(name, model, starts, duration, h, term) -> ControllerRuns:
-    from ..baselines import simulate_baseline_batch
+    from ..baselines.batch import OUTCOME_CODES, simulate_baseline_batch
 
     t0 = time.perf_counter()
     r = simulate_baseline_batch(name, model, starts, duration=duration, control_period=h, termination=term)
-    outcome = np.asarray(r["outcome"]).astype(str)
+    outcome = np.array([OUTCOME_CODES.get(int(c), "timeout") for c in np.asarray(r["outcome"])])
     return ControllerRuns(
         name,
         outcome == "converged",

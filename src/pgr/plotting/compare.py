@@ -28,20 +28,23 @@ def success_maps(success: dict[str, np.ndarray], xs, ys, title: str = ""):
     names = list(success)
     cols = min(len(names), 5)
     rows = int(math.ceil(len(names) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols + 1.2, 3.4 * rows + 0.8), squeeze=False)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(2.9 * cols + 1.4, 2.9 * rows + 0.9), squeeze=False, layout="constrained"
+    )
     mesh = None
-    for ax, name in zip(axes.flat, names, strict=False):
+    for j, (ax, name) in enumerate(zip(axes.flat, names, strict=False)):
         frac = success[name].mean(axis=2)
         mesh = ax.pcolormesh(xs, ys, frac.T, cmap="RdYlGn", vmin=0.0, vmax=1.0, shading="nearest")
         ax.set_aspect("equal")
         ax.plot(0, 0, "k+", ms=10)
         ax.set_title(f"{name}\n{100 * success[name].mean():.1f} % arrive", fontsize=10)
         ax.set_xlabel("start x (m)")
-        ax.set_ylabel("start y (m)")
+        if j % cols == 0:
+            ax.set_ylabel("start y (m)")
     for ax in list(axes.flat)[len(names) :]:
         ax.set_axis_off()
     if mesh is not None:
-        cb = fig.colorbar(mesh, ax=axes.ravel().tolist(), shrink=0.8, pad=0.02)
+        cb = fig.colorbar(mesh, ax=axes.ravel().tolist(), shrink=0.9, pad=0.01)
         cb.set_label("share of start headings that arrive")
     fig.suptitle(title, fontsize=11)
     return fig
@@ -66,6 +69,11 @@ def distributions(times: dict[str, tuple], ratios: dict[str, tuple], title: str 
     a.set_ylabel("share of all starts arrived")
     a.set_title("time to the goal")
     b.set_xscale("log")
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    b.xaxis.set_major_locator(FixedLocator([1, 1.1, 1.25, 1.5, 2, 3, 4, 6, 10]))
+    b.xaxis.set_major_formatter(ScalarFormatter())
+    b.xaxis.set_minor_formatter(NullFormatter())
     b.set_xlabel("path length / Reeds-Shepp length (1 = the shortest path)")
     b.set_ylabel("share of all starts arrived")
     b.set_title("how far from the shortest path")
