@@ -21,6 +21,7 @@ import pytest
 from pgr.config.mission import MISSION_SCHEMA, PIPE_KEYS, parse_mission
 from pgr.config.scenario import SCHEMA, parse_scenario
 from pgr.errors import PgrError
+from pgr.hybrid.switching import STRATEGY_KEYS
 
 ORIGIN = {
     "name": "base",
@@ -84,6 +85,10 @@ def base_scenario(table: str, name: str) -> dict:
         return ARC
     if table == "controller" and name not in ("law", "lambda", "n", "lambda1", "lambda2"):
         return ARC
+    if table == "switching" and name in STRATEGY_KEYS:
+        doc = copy.deepcopy(ORIGIN)  # a strategy the key belongs to
+        doc["switching"] = {**doc.get("switching", {}), "strategy": STRATEGY_KEYS[name][-1]}
+        return doc
     return ORIGIN
 
 
@@ -199,6 +204,10 @@ MISSION_KEYS = [(t, n) for t, keys in MISSION_SCHEMA.items() for n in keys if (t
 @pytest.mark.parametrize("table, name", MISSION_KEYS, ids=[f"{t}.{n}" if t else n for t, n in MISSION_KEYS])
 def test_every_mission_key_changes_the_mission(table, name):
     doc = example_mission()
+    if table == "switching" and name in STRATEGY_KEYS and doc["switching"]["strategy"] not in STRATEGY_KEYS[name]:
+        strategy = STRATEGY_KEYS[name][-1]  # a strategy the key belongs to, without the keys of the other
+        sw = {k: v for k, v in doc["switching"].items() if strategy in STRATEGY_KEYS.get(k, (strategy,))}
+        doc["switching"] = {**sw, "strategy": strategy}
     failed = _changes(lambda d: parse_mission(d, "m.toml"), doc, table, name, MISSION_SCHEMA[table][name])
     assert failed is None, f"[{table}] {name}: no alternative changed the mission: {failed}"
 

@@ -9,13 +9,14 @@ The package, bottom to top (a layer imports only the layers below it; a test rea
 
 =====================  ===========================================================================
 ``errors``, ``params`` bad-input errors; one declaration per parameter
-``geometry``, ``models`` poses, the angle wrap, frames, passages; the kinematic models and exact arc
+``geometry``, ``models`` poses, the angle wrap, frames, passages, Reeds-Shepp paths; the models, exact arc
 ``laws``               PGR-O, PGR-S, the PGR-A frames
 ``analysis``           Chapters 5-6: singular surfaces, turning circles, F(theta), regions, restarts
-``hybrid``             the rules, events, gain switching and the :class:`Regulator`
+``hybrid``             the rules, events, gain switching, the complete strategy, the :class:`Regulator`
 ``estimation``         EKF-SLAM, the laser, circle features, data association, datasets
 ``engines``            the single run, passage tracking, the closed loop and its goals
-``batch``              the batch engine, its C kernel, the atlas, Dask, ``pgr bench``
+``baselines``          the classical posture laws (polar, graceful, Reeds-Shepp + pure pursuit)
+``batch``              the batch engine, its C kernel, the atlas, Dask, ``pgr bench``, ``pgr compare``
 ``mission``            the survey mission of Section 1.1
 ``config``             scenario and mission files (TOML)
 ``io``                 summaries, CSV, scans, ROS 2 bags
