@@ -61,6 +61,10 @@ class ScalarOps:
         return a % b
 
     @staticmethod
+    def round(a):
+        return float(round(a))  # half to even, as numpy.round
+
+    @staticmethod
     def errstate(**_kw):
         return contextlib.nullcontext()
 

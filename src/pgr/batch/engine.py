@@ -42,6 +42,7 @@ from ..hybrid.rules import (
     Termination,
     chattering,
     evaluate,
+    heading_turns,
     reversal,
     start_heading,
     steps_until_timeout,
@@ -294,7 +295,7 @@ class _Manoeuvres:
             self._play_numpy(s, lane, state, chunk)
         over = lane[state == 1.0]
         th = s.th[over]
-        shift = np.round((th - start_heading(th)) / TWO_PI)
+        shift = heading_turns(th)
         s.th[over] = th - TWO_PI * shift
         s.turns[over] += shift
         s.cross_base[over] = s.crossings[over]

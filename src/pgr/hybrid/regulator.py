@@ -42,7 +42,7 @@ from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..models import Car, Unicycle
 from .events import Event, EventKind, Status, StatusCode
 from .manoeuvre import Manoeuvre, command_at, plan_manoeuvre
-from .rules import Termination, chattering, evaluate, reversal, start_heading, timed_out, y_axis_crossing
+from .rules import Termination, chattering, evaluate, heading_turns, reversal, timed_out, y_axis_crossing
 from .switching import SwitchingConfig, check_restart_speed, restart_at_stop
 
 __all__ = ["Regulator", "Command", "HEADINGS"]
@@ -257,7 +257,7 @@ class Regulator:
         """Keep the branch of the heading: the start rule at the first step, wraps of a measurement."""
         if self._last_heading is None:
             rel = theta - self.goal[2]
-            self._turns = round((rel - start_heading(rel)) / TWO_PI)
+            self._turns = int(heading_turns(rel))
         elif self.heading == "measured":
             jump = theta - self._last_heading
             if abs(jump) > math.pi:
@@ -354,7 +354,7 @@ class Regulator:
             self._plan = None
             self._crossings = 0
             xl, yl, thl = self.to_goal_frame(pose)
-            self._turns += round((thl - start_heading(thl)) / TWO_PI)
+            self._turns += int(heading_turns(thl))
             return None
         u1, u2 = uu
         xl, yl, thl = self.to_goal_frame(pose)

@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 from .._backend import ops
-from ..geometry.pose import wrap
+from ..geometry.pose import TWO_PI, wrap
 from ..params import param, validate_fields
 from .events import StatusCode
 
@@ -44,6 +44,7 @@ __all__ = [
     "evaluate",
     "timed_out",
     "start_heading",
+    "heading_turns",
     "STOP_KEYS",
     "reversal",
     "y_axis_crossing",
@@ -138,6 +139,13 @@ def start_heading(theta_rel):
     moved there by a multiple of 2 pi. The laws then use the continuous heading from it (2-5)."""
     xp = ops(theta_rel)
     return xp.where(abs(theta_rel) <= math.pi, theta_rel, wrap(theta_rel))
+
+
+def heading_turns(theta_rel):
+    """The whole turns k that :func:`start_heading` takes off: theta_rel - 2 pi k is the heading the
+    laws follow from a start, and again after a manoeuvre of the complete strategy."""
+    xp = ops(theta_rel)
+    return xp.round((theta_rel - start_heading(theta_rel)) / TWO_PI)
 
 
 def reversal(prev_sign, u1):
