@@ -172,3 +172,38 @@ def test_scenario_keys_of_the_complete_strategy():
         _scenario({"strategy": "completely"})
     with pytest.raises(PgrError, match="staging_distance"):
         _scenario({"strategy": "complete", "staging_distance": -1.0})
+
+
+def test_pgr_compare_writes_the_contract(tmp_path):
+    import json
+
+    from pgr.cli import main
+
+    text = (
+        '[robot]\nmodel = "car"\nwheelbase = 0.256\nmax_steer = 0.5235987755982988\n'
+        '[controller]\nlaw = "pgr-origin"\nn = 2\nlambda = 0.5\nlambda1 = 0.1\nlambda2 = 0.1\n'
+        "[run]\nstart = [1.0, 1.0, 0.0]\nduration = 60.0\ncontrol_period = 0.02\n"
+        '[switching]\nstrategy = "lambda2"\n'
+        "[atlas]\nx = [-3.0, 3.0, 3]\ny = [-3.0, 3.0, 3]\ntheta = [-1.0, 1.0, 2]\n"
+    )
+    sc = tmp_path / "c.toml"
+    sc.write_text(text)
+    assert main(["compare", str(sc), "--out", str(tmp_path / "o")]) == 0
+    d = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert set(d["controllers"]) == {"pgr-paper", "pgr-complete", "polar", "graceful", "reeds-shepp-pursuit"}
+    for m in d["controllers"].values():
+        for k in (
+            "success_fraction",
+            "median_time_s",
+            "p95_time_s",
+            "median_path_ratio",
+            "p95_path_ratio",
+            "median_reversals",
+            "max_steer_rad",
+            "median_final_position_error_m",
+            "median_final_heading_error_rad",
+        ):
+            assert k in m
+        assert 0.0 <= m["success_fraction"] <= 1.0 and m["max_steer_rad"] <= math.pi / 6 + 1e-12
+    assert (tmp_path / "o" / "compare-success.png").stat().st_size > 10_000
+    assert main(["compare", str(sc), "--out", str(tmp_path / "p"), "--controllers", "pgr-paper,nope"]) == 2

@@ -89,30 +89,18 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         },
     )
     if not args.no_figures:
-        from ..plotting import save
-        from ..plotting.compare import distributions, success_maps
+        from ..plotting.compare import save_compare_figures
 
-        shape = grid.shape
-        save(
-            success_maps(
-                {n: r.converged.reshape(shape) for n, r in runs.items()},
-                xs,
-                ys,
-                f"{sc.name}: {len(starts):,} starts, {sc.duration:g} s, arrival within "
-                f"{sc.termination.position_tolerance:g} m and {sc.termination.heading_tolerance:g} rad",
-            ),
-            out / "compare-success.png",
-        )
-        save(
-            distributions(
-                {n: (r.time[r.converged], len(starts)) for n, r in runs.items()},
-                {
-                    n: ((r.path_length / np.where(yard > 1e-9, yard, np.nan))[r.converged & (yard > 1e-9)], len(starts))
-                    for n, r in runs.items()
-                },
-                f"{sc.name}: the same starts, the same steering limit",
-            ),
-            out / "compare-distributions.png",
+        save_compare_figures(
+            runs,
+            yard,
+            grid.shape,
+            xs,
+            ys,
+            out,
+            f"{sc.name}: {len(starts):,} starts, {sc.duration:g} s, arrival within "
+            f"{sc.termination.position_tolerance:g} m and {sc.termination.heading_tolerance:g} rad",
+            f"{sc.name}: the same starts, the same steering limit",
         )
     write_summary(out / "summary.json", summary)
     for n, m in summary["controllers"].items():

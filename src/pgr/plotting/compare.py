@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["success_maps", "distributions"]
+__all__ = ["success_maps", "distributions", "save_compare_figures"]
 
 _COLOURS = {
     "pgr-paper": "#377eb8",
@@ -84,3 +84,25 @@ def distributions(times: dict[str, tuple], ratios: dict[str, tuple], title: str 
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def save_compare_figures(
+    runs: dict, yardstick: np.ndarray, shape, xs, ys, out_dir, maps_title: str, title: str
+) -> None:
+    """``compare-success.png`` and ``compare-distributions.png`` into ``out_dir`` for the runs of
+    :func:`pgr.batch.compare.compare_controllers` on a grid of ``shape`` with axes ``xs``, ``ys``."""
+    from pathlib import Path
+
+    from . import save
+
+    n = len(yardstick)
+    some = yardstick > 1e-9  # a start at the goal has no path ratio
+    ratio = {k: (r.path_length[r.converged & some] / yardstick[r.converged & some], n) for k, r in runs.items()}
+    save(
+        success_maps({k: r.converged.reshape(shape) for k, r in runs.items()}, xs, ys, maps_title),
+        Path(out_dir) / "compare-success.png",
+    )
+    save(
+        distributions({k: (r.time[r.converged], n) for k, r in runs.items()}, ratio, title),
+        Path(out_dir) / "compare-distributions.png",
+    )

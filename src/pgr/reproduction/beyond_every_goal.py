@@ -24,8 +24,7 @@ from ..batch.compare import CONTROLLERS, compare_controllers, controller_metrics
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
-from ..plotting import save
-from ..plotting.compare import distributions, success_maps
+from ..plotting.compare import save_compare_figures
 from . import Row, Section, Study, section
 
 __all__ = ["run", "car_atlases", "two_wheeled_starts", "classical_laws"]
@@ -204,21 +203,15 @@ def classical_laws(fig_dir: Path, quick: bool) -> Study:
     )
     yard = reeds_shepp_lengths(CAR, starts)
     m = {k: controller_metrics(r, yard) for k, r in runs.items()}
-    shape = (n_xy, n_xy, n_th)
-    save(
-        success_maps({k: r.converged.reshape(shape) for k, r in runs.items()}, xs, xs, "the same starts, u2max = pi/6"),
-        fig_dir / "compare-success.png",
-    )
-    save(
-        distributions(
-            {k: (r.time[r.converged], len(starts)) for k, r in runs.items()},
-            {
-                k: ((r.path_length / np.where(yard > 1e-9, yard, np.nan))[r.converged & (yard > 1e-9)], len(starts))
-                for k, r in runs.items()
-            },
-            f"{len(starts):,} starts, 300 s, arrival within 1 cm and 0.05 rad",
-        ),
-        fig_dir / "compare-distributions.png",
+    save_compare_figures(
+        runs,
+        yard,
+        (n_xy, n_xy, n_th),
+        xs,
+        xs,
+        fig_dir,
+        "the same starts, u2max = pi/6",
+        f"{len(starts):,} starts, 300 s, arrival within 1 cm and 0.05 rad",
     )
 
     def f(v, fmt):
