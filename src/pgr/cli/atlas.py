@@ -202,7 +202,7 @@ def _comparisons(sc: Any, atlas_of: Callable[..., Any], axes: tuple, series: dic
     )
     cts = cg.axes()[2]
     strat = []
-    for st in ("none", "lambda2", "extended"):
+    for st in ("none", "lambda2", "extended", "complete"):
         cfg = replace(sc.switching, strategy=st)
         r = atlas_of(m, cfg, cg)
         strat.append((st, r.fraction(1), r.fraction(2), r.fraction(3)))
