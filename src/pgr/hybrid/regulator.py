@@ -22,6 +22,9 @@ At each step (see :mod:`pgr.hybrid.rules` for the rules and their order):
 3. a ``y_axis_crossing`` since the last step is noted; the rules decide ``converged``, a singular
    stop, ``timeout`` or ``driving``; at a singular stop the switching strategy (5-3)-(5-5), Section
    6.7, switches the gains and the robot restarts from the same pose, or the run ends ``stopped``;
+   with ``strategy = "complete"`` a stall (a singular stop, a stall at the goal position, PGR-O
+   chattering across the y-axis) starts a manoeuvre instead (:mod:`pgr.hybrid.manoeuvre`): the
+   commands of a Reeds-Shepp path to a staging pose, played open loop, after which PGR-O takes over;
 4. a ``reversal`` is noted when u1 changes sign.
 
 A terminal status (``converged``, ``stopped``, ``timeout``) is latched: the command is u1 = u2 = 0
