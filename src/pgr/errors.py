@@ -6,7 +6,7 @@ Every error that a user can cause (a bad parameter, a bad scenario file, a bad C
 
 from __future__ import annotations
 
-__all__ = ["PgrError", "ParameterError", "ScenarioError"]
+__all__ = ["PgrError", "ParameterError", "ScenarioError", "OutputError"]
 
 
 class PgrError(Exception):
@@ -36,3 +36,8 @@ class ScenarioError(PgrError):
     def __init__(self, path: str, message: str) -> None:
         self.path = path
         super().__init__(f"{path}: {message}")
+
+
+class OutputError(PgrError):
+    """An output (``--out``) cannot be written: it is a file, a folder pgr did not write, not
+    writable, locked by another pgr command, or the disk is full. The previous result is kept."""

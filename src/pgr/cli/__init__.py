@@ -6,19 +6,33 @@ imports what it needs (matplotlib, scipy, dask) only when the command runs. ``_c
 parser class and the helpers the commands share.
 
 Every error caused by bad input ends the command with exit code 2 and one line on stderr
-(``pgr: error: ...``); no traceback.
+(``pgr: error: ...``); no traceback. SIGINT ends it with exit code 130 (``pgr: interrupted``), SIGTERM
+with 143 (``pgr: terminated``); an output folder being written is then discarded and the previous
+result kept (:func:`pgr.io.atomic.output_folder`).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 
 from ..errors import PgrError
 from . import analyze, atlas, bench, export, mission, reproduce, run, scenarios, slam
 from ._common import _Parser
 
-__all__ = ["main"]
+__all__ = ["main", "Terminated"]
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread as SIGINT raises :class:`KeyboardInterrupt`: the ``finally``
+    blocks run (an output folder being written is discarded) and :func:`main` returns 143."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
 
 # in the order of ``pgr --help``
 _COMMANDS = (run, scenarios, analyze, atlas, bench, slam, mission, export, reproduce)
@@ -44,20 +58,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``pgr`` with ``argv`` (default: the process's arguments); returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
+    handlers = None
+    if threading.current_thread() is threading.main_thread():
+        handlers = (
+            signal.signal(signal.SIGTERM, _on_sigterm),
+            signal.signal(signal.SIGINT, signal.default_int_handler),
+        )
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
         return int(args.func(args) or 0)
     except PgrError as exc:
         msg = str(exc).replace("\n", " ")
         sys.stderr.write(f"pgr: error: {msg}\n")
         return 2
-    except KeyboardInterrupt:  # pragma: no cover
+    except KeyboardInterrupt:
         sys.stderr.write("pgr: interrupted\n")
         return 130
+    except Terminated:
+        sys.stderr.write("pgr: terminated\n")
+        return 143
+    finally:
+        if handlers is not None:
+            signal.signal(signal.SIGTERM, handlers[0])
+            signal.signal(signal.SIGINT, handlers[1])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from ..errors import PgrError
@@ -102,6 +103,7 @@ def _register_restart(asub: argparse._SubParsersAction) -> None:
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from ..config.scenario import load_scenario
+    from ..io.atomic import output_folder
 
     scenario = load_scenario(args.scenario)
     analysis = {
@@ -110,7 +112,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         "regions": _analyze_regions,
         "restart": _analyze_restart,
     }[args.what]
-    return analysis(args, scenario)
+    if not args.out:  # restart without --out only prints
+        print(analysis(args, scenario, None))
+        return 0
+    with output_folder(args.out) as out:
+        line = analysis(args, scenario, out)
+    print(line)
+    return 0
 
 
 def _restart_analysis(scenario: Any, pose, u1_before: str) -> tuple[Any, Any, str, Any]:
@@ -137,11 +145,11 @@ def _restart_analysis(scenario: Any, pose, u1_before: str) -> tuple[Any, Any, st
     return a, decision, strategy, car
 
 
-def _analyze_restart(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_restart(args: argparse.Namespace, scenario: Any, out: Path | None) -> str:
     """``pgr analyze restart``: the prediction as JSON or one line; with --out also simulated and drawn."""
     import json
 
-    from ..io.outputs import ensure_out_dir, json_ready, write_summary
+    from ..io.outputs import json_ready, write_summary
 
     a, dec, strategy, car = _restart_analysis(scenario, args.at, args.u1_before)
     d = a.to_dict()
@@ -153,13 +161,12 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any) -> int:
             "min_turning_radius": car.min_turning_radius,
         }
     )
-    if args.out:
+    if out is not None:
         from ..engines.single import simulate
         from ..laws.pgr_origin import PGROrigin
         from ..plotting import save
         from ..plotting.analysis import restart_figure
 
-        out = ensure_out_dir(args.out)
         sim = simulate(
             car,
             PGROrigin(dec.gains, car),
@@ -172,24 +179,21 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any) -> int:
         d["simulated_final_pose"] = list(sim.final_pose)
         write_summary(out / "restart.json", d)
         save(restart_figure(a, car.min_turning_radius, sim), out / "restart.png")
-    if args.json or not args.out:
-        print(json.dumps(json_ready(d)))
-    else:
-        print(f"region {a.region}: {a.prediction} ({a.reason}); wrote {args.out}/")
-    return 0
+    if args.json or out is None:
+        return json.dumps(json_ready(d))
+    return f"region {a.region}: {a.prediction} ({a.reason}); wrote {args.out}/"
 
 
-def _analyze_surfaces(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze surfaces``: random starts without switching, which stop on S1 or S2."""
     import numpy as np
 
     from ..analysis import classify_pose
     from ..engines.single import simulate
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.outputs import write_summary
     from ..plotting import save
     from ..plotting.analysis import surfaces_figure
 
-    out = ensure_out_dir(args.out)
     rng = np.random.default_rng(args.seed)
     e = args.extent
     starts = np.column_stack(
@@ -233,11 +237,10 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any) -> int:
             "outcomes_by_class": counts,
         },
     )
-    print(f"{len(rows)} starts: {int(stopped.sum())} stop on a singular surface; wrote {out}/")
-    return 0
+    return f"{len(rows)} starts: {int(stopped.sum())} stop on a singular surface; wrote {args.out}/"
 
 
-def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze ftheta``: F(theta) on a minimum turning circle, its roots, CSV, JSON and figure."""
     import numpy as np
 
@@ -249,11 +252,10 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
         speed_on_circle,
         turning_circles,
     )
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.outputs import write_summary
     from ..plotting import save
     from ..plotting.analysis import ftheta_figure
 
-    out = ensure_out_dir(args.out)
     car = _car_with_limit(scenario)
     R = car.min_turning_radius
     if (args.at is None) == (args.centre is None):
@@ -291,18 +293,16 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
         d["landmarks"] = f_theta_landmarks(centre, R, gains)
     write_summary(out / "ftheta.json", d)
     save(ftheta_figure(centre, R, gains, roots, side=args.side), out / "ftheta.png")
-    print(f"{len(roots)} roots of F: {', '.join(f'{r:.4f}' for r in roots)} rad; wrote {out}/")
-    return 0
+    return f"{len(roots)} roots of F: {', '.join(f'{r:.4f}' for r in roots)} rad; wrote {args.out}/"
 
 
-def _analyze_regions(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_regions(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze regions``: the regions I-IV of a circle centre, with the marked poses."""
     from ..analysis import region_of_centre, turning_circles
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.outputs import write_summary
     from ..plotting import save
     from ..plotting.analysis import regions_figure
 
-    out = ensure_out_dir(args.out)
     car = _car_with_limit(scenario)
     R = car.min_turning_radius
     marks = []
@@ -330,5 +330,4 @@ def _analyze_regions(args: argparse.Namespace, scenario: Any) -> int:
             ],
         },
     )
-    print(f"R = {R:.4f} m; wrote {out}/")
-    return 0
+    return f"R = {R:.4f} m; wrote {args.out}/"

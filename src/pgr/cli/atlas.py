@@ -47,29 +47,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _cmd_atlas(args: argparse.Namespace) -> int:
     from ..batch.atlas import save_atlas
     from ..config.scenario import load_scenario
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_summary
 
     sc = load_scenario(args.scenario)
     grid = _grid_of(sc)
-    executor = None
-    if args.scheduler:
-        from ..batch.cluster import DaskExecutor
+    with output_folder(args.out) as out:
+        executor = None
+        if args.scheduler:
+            from ..batch.cluster import DaskExecutor
 
-        executor = DaskExecutor(args.scheduler, timeout=args.connect_timeout)
-    out = ensure_out_dir(args.out)
-    atlas_of = _runner(sc, args.engine or sc.atlas.get("engine", "auto"), args.threads)
-    prog = _progress_printer(args.progress or sys.stderr.isatty())
-    try:
-        atlas = atlas_of(sc.model, sc.switching, grid, chunk_starts=args.chunk_starts, progress=prog, executor=executor)
-    finally:
-        if executor is not None:
-            executor.close()
-    atlas.params = _params(sc, grid)
-    save_atlas(out / "atlas.npz", atlas)
-    summary = _summary(atlas, args)
-    if not args.no_figures:
-        _figures(sc, grid, atlas, atlas_of, out, summary, compare=not args.no_compare)
-    write_summary(out / "summary.json", summary)
+            executor = DaskExecutor(args.scheduler, timeout=args.connect_timeout)
+        atlas_of = _runner(sc, args.engine or sc.atlas.get("engine", "auto"), args.threads)
+        prog = _progress_printer(args.progress or sys.stderr.isatty())
+        try:
+            atlas = atlas_of(
+                sc.model, sc.switching, grid, chunk_starts=args.chunk_starts, progress=prog, executor=executor
+            )
+        finally:
+            if executor is not None:
+                executor.close()
+        atlas.params = _params(sc, grid)
+        save_atlas(out / "atlas.npz", atlas)
+        summary = _summary(atlas, args)
+        if not args.no_figures:
+            _figures(sc, grid, atlas, atlas_of, out, summary, compare=not args.no_compare)
+        write_summary(out / "summary.json", summary)
+    out = Path(args.out)
     print(
         f"{sc.name}: {atlas.starts:,} starts, {100 * summary['converged_fraction']:.1f} % converge, "
         f"{100 * summary['stopped_fraction']:.1f} % stop, {atlas.seconds:.1f} s "

@@ -19,8 +19,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from ..io.atomic import output_folder
     from ..io.rosbag import export_run
 
-    counts = export_run(args.run_dir, args.out)
+    with output_folder(args.out, replace=False, create=False) as bag:  # rosbag2 creates its folder
+        counts = export_run(args.run_dir, bag)
     print(f"wrote {args.out} (MCAP): " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     return 0

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,33 +29,38 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _cmd_mission(args: argparse.Namespace) -> int:
     """Exit code 0 on success, 1 when a goal is not reached within the tolerances."""
     from ..config.mission import load_mission
-    from ..io.outputs import ensure_out_dir, write_scans, write_summary, write_trajectory_csv
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_scans, write_summary, write_trajectory_csv
     from ..io.summaries import mission_summary
     from ..mission.survey import run_mission
 
     mission = load_mission(args.mission)  # refuses impossible goals before driving
-    out = ensure_out_dir(args.out)
-    t0 = time.perf_counter()
-    res = run_mission(mission)
-    wall = time.perf_counter() - t0
-    summary = mission_summary(mission, res, wall)
-    write_summary(out / "summary.json", summary)
-    write_trajectory_csv(out / "trajectory.csv", res)
-    write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
-    with open(out / "goals.csv", "w") as f:
-        f.write("name,outcome,within_tolerance,position_error_m,heading_error_rad,time_s,distance_m,stops,switches\n")
-        for g in summary["goals"]:
+    with output_folder(args.out) as out:
+        t0 = time.perf_counter()
+        res = run_mission(mission)
+        wall = time.perf_counter() - t0
+        summary = mission_summary(mission, res, wall)
+        write_summary(out / "summary.json", summary)
+        write_trajectory_csv(out / "trajectory.csv", res)
+        write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
+        with open(out / "goals.csv", "w") as f:
             f.write(
-                f"{g['name']},{g['outcome']},{g['within_tolerance']},{g['position_error_m']:.6f},"
-                f"{g['heading_error_rad']:.6f},{g['time_s']:.3f},{g['distance_m']:.3f},{g['stops']},{g['switches']}\n"
+                "name,outcome,within_tolerance,position_error_m,heading_error_rad,time_s,distance_m,stops,switches\n"
             )
-    if not args.no_figure:
-        from ..plotting import save
-        from ..plotting.mission import mission_animation, mission_figure
+            for g in summary["goals"]:
+                f.write(
+                    f"{g['name']},{g['outcome']},{g['within_tolerance']},{g['position_error_m']:.6f},"
+                    f"{g['heading_error_rad']:.6f},{g['time_s']:.3f},{g['distance_m']:.3f},{g['stops']},"
+                    f"{g['switches']}\n"
+                )
+        if not args.no_figure:
+            from ..plotting import save
+            from ..plotting.mission import mission_animation, mission_figure
 
-        save(mission_figure(mission, res, summary), out / "mission.png")
-        if not args.no_animation:
-            mission_animation(mission, res, out / "mission.gif", frames=args.frames)
+            save(mission_figure(mission, res, summary), out / "mission.png")
+            if not args.no_animation:
+                mission_animation(mission, res, out / "mission.gif", frames=args.frames)
+    out = Path(args.out)
     worst = max(g["position_error_m"] for g in summary["goals"])
     line = (
         f"{mission.name}: {'success' if summary['success'] else 'FAILED'}; {len(summary['goals'])} goals, "

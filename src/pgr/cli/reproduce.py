@@ -25,8 +25,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..io.atomic import output_folder
     from ..reproduction import reproduce
 
-    path = reproduce(args.out, quick=args.quick, data_dir=args.data)
-    print(f"wrote {path}")
+    with output_folder(args.out) as out:
+        path = reproduce(out, quick=args.quick, data_dir=args.data, shown_as=args.out)
+    print(f"wrote {Path(args.out) / path.name}")
     return 0

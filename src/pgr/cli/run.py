@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 from ._common import _FigureWorker
 
@@ -24,37 +25,38 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from ..config.scenario import load_scenario, run_scenario
-    from ..io.outputs import ensure_out_dir, write_summary, write_trajectory_csv
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_summary, write_trajectory_csv
     from ..io.summaries import run_summary
 
     scenario = load_scenario(args.scenario)
-    out = ensure_out_dir(args.out)
-    worker = None if args.no_figure else _FigureWorker()
-    try:
-        t0 = time.perf_counter()
-        result = run_scenario(scenario)
-        wall = time.perf_counter() - t0
-        if worker is not None:
-            u2_label = "u2 [rad]" if scenario.model.kind == "car" else "u2 [rad/s]"
-            worker.draw(result, scenario.name, u2_label, out / "trajectory.png", scenario)
-        write_summary(out / "summary.json", run_summary(result, scenario, wall))
-        write_trajectory_csv(out / "trajectory.csv", result)
-        est = getattr(result, "estimate", None)
-        if est is not None and est.scans.shape[0]:
-            from ..io.outputs import write_scans
+    with output_folder(args.out) as out:
+        worker = None if args.no_figure else _FigureWorker()
+        try:
+            t0 = time.perf_counter()
+            result = run_scenario(scenario)
+            wall = time.perf_counter() - t0
+            if worker is not None:
+                u2_label = "u2 [rad]" if scenario.model.kind == "car" else "u2 [rad/s]"
+                worker.draw(result, scenario.name, u2_label, out / "trajectory.png", scenario)
+            summary = run_summary(result, scenario, wall)
+            write_summary(out / "summary.json", summary)
+            write_trajectory_csv(out / "trajectory.csv", result)
+            est = getattr(result, "estimate", None)
+            if est is not None and est.scans.shape[0]:
+                from ..io.outputs import write_scans
 
-            write_scans(out / "scans.npz", est, scenario.estimation.laser)
-        if worker is not None:
-            worker.finish()
-    finally:
-        if worker is not None:
-            worker.cancel()
+                write_scans(out / "scans.npz", est, scenario.estimation.laser)
+            if worker is not None:
+                worker.finish()
+        finally:
+            if worker is not None:
+                worker.cancel()
+    out = Path(args.out)
     x, y, th = result.final_pose
     extra = ""
     if scenario.passage is not None:
-        import json as _json
-
-        s = _json.loads((out / "summary.json").read_text())
+        s = summary
         extra = (
             f", cross-track RMS {s['cross_track_rmse_m']:.4f} m, max {s['cross_track_max_m']:.4f} m"
             f" after {s['settle_time_s']:g} s, inside walls: {s['inside_walls']}"

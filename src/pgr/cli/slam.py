@@ -5,6 +5,7 @@ ROS 2 bag (``rosbag``), written as summary.json, path.csv, map.csv and slam.png.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ._common import _Parser
 
@@ -48,21 +49,22 @@ def _cmd_slam(args: argparse.Namespace) -> int:
     """``pgr slam victoria-park`` and ``pgr slam mrclam``."""
     from ..estimation.datasets import load_mrclam, load_victoria_park
     from ..estimation.runs import run_mrclam, run_victoria_park
-    from ..io.outputs import ensure_out_dir
+    from ..io.atomic import output_folder
     from ..io.slam_outputs import write_slam_outputs
 
-    out = ensure_out_dir(args.out)
-    if args.dataset == "victoria-park":
-        run = run_victoria_park(load_victoria_park(args.data_dir))
-        label = "GPS"
-    else:
-        run = run_mrclam(load_mrclam(args.data_dir, args.robot), association=args.association)
-        label = "Vicon ground truth"
-    s = write_slam_outputs(run, out)
-    if not args.no_figure:
-        from ..plotting.slam import slam_figure
+    with output_folder(args.out) as out:
+        if args.dataset == "victoria-park":
+            run = run_victoria_park(load_victoria_park(args.data_dir))
+            label = "GPS"
+        else:
+            run = run_mrclam(load_mrclam(args.data_dir, args.robot), association=args.association)
+            label = "Vicon ground truth"
+        s = write_slam_outputs(run, out)
+        if not args.no_figure:
+            from ..plotting.slam import slam_figure
 
-        slam_figure(run, out / "slam.png", reference_label=label)
+            slam_figure(run, out / "slam.png", reference_label=label)
+    out = Path(args.out)
     line = (
         f"{run.dataset}: position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
         f"{s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks, {s['steps']} steps in {s['seconds']:.1f} s"
@@ -76,17 +78,18 @@ def _cmd_slam(args: argparse.Namespace) -> int:
 
 def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
     """``pgr slam rosbag``."""
-    from ..io.outputs import ensure_out_dir
+    from ..io.atomic import output_folder
     from ..io.rosbag import slam_from_bag
     from ..io.slam_outputs import write_slam_outputs
 
-    run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic)
-    out = ensure_out_dir(args.out)
-    s = write_slam_outputs(run, out)
-    if not args.no_figure:
-        from ..plotting.slam import slam_figure
+    with output_folder(args.out) as out:
+        run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic)
+        s = write_slam_outputs(run, out)
+        if not args.no_figure:
+            from ..plotting.slam import slam_figure
 
-        slam_figure(run, out / "slam.png", reference_label=run.metrics["reference"])
+            slam_figure(run, out / "slam.png", reference_label=run.metrics["reference"])
+    out = Path(args.out)
     print(
         f"rosbag: position RMS error {s['position_rmse_m']:.3f} m against {run.metrics['reference']} "
         f"(dead reckoning {s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks; wrote {out}/"

@@ -80,9 +80,12 @@ def _table(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
-def reproduce(out: str | Path, quick: bool = False, data_dir: str | Path | None = None) -> Path:
+def reproduce(
+    out: str | Path, quick: bool = False, data_dir: str | Path | None = None, shown_as: str | Path | None = None
+) -> Path:
     """Run every study into ``out``; return the path of ``report.md``. ``data_dir`` holds the real
-    datasets (default: :func:`pgr.estimation.datasets.find_data_dir`)."""
+    datasets (default: :func:`pgr.estimation.datasets.find_data_dir`); ``shown_as`` is the folder the
+    report names (``out`` by default; the CLI writes into a staging folder that becomes ``shown_as``)."""
     from functools import partial
 
     from . import ch1_mission, ch2_origin, ch3_passages, ch5_car, ch6_saturation, ch6_slam, ch_atlas
@@ -108,7 +111,7 @@ def reproduce(out: str | Path, quick: bool = False, data_dir: str | Path | None 
         f"pgr {__version__}" + (" (quick mode: smaller grids)" if quick else "") + ".",
         "",
         f"Machine: {platform.machine()}, Python {platform.python_version()}, "
-        f"{platform.system()} {platform.release()}. Regenerate with `pgr reproduce {outp}`.",
+        f"{platform.system()} {platform.release()}. Regenerate with `pgr reproduce {shown_as or outp}`.",
         "",
         "## The dissertation's numbers beside ours",
         "",
