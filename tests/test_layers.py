@@ -14,7 +14,7 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "pgr"
 
 LAYERS = [
-    ("errors", "params", "_backend"),
+    ("errors", "params", "_backend", "limits"),
     ("geometry", "models"),
     ("laws",),
     ("analysis",),

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import PgrError
+from .. import limits
 from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
@@ -87,27 +87,9 @@ class Grid:
 
 def check_memory(n_starts: int) -> None:
     """Refuse a grid whose results would not fit in memory, naming the size it needs."""
-    need = n_starts * BYTES_PER_START
-    avail = None
-    try:
-        with open("/proc/meminfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    avail = int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    if avail is None:
-        try:
-            import os
-
-            avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-        except (ValueError, OSError, AttributeError):
-            avail = None
-    if avail is not None and need > 0.5 * avail:
-        raise PgrError(
-            f"the grid has {n_starts:,} starts: its results need {need / 2**30:.1f} GiB, more than half of the "
-            f"{avail / 2**30:.1f} GiB available; use a coarser grid"
-        )
+    limits.check_memory(
+        n_starts * BYTES_PER_START, f"the grid has {n_starts:,} starts: its results", "use a coarser grid"
+    )
 
 
 @dataclass
@@ -153,6 +135,7 @@ def run_atlas(
     returning results in order (see :mod:`pgr.batch.cluster`); without it the chunks run here.
     """
     check_memory(grid.size)
+    chunk_starts, threads = limits.CHUNK_STARTS.check(chunk_starts), limits.check_threads(threads)
     xs, ys, ts = grid.axes()
     shape = grid.shape
     N = grid.size

@@ -19,6 +19,7 @@ import numpy as np
 from ..engines.single import simulate
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
+from ..limits import BENCH_HORIZON, BENCH_STARTS, check_threads
 from ..models import Car
 from .engine import bare_numpy_steps, simulate_batch
 
@@ -38,6 +39,7 @@ def _machine() -> str:
 
 
 def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None) -> dict:
+    starts, horizon, threads = BENCH_STARTS.check(starts), BENCH_HORIZON.check(horizon), check_threads(threads)
     car = Car(0.256, math.pi / 6)
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     rng = np.random.default_rng(0)
@@ -68,6 +70,6 @@ def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None 
         "starts": starts,
         "horizon_s": horizon,
         "robot_steps": b.steps,
-        "threads": threads or os.cpu_count(),
+        "threads": threads,
         "machine": _machine(),
     }

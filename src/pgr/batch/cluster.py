@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator
 
 from ..errors import PgrError
+from ..limits import CONNECT_TIMEOUT
 
 __all__ = ["DaskExecutor"]
 
@@ -18,6 +19,7 @@ class DaskExecutor:
     """Connect to a scheduler within ``timeout`` seconds, or raise :class:`PgrError`."""
 
     def __init__(self, address: str, timeout: float = 10.0) -> None:
+        timeout = CONNECT_TIMEOUT.check(timeout)
         try:
             from distributed import Client
         except ImportError:  # pragma: no cover - dask is a declared dependency

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 import time
 from dataclasses import dataclass
 
@@ -39,6 +38,7 @@ from ..hybrid.events import Outcome, StatusCode
 from ..hybrid.rules import Termination, evaluate, reversal, start_heading, steps_until_timeout, y_axis_crossing
 from ..hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
 from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
+from ..limits import check_threads
 from ..models import Car, Unicycle, arc_step
 from .kernel import Params, kernel_available, kernel_error, load_kernel
 
@@ -187,7 +187,7 @@ def simulate_batch(
         if lib is None and engine == "c":
             raise PgrError(f"the C engine is not available here: {kernel_error()}")
     used = "c" if lib is not None else "numpy"
-    threads = int(threads or os.cpu_count() or 1)
+    threads = check_threads(threads)  # 1 .. limits.MAX_THREADS
     N = len(starts)
     # the Regulator's rule for the first heading; the final heading is reported on the start's branch
     turns = starts[:, 2] - start_heading(starts[:, 2])

@@ -7,23 +7,63 @@ Nothing here imports matplotlib, NumPy or the simulation at module level: ``pgr 
 from __future__ import annotations
 
 import argparse
+import math
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import PgrError
+from ..errors import ParameterError, PgrError
 
 if TYPE_CHECKING:
     from ..models import Car
+    from ..params import Param
+
+#: what argparse takes for a negative number rather than an option: also exponent forms (-8.12e-2)
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit code 2)."""
+    """argparse with one-line errors (exit code 2) that reads ``-8.12e-2`` as a number."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str):  # type: ignore[override]
         sys.stderr.write(f"pgr: error: {message} (see '{self.prog} --help')\n")
         raise SystemExit(2)
+
+
+def finite(text: str) -> float:
+    """An argparse type: a finite number (``nan`` and ``inf`` refused)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def declared(p: Param) -> Callable[[str], Any]:
+    """An argparse type for the option declared by ``p``: the text read as its kind (an integer or a
+    number) and checked against its range, so that the option and the function it feeds share one rule."""
+
+    def convert(text: str) -> Any:
+        try:
+            v: Any = int(text) if p.kind == "integer" else float(text)
+        except ValueError:
+            kind = "an integer" if p.kind == "integer" else "a number"
+            raise argparse.ArgumentTypeError(f"{p.key} = {text!r}: expected {kind} ({p.allowed})") from None
+        try:
+            return p.check(v)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.__name__ = p.key  # argparse names the type in some messages
+    return convert
 
 
 def _draw_run(result, title: str, u2_label: str, path, scenario) -> None:

@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PgrError
-from ._common import _car_with_limit, _Parser
+from ..limits import EXTENT, SEED, SURFACE_STARTS
+from ._common import _car_with_limit, _Parser, declared, finite
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,9 +41,13 @@ def _register_surfaces(asub: argparse._SubParsersAction) -> None:
     )
     pa.add_argument("scenario")
     pa.add_argument("--out", required=True, metavar="DIR")
-    pa.add_argument("--extent", type=float, default=5.0, help="half-width of the x-y square (m)")
-    pa.add_argument("--starts", type=int, default=200, help="number of random starts")
-    pa.add_argument("--seed", type=int, default=1)
+    pa.add_argument(
+        "--extent", type=declared(EXTENT), default=5.0, help=f"half-width of the x-y square, m ({EXTENT.allowed})"
+    )
+    pa.add_argument(
+        "--starts", type=declared(SURFACE_STARTS), default=200, help=f"random starts ({SURFACE_STARTS.allowed})"
+    )
+    pa.add_argument("--seed", type=declared(SEED), default=1)
 
 
 def _register_ftheta(asub: argparse._SubParsersAction) -> None:
@@ -55,8 +60,8 @@ def _register_ftheta(asub: argparse._SubParsersAction) -> None:
     )
     pf.add_argument("scenario")
     pf.add_argument("--out", required=True, metavar="DIR")
-    pf.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "THETA"))
-    pf.add_argument("--centre", type=float, nargs=2, metavar=("XC", "YC"))
+    pf.add_argument("--at", type=finite, nargs=3, metavar=("X", "Y", "THETA"))
+    pf.add_argument("--centre", type=finite, nargs=2, metavar=("XC", "YC"))
     pf.add_argument("--side", choices=("right", "left"), default="right")
     pf.add_argument("--u1-before", choices=("negative", "positive", "auto"), default="auto")
 
@@ -72,7 +77,7 @@ def _register_regions(asub: argparse._SubParsersAction) -> None:
     pr.add_argument("--out", required=True, metavar="DIR")
     pr.add_argument(
         "--mark",
-        type=float,
+        type=finite,
         nargs="+",
         metavar="X Y THETA",
         help="poses (three numbers each) whose right-circle centres to mark",
@@ -89,7 +94,7 @@ def _register_restart(asub: argparse._SubParsersAction) -> None:
         "restart and writes restart.png and restart.json.",
     )
     ps.add_argument("scenario")
-    ps.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "THETA"), required=True)
+    ps.add_argument("--at", type=finite, nargs=3, metavar=("X", "Y", "THETA"), required=True)
     ps.add_argument(
         "--u1-before",
         choices=("negative", "positive", "auto"),

@@ -15,7 +15,8 @@ from typing import Any
 
 from ..errors import PgrError
 from ..io.summaries import switching_block
-from ._common import _progress_printer
+from ..limits import CHUNK_STARTS, CONNECT_TIMEOUT, THREADS
+from ._common import _progress_printer, declared
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,15 +30,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     at.add_argument("scenario")
     at.add_argument("--out", required=True, metavar="DIR")
-    at.add_argument("--threads", type=int, default=None, help="threads of the C engine (default: all cores)")
+    at.add_argument(
+        "--threads",
+        type=declared(THREADS),
+        default=None,
+        help=f"threads of the C engine ({THREADS.allowed}; default: all cores)",
+    )
     at.add_argument("--engine", choices=("auto", "c", "numpy"), default=None, help="overrides [atlas] engine")
     at.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="a Dask distributed scheduler (tcp://host:port): chunks of starts become tasks there",
     )
-    at.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to wait for the scheduler")
-    at.add_argument("--chunk-starts", type=int, default=262_144, help="starts per chunk (memory per worker)")
+    at.add_argument(
+        "--connect-timeout",
+        type=declared(CONNECT_TIMEOUT),
+        default=10.0,
+        help=f"seconds to wait for the scheduler ({CONNECT_TIMEOUT.allowed})",
+    )
+    at.add_argument(
+        "--chunk-starts",
+        type=declared(CHUNK_STARTS),
+        default=262_144,
+        help=f"starts per chunk, memory per worker ({CHUNK_STARTS.allowed})",
+    )
     at.add_argument("--progress", action="store_true", help="progress bar even when stderr is not a terminal")
     at.add_argument("--no-figures", action="store_true")
     at.add_argument("--no-compare", action="store_true", help="skip the strategy and steering-limit comparisons")

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..limits import BENCH_HORIZON, BENCH_STARTS, THREADS
+from ._common import declared
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pgr bench``."""
@@ -15,9 +18,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and the single-run simulator.",
     )
     be.add_argument("--json", action="store_true", help="print one JSON object")
-    be.add_argument("--starts", type=int, default=200_000)
-    be.add_argument("--horizon", type=float, default=20.0, help="seconds simulated per start")
-    be.add_argument("--threads", type=int, default=None)
+    be.add_argument("--starts", type=declared(BENCH_STARTS), default=200_000, help=BENCH_STARTS.allowed)
+    be.add_argument(
+        "--horizon",
+        type=declared(BENCH_HORIZON),
+        default=20.0,
+        help=f"seconds simulated per start ({BENCH_HORIZON.allowed})",
+    )
+    be.add_argument("--threads", type=declared(THREADS), default=None, help=f"{THREADS.allowed}; default: all cores")
     be.set_defaults(func=_cmd_bench)
 
 

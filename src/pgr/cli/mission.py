@@ -8,6 +8,9 @@ import argparse
 import time
 from pathlib import Path
 
+from ..limits import FRAMES
+from ._common import declared
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pgr mission``."""
@@ -22,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     mi.add_argument("--out", required=True, metavar="DIR")
     mi.add_argument("--no-figure", action="store_true", help="skip mission.png and mission.gif")
     mi.add_argument("--no-animation", action="store_true", help="skip mission.gif")
-    mi.add_argument("--frames", type=int, default=120, help="frames of mission.gif")
+    mi.add_argument("--frames", type=declared(FRAMES), default=120, help=f"frames of mission.gif ({FRAMES.allowed})")
     mi.set_defaults(func=_cmd_mission)
 
 

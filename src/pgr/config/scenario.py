@@ -264,12 +264,8 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         model = _model(path, robot)
         try:
             run = build(RunSettings, run_t)
-        except PgrError:
-            raise ScenarioError(
-                path,
-                f"[run] control_period = {run_t['control_period']!r}: out of range "
-                f"(allowed: 0 < control_period <= duration = {run_t['duration']!r})",
-            ) from None
+        except PgrError as exc:  # the pair: control_period <= duration, not too many samples
+            raise ScenarioError(path, f"[run] {exc}") from None
         _check_tables(path, law, given)
         term = build(Termination, {**run_t, **sw})
         switching = build(SwitchingConfig, sw)

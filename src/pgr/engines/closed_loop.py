@@ -34,6 +34,7 @@ from ..hybrid.regulator import Regulator
 from ..hybrid.rules import Termination, steps_until_timeout
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
+from ..limits import check_recording
 from ..models import Car, Unicycle
 from .estimators import EstimationSpec, PerfectEstimator, SlamEstimator
 from .goals import Body, Goal, GoalSequencer
@@ -134,6 +135,7 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
     h = run.control_period
     n_steps = steps_until_timeout(run.duration, h)
     rec = Recorder(BASE_COLUMNS + CLOSED_LOOP_COLUMNS)
+    check_recording(n_steps + 1, len(rec.names) + 2)  # and the odometry
     log = EventLog()
     odo_v: list[float] = []  # the odometry of the interval after each sample: measured speed and turn rate
     odo_w: list[float] = []

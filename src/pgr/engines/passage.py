@@ -22,6 +22,7 @@ from ..geometry.routes import Arc
 from ..hybrid.events import Event, EventKind, EventLog, Outcome
 from ..hybrid.rules import steps_until_timeout
 from ..laws.pgr_arc import PassageTracker, passage_command
+from ..limits import check_recording
 from ..models import Car, Unicycle
 from ..params import param, validate_fields
 from .result import Recorder, SimulationResult
@@ -93,6 +94,7 @@ def simulate_passage(
     n_steps = steps_until_timeout(run.duration, h)
     every = max(1, int(round(tracker.frame_interval / h)))
     rec = Recorder(_COLUMNS)
+    check_recording(n_steps + 1, len(rec.names))
     log = EventLog()
     outcome = Outcome.TIMEOUT
     message = ""

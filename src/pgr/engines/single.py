@@ -22,6 +22,7 @@ from ..hybrid.regulator import Regulator
 from ..hybrid.rules import Termination, steps_until_timeout
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin
+from ..limits import MAX_SAMPLES_PER_RUN, check_recording
 from ..models import Car, Unicycle, arc_step
 from ..params import Param, param, validate_fields
 from .result import BASE_COLUMNS, Recorder, SimulationResult
@@ -43,7 +44,7 @@ class RunSettings:
         units="s",
         lo=0.0,
         hi=1e3,
-        note="control_period <= duration",
+        note="control_period <= duration, duration / control_period <= 2^31 - 1",
     )
 
     def __post_init__(self) -> None:
@@ -51,6 +52,14 @@ class RunSettings:
         if self.control_period > self.duration:
             raise ParameterError(
                 "control_period", self.control_period, f"0 < control_period <= duration ({self.duration:g})"
+            )
+        if self.duration / self.control_period > MAX_SAMPLES_PER_RUN:
+            raise ParameterError(
+                "control_period",
+                self.control_period,
+                "",
+                f"duration / control_period = {self.duration / self.control_period:.3g} samples, more than the "
+                f"{MAX_SAMPLES_PER_RUN:,} a run may have (lengthen control_period or shorten duration)",
             )
 
 
@@ -90,7 +99,9 @@ def simulate(
     )
     log = EventLog()
     rec = Recorder(BASE_COLUMNS)
-    for k in range(steps_until_timeout(run.duration, h) + 1):
+    n_steps = steps_until_timeout(run.duration, h)
+    check_recording(n_steps + 1, len(rec.names))
+    for k in range(n_steps + 1):
         t = k * h
         cmd = reg.step(t, (x, y, th))
         if cmd.records:

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from ..limits import FRAMES  # noqa: E402
 from .slam import covariance_ellipse  # noqa: E402
 
 __all__ = ["mission_figure", "mission_animation"]
@@ -87,6 +88,7 @@ def mission_figure(mission, result, summary: dict, title: str = ""):
 
 def mission_animation(mission, result, path, frames: int = 120, fps: int = 12, beam_step: int = 8) -> None:
     """A GIF of the robot driving the mission with the laser beams of the nearest recorded scan."""
+    frames = FRAMES.check(frames)
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     from ..estimation.laser import beam_angles, sensor_pose
