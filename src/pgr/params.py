@@ -41,7 +41,30 @@ __all__ = [
     "real",
     "positive",
     "in_open",
+    "POSITION_LIMIT",
+    "HEADING_LIMIT",
+    "POSE_RANGE",
+    "pose_problem",
 ]
+
+#: the largest |x| and |y| of a pose given as input (m): the squares and sums of the laws, the
+#: metrics and the filter stay far from overflow, and positions keep a resolution of 1e-10 m
+POSITION_LIMIT = 1e6
+#: the largest |theta| of a pose given as input (rad): the heading keeps a resolution of 2e-12 rad,
+#: so that a turn still changes it (a heading of 1e17 rad never changes: its float spacing is 16)
+HEADING_LIMIT = 1e4
+#: the range of a pose, as error messages state it
+POSE_RANGE = "-1e6 <= x, y <= 1e6 m, -1e4 <= theta <= 1e4 rad"
+
+
+def pose_problem(x: float, y: float, theta: float) -> str | None:
+    """What is wrong with a pose of three floats (not finite, or outside :data:`POSE_RANGE`), or ``None``:
+    the one rule for poses, shared by the file parsers and :func:`pgr.geometry.pose.as_pose`."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+        return "must be finite numbers"
+    if abs(x) > POSITION_LIMIT or abs(y) > POSITION_LIMIT or abs(theta) > HEADING_LIMIT:
+        return f"out of range (allowed: {POSE_RANGE})"
+    return None
 
 
 def format_number(v: float) -> str:
@@ -188,6 +211,14 @@ def _numbers(value: Any, n: int, what: str) -> list[float]:
     return vals
 
 
+def _pose(p: Param, value: Any):
+    vals = _numbers(value, 3, "[x, y, theta], three numbers")
+    why = pose_problem(*vals)
+    if why is not None:
+        raise _Bad(why)
+    return vals
+
+
 def _pair(p: Param, value: Any):
     vals = _numbers(value, 2, ("[x, y]" if p.kind == "point" else "[low, high]") + ", two numbers")
     if p.kind == "range" and vals[0] > vals[1]:
@@ -243,7 +274,7 @@ _KIND_CHECKS = {
     "integer": _number,
     "string": _string,
     "bool": _bool,
-    "pose": lambda p, v: _numbers(v, 3, "[x, y, theta], three numbers"),
+    "pose": lambda p, v: _pose(p, v),
     "point": _pair,
     "range": _pair,
     "nonneg3": _nonneg3,

@@ -40,6 +40,7 @@ from ..hybrid.switching import SwitchingConfig, check_restart_speed, switch_stop
 from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
 from ..limits import check_threads
 from ..models import Car, Unicycle, arc_step
+from ..params import POSE_RANGE, pose_problem
 from .kernel import Params, kernel_available, kernel_error, load_kernel
 
 __all__ = ["BatchResult", "simulate_batch", "kernel_available", "OUTCOME_CODES", "ENGINES"]
@@ -175,6 +176,8 @@ def simulate_batch(
         raise PgrError(f"starts must have shape (N, 3), not {starts.shape}")
     if not np.isfinite(starts).all():
         raise PgrError("starts must be finite numbers")
+    if len(starts) and pose_problem(*np.abs(starts).max(axis=0).tolist()) is not None:
+        raise PgrError(f"starts must be within {POSE_RANGE}")
     term = termination or Termination()
     sw = switching or SwitchingConfig()
     check_restart_speed(sw, term)

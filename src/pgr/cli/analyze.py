@@ -110,6 +110,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from ..config.scenario import load_scenario
     from ..io.atomic import output_folder
 
+    _check_poses(args)
     scenario = load_scenario(args.scenario)
     analysis = {
         "surfaces": _analyze_surfaces,
@@ -124,6 +125,21 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         line = analysis(args, scenario, out)
     print(line)
     return 0
+
+
+def _check_poses(args: argparse.Namespace) -> None:
+    """--at, --mark (three numbers each) and --centre within the range of a pose given as input."""
+    from ..geometry.pose import as_pose
+
+    if getattr(args, "at", None) is not None:
+        as_pose(args.at, "--at", bounded=True)
+    if getattr(args, "centre", None) is not None:
+        as_pose((*args.centre, 0.0), "--centre", bounded=True)
+    marks = getattr(args, "mark", None) or []
+    if len(marks) % 3:
+        raise PgrError(f"--mark takes poses of three numbers X Y THETA, not {len(marks)} numbers")
+    for i in range(0, len(marks), 3):
+        as_pose(marks[i : i + 3], "--mark", bounded=True)
 
 
 def _restart_analysis(scenario: Any, pose, u1_before: str) -> tuple[Any, Any, str, Any]:

@@ -118,7 +118,7 @@ def run_goals(
     """
     from threadpoolctl import threadpool_limits
 
-    pose = as_pose(start, "start")
+    pose = as_pose(start, "start", bounded=True)
     run = check_run(duration, control_period)
     reg = Regulator(model, gains, switching=switching, termination=termination, heading="continuous")
     seq = GoalSequencer(goals, reg, run.duration, on_failure)

@@ -80,7 +80,7 @@ def simulate_passage(
     piece, positive to the left of travel), ``outward`` (d - r on arcs, NaN on lines), ``piece``
     (index), ``inside_walls`` (1/0).
     """
-    x, y, th = as_pose(start, "start")
+    x, y, th = as_pose(start, "start", bounded=True)
     run = check_run(duration, control_period)
     h = run.control_period
     tracker.check_period(h)

@@ -24,13 +24,13 @@ from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin
 from ..limits import MAX_SAMPLES_PER_RUN, check_recording
 from ..models import Car, Unicycle, arc_step
-from ..params import Param, param, validate_fields
+from ..params import POSE_RANGE, Param, param, validate_fields
 from .result import BASE_COLUMNS, Recorder, SimulationResult
 
 __all__ = ["simulate", "RunSettings", "check_run", "START"]
 
 #: the start pose of a run
-START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose")
+START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose", note=POSE_RANGE)
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def simulate(
     ``timeout``. ``switching`` (a :class:`pgr.SwitchingConfig`) restarts the robot at singular stops
     with switched gains; ``goal`` is the goal pose (default: the origin).
     """
-    x, y, th = as_pose(start, "start")
+    x, y, th = as_pose(start, "start", bounded=True)
     run = check_run(duration, control_period)
     h = run.control_period
     reg = Regulator(

@@ -21,6 +21,7 @@ from numbers import Real
 import numpy as np
 
 from ..errors import ParameterError
+from ..params import POSE_RANGE, pose_problem
 
 __all__ = ["Pose", "wrap", "as_pose", "to_frame", "from_frame", "TWO_PI"]
 
@@ -47,17 +48,19 @@ def wrap(a):
     return r if r.ndim else float(r)
 
 
-def as_pose(value, name: str = "pose") -> Pose:
-    """``value`` as a :data:`Pose` of three finite floats, or :class:`ParameterError`."""
+def as_pose(value, name: str = "pose", bounded: bool = False) -> Pose:
+    """``value`` as a :data:`Pose` of three finite floats, or :class:`ParameterError`; ``bounded``
+    (a pose given as input: a start, a goal) also within :data:`pgr.params.POSE_RANGE`."""
+    allowed = f"[x, y, theta] of finite numbers{', ' + POSE_RANGE if bounded else ''}"
     try:
         vals = [v for v in value]
     except TypeError:
-        raise ParameterError(name, value, "[x, y, theta] of finite numbers") from None
+        raise ParameterError(name, value, allowed) from None
     if len(vals) != 3 or not all(isinstance(v, Real) and not isinstance(v, bool) for v in vals):
-        raise ParameterError(name, value, "[x, y, theta] of finite numbers")
+        raise ParameterError(name, value, allowed)
     out = tuple(float(v) for v in vals)
-    if not all(math.isfinite(v) for v in out):
-        raise ParameterError(name, value, "[x, y, theta] of finite numbers")
+    if not all(math.isfinite(v) for v in out) or (bounded and pose_problem(*out) is not None):
+        raise ParameterError(name, value, allowed)
     return out  # type: ignore[return-value]
 
 
