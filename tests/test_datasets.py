@@ -110,10 +110,11 @@ def test_mrclam_bad_input(tmp_path):
     (dst / "Robot1_Groundtruth.dat").write_text("a b c\n" * 100)
     with pytest.raises(DatasetError, match="no rows of 4 numbers"):
         load_mrclam(dst, 1)
-    # truncated mid-line: the last partial line is skipped
+    # truncated mid-line: refused, naming the line (tests/test_dataset_faults.py has the details)
     text = (MR / "Robot1_Groundtruth.dat").read_text()
     (dst / "Robot1_Groundtruth.dat").write_text(text[: len(text) // 2] + "1248444500.1 0.5")
-    assert load_mrclam(dst, 1).groundtruth.shape[1] == 4
+    with pytest.raises(DatasetError, match="the file ends inside a line: truncated"):
+        load_mrclam(dst, 1)
 
 
 @need_mr

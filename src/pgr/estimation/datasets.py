@@ -11,8 +11,12 @@
   subjects 1-5 are robots, 6-20 landmarks.
 
 Every failure a user can cause (a missing, truncated or foreign file, a robot that does not exist)
-is a :class:`DatasetError` naming the file and what is wrong. Single bad readings (non-finite or
-non-positive ranges, unknown barcodes) are skipped and counted in ``skipped``.
+is a :class:`DatasetError` naming the file (and the line) and what is wrong. Single bad records are
+skipped and counted in ``skipped`` (which goes into ``summary.json``): non-finite values, non-positive
+ranges, unknown barcodes, malformed lines, records whose time goes back or repeats a stamp, and
+odometry faster than the vehicle can go (:data:`MAX_SPEED`). Too many of them (more than
+:func:`tolerated`) mean a wrong or scrambled file: an error naming the first bad line. So does a text
+file that ends inside a line (truncated) and an odometry gap longer than :data:`MAX_ODOMETRY_GAP`.
 """
 
 from __future__ import annotations
@@ -35,6 +39,52 @@ __all__ = [
     "find_data_dir",
     "VICTORIA_PARK_VEHICLE",
 ]
+
+#: odometry faster than this is impossible for the vehicle (m/s; rad/s for the turn rate), skipped and
+#: counted: the Victoria Park utility vehicle (at most 6.6 m/s in the run), the MRCLAM robots (iRobot
+#: Create, at most 0.09 m/s and 0.6 rad/s in Dataset 6)
+MAX_SPEED = {"victoria-park": 30.0, "mrclam": 2.0, "mrclam_turn_rate": 10.0}
+#: the longest gap between two odometry records (s): the runs have at most about 1 s
+MAX_ODOMETRY_GAP = 60.0
+
+
+def tolerated(bad: int, rows: int) -> bool:
+    """Whether ``bad`` records of ``rows`` are a few bad readings (skipped and counted) rather than a
+    wrong or scrambled file (an error): at most 10, or 1 % of the rows."""
+    return bad <= max(10, 0.01 * rows)
+
+
+def _in_time_order(t: np.ndarray, strict: bool) -> tuple[np.ndarray, int, int]:
+    """(keep, backwards, repeated): the records whose time is after every earlier one (``strict``) or
+    not before it, and how many go back in time and how many repeat the latest stamp."""
+    prev = np.concatenate([[-np.inf], np.maximum.accumulate(t)[:-1]]) if t.size else t
+    back = t < prev
+    same = t == prev
+    keep = ~back & ~same if strict else ~back
+    return keep, int(back.sum()), int(same.sum())
+
+
+def _check_order(path: Path, t: np.ndarray, back: int, line_of, what: str) -> None:
+    """An error naming the first line where time goes back, when too many records do."""
+    if tolerated(back, t.size):
+        return
+    prev = np.maximum.accumulate(t)
+    i = int(np.flatnonzero(t[1:] < prev[:-1])[0]) + 1
+    raise DatasetError(
+        f"{path}: {line_of(i)}time goes back from {prev[i - 1]:.6g} to {t[i]:.6g} s, and {back} {what} in all go "
+        "back in time: a scrambled or mixed file?"
+    )
+
+
+def _check_gaps(path: Path, t: np.ndarray, line_of) -> None:
+    d = np.diff(t)
+    if d.size and d.max() > MAX_ODOMETRY_GAP:
+        i = int(np.argmax(d)) + 1
+        raise DatasetError(
+            f"{path}: {line_of(i)}the odometry jumps {d[i - 1]:.6g} s forward (from {t[i - 1]:.6g} to {t[i]:.6g} s), "
+            f"more than {MAX_ODOMETRY_GAP:g} s: a record from another time?"
+        )
+
 
 #: info.txt: a = 0.95 m ahead of the front axle (3.78 m from the rear axle), b = 0.5 m, H = 0.76 m, L = 2.83 m.
 VICTORIA_PARK_VEHICLE = {"wheelbase": 2.83, "a": 0.95 + 2.83, "b": 0.5, "encoder_offset": 0.76}
@@ -98,17 +148,33 @@ def load_victoria_park(data_dir) -> VictoriaPark:
         raise DatasetError(f"{p_dr}: time, speed and steering differ in length ({t.size}, {speed.size}, {steer.size})")
     skipped = {
         "odometry_nonfinite": 0,
-        "odometry_time_not_increasing": 0,
+        "odometry_impossible_speed": 0,
+        "odometry_time_backwards": 0,
+        "odometry_duplicate_stamps": 0,
         "gps_nonfinite": 0,
+        "gps_time_backwards": 0,
         "detections_bad": 0,
         "scans_bad_time": 0,
+        "scans_time_backwards": 0,
     }
+    rec = np.arange(t.size)  # record numbers in the file, for the messages
+
+    def record(what: str, idx: np.ndarray):
+        return lambda i: f"{what} {int(idx[i]) + 1}: "
+
     ok = np.isfinite(t) & np.isfinite(speed) & np.isfinite(steer) & (np.abs(steer) < math.pi / 2)
     skipped["odometry_nonfinite"] = int((~ok).sum())
-    t, speed, steer = t[ok], speed[ok], steer[ok]
-    inc = np.concatenate([[True], np.diff(t) > 0])
-    skipped["odometry_time_not_increasing"] = int((~inc).sum())
-    t, speed, steer = t[inc], speed[inc], steer[inc]
+    fast = ok & (np.abs(speed) > MAX_SPEED["victoria-park"])
+    skipped["odometry_impossible_speed"] = int(fast.sum())
+    ok &= ~fast
+    if not tolerated(int((~ok).sum()), t.size):
+        raise DatasetError(f"{p_dr}: {int((~ok).sum())} of {t.size} odometry records are not finite or impossible")
+    t, speed, steer, rec = t[ok], speed[ok], steer[ok], rec[ok]
+    inc, back, same = _in_time_order(t, strict=True)
+    _check_order(p_dr, t, back, record("record", rec), "records")
+    skipped["odometry_time_backwards"], skipped["odometry_duplicate_stamps"] = back, same
+    t, speed, steer, rec = t[inc], speed[inc], steer[inc], rec[inc]
+    _check_gaps(p_dr, t, record("record", rec))
 
     gp = _loadmat(p_gps, ("timeGps", "Lo_m", "La_m"))
     gt = _vector(p_gps, gp, "timeGps") / 1000.0
@@ -118,7 +184,11 @@ def load_victoria_park(data_dir) -> VictoriaPark:
         raise DatasetError(f"{p_gps}: timeGps, Lo_m and La_m differ in length")
     okg = np.isfinite(gt) & np.isfinite(lo) & np.isfinite(la)
     skipped["gps_nonfinite"] = int((~okg).sum())
-    gps_t, gps = gt[okg], np.column_stack([lo[okg], la[okg]])
+    gps_t, gps, grec = gt[okg], np.column_stack([lo[okg], la[okg]]), np.flatnonzero(okg)
+    fwd, back, _ = _in_time_order(gps_t, strict=True)
+    _check_order(p_gps, gps_t, back, record("fix", grec), "fixes")
+    skipped["gps_time_backwards"] = back
+    gps_t, gps = gps_t[fwd], gps[fwd]
 
     det = _loadmat(p_det, ("TLsr", "zt"))
     ts = _vector(p_det, det, "TLsr")
@@ -127,9 +197,17 @@ def load_victoria_park(data_dir) -> VictoriaPark:
         raise DatasetError(f"{p_det}: zt must be a cell array with one entry per TLsr time ({ts.size}), got {zt.shape}")
     scans: list[np.ndarray] = []
     keep_t: list[float] = []
+    fin = np.isfinite(ts)
+    keep_f, back, _ = _in_time_order(ts[fin], strict=False)
+    _check_order(p_det, ts[fin], back, record("scan", np.flatnonzero(fin)), "scans")
+    fwd = np.zeros(ts.size, dtype=bool)
+    fwd[np.flatnonzero(fin)[keep_f]] = True
+    skipped["scans_time_backwards"] = back
     for k, cell in enumerate(zt.reshape(-1)):
-        if not math.isfinite(ts[k]):
+        if not fin[k]:
             skipped["scans_bad_time"] += 1
+            continue
+        if not fwd[k]:
             continue
         a = np.asarray(cell, dtype=float)
         if a.size == 0:
@@ -150,36 +228,61 @@ def load_victoria_park(data_dir) -> VictoriaPark:
 
 
 # ---------------------------------------------------------------------------------------- MRCLAM
-def _load_table(path: Path, ncols: int, what: str) -> np.ndarray:
+@dataclass
+class _Table:
+    """The rows of numbers of a text file, with the line each came from and what was skipped."""
+
+    path: Path
+    rows: np.ndarray  # (n, ncols)
+    lines: np.ndarray  # (n,) line numbers, from 1
+    malformed: int
+    nonfinite: int
+
+    def line_of(self, i: int) -> str:
+        return f"line {int(self.lines[i])}: "
+
+    def take(self, keep: np.ndarray) -> None:
+        self.rows, self.lines = self.rows[keep], self.lines[keep]
+
+
+def _load_table(path: Path, ncols: int, what: str) -> _Table:
     if not path.is_file():
         raise DatasetError(f"{path}: file not found")
     rows: list[list[float]] = []
+    lines: list[int] = []
     bad = 0
+    last_ok, last_line, ends_inside = True, 0, False
     try:
         with open(path, encoding="ascii", errors="strict") as f:
-            for line in f:
+            for no, line in enumerate(f, 1):
+                ends_inside = not line.endswith("\n")
                 s = line.strip()
                 if not s or s.startswith("#"):
                     continue
                 parts = s.split()
-                if len(parts) != ncols:
-                    bad += 1
-                    continue
                 try:
+                    if len(parts) != ncols:
+                        raise ValueError
                     rows.append([float(p) for p in parts])
+                    lines.append(no)
+                    last_ok = True
                 except ValueError:
                     bad += 1
+                    last_ok = False
+                last_line = no
     except UnicodeDecodeError:
         raise DatasetError(f"{path}: not a text file (expected {what})") from None
     except OSError as exc:
         raise DatasetError(f"{path}: cannot be read ({exc.strerror})") from None
     if not rows:
         raise DatasetError(f"{path}: no rows of {ncols} numbers ({what})")
-    if bad > max(10, 0.01 * len(rows)):
+    if ends_inside and not last_ok:
+        raise DatasetError(f"{path}: line {last_line}: the file ends inside a line: truncated? ({what})")
+    if not tolerated(bad, len(rows)):
         raise DatasetError(f"{path}: {bad} lines are not {ncols} numbers ({what}): wrong file or format?")
     arr = np.asarray(rows)
-    arr = arr[np.all(np.isfinite(arr), axis=1)]
-    return arr
+    fin = np.all(np.isfinite(arr), axis=1)
+    return _Table(path, arr[fin], np.asarray(lines)[fin], bad, int((~fin).sum()))
 
 
 @dataclass
@@ -210,24 +313,39 @@ def load_mrclam(data_dir, robot: int) -> MRCLAMRobot:
     if isinstance(robot, bool) or not isinstance(robot, int) or robot not in have:
         avail = ", ".join(map(str, have)) if have else "none (no Robot*_Odometry.dat here)"
         raise DatasetError(f"{root}: robot {robot!r} does not exist (robots: {avail})")
-    bc = _load_table(root / "Barcodes.dat", 2, "subject, barcode")
+    bc = _load_table(root / "Barcodes.dat", 2, "subject, barcode").rows
     barcode_to_subject = {int(b): int(s) for s, b in bc}
-    lg = _load_table(root / "Landmark_Groundtruth.dat", 5, "subject, x, y, x std, y std")
+    lg = _load_table(root / "Landmark_Groundtruth.dat", 5, "subject, x, y, x std, y std").rows
     landmarks = {int(r[0]): r[1:3].copy() for r in lg}
-    odo = _load_table(root / f"Robot{robot}_Odometry.dat", 3, "time, forward velocity, angular velocity")
-    meas = _load_table(root / f"Robot{robot}_Measurement.dat", 4, "time, barcode, range, bearing")
-    gt = _load_table(root / f"Robot{robot}_Groundtruth.dat", 4, "time, x, y, orientation")
-    skipped = {
-        "odometry_time_not_increasing": 0,
-        "measurements_of_robots": 0,
-        "measurements_unknown_barcode": 0,
-        "measurements_bad": 0,
+    tables = {
+        "odometry": _load_table(root / f"Robot{robot}_Odometry.dat", 3, "time, forward velocity, angular velocity"),
+        "measurements": _load_table(root / f"Robot{robot}_Measurement.dat", 4, "time, barcode, range, bearing"),
+        "groundtruth": _load_table(root / f"Robot{robot}_Groundtruth.dat", 4, "time, x, y, orientation"),
     }
-    order = np.argsort(odo[:, 0], kind="stable")
-    odo = odo[order]
-    inc = np.concatenate([[True], np.diff(odo[:, 0]) > 0])
-    skipped["odometry_time_not_increasing"] = int((~inc).sum())
-    odo = odo[inc]
+    skipped: dict[str, int] = {}
+    for name, tab in tables.items():
+        skipped[f"{name}_malformed_lines"] = tab.malformed
+        skipped[f"{name}_nonfinite"] = tab.nonfinite
+    o = tables["odometry"]
+    fast = (np.abs(o.rows[:, 1]) > MAX_SPEED["mrclam"]) | (np.abs(o.rows[:, 2]) > MAX_SPEED["mrclam_turn_rate"])
+    skipped["odometry_impossible_speed"] = int(fast.sum())
+    if not tolerated(int(fast.sum()), len(fast)):
+        i = int(np.flatnonzero(fast)[0])
+        raise DatasetError(
+            f"{o.path}: {o.line_of(i)}{int(fast.sum())} odometry records are faster than "
+            f"{MAX_SPEED['mrclam']:g} m/s or {MAX_SPEED['mrclam_turn_rate']:g} rad/s: wrong units or file?"
+        )
+    o.take(~fast)
+    for name, tab in tables.items():  # odometry: strictly increasing; several readings may share a stamp
+        keep, back, same = _in_time_order(tab.rows[:, 0], strict=name == "odometry")
+        _check_order(tab.path, tab.rows[:, 0], back, tab.line_of, "rows")
+        skipped[f"{name}_time_backwards"] = back
+        if name == "odometry":
+            skipped["odometry_duplicate_stamps"] = same
+        tab.take(keep)
+    _check_gaps(o.path, o.rows[:, 0], o.line_of)
+    odo, meas, gt = (tables[k].rows for k in ("odometry", "measurements", "groundtruth"))
+    skipped.update({"measurements_of_robots": 0, "measurements_unknown_barcode": 0, "measurements_bad": 0})
     t0 = float(odo[0, 0])
     subj = np.array([barcode_to_subject.get(int(b), -1) for b in meas[:, 1]])
     skipped["measurements_unknown_barcode"] = int((subj < 0).sum())
@@ -237,10 +355,9 @@ def load_mrclam(data_dir, robot: int) -> MRCLAMRobot:
     keep = (subj > 5) & np.isin(subj, list(landmarks)) & good
     skipped["measurements_bad"] = int(((subj > 5) & ~good).sum())
     m = np.column_stack([meas[keep, 0] - t0, subj[keep], meas[keep, 2], meas[keep, 3]])
-    m = m[np.argsort(m[:, 0], kind="stable")]
     odo = odo.copy()
     odo[:, 0] -= t0
-    gt = gt[np.argsort(gt[:, 0], kind="stable")].copy()
+    gt = gt.copy()
     gt[:, 0] -= t0
     return MRCLAMRobot(robot, t0, odo, m, gt, landmarks, skipped, str(root))
 
