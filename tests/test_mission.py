@@ -189,3 +189,19 @@ def test_readme_documents_every_mission_key():
     readme = (ROOT / "README.md").read_text()
     block = readme.split("<!-- mission-keys:start -->\n")[1].split("\n<!-- mission-keys:end -->")[0]
     assert block == mission_schema_table(), "README mission key table: regenerate from mission_schema_table()"
+
+
+def test_goals_csv_quotes_names_and_escapes_formulas(tmp_path):
+    import csv
+
+    d = _raw()
+    d["mission"]["goal_timeout"] = 20.0
+    d["pipes"][0]["name"] = '=HYPERLINK("http://x"),"a, b"'
+    d["pipes"][1]["name"] = "-1+2"
+    out = tmp_path / "o"
+    assert main(["mission", str(_write(d, tmp_path / "m.toml")), "--out", str(out), "--no-figure"]) == 1
+    with open(out / "goals.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0][0] == "name" and all(len(r) == len(rows[0]) for r in rows)
+    names = {r[0] for r in rows[1:]}
+    assert "'" + d["pipes"][0]["name"] in names and "'-1+2" in names

@@ -213,3 +213,18 @@ def test_a_signal_keeps_the_previous_result(tmp_path, sig, code, word):
     assert err.strip() == f"pgr: {word}"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert _siblings(out) == ["long.toml"]
+
+
+def test_csv_cells_are_quoted_and_formulas_escaped(tmp_path):
+    import csv
+
+    from pgr.io.outputs import csv_cell, write_csv
+
+    assert csv_cell("=1+1") == "'=1+1" and csv_cell("@SUM(A1)") == "'@SUM(A1)" and csv_cell("+x") == "'+x"
+    assert csv_cell("-0.5") == "-0.5" and csv_cell(-0.5) == "-0.5" and csv_cell("-1e-3") == "-1e-3"
+    assert csv_cell("pipe 3") == "pipe 3" and csv_cell("\tx") == "'\tx"
+    p = tmp_path / "t.csv"
+    write_csv(p, ("name", "v"), [("a, b", 1), ('say "hi"', -2.5), ("=cmd|' /C calc'!A0", 3)])
+    with open(p, newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows == [["name", "v"], ["a, b", "1"], ['say "hi"', "-2.5"], ["'=cmd|' /C calc'!A0", "3"]]

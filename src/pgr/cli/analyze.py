@@ -211,7 +211,7 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str
 
     from ..analysis import classify_pose
     from ..engines.single import simulate
-    from ..io.outputs import write_summary
+    from ..io.outputs import write_csv, write_summary
     from ..plotting import save
     from ..plotting.analysis import surfaces_figure
 
@@ -238,10 +238,7 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str
         rows.append((*s, classify_pose(*s, scenario.gains), r.outcome, *r.final_pose))
     stopped = np.array([row[4] == "stopped" for row in rows])
     save(surfaces_figure(scenario.gains, e, starts, stopped, scenario.name), out / "surfaces.png")
-    with open(out / "starts.csv", "w", encoding="utf-8") as fh:
-        fh.write("x,y,theta,class,outcome,final_x,final_y,final_theta\n")
-        for row in rows:
-            fh.write(",".join(str(v) for v in row) + "\n")
+    write_csv(out / "starts.csv", ("x", "y", "theta", "class", "outcome", "final_x", "final_y", "final_theta"), rows)
     counts: dict[str, dict[str, int]] = {}
     for row in rows:
         counts.setdefault(row[3], {}).setdefault(row[4], 0)
@@ -273,7 +270,7 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
         speed_on_circle,
         turning_circles,
     )
-    from ..io.outputs import write_summary
+    from ..io.outputs import write_csv, write_summary
     from ..plotting import save
     from ..plotting.analysis import ftheta_figure
 
@@ -290,15 +287,13 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
         centre = tuple(args.centre)
     roots = circle_singular_points(centre, R, gains, args.side)
     th = np.linspace(-math.pi, math.pi, 3601)
-    with open(out / "ftheta.csv", "w", encoding="utf-8") as fh:
-        fh.write("theta,F,u1\n")
-        for t_, f_, u_ in zip(
-            th,
-            f_theta(th, centre, R, gains, args.side),
-            speed_on_circle(th, centre, R, gains, args.side),
-            strict=True,
-        ):
-            fh.write(f"{t_!r},{f_!r},{u_!r}\n")
+    rows = zip(
+        th,
+        f_theta(th, centre, R, gains, args.side),
+        speed_on_circle(th, centre, R, gains, args.side),
+        strict=True,
+    )
+    write_csv(out / "ftheta.csv", ("theta", "F", "u1"), ([repr(float(v)) for v in r] for r in rows))
     d = {
         "centre": list(centre),
         "side": args.side,

@@ -11,6 +11,19 @@ from pathlib import Path
 from ..limits import FRAMES
 from ._common import declared
 
+#: the columns of goals.csv
+GOALS_COLUMNS = (
+    "name",
+    "outcome",
+    "within_tolerance",
+    "position_error_m",
+    "heading_error_rad",
+    "time_s",
+    "distance_m",
+    "stops",
+    "switches",
+)
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pgr mission``."""
@@ -33,7 +46,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     """Exit code 0 on success, 1 when a goal is not reached within the tolerances."""
     from ..config.mission import load_mission
     from ..io.atomic import output_folder
-    from ..io.outputs import write_scans, write_summary, write_trajectory_csv
+    from ..io.outputs import write_csv, write_scans, write_summary, write_trajectory_csv
     from ..io.summaries import mission_summary
     from ..mission.survey import run_mission
 
@@ -46,16 +59,24 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         write_summary(out / "summary.json", summary)
         write_trajectory_csv(out / "trajectory.csv", res)
         write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
-        with open(out / "goals.csv", "w") as f:
-            f.write(
-                "name,outcome,within_tolerance,position_error_m,heading_error_rad,time_s,distance_m,stops,switches\n"
-            )
-            for g in summary["goals"]:
-                f.write(
-                    f"{g['name']},{g['outcome']},{g['within_tolerance']},{g['position_error_m']:.6f},"
-                    f"{g['heading_error_rad']:.6f},{g['time_s']:.3f},{g['distance_m']:.3f},{g['stops']},"
-                    f"{g['switches']}\n"
+        write_csv(
+            out / "goals.csv",
+            GOALS_COLUMNS,
+            [
+                (
+                    g["name"],
+                    g["outcome"],
+                    g["within_tolerance"],
+                    f"{g['position_error_m']:.6f}",
+                    f"{g['heading_error_rad']:.6f}",
+                    f"{g['time_s']:.3f}",
+                    f"{g['distance_m']:.3f}",
+                    g["stops"],
+                    g["switches"],
                 )
+                for g in summary["goals"]
+            ],
+        )
         if not args.no_figure:
             from ..plotting import save
             from ..plotting.mission import mission_animation, mission_figure

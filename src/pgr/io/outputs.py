@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +14,40 @@ import numpy as np
 from ..engines.result import SimulationResult
 from ..errors import PgrError
 
-__all__ = ["write_summary", "write_trajectory_csv", "write_scans", "ensure_out_dir", "json_ready"]
+__all__ = [
+    "write_summary",
+    "write_trajectory_csv",
+    "write_scans",
+    "write_csv",
+    "csv_cell",
+    "ensure_out_dir",
+    "json_ready",
+]
+
+#: a text cell starting with one of these is a formula to a spreadsheet (CSV injection)
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def csv_cell(value: Any) -> str:
+    """``value`` as a CSV cell: numbers as given (``str``), text that a spreadsheet would take for a
+    formula (``=...``, ``+...``, ``-...``, ``@...``) prefixed with ``'`` so that it stays text."""
+    s = value if isinstance(value, str) else str(value)
+    if isinstance(value, str) and s.startswith(_FORMULA_START):
+        try:
+            float(s)
+        except ValueError:
+            return "'" + s
+    return s
+
+
+def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
+    """A CSV file written with the :mod:`csv` module (quoting where a cell needs it), every cell
+    through :func:`csv_cell`: the one writer of pgr's tables with text in them."""
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow([csv_cell(h) for h in header])
+        for r in rows:
+            w.writerow([csv_cell(v) for v in r])
 
 
 def json_ready(obj: Any) -> Any:

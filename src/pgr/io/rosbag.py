@@ -280,8 +280,14 @@ def export_run(run_dir, bag_dir) -> dict:
 
 def _landmarks(run: Path, summary: dict):
     if (run / "map.csv").is_file():
-        rows = [ln.split(",") for ln in (run / "map.csv").read_text().splitlines()[1:] if ln.strip()]
-        return [(float(r[1]), float(r[2])) for r in rows]
+        import csv
+
+        with open(run / "map.csv", encoding="utf-8", newline="") as fh:
+            rows = [r for r in csv.reader(fh)][1:]
+        try:
+            return [(float(r[1]), float(r[2])) for r in rows if r]
+        except (ValueError, IndexError):
+            raise BagError(f"{run / 'map.csv'}: not a map written by pgr (label, x, y, ...)") from None
     est = summary.get("estimation") or {}
     if "map" in est:
         return [(float(m[0]), float(m[1])) for m in est["map"]]

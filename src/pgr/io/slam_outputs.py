@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .outputs import write_summary
+from .outputs import write_csv, write_summary
 
 __all__ = ["write_slam_outputs"]
 
@@ -38,8 +38,5 @@ def write_slam_outputs(run, out: Path) -> dict:
         for j, lab in enumerate(run.labels)
     ]
     names = ["label", "x", "y"] + (["s"] if lm.shape[1] == 3 else [])
-    with open(out / "map.csv", "w") as f:
-        f.write(",".join(names + [f"std_{n}" for n in names[1:]]) + "\n")
-        for r in rows:
-            f.write(",".join(r) + "\n")
+    write_csv(out / "map.csv", names + [f"std_{n}" for n in names[1:]], rows)
     return summary
