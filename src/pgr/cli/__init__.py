@@ -68,8 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
-            parser.print_help()
-            return 2
+            parser.error("a command is required")
         return int(args.func(args) or 0)
     except PgrError as exc:
         msg = str(exc).replace("\n", " ")
