@@ -548,9 +548,7 @@ def processes(env: Env, m: int, tally: Counter, examples: dict, work: Path) -> N
                 cls, detail = "data lost", f"left behind: {left}"
             elif now != before and not ok_new:
                 cls, detail = "data lost", "neither the old result nor a complete new one"
-            elif 0 not in codes and now != before:
-                cls, detail = "data lost", f"exit codes {codes} but the folder changed"
-            elif 0 not in codes and cls == "ran":
+            elif 0 not in codes and cls == "ran":  # stopped by the signal: the old result, or the new one whole
                 cls = "interrupted, result kept"
             elif mode == "race" and not (sorted(codes) == [0, 0] or sorted(codes) == [0, 2]):
                 cls, detail = "crash", f"race exit codes {codes}"

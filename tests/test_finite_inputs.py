@@ -87,3 +87,20 @@ def test_analysis_poses_are_checked(capsys, argv, expected):
     assert main(["analyze", argv[0], sc, *argv[1:]]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and expected in err[0], err
+
+
+def test_a_car_too_short_to_simulate_is_refused():
+    """Found by benchmarks/fuzz.py: wheelbase = 1e-300 turned the heading to inf in one step (a
+    ValueError in the EKF's motion model)."""
+    import tomllib
+    from pathlib import Path
+
+    from pgr.config.mission import parse_mission
+
+    root = Path(__file__).resolve().parents[1]
+    doc = tomllib.loads((root / "examples" / "landfill_survey.toml").read_text())
+    doc["robot"]["wheelbase"] = 1e-300
+    with pytest.raises(PgrError, match="wheelbase = 1e-300.*0.001 <= wheelbase"):
+        parse_mission(doc, "m.toml")
+    with pytest.raises(ParameterError):
+        Car(5e-4)

@@ -106,7 +106,9 @@ class Car:
         theoretical pi/2 of Section 4.1 applies (the PGR-O steering command never exceeds it).
     """
 
-    wheelbase: float = param("wheelbase", "L, rear axle to front axle, car only", units="m", lo=0.0, hi=1e3)
+    wheelbase: float = param(
+        "wheelbase", "L, rear axle to front axle, car only", units="m", lo=1e-3, lo_inclusive=True, hi=1e3
+    )  # 1 mm at least: a shorter car turns so fast that one control period overflows the heading
     max_steer: float | None = param(
         "max_steer",
         "u2max, steering limit, car only; absent = no saturation (pi/2)",

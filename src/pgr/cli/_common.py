@@ -7,6 +7,7 @@ Nothing here imports matplotlib, NumPy or the simulation at module level: ``pgr 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import re
 import sys
@@ -95,8 +96,11 @@ def _draw_run(result, title: str, u2_label: str, path, scenario) -> None:
         )
 
 
-def _figure_child(conn) -> None:
-    """Child process of :class:`_FigureWorker`: import matplotlib, wait for a run, draw it."""
+def _figure_child(conn, parent_end=None) -> None:
+    """Child process of :class:`_FigureWorker`: import matplotlib, wait for a run, draw it. It closes
+    its copy of the parent's end of the pipe, so that it sees the parent die (EOF) and ends too."""
+    if parent_end is not None:
+        parent_end.close()
     try:
         import pgr.plotting  # noqa: F401  (the slow import, overlapped with the run)
 
@@ -106,8 +110,11 @@ def _figure_child(conn) -> None:
         result, title, u2_label, path, scenario = job
         _draw_run(result, title, u2_label, path, scenario)
         conn.send("ok")
+    except EOFError:  # the parent is gone
+        return
     except BaseException as exc:  # reported to the parent, which exits with a clear message
-        conn.send(f"{type(exc).__name__}: {exc}")
+        with contextlib.suppress(OSError):
+            conn.send(f"{type(exc).__name__}: {exc}")
     finally:
         conn.close()
 
@@ -124,7 +131,7 @@ class _FigureWorker:
 
             ctx = mp.get_context("fork")
             self.conn, child = ctx.Pipe()
-            self.proc = ctx.Process(target=_figure_child, args=(child,), daemon=True)
+            self.proc = ctx.Process(target=_figure_child, args=(child, self.conn), daemon=True)
             self.proc.start()
             child.close()
 
