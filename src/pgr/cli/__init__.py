@@ -19,7 +19,7 @@ import sys
 import threading
 
 from ..errors import PgrError
-from . import analyze, atlas, bench, export, mission, reproduce, run, scenarios, slam
+from . import analyze, atlas, bench, compare, export, mission, reproduce, run, scenarios, slam
 from ._common import _Parser
 
 __all__ = ["main", "Terminated"]
@@ -35,7 +35,7 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 
 # in the order of ``pgr --help``
-_COMMANDS = (run, scenarios, analyze, atlas, bench, slam, mission, export, reproduce)
+_COMMANDS = (run, scenarios, analyze, atlas, compare, bench, slam, mission, export, reproduce)
 
 
 def build_parser() -> argparse.ArgumentParser:
