@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+from ..limits import THREADS
+from ._common import declared
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -20,7 +24,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     cp.add_argument("scenario")
     cp.add_argument("--out", required=True, metavar="DIR")
-    cp.add_argument("--threads", type=int, default=None, help="threads of the C engine (default: all cores)")
+    cp.add_argument(
+        "--threads",
+        type=declared(THREADS),
+        default=None,
+        help=f"threads of the C engine ({THREADS.allowed}; default: all cores)",
+    )
     cp.add_argument(
         "--controllers",
         default=None,
@@ -37,7 +46,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from ..batch.compare import CONTROLLERS, compare_controllers, controller_metrics, reeds_shepp_lengths
     from ..config.scenario import load_scenario
     from ..errors import PgrError
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_summary
     from .atlas import _grid_of
 
     sc = load_scenario(args.scenario)
@@ -46,63 +56,64 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     bad = [c for c in names if c not in CONTROLLERS]
     if bad:
         raise PgrError(f"--controllers {','.join(bad)}: unknown (allowed: {', '.join(CONTROLLERS)})")
-    out = ensure_out_dir(args.out)
-    xs, ys, ts = grid.axes()
-    starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
-    runs = compare_controllers(
-        sc.model,
-        sc.gains,
-        sc.switching,
-        starts,
-        duration=sc.duration,
-        control_period=sc.control_period,
-        termination=sc.termination,
-        controllers=names,
-        threads=args.threads,
-        progress=lambda n: print(f"pgr compare: {n} on {len(starts):,} starts", file=sys.stderr),
-    )
-    yard = reeds_shepp_lengths(sc.model, starts)
-    summary = {
-        "scenario": sc.name,
-        "starts": int(len(starts)),
-        "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
-        "model": sc.model.to_dict(),
-        "gains": sc.gains.to_dict(),
-        "paper_strategy": sc.switching.strategy,
-        "duration_s": sc.duration,
-        "control_period_s": sc.control_period,
-        "position_tolerance_m": sc.termination.position_tolerance,
-        "heading_tolerance_rad": sc.termination.heading_tolerance,
-        "yardstick": "Reeds-Shepp length (OMPL) with the car's minimum turning radius"
-        if sc.model.min_turning_radius > 0
-        else "straight-line distance (the robot turns on the spot)",
-        "controllers": {n: controller_metrics(r, yard) for n, r in runs.items()},
-    }
-    np.savez_compressed(
-        out / "compare.npz",
-        starts=starts,
-        yardstick=yard,
-        **{
-            f"{n}.{k}": getattr(r, k)
-            for n, r in runs.items()
-            for k in ("converged", "time", "path_length", "reversals")
-        },
-    )
-    if not args.no_figures:
-        from ..plotting.compare import save_compare_figures
-
-        save_compare_figures(
-            runs,
-            yard,
-            grid.shape,
-            xs,
-            ys,
-            out,
-            f"{sc.name}: {len(starts):,} starts, {sc.duration:g} s, arrival within "
-            f"{sc.termination.position_tolerance:g} m and {sc.termination.heading_tolerance:g} rad",
-            f"{sc.name}: the same starts, the same steering limit",
+    with output_folder(args.out) as out:
+        xs, ys, ts = grid.axes()
+        starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
+        runs = compare_controllers(
+            sc.model,
+            sc.gains,
+            sc.switching,
+            starts,
+            duration=sc.duration,
+            control_period=sc.control_period,
+            termination=sc.termination,
+            controllers=names,
+            threads=args.threads,
+            progress=lambda n: print(f"pgr compare: {n} on {len(starts):,} starts", file=sys.stderr),
         )
-    write_summary(out / "summary.json", summary)
+        yard = reeds_shepp_lengths(sc.model, starts)
+        summary = {
+            "scenario": sc.name,
+            "starts": int(len(starts)),
+            "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
+            "model": sc.model.to_dict(),
+            "gains": sc.gains.to_dict(),
+            "paper_strategy": sc.switching.strategy,
+            "duration_s": sc.duration,
+            "control_period_s": sc.control_period,
+            "position_tolerance_m": sc.termination.position_tolerance,
+            "heading_tolerance_rad": sc.termination.heading_tolerance,
+            "yardstick": "Reeds-Shepp length (OMPL) with the car's minimum turning radius"
+            if sc.model.min_turning_radius > 0
+            else "straight-line distance (the robot turns on the spot)",
+            "controllers": {n: controller_metrics(r, yard) for n, r in runs.items()},
+        }
+        np.savez_compressed(
+            out / "compare.npz",
+            starts=starts,
+            yardstick=yard,
+            **{
+                f"{n}.{k}": getattr(r, k)
+                for n, r in runs.items()
+                for k in ("converged", "time", "path_length", "reversals")
+            },
+        )
+        if not args.no_figures:
+            from ..plotting.compare import save_compare_figures
+
+            save_compare_figures(
+                runs,
+                yard,
+                grid.shape,
+                xs,
+                ys,
+                out,
+                f"{sc.name}: {len(starts):,} starts, {sc.duration:g} s, arrival within "
+                f"{sc.termination.position_tolerance:g} m and {sc.termination.heading_tolerance:g} rad",
+                f"{sc.name}: the same starts, the same steering limit",
+            )
+        write_summary(out / "summary.json", summary)
+    out = Path(args.out)
     for n, m in summary["controllers"].items():
         t = m["median_time_s"]
         pr = m["median_path_ratio"]
