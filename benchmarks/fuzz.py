@@ -11,8 +11,9 @@ The cases (seeded, so a tally can be reproduced):
   three mutations (a key set to a hostile value, deleted, misspelt, a table replaced), run with
   ``pgr run`` or ``pgr atlas``;
 * ``mission``: the example mission cut to two pipes, mutated the same way;
-* ``cli``: a command and options drawn from a vocabulary with hostile values (``-1``, ``0``,
-  ``1e999``, ``nan``, ``-8.12e-2``, text, missing values, unknown options);
+* ``cli``: a command (run, atlas, compare, analyze, bench, mission, slam, export, scenarios) and
+  options drawn from a vocabulary with hostile values (``-1``, ``0``, ``1e999``, ``nan``,
+  ``-8.12e-2``, text, missing values, unknown options);
 * ``data``: a 20 s copy of MRCLAM robot 1 (when the data are there) with lines changed (time going
   back, repeated stamps, huge speeds, garbage, truncation), through ``pgr slam mrclam``;
 * the ``--out`` of every writing case is one of: new, a previous pgr result (with a file of its
@@ -314,6 +315,7 @@ def cli_case(env: Env, case: Path) -> tuple[list[str], str]:
             rng.choice(["0", "-1", "0.05"]),
         ],
         lambda: ["mission", sc, "--out", "{out}", "--frames", num()],
+        lambda: ["compare", sc, "--out", "{out}", "--no-figures", rng.choice(["--threads", "--controllers"]), num()],
         lambda: [
             "scenarios",
             rng.choice(["list", "show", "path", "keys", "frobnicate"]),
