@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 import time
 from dataclasses import dataclass
 
@@ -51,7 +50,9 @@ from ..hybrid.rules import (
 )
 from ..hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
 from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
+from ..limits import check_threads
 from ..models import Car, Unicycle, arc_step
+from ..params import POSE_RANGE, pose_problem
 from .kernel import Params, kernel_available, kernel_error, load_kernel
 
 __all__ = ["BatchResult", "simulate_batch", "kernel_available", "OUTCOME_CODES", "ENGINES"]
@@ -349,6 +350,8 @@ def simulate_batch(
         raise PgrError(f"starts must have shape (N, 3), not {starts.shape}")
     if not np.isfinite(starts).all():
         raise PgrError("starts must be finite numbers")
+    if len(starts) and pose_problem(*np.abs(starts).max(axis=0).tolist()) is not None:
+        raise PgrError(f"starts must be within {POSE_RANGE}")
     term = termination or Termination()
     sw = switching or SwitchingConfig()
     check_restart_speed(sw, term)
@@ -361,7 +364,7 @@ def simulate_batch(
         if lib is None and engine == "c":
             raise PgrError(f"the C engine is not available here: {kernel_error()}")
     used = "c" if lib is not None else "numpy"
-    threads = int(threads or os.cpu_count() or 1)
+    threads = check_threads(threads)  # 1 .. limits.MAX_THREADS
     N = len(starts)
     # the Regulator's rule for the first heading; the final heading is reported on the start's branch
     turns = starts[:, 2] - start_heading(starts[:, 2])

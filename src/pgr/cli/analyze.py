@@ -8,10 +8,12 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from ..errors import PgrError
-from ._common import _car_with_limit, _Parser
+from ..limits import EXTENT, SEED, SURFACE_STARTS
+from ._common import _car_with_limit, _Parser, declared, finite
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -39,9 +41,13 @@ def _register_surfaces(asub: argparse._SubParsersAction) -> None:
     )
     pa.add_argument("scenario")
     pa.add_argument("--out", required=True, metavar="DIR")
-    pa.add_argument("--extent", type=float, default=5.0, help="half-width of the x-y square (m)")
-    pa.add_argument("--starts", type=int, default=200, help="number of random starts")
-    pa.add_argument("--seed", type=int, default=1)
+    pa.add_argument(
+        "--extent", type=declared(EXTENT), default=5.0, help=f"half-width of the x-y square, m ({EXTENT.allowed})"
+    )
+    pa.add_argument(
+        "--starts", type=declared(SURFACE_STARTS), default=200, help=f"random starts ({SURFACE_STARTS.allowed})"
+    )
+    pa.add_argument("--seed", type=declared(SEED), default=1)
 
 
 def _register_ftheta(asub: argparse._SubParsersAction) -> None:
@@ -54,8 +60,8 @@ def _register_ftheta(asub: argparse._SubParsersAction) -> None:
     )
     pf.add_argument("scenario")
     pf.add_argument("--out", required=True, metavar="DIR")
-    pf.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "THETA"))
-    pf.add_argument("--centre", type=float, nargs=2, metavar=("XC", "YC"))
+    pf.add_argument("--at", type=finite, nargs=3, metavar=("X", "Y", "THETA"))
+    pf.add_argument("--centre", type=finite, nargs=2, metavar=("XC", "YC"))
     pf.add_argument("--side", choices=("right", "left"), default="right")
     pf.add_argument("--u1-before", choices=("negative", "positive", "auto"), default="auto")
 
@@ -71,7 +77,7 @@ def _register_regions(asub: argparse._SubParsersAction) -> None:
     pr.add_argument("--out", required=True, metavar="DIR")
     pr.add_argument(
         "--mark",
-        type=float,
+        type=finite,
         nargs="+",
         metavar="X Y THETA",
         help="poses (three numbers each) whose right-circle centres to mark",
@@ -88,7 +94,7 @@ def _register_restart(asub: argparse._SubParsersAction) -> None:
         "restart and writes restart.png and restart.json.",
     )
     ps.add_argument("scenario")
-    ps.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "THETA"), required=True)
+    ps.add_argument("--at", type=finite, nargs=3, metavar=("X", "Y", "THETA"), required=True)
     ps.add_argument(
         "--u1-before",
         choices=("negative", "positive", "auto"),
@@ -102,7 +108,9 @@ def _register_restart(asub: argparse._SubParsersAction) -> None:
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from ..config.scenario import load_scenario
+    from ..io.atomic import output_folder
 
+    _check_poses(args)
     scenario = load_scenario(args.scenario)
     analysis = {
         "surfaces": _analyze_surfaces,
@@ -110,7 +118,28 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         "regions": _analyze_regions,
         "restart": _analyze_restart,
     }[args.what]
-    return analysis(args, scenario)
+    if not args.out:  # restart without --out only prints
+        print(analysis(args, scenario, None))
+        return 0
+    with output_folder(args.out) as out:
+        line = analysis(args, scenario, out)
+    print(line)
+    return 0
+
+
+def _check_poses(args: argparse.Namespace) -> None:
+    """--at, --mark (three numbers each) and --centre within the range of a pose given as input."""
+    from ..geometry.pose import as_pose
+
+    if getattr(args, "at", None) is not None:
+        as_pose(args.at, "--at", bounded=True)
+    if getattr(args, "centre", None) is not None:
+        as_pose((*args.centre, 0.0), "--centre", bounded=True)
+    marks = getattr(args, "mark", None) or []
+    if len(marks) % 3:
+        raise PgrError(f"--mark takes poses of three numbers X Y THETA, not {len(marks)} numbers")
+    for i in range(0, len(marks), 3):
+        as_pose(marks[i : i + 3], "--mark", bounded=True)
 
 
 def _restart_analysis(scenario: Any, pose, u1_before: str) -> tuple[Any, Any, str, Any]:
@@ -137,11 +166,11 @@ def _restart_analysis(scenario: Any, pose, u1_before: str) -> tuple[Any, Any, st
     return a, decision, strategy, car
 
 
-def _analyze_restart(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_restart(args: argparse.Namespace, scenario: Any, out: Path | None) -> str:
     """``pgr analyze restart``: the prediction as JSON or one line; with --out also simulated and drawn."""
     import json
 
-    from ..io.outputs import ensure_out_dir, json_ready, write_summary
+    from ..io.outputs import json_ready, write_summary
 
     a, dec, strategy, car = _restart_analysis(scenario, args.at, args.u1_before)
     d = a.to_dict()
@@ -153,13 +182,12 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any) -> int:
             "min_turning_radius": car.min_turning_radius,
         }
     )
-    if args.out:
+    if out is not None:
         from ..engines.single import simulate
         from ..laws.pgr_origin import PGROrigin
         from ..plotting import save
         from ..plotting.analysis import restart_figure
 
-        out = ensure_out_dir(args.out)
         sim = simulate(
             car,
             PGROrigin(dec.gains, car),
@@ -172,24 +200,21 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any) -> int:
         d["simulated_final_pose"] = list(sim.final_pose)
         write_summary(out / "restart.json", d)
         save(restart_figure(a, car.min_turning_radius, sim), out / "restart.png")
-    if args.json or not args.out:
-        print(json.dumps(json_ready(d)))
-    else:
-        print(f"region {a.region}: {a.prediction} ({a.reason}); wrote {args.out}/")
-    return 0
+    if args.json or out is None:
+        return json.dumps(json_ready(d))
+    return f"region {a.region}: {a.prediction} ({a.reason}); wrote {args.out}/"
 
 
-def _analyze_surfaces(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze surfaces``: random starts without switching, which stop on S1 or S2."""
     import numpy as np
 
     from ..analysis import classify_pose
     from ..engines.single import simulate
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.outputs import write_csv, write_summary
     from ..plotting import save
     from ..plotting.analysis import surfaces_figure
 
-    out = ensure_out_dir(args.out)
     rng = np.random.default_rng(args.seed)
     e = args.extent
     starts = np.column_stack(
@@ -213,10 +238,7 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any) -> int:
         rows.append((*s, classify_pose(*s, scenario.gains), r.outcome, *r.final_pose))
     stopped = np.array([row[4] == "stopped" for row in rows])
     save(surfaces_figure(scenario.gains, e, starts, stopped, scenario.name), out / "surfaces.png")
-    with open(out / "starts.csv", "w", encoding="utf-8") as fh:
-        fh.write("x,y,theta,class,outcome,final_x,final_y,final_theta\n")
-        for row in rows:
-            fh.write(",".join(str(v) for v in row) + "\n")
+    write_csv(out / "starts.csv", ("x", "y", "theta", "class", "outcome", "final_x", "final_y", "final_theta"), rows)
     counts: dict[str, dict[str, int]] = {}
     for row in rows:
         counts.setdefault(row[3], {}).setdefault(row[4], 0)
@@ -233,11 +255,10 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any) -> int:
             "outcomes_by_class": counts,
         },
     )
-    print(f"{len(rows)} starts: {int(stopped.sum())} stop on a singular surface; wrote {out}/")
-    return 0
+    return f"{len(rows)} starts: {int(stopped.sum())} stop on a singular surface; wrote {args.out}/"
 
 
-def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze ftheta``: F(theta) on a minimum turning circle, its roots, CSV, JSON and figure."""
     import numpy as np
 
@@ -249,11 +270,10 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
         speed_on_circle,
         turning_circles,
     )
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.outputs import write_csv, write_summary
     from ..plotting import save
     from ..plotting.analysis import ftheta_figure
 
-    out = ensure_out_dir(args.out)
     car = _car_with_limit(scenario)
     R = car.min_turning_radius
     if (args.at is None) == (args.centre is None):
@@ -267,15 +287,13 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
         centre = tuple(args.centre)
     roots = circle_singular_points(centre, R, gains, args.side)
     th = np.linspace(-math.pi, math.pi, 3601)
-    with open(out / "ftheta.csv", "w", encoding="utf-8") as fh:
-        fh.write("theta,F,u1\n")
-        for t_, f_, u_ in zip(
-            th,
-            f_theta(th, centre, R, gains, args.side),
-            speed_on_circle(th, centre, R, gains, args.side),
-            strict=True,
-        ):
-            fh.write(f"{t_!r},{f_!r},{u_!r}\n")
+    rows = zip(
+        th,
+        f_theta(th, centre, R, gains, args.side),
+        speed_on_circle(th, centre, R, gains, args.side),
+        strict=True,
+    )
+    write_csv(out / "ftheta.csv", ("theta", "F", "u1"), ([repr(float(v)) for v in r] for r in rows))
     d = {
         "centre": list(centre),
         "side": args.side,
@@ -291,18 +309,16 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any) -> int:
         d["landmarks"] = f_theta_landmarks(centre, R, gains)
     write_summary(out / "ftheta.json", d)
     save(ftheta_figure(centre, R, gains, roots, side=args.side), out / "ftheta.png")
-    print(f"{len(roots)} roots of F: {', '.join(f'{r:.4f}' for r in roots)} rad; wrote {out}/")
-    return 0
+    return f"{len(roots)} roots of F: {', '.join(f'{r:.4f}' for r in roots)} rad; wrote {args.out}/"
 
 
-def _analyze_regions(args: argparse.Namespace, scenario: Any) -> int:
+def _analyze_regions(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze regions``: the regions I-IV of a circle centre, with the marked poses."""
     from ..analysis import region_of_centre, turning_circles
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.outputs import write_summary
     from ..plotting import save
     from ..plotting.analysis import regions_figure
 
-    out = ensure_out_dir(args.out)
     car = _car_with_limit(scenario)
     R = car.min_turning_radius
     marks = []
@@ -330,5 +346,4 @@ def _analyze_regions(args: argparse.Namespace, scenario: Any) -> int:
             ],
         },
     )
-    print(f"R = {R:.4f} m; wrote {out}/")
-    return 0
+    return f"R = {R:.4f} m; wrote {args.out}/"

@@ -15,7 +15,8 @@ from typing import Any
 
 from ..errors import PgrError
 from ..io.summaries import switching_block
-from ._common import _progress_printer
+from ..limits import CHUNK_STARTS, CONNECT_TIMEOUT, THREADS
+from ._common import _progress_printer, declared
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,15 +30,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     at.add_argument("scenario")
     at.add_argument("--out", required=True, metavar="DIR")
-    at.add_argument("--threads", type=int, default=None, help="threads of the C engine (default: all cores)")
+    at.add_argument(
+        "--threads",
+        type=declared(THREADS),
+        default=None,
+        help=f"threads of the C engine ({THREADS.allowed}; default: all cores)",
+    )
     at.add_argument("--engine", choices=("auto", "c", "numpy"), default=None, help="overrides [atlas] engine")
     at.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="a Dask distributed scheduler (tcp://host:port): chunks of starts become tasks there",
     )
-    at.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to wait for the scheduler")
-    at.add_argument("--chunk-starts", type=int, default=262_144, help="starts per chunk (memory per worker)")
+    at.add_argument(
+        "--connect-timeout",
+        type=declared(CONNECT_TIMEOUT),
+        default=10.0,
+        help=f"seconds to wait for the scheduler ({CONNECT_TIMEOUT.allowed})",
+    )
+    at.add_argument(
+        "--chunk-starts",
+        type=declared(CHUNK_STARTS),
+        default=262_144,
+        help=f"starts per chunk, memory per worker ({CHUNK_STARTS.allowed})",
+    )
     at.add_argument("--progress", action="store_true", help="progress bar even when stderr is not a terminal")
     at.add_argument("--no-figures", action="store_true")
     at.add_argument("--no-compare", action="store_true", help="skip the strategy and steering-limit comparisons")
@@ -47,29 +63,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _cmd_atlas(args: argparse.Namespace) -> int:
     from ..batch.atlas import save_atlas
     from ..config.scenario import load_scenario
-    from ..io.outputs import ensure_out_dir, write_summary
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_summary
 
     sc = load_scenario(args.scenario)
     grid = _grid_of(sc)
-    executor = None
-    if args.scheduler:
-        from ..batch.cluster import DaskExecutor
+    with output_folder(args.out) as out:
+        executor = None
+        if args.scheduler:
+            from ..batch.cluster import DaskExecutor
 
-        executor = DaskExecutor(args.scheduler, timeout=args.connect_timeout)
-    out = ensure_out_dir(args.out)
-    atlas_of = _runner(sc, args.engine or sc.atlas.get("engine", "auto"), args.threads)
-    prog = _progress_printer(args.progress or sys.stderr.isatty())
-    try:
-        atlas = atlas_of(sc.model, sc.switching, grid, chunk_starts=args.chunk_starts, progress=prog, executor=executor)
-    finally:
-        if executor is not None:
-            executor.close()
-    atlas.params = _params(sc, grid)
-    save_atlas(out / "atlas.npz", atlas)
-    summary = _summary(atlas, args)
-    if not args.no_figures:
-        _figures(sc, grid, atlas, atlas_of, out, summary, compare=not args.no_compare)
-    write_summary(out / "summary.json", summary)
+            executor = DaskExecutor(args.scheduler, timeout=args.connect_timeout)
+        atlas_of = _runner(sc, args.engine or sc.atlas.get("engine", "auto"), args.threads)
+        prog = _progress_printer(args.progress or sys.stderr.isatty())
+        try:
+            atlas = atlas_of(
+                sc.model, sc.switching, grid, chunk_starts=args.chunk_starts, progress=prog, executor=executor
+            )
+        finally:
+            if executor is not None:
+                executor.close()
+        atlas.params = _params(sc, grid)
+        save_atlas(out / "atlas.npz", atlas)
+        summary = _summary(atlas, args)
+        if not args.no_figures:
+            _figures(sc, grid, atlas, atlas_of, out, summary, compare=not args.no_compare)
+        write_summary(out / "summary.json", summary)
+    out = Path(args.out)
     print(
         f"{sc.name}: {atlas.starts:,} starts, {100 * summary['converged_fraction']:.1f} % converge, "
         f"{100 * summary['stopped_fraction']:.1f} % stop, {atlas.seconds:.1f} s "

@@ -6,6 +6,23 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
+
+from ..limits import FRAMES
+from ._common import declared
+
+#: the columns of goals.csv
+GOALS_COLUMNS = (
+    "name",
+    "outcome",
+    "within_tolerance",
+    "position_error_m",
+    "heading_error_rad",
+    "time_s",
+    "distance_m",
+    "stops",
+    "switches",
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,40 +38,53 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     mi.add_argument("--out", required=True, metavar="DIR")
     mi.add_argument("--no-figure", action="store_true", help="skip mission.png and mission.gif")
     mi.add_argument("--no-animation", action="store_true", help="skip mission.gif")
-    mi.add_argument("--frames", type=int, default=120, help="frames of mission.gif")
+    mi.add_argument("--frames", type=declared(FRAMES), default=120, help=f"frames of mission.gif ({FRAMES.allowed})")
     mi.set_defaults(func=_cmd_mission)
 
 
 def _cmd_mission(args: argparse.Namespace) -> int:
     """Exit code 0 on success, 1 when a goal is not reached within the tolerances."""
     from ..config.mission import load_mission
-    from ..io.outputs import ensure_out_dir, write_scans, write_summary, write_trajectory_csv
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_csv, write_scans, write_summary, write_trajectory_csv
     from ..io.summaries import mission_summary
     from ..mission.survey import run_mission
 
     mission = load_mission(args.mission)  # refuses impossible goals before driving
-    out = ensure_out_dir(args.out)
-    t0 = time.perf_counter()
-    res = run_mission(mission)
-    wall = time.perf_counter() - t0
-    summary = mission_summary(mission, res, wall)
-    write_summary(out / "summary.json", summary)
-    write_trajectory_csv(out / "trajectory.csv", res)
-    write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
-    with open(out / "goals.csv", "w") as f:
-        f.write("name,outcome,within_tolerance,position_error_m,heading_error_rad,time_s,distance_m,stops,switches\n")
-        for g in summary["goals"]:
-            f.write(
-                f"{g['name']},{g['outcome']},{g['within_tolerance']},{g['position_error_m']:.6f},"
-                f"{g['heading_error_rad']:.6f},{g['time_s']:.3f},{g['distance_m']:.3f},{g['stops']},{g['switches']}\n"
-            )
-    if not args.no_figure:
-        from ..plotting import save
-        from ..plotting.mission import mission_animation, mission_figure
+    with output_folder(args.out) as out:
+        t0 = time.perf_counter()
+        res = run_mission(mission)
+        wall = time.perf_counter() - t0
+        summary = mission_summary(mission, res, wall)
+        write_summary(out / "summary.json", summary)
+        write_trajectory_csv(out / "trajectory.csv", res)
+        write_scans(out / "scans.npz", res.estimate, mission.spec.laser)
+        write_csv(
+            out / "goals.csv",
+            GOALS_COLUMNS,
+            [
+                (
+                    g["name"],
+                    g["outcome"],
+                    g["within_tolerance"],
+                    f"{g['position_error_m']:.6f}",
+                    f"{g['heading_error_rad']:.6f}",
+                    f"{g['time_s']:.3f}",
+                    f"{g['distance_m']:.3f}",
+                    g["stops"],
+                    g["switches"],
+                )
+                for g in summary["goals"]
+            ],
+        )
+        if not args.no_figure:
+            from ..plotting import save
+            from ..plotting.mission import mission_animation, mission_figure
 
-        save(mission_figure(mission, res, summary), out / "mission.png")
-        if not args.no_animation:
-            mission_animation(mission, res, out / "mission.gif", frames=args.frames)
+            save(mission_figure(mission, res, summary), out / "mission.png")
+            if not args.no_animation:
+                mission_animation(mission, res, out / "mission.gif", frames=args.frames)
+    out = Path(args.out)
     worst = max(g["position_error_m"] for g in summary["goals"])
     line = (
         f"{mission.name}: {'success' if summary['success'] else 'FAILED'}; {len(summary['goals'])} goals, "

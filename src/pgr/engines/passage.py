@@ -22,6 +22,7 @@ from ..geometry.routes import Arc
 from ..hybrid.events import Event, EventKind, EventLog, Outcome
 from ..hybrid.rules import steps_until_timeout
 from ..laws.pgr_arc import PassageTracker, passage_command
+from ..limits import check_recording
 from ..models import Car, Unicycle
 from ..params import param, validate_fields
 from .result import Recorder, SimulationResult
@@ -79,7 +80,7 @@ def simulate_passage(
     piece, positive to the left of travel), ``outward`` (d - r on arcs, NaN on lines), ``piece``
     (index), ``inside_walls`` (1/0).
     """
-    x, y, th = as_pose(start, "start")
+    x, y, th = as_pose(start, "start", bounded=True)
     run = check_run(duration, control_period)
     h = run.control_period
     tracker.check_period(h)
@@ -93,6 +94,7 @@ def simulate_passage(
     n_steps = steps_until_timeout(run.duration, h)
     every = max(1, int(round(tracker.frame_interval / h)))
     rec = Recorder(_COLUMNS)
+    check_recording(n_steps + 1, len(rec.names))
     log = EventLog()
     outcome = Outcome.TIMEOUT
     message = ""

@@ -22,14 +22,15 @@ from ..hybrid.regulator import Regulator
 from ..hybrid.rules import Termination, steps_until_timeout
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin
+from ..limits import MAX_SAMPLES_PER_RUN, check_recording
 from ..models import Car, Unicycle, arc_step
-from ..params import Param, param, validate_fields
+from ..params import POSE_RANGE, Param, param, validate_fields
 from .result import BASE_COLUMNS, Recorder, SimulationResult
 
 __all__ = ["simulate", "RunSettings", "check_run", "START"]
 
 #: the start pose of a run
-START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose")
+START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose", note=POSE_RANGE)
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class RunSettings:
         units="s",
         lo=0.0,
         hi=1e3,
-        note="control_period <= duration",
+        note="control_period <= duration, duration / control_period <= 2^31 - 1",
     )
 
     def __post_init__(self) -> None:
@@ -51,6 +52,14 @@ class RunSettings:
         if self.control_period > self.duration:
             raise ParameterError(
                 "control_period", self.control_period, f"0 < control_period <= duration ({self.duration:g})"
+            )
+        if self.duration / self.control_period > MAX_SAMPLES_PER_RUN:
+            raise ParameterError(
+                "control_period",
+                self.control_period,
+                "",
+                f"duration / control_period = {self.duration / self.control_period:.3g} samples, more than the "
+                f"{MAX_SAMPLES_PER_RUN:,} a run may have (lengthen control_period or shorten duration)",
             )
 
 
@@ -76,7 +85,7 @@ def simulate(
     ``timeout``. ``switching`` (a :class:`pgr.SwitchingConfig`) restarts the robot at singular stops
     with switched gains; ``goal`` is the goal pose (default: the origin).
     """
-    x, y, th = as_pose(start, "start")
+    x, y, th = as_pose(start, "start", bounded=True)
     run = check_run(duration, control_period)
     h = run.control_period
     reg = Regulator(
@@ -90,7 +99,9 @@ def simulate(
     )
     log = EventLog()
     rec = Recorder(BASE_COLUMNS)
-    for k in range(steps_until_timeout(run.duration, h) + 1):
+    n_steps = steps_until_timeout(run.duration, h)
+    check_recording(n_steps + 1, len(rec.names))
+    for k in range(n_steps + 1):
         t = k * h
         cmd = reg.step(t, (x, y, th))
         if cmd.records:
