@@ -1,5 +1,6 @@
-"""``pgr slam``: pgr's EKF-SLAM offline on a real dataset (``victoria-park``, ``mrclam``) or on a
-ROS 2 bag (``rosbag``), written as summary.json, path.csv, map.csv and slam.png.
+"""``pgr slam``: pgr's EKF-SLAM, or the iSAM2 smoother (``--backend isam2``), offline on a real dataset
+(``victoria-park``, ``mrclam``) or on a ROS 2 bag (``rosbag``), written as summary.json, path.csv,
+map.csv and slam.png.
 """
 
 from __future__ import annotations
@@ -8,20 +9,31 @@ import argparse
 
 from ._common import _Parser
 
+_BACKEND_HELP = (
+    "ekf: pgr's EKF-SLAM (the default); isam2: every pose and reading smoothed incrementally by iSAM2 "
+    "(GTSAM, pip install 'pgr[smoothing]'), robust (Cauchy) range-bearing factors"
+)
+
+
+def _add_backend(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=("ekf", "isam2"), default="ekf", help=_BACKEND_HELP)
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pgr slam`` with its datasets victoria-park, mrclam and rosbag."""
     sl = subparsers.add_parser(
         "slam",
-        help="EKF-SLAM on a real dataset (Victoria Park, MRCLAM) or a ROS 2 bag",
-        description="Run pgr's EKF-SLAM over a dataset folder as shipped and write summary.json, "
-        "path.csv, map.csv and slam.png. The data are not part of pgr: pass their folder.",
+        help="EKF-SLAM or iSAM2 smoothing on a real dataset (Victoria Park, MRCLAM) or a ROS 2 bag",
+        description="Run pgr's EKF-SLAM (or, with --backend isam2, the iSAM2 smoother) over a dataset folder "
+        "as shipped and write summary.json, path.csv, map.csv and slam.png. The data are not part of pgr: "
+        "pass their folder.",
     )
     ssub = sl.add_subparsers(dest="dataset", metavar="DATASET", parser_class=_Parser, required=True)
     vp = ssub.add_parser("victoria-park", help="the ACFR Victoria Park run (car-like, tree detections)")
     vp.add_argument("data_dir", metavar="DATA_DIR", help="folder with aa3_dr.mat, aa3_gpsx.mat, detections/")
     vp.add_argument("--out", required=True, metavar="DIR")
     vp.add_argument("--no-figure", action="store_true")
+    _add_backend(vp)
     vp.set_defaults(func=_cmd_slam)
     mr = ssub.add_parser("mrclam", help="one robot of an UTIAS MRCLAM dataset (unicycle, 15 landmarks)")
     mr.add_argument("data_dir", metavar="DATA_DIR", help="an MRCLAM_Dataset folder (Robot*_*.dat, Barcodes.dat)")
@@ -32,8 +44,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="known",
         help="known: landmark identities from the barcodes; unknown: JCBB on the measurements",
     )
+    mr.add_argument(
+        "--mode",
+        choices=("slam", "localize"),
+        default="slam",
+        help="slam: map and path (the default); localize: the surveyed map (Landmark_Groundtruth.dat) given, "
+        "only the pose estimated",
+    )
     mr.add_argument("--out", required=True, metavar="DIR")
     mr.add_argument("--no-figure", action="store_true")
+    _add_backend(mr)
     mr.set_defaults(func=_cmd_slam)
     rb = ssub.add_parser("rosbag", help="a ROS 2 bag with sensor_msgs/LaserScan and nav_msgs/Odometry")
     rb.add_argument("bag", metavar="BAG_DIR")
@@ -41,6 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rb.add_argument("--scan-topic", default="/scan")
     rb.add_argument("--odom-topic", default="/odom")
     rb.add_argument("--no-figure", action="store_true")
+    _add_backend(rb)
     rb.set_defaults(func=_cmd_slam_rosbag)
 
 
@@ -51,12 +72,18 @@ def _cmd_slam(args: argparse.Namespace) -> int:
     from ..io.outputs import ensure_out_dir
     from ..io.slam_outputs import write_slam_outputs
 
+    if args.backend == "isam2":
+        from ..estimation.smoothing import require_gtsam
+
+        require_gtsam()  # before reading anything: one line if GTSAM is missing
     out = ensure_out_dir(args.out)
     if args.dataset == "victoria-park":
-        run = run_victoria_park(load_victoria_park(args.data_dir))
+        run = run_victoria_park(load_victoria_park(args.data_dir), backend=args.backend)
         label = "GPS"
     else:
-        run = run_mrclam(load_mrclam(args.data_dir, args.robot), association=args.association)
+        run = run_mrclam(
+            load_mrclam(args.data_dir, args.robot), association=args.association, backend=args.backend, mode=args.mode
+        )
         label = "Vicon ground truth"
     s = write_slam_outputs(run, out)
     if not args.no_figure:
@@ -64,7 +91,7 @@ def _cmd_slam(args: argparse.Namespace) -> int:
 
         slam_figure(run, out / "slam.png", reference_label=label)
     line = (
-        f"{run.dataset}: position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
+        f"{run.dataset} ({run.backend}): position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
         f"{s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks, {s['steps']} steps in {s['seconds']:.1f} s"
     )
     if "landmark_rmse_m" in s:
@@ -80,7 +107,11 @@ def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
     from ..io.rosbag import slam_from_bag
     from ..io.slam_outputs import write_slam_outputs
 
-    run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic)
+    if args.backend == "isam2":
+        from ..estimation.smoothing import require_gtsam
+
+        require_gtsam()
+    run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic, backend=args.backend)
     out = ensure_out_dir(args.out)
     s = write_slam_outputs(run, out)
     if not args.no_figure:
@@ -88,7 +119,7 @@ def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
 
         slam_figure(run, out / "slam.png", reference_label=run.metrics["reference"])
     print(
-        f"rosbag: position RMS error {s['position_rmse_m']:.3f} m against {run.metrics['reference']} "
+        f"rosbag ({run.backend}): position RMS error {s['position_rmse_m']:.3f} m against {run.metrics['reference']} "
         f"(dead reckoning {s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks; wrote {out}/"
     )
     return 0

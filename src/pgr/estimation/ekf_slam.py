@@ -50,6 +50,7 @@ from .measurement import MeasurementNoise, inverse_measurement, measurement_jaco
 
 __all__ = [
     "EKFSlam",
+    "control_noise",
     "MeasurementNoise",
     "UpdateReport",
     "measurement_jacobians",
@@ -58,6 +59,13 @@ __all__ = [
 
 
 _SYMMETRISE_EVERY = 20
+
+
+def control_noise(M, dt: float) -> np.ndarray:
+    """The control noise of one prediction of length ``dt``: ``M`` itself (a matrix, per step), or
+    ``M(dt)`` (a callable, e.g. ``M_step + M_rate / dt`` for a noise density: then ``V M V^T`` grows
+    linearly with time, whatever the odometry rate)."""
+    return M(dt) if callable(M) else M
 
 
 def _rank_update(P: np.ndarray, U: np.ndarray, W: np.ndarray) -> None:
@@ -122,6 +130,8 @@ class EKFSlam:
         self.labels: list[object] = []  # external label per landmark (known association) or its index
         self.first_seen: list[float] = []
         self._candidates: list[_Candidate] = []
+        #: False holds the map: features of landmarks not on it are counted (``unmapped``), never added
+        self.grow_map = True
         self.counts = {"predictions": 0, "updates": 0, "features": 0, "associated": 0, "new": 0, "rejected": 0}
 
     # ------------------------------------------------------------------ state access
@@ -227,6 +237,29 @@ class EKFSlam:
             P[...] = 0.5 * (P + P.T)
         return nis, k * m
 
+    def add_landmark(self, position, cov=None, label=None, t: float = 0.0) -> int:
+        """Put a landmark known beforehand (a surveyed map) into the state, uncorrelated with the rest.
+
+        ``cov`` ``None`` (or zeros) holds it fixed: with no variance and no correlation its gain is
+        zero, so updates move only the pose (localisation on a given map). Returns its index.
+        """
+        d = self.d
+        m = np.asarray(position, dtype=float).reshape(-1)
+        C = np.zeros((d, d)) if cov is None else np.asarray(cov, dtype=float).reshape(d, d)
+        if m.shape != (d,) or not np.all(np.isfinite(m)):
+            raise ParameterError("position", position, f"{d} finite numbers")
+        if not np.all(np.isfinite(C)) or np.any(np.linalg.eigvalsh(0.5 * (C + C.T)) < -1e-12):
+            raise ParameterError("cov", cov, f"a finite, symmetric positive semi-definite {d} x {d} matrix")
+        n = self._x.size
+        newP = np.zeros((n + d, n + d))
+        newP[:n, :n] = self._P
+        newP[n:, n:] = 0.5 * (C + C.T)
+        self._P = newP
+        self._x = np.concatenate([self._x, m])
+        self.labels.append(label if label is not None else self.n_landmarks - 1)
+        self.first_seen.append(t)
+        return self.n_landmarks - 1
+
     def _augment(self, z_one: np.ndarray, R_one: np.ndarray, label, t: float) -> int:
         """Add a landmark from one feature, (6-22) with its linearised covariance. O(N^2) copy."""
         x, P = self._x, self._P
@@ -307,6 +340,9 @@ class EKFSlam:
                 rep.associated = known
             rep.nis, rep.dof = self._joint_update(rep.associated, z, R)
             seen: dict = {}
+            if not self.grow_map:
+                self.counts["unmapped"] = self.counts.get("unmapped", 0) + len(fresh)
+                fresh = []
             for i in fresh:
                 if labels[i] in seen:  # the same new landmark twice in one scan: keep the first
                     rep.rejected.append(i)
@@ -318,7 +354,10 @@ class EKFSlam:
             rep.associated = res.pairs
             rep.rejected = res.rejected
             rep.nis, rep.dof = self._joint_update(rep.associated, z, R)
-            self._candidates_step(z, R, res.unmatched, t, rep)
+            if self.grow_map:
+                self._candidates_step(z, R, res.unmatched, t, rep)
+            else:
+                self.counts["unmapped"] = self.counts.get("unmapped", 0) + len(res.unmatched)
         self.counts["associated"] += len(rep.associated)
         self.counts["rejected"] += len(rep.rejected)
         return rep

@@ -28,10 +28,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..geometry.pose import wrap
+from ..params import param, validate_fields
 from .association import AssociationConfig
 from .datasets import VICTORIA_PARK_VEHICLE, MRCLAMRobot, VictoriaPark
-from .ekf_slam import EKFSlam
+from .ekf_slam import EKFSlam, control_noise
 from .measurement import MeasurementNoise
 from .motion import unicycle_motion, victoria_park_motion
 
@@ -43,7 +45,17 @@ __all__ = [
     "run_mrclam",
     "rigid_align",
     "filter_loop",
+    "estimate",
+    "Estimate",
+    "BACKENDS",
+    "MODES",
 ]
+
+#: ``ekf``: pgr's EKF-SLAM (:mod:`pgr.estimation.ekf_slam`); ``isam2``: the smoother
+#: (:mod:`pgr.estimation.smoothing`, needs GTSAM)
+BACKENDS = ("ekf", "isam2")
+#: ``slam``: map and path; ``localize``: the surveyed map given, only the pose estimated (MRCLAM)
+MODES = ("slam", "localize")
 
 
 @dataclass(frozen=True)
@@ -62,7 +74,7 @@ class VictoriaParkConfig:
 
 @dataclass(frozen=True)
 class MRCLAMConfig:
-    """Filter settings for MRCLAM (chosen on Dataset 6 by a small grid, see BENCHMARKS.md/README)."""
+    """Filter settings for MRCLAM (chosen on Dataset 6, see BENCHMARKS.md/README)."""
 
     speed_std: float = 0.1  # m/s
     turn_rate_std: float = 0.3  # rad/s
@@ -77,6 +89,42 @@ class MRCLAMConfig:
         confirm_window=10.0,
         search_radius=3.0,
     )
+    odometry_lag: float = param(
+        "odometry_lag",
+        "the odometry (commanded velocities) is applied this much later",
+        units="s",
+        lo=-5.0,
+        hi=5.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+    speed_scale: float = param(
+        "speed_scale", "the robot's speed over the logged (commanded) speed", lo=0.0, hi=10.0, default=1.0
+    )
+    turn_scale: float = param(
+        "turn_scale", "the robot's turn rate over the logged (commanded) turn rate", lo=0.0, hi=10.0, default=1.0
+    )
+    speed_noise: float = param(
+        "speed_noise",
+        "speed noise density: the distance error one second of driving adds (white noise on v)",
+        units="m/sqrt(s)",
+        lo=0.0,
+        hi=100.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+    turn_noise: float = param(
+        "turn_noise",
+        "turn-rate noise density: the heading error one second adds, moving or not (white noise on omega)",
+        units="rad/sqrt(s)",
+        lo=0.0,
+        hi=100.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
 
 
 #: With unknown association a large process noise makes every landmark compatible with every
@@ -94,6 +142,12 @@ MRCLAM_UNKNOWN = MRCLAMConfig(
         search_radius=3.0,
     ),
 )
+
+
+#: Localisation on the surveyed map (``--mode localize``): the known-association settings.
+MRCLAM_LOCALIZE = MRCLAMConfig()
+#: Localisation with unknown association: the unknown-association settings.
+MRCLAM_LOCALIZE_UNKNOWN = MRCLAM_UNKNOWN
 
 
 @dataclass
@@ -116,6 +170,9 @@ class SlamRun:
     alignment: dict = field(default_factory=dict)
     seconds: float = 0.0
     reference_landmarks: dict = field(default_factory=dict)
+    backend: str = "ekf"
+    mode: str = "slam"
+    online: np.ndarray | None = None  # (K, 3) the smoother's estimate at each record's time (isam2)
 
 
 def rigid_align(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -204,7 +261,7 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
             dt = ts - t_last
             if dt > 0:
                 new, G, V = motion(ekf.pose, u0, u1, dt)
-                ekf.predict(new, G, V, M, Q_rate * dt)
+                ekf.predict(new, G, V, control_noise(M, dt), Q_rate * dt)
                 t_last = ts
             z = scans[s]
             if len(z):
@@ -214,7 +271,7 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
         dt = t_next - t_last
         if dt > 0:
             new, G, V = motion(ekf.pose, u0, u1, dt)
-            ekf.predict(new, G, V, M, Q_rate * dt)
+            ekf.predict(new, G, V, control_noise(M, dt), Q_rate * dt)
             t_last = t_next
         ekf.pose[2] = float(wrap(ekf.pose[2]))
         dt_dr = t_next - float(odo_t[k])
@@ -233,12 +290,91 @@ def landmark_arrays(ekf: EKFSlam):
     return ekf.landmarks().copy(), covs
 
 
-def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None, until: float | None = None) -> SlamRun:
-    """EKF-SLAM over the Victoria Park run (unknown association: trees have no identity).
+@dataclass
+class Estimate:
+    """What a back end produced over a dataset (the records :class:`SlamRun` is made of)."""
+
+    poses: np.ndarray
+    dead_reckoning: np.ndarray
+    cov_t: np.ndarray
+    pose_covs: np.ndarray
+    scans_used: int
+    landmarks: np.ndarray
+    landmark_covs: np.ndarray
+    labels: list
+    counts: dict
+    online: np.ndarray | None = None
+
+
+def estimate(
+    backend: str,
+    x0,
+    P0,
+    association: AssociationConfig,
+    odo_t: np.ndarray,
+    controls: np.ndarray,
+    motion,
+    M: np.ndarray,
+    Q_rate: np.ndarray,
+    scan_t: np.ndarray,
+    scans: list[np.ndarray],
+    R_of,
+    labels: list | None = None,
+    known_map: dict | None = None,
+    smoother=None,
+) -> Estimate:
+    """Run ``backend`` (``ekf`` or ``isam2``) over the odometry and the scans with the same noise.
+
+    ``known_map`` (label -> position) holds a surveyed map: the EKF gets it with zero variance, the
+    smoother with a tight prior, and neither adds landmarks (localisation).
+    """
+    if backend not in BACKENDS:
+        raise ParameterError("backend", backend, " / ".join(f'"{b}"' for b in BACKENDS))
+    if backend == "isam2":
+        from .smoothing import smoother_loop
+
+        r = smoother_loop(
+            x0, P0, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, smoother, association, known_map
+        )
+        return Estimate(
+            r.poses,
+            r.dead_reckoning,
+            r.cov_t,
+            r.pose_covs,
+            r.scans_used,
+            r.landmarks,
+            r.landmark_covs,
+            r.labels,
+            r.counts,
+            r.online,
+        )
+    ekf = EKFSlam(x0, P0, signature=False, association=association)
+    if known_map is not None:
+        for lab, xy in known_map.items():
+            ekf.add_landmark(xy, None, lab)
+        ekf.grow_map = False
+    poses, dr, cov_t, covs, used = filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels)
+    lms, lcovs = landmark_arrays(ekf)
+    return Estimate(poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts))
+
+
+def run_victoria_park(
+    data: VictoriaPark,
+    cfg: VictoriaParkConfig | None = None,
+    until: float | None = None,
+    backend: str = "ekf",
+    smoother=None,
+) -> SlamRun:
+    """SLAM over the Victoria Park run (unknown association: trees have no identity) with ``backend``
+    ``ekf`` or ``isam2`` (``smoother``: its :class:`pgr.estimation.smoothing.SmootherConfig`).
 
     ``until`` (s from the first odometry record) stops early; by default the whole run.
     """
     cfg = cfg or VictoriaParkConfig()
+    if backend not in BACKENDS:
+        raise ParameterError("backend", backend, " / ".join(f'"{b}"' for b in BACKENDS))
+    if backend == "isam2" and cfg.signature:
+        raise ParameterError("signature", True, "False with the isam2 back end (its landmarks are points)")
     if until is not None:
         from dataclasses import replace as _replace
 
@@ -246,8 +382,6 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
         k = int(np.searchsorted(data.odometry_time, t_end, side="right"))
         s = int(np.searchsorted(data.scan_time, t_end, side="right"))
         if k < 2:
-            from ..errors import ParameterError
-
             raise ParameterError("until", until, "> 0 s and at least two odometry records")
         data = _replace(
             data,
@@ -259,7 +393,6 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
         )
     start = _time.perf_counter()
     x0 = np.array([data.gps[0, 0], data.gps[0, 1], cfg.initial_heading])
-    ekf = EKFSlam(x0, np.diag([1e-6, 1e-6, 1e-6]), signature=cfg.signature, association=cfg.association)
     veh = VICTORIA_PARK_VEHICLE
 
     def motion(pose, ve, steer, dt):
@@ -276,11 +409,32 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
         far += int((~keep).sum())
         scans.append(z[keep][:, cols])
     controls = np.column_stack([data.speed, data.steering])
-    poses, dr, cov_t, covs, used = filter_loop(
-        ekf, data.odometry_time, controls, motion, M, Q_rate, data.scan_time, scans, lambda z: R
-    )
+    P0 = np.diag([1e-6, 1e-6, 1e-6])
+    if backend == "ekf":
+        ekf = EKFSlam(x0, P0, signature=cfg.signature, association=cfg.association)
+        poses, dr, cov_t, covs, used = filter_loop(
+            ekf, data.odometry_time, controls, motion, M, Q_rate, data.scan_time, scans, lambda z: R
+        )
+        lms, lcovs = landmark_arrays(ekf)
+        res = Estimate(poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts))
+    else:
+        res = estimate(
+            backend,
+            x0,
+            P0,
+            cfg.association,
+            data.odometry_time,
+            controls,
+            motion,
+            M,
+            Q_rate,
+            data.scan_time,
+            scans,
+            lambda z: R,
+            smoother=smoother,
+        )
     seconds = _time.perf_counter() - start
-    lms, lcovs = landmark_arrays(ekf)
+    poses, dr, lms, lcovs = res.poses, res.dead_reckoning, res.landmarks, res.landmark_covs
     # metrics against GPS within the run's time span
     t = data.odometry_time
     inside = (data.gps_time >= t[0]) & (data.gps_time <= t[-1])
@@ -309,11 +463,15 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
         "alignment_translation_m": [float(tv[0]), float(tv[1])],
     }
     metrics["improvement_over_dead_reckoning"] = metrics["dead_reckoning_rmse_m"] / metrics["position_rmse_m"]
-    counts = dict(ekf.counts)
+    if res.online is not None:  # the smoother's estimate as the data arrived, aligned by its own fit
+        onl = interp_xy(t, res.online, gt_t)
+        Ro, to = rigid_align(onl, gps)
+        metrics["position_rmse_online_m"] = rmse(onl @ Ro.T + to, gps)
+    counts = dict(res.counts)
     counts.update(data.skipped)
     counts["detections_beyond_max_range"] = far
     counts["scans"] = int(data.scan_time.size)
-    counts["scans_with_features"] = used
+    counts["scans_with_features"] = res.scans_used
     return SlamRun(
         "victoria-park",
         t,
@@ -321,9 +479,9 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
         dr,
         lms,
         lcovs,
-        list(ekf.labels),
-        covs,
-        cov_t,
+        res.labels,
+        res.pose_covs,
+        res.cov_t,
         gt_t,
         gps,
         metrics,
@@ -334,6 +492,8 @@ def run_victoria_park(data: VictoriaPark, cfg: VictoriaParkConfig | None = None,
             "translation": tv.tolist(),
         },
         seconds,
+        backend=backend,
+        online=res.online,
     )
 
 
@@ -350,25 +510,53 @@ def _match_landmarks(est: np.ndarray, ref: dict[int, np.ndarray], max_dist: floa
     return [(int(i), keys[j]) for i, j in zip(ri[ok], ci[ok], strict=True)], D[ri[ok], ci[ok]]
 
 
-def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig | None = None) -> SlamRun:
-    """EKF-SLAM of one MRCLAM robot with ``association`` ``known`` (barcodes) or ``unknown``."""
-    from ..errors import ParameterError
+def run_mrclam(
+    data: MRCLAMRobot,
+    association: str = "known",
+    cfg: MRCLAMConfig | None = None,
+    backend: str = "ekf",
+    mode: str = "slam",
+    smoother=None,
+) -> SlamRun:
+    """SLAM (or, ``mode="localize"``, localisation on the surveyed map) of one MRCLAM robot with
+    ``association`` ``known`` (barcodes) or ``unknown``, by ``backend`` ``ekf`` or ``isam2``.
 
+    The logged odometry (the commanded velocities) is conditioned first, for the estimate and for dead
+    reckoning alike: applied ``cfg.odometry_lag`` s later and scaled by ``speed_scale`` and ``turn_scale``.
+    """
     if association not in ("known", "unknown"):
         raise ParameterError("association", association, "known / unknown")
-    cfg = cfg or (MRCLAMConfig() if association == "known" else MRCLAM_UNKNOWN)
+    if backend not in BACKENDS:
+        raise ParameterError("backend", backend, " / ".join(f'"{b}"' for b in BACKENDS))
+    if mode not in MODES:
+        raise ParameterError("mode", mode, " / ".join(f'"{m}"' for m in MODES))
+    if cfg is None:
+        cfg = {
+            ("slam", "known"): MRCLAMConfig(),
+            ("slam", "unknown"): MRCLAM_UNKNOWN,
+            ("localize", "known"): MRCLAM_LOCALIZE,
+            ("localize", "unknown"): MRCLAM_LOCALIZE_UNKNOWN,
+        }[(mode, association)]
     start = _time.perf_counter()
     gt = data.groundtruth
-    odo = data.odometry
+    odo = data.odometry.copy()
+    odo[:, 0] += cfg.odometry_lag
+    odo[:, 1] *= cfg.speed_scale
+    odo[:, 2] *= cfg.turn_scale
+    t0 = float(odo[0, 0])
     x0 = np.array(
         [
-            np.interp(0.0, gt[:, 0], gt[:, 1]),
-            np.interp(0.0, gt[:, 0], gt[:, 2]),
-            float(np.interp(0.0, gt[:, 0], np.unwrap(gt[:, 3]))),
+            np.interp(t0, gt[:, 0], gt[:, 1]),
+            np.interp(t0, gt[:, 0], gt[:, 2]),
+            float(wrap(np.interp(t0, gt[:, 0], np.unwrap(gt[:, 3])))),
         ]
     )
-    ekf = EKFSlam(x0, np.diag([1e-6, 1e-6, 1e-6]), signature=False, association=cfg.association)
-    M = np.diag([cfg.speed_std**2, cfg.turn_rate_std**2])
+    M_step = np.diag([cfg.speed_std**2, cfg.turn_rate_std**2])
+    M_rate = np.diag([cfg.speed_noise**2, cfg.turn_noise**2])
+
+    def M(dt: float) -> np.ndarray:  # per-step noise plus a density (independent of the odometry rate)
+        return M_step + M_rate / dt
+
     Q_rate = np.diag(np.square(cfg.pose_rate_std))
     R = cfg.noise.matrix(False)
     # group the measurements of one time stamp into one scan
@@ -381,11 +569,26 @@ def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig 
     scan_t = np.array([m[g[0], 0] for g in groups])
     scans = [m[g][:, 2:4].copy() for g in groups]
     labels = [[int(s) for s in m[g, 1]] for g in groups] if association == "known" else None
-    poses, dr, cov_t, covs, used = filter_loop(
-        ekf, odo[:, 0], odo[:, 1:3], unicycle_motion, M, Q_rate, scan_t, scans, lambda z: R, labels
+    known_map = {int(k): np.asarray(v, dtype=float) for k, v in sorted(data.landmarks.items())}
+    res = estimate(
+        backend,
+        x0,
+        np.diag([1e-6, 1e-6, 1e-6]),
+        cfg.association,
+        odo[:, 0],
+        odo[:, 1:3],
+        unicycle_motion,
+        M,
+        Q_rate,
+        scan_t,
+        scans,
+        lambda z: R,
+        labels,
+        known_map if mode == "localize" else None,
+        smoother,
     )
     seconds = _time.perf_counter() - start
-    lms, lcovs = landmark_arrays(ekf)
+    poses, dr, lms = res.poses, res.dead_reckoning, res.landmarks
     t = odo[:, 0]
     inside = (gt[:, 0] >= t[0]) & (gt[:, 0] <= t[-1])
     gt_t, gxy = gt[inside, 0], gt[inside, 1:3]
@@ -393,8 +596,8 @@ def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig 
     drx = interp_xy(t, dr, gt_t)
     est_th = np.interp(gt_t, t, np.unwrap(poses[:, 2]))
     head_err = wrap(est_th - gt[inside, 3])
-    if association == "known":
-        pairs = [(j, int(lab)) for j, lab in enumerate(ekf.labels) if int(lab) in data.landmarks]
+    if association == "known" or mode == "localize":
+        pairs = [(j, int(lab)) for j, lab in enumerate(res.labels) if int(lab) in data.landmarks]
         dists = np.array([np.linalg.norm(lms[j, :2] - data.landmarks[s]) for j, s in pairs])
     else:
         pairs, dists = _match_landmarks(lms, data.landmarks)
@@ -407,25 +610,38 @@ def run_mrclam(data: MRCLAMRobot, association: str = "known", cfg: MRCLAMConfig 
         "spurious_landmarks": int(lms.shape[0] - len(pairs)),
         "groundtruth_samples": int(gxy.shape[0]),
     }
-    counts = dict(ekf.counts)
+    if res.online is not None:
+        metrics["position_rmse_online_m"] = rmse(interp_xy(t, res.online, gt_t), gxy)
+    counts = dict(res.counts)
     counts.update(data.skipped)
     counts["scans"] = len(scans)
-    counts["scans_with_features"] = used
+    counts["scans_with_features"] = res.scans_used
+    name = f"mrclam-robot{data.robot}-{association}" + ("-localize" if mode == "localize" else "")
     return SlamRun(
-        f"mrclam-robot{data.robot}-{association}",
+        name,
         t,
         poses,
         dr,
         lms,
-        lcovs,
-        list(ekf.labels),
-        covs,
-        cov_t,
+        res.landmark_covs,
+        res.labels,
+        res.pose_covs,
+        res.cov_t,
         gt_t,
         gxy,
         metrics,
         counts,
-        {"method": "none: the filter starts at the Vicon pose, so the map frame is the ground-truth frame"},
+        {
+            "method": "none: the estimate starts at the Vicon pose, so the map frame is the ground-truth frame",
+            "odometry": {
+                "lag_s": cfg.odometry_lag,
+                "speed_scale": cfg.speed_scale,
+                "turn_scale": cfg.turn_scale,
+            },
+        },
         seconds,
         {int(k): v.tolist() for k, v in data.landmarks.items()},
+        backend=backend,
+        mode=mode,
+        online=res.online,
     )

@@ -384,12 +384,18 @@ def _bag_reference(msgs, truth_topic: str, odo, ot, mount):
     return rt, ref + np.column_stack([c * mount[0] - s * mount[1], s * mount[0] + c * mount[1]])
 
 
-def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom", truth_topic: str = "/ground_truth"):
-    """Run pgr's EKF-SLAM offline on a bag of LaserScan and Odometry messages; returns a SlamRun."""
+def slam_from_bag(
+    bag_dir,
+    scan_topic: str = "/scan",
+    odom_topic: str = "/odom",
+    truth_topic: str = "/ground_truth",
+    backend: str = "ekf",
+):
+    """Run pgr's EKF-SLAM (or ``backend="isam2"``, the smoother) offline on a bag of LaserScan and
+    Odometry messages; returns a SlamRun."""
     from ..estimation.association import AssociationConfig
-    from ..estimation.ekf_slam import EKFSlam
     from ..estimation.motion import unicycle_motion
-    from ..estimation.runs import SlamRun, filter_loop, interp_xy, landmark_arrays, rmse
+    from ..estimation.runs import SlamRun, estimate, interp_xy, rmse
 
     msgs = read_bag(bag_dir)
     for topic in (scan_topic, odom_topic):
@@ -406,41 +412,55 @@ def slam_from_bag(bag_dir, scan_topic: str = "/scan", odom_topic: str = "/odom",
     x0 = (m0.position.x + c * mount[0] - s * mount[1], m0.position.y + s * mount[0] + c * mount[1], yaw0 + mount[2])
     lp = _bag_laser(bag_dir, scan_topic, msgs[scan_topic][0][1])
     scan_t, scans, covs, bad = _bag_features(bag_dir, scan_topic, msgs[scan_topic], lp, mount)
-    ekf = EKFSlam(x0, np.eye(3) * 1e-8, association=AssociationConfig())
 
     def motion(pose, v, w, dt):
         return unicycle_motion(pose, v, w, dt, mount[0], mount[1], midpoint=True)
 
     M = np.diag([0.01**2, math.radians(1.0) ** 2])
     Q = np.eye(3) * 0.002**2
-    poses, dr, cov_t, pcovs, used = filter_loop(
-        ekf, ot, controls, motion, M, Q, np.asarray(scan_t), scans, lambda z: covs[id(z)]
+    res = estimate(
+        backend,
+        x0,
+        np.eye(3) * 1e-8,
+        AssociationConfig(),
+        ot,
+        controls,
+        motion,
+        M,
+        Q,
+        np.asarray(scan_t),
+        scans,
+        lambda z: covs[id(z)],
     )
+    poses, dr = res.poses, res.dead_reckoning
     seconds = _time.perf_counter() - start
-    lms, lcovs = landmark_arrays(ekf)
     rt, ref = _bag_reference(msgs, truth_topic, odo, ot, mount)
     metrics = {
         "position_rmse_m": rmse(interp_xy(ot, poses, rt), ref),
         "dead_reckoning_rmse_m": rmse(interp_xy(ot, dr, rt), ref),
         "reference": truth_topic if truth_topic in msgs else odom_topic,
     }
-    counts = dict(ekf.counts)
-    counts.update({"scans": len(msgs[scan_topic]), "scans_with_features": used, "scans_bad": bad})
+    if res.online is not None:
+        metrics["position_rmse_online_m"] = rmse(interp_xy(ot, res.online, rt), ref)
+    counts = dict(res.counts)
+    counts.update({"scans": len(msgs[scan_topic]), "scans_with_features": res.scans_used, "scans_bad": bad})
     alignment = {"method": "none: the filter starts at the first odometry pose"}
     return SlamRun(
         "rosbag",
         ot,
         poses,
         dr,
-        lms,
-        lcovs,
-        list(ekf.labels),
-        pcovs,
-        cov_t,
+        res.landmarks,
+        res.landmark_covs,
+        res.labels,
+        res.pose_covs,
+        res.cov_t,
         rt,
         ref,
         metrics,
         counts,
         alignment,
         seconds,
+        backend=backend,
+        online=res.online,
     )

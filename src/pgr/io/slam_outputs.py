@@ -1,4 +1,4 @@
-"""The outputs of an EKF-SLAM run on a dataset or a bag: ``summary.json``, ``path.csv``, ``map.csv``."""
+"""The outputs of a SLAM run (EKF or iSAM2) on a dataset or a bag: ``summary.json``, ``path.csv``, ``map.csv``."""
 
 from __future__ import annotations
 
@@ -18,6 +18,8 @@ def write_slam_outputs(run, out: Path) -> dict:
     m = run.metrics
     summary = {
         "dataset": run.dataset,
+        "backend": getattr(run, "backend", "ekf"),
+        "mode": getattr(run, "mode", "slam"),
         "position_rmse_m": m["position_rmse_m"],
         "dead_reckoning_rmse_m": m["dead_reckoning_rmse_m"],
         "landmarks": int(run.landmarks.shape[0]),
@@ -30,8 +32,13 @@ def write_slam_outputs(run, out: Path) -> dict:
         "counts": run.counts,
     }
     write_summary(out / "summary.json", summary)
-    cols = np.column_stack([run.t, run.poses, run.dead_reckoning])
-    np.savetxt(out / "path.csv", cols, delimiter=",", header="t,x,y,phi,dr_x,dr_y,dr_phi", comments="", fmt="%.6f")
+    cols = [run.t, run.poses, run.dead_reckoning]
+    header = "t,x,y,phi,dr_x,dr_y,dr_phi"
+    online = getattr(run, "online", None)
+    if online is not None:  # the smoother's estimate as the data arrived, beside the smoothed path
+        cols.append(online)
+        header += ",online_x,online_y,online_phi"
+    np.savetxt(out / "path.csv", np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.6f")
     lm = run.landmarks
     rows = [
         [str(lab), *(f"{v:.6f}" for v in lm[j]), *(f"{v:.6g}" for v in np.sqrt(np.diag(run.landmark_covs[j])))]

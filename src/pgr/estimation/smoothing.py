@@ -1,0 +1,868 @@
+"""A smoothing back end beside the EKF: every pose and reading kept, re-estimated by iSAM2 (GTSAM).
+
+The factor graph (Kaess et al., iSAM2, IJRR 2012; the GTSAM library, Dellaert et al.):
+
+* **Pose nodes** ``X_i``: the sensor pose ``(x, y, phi)``, the EKF's pose, at every scan time and at most
+  ``node_interval`` s apart when nothing is seen. A prior on ``X_0`` holds the initial belief.
+* **Pose-to-pose factors** (``BetweenFactorPose2``) from the odometry between two nodes, integrated with
+  pgr's motion model (the function the EKF predicts with, :mod:`pgr.estimation.motion`) from the
+  identity in node i's frame; their covariance is propagated with the same Jacobians and noise,
+  ``Sigma <- G Sigma G^T + V M V^T + Q dt``, so the EKF and the smoother see the same process model.
+* **Range-bearing factors** (``BearingRangeFactor2D``) ``X_i - L_j`` with a **robust kernel**: Cauchy
+  by default, ``rho(e) = k^2/2 log(1 + e^2/k^2)`` on the whitened residual ``e`` with ``k = robust_k``
+  (2.5: weight 1/2 at 2.5 sigma, 1/17 at 10 sigma), or Huber (quadratic within ``k`` sigma, linear
+  outside), or none. Bearings are measured from the heading, counter-clockwise, as in the EKF.
+* In **localisation** (a surveyed map given) each landmark has a prior of ``map_prior_std``
+  (1e-4 m): the map is held, only the poses are estimated.
+
+**Incremental.** One ``ISAM2.update`` per node (relinearisation threshold ``relinearize_threshold``,
+checked every ``relinearize_skip`` updates), so the newest pose is estimated as the data arrive:
+``online`` is that estimate at each record (the newest node and the odometry since), the smoothed
+path is every node re-estimated at the end with all readings.
+
+**Association** (what a reading must pass before it becomes a factor):
+
+* *known* (labels): a reading of a mapped landmark is **gated** at ``chi2(2, gate_probability)`` on its
+  Mahalanobis distance with ``S = H C H^T + R``, ``C`` the joint marginal covariance of the newest
+  pose and that landmark from iSAM2, propagated to the reading's time with the odometry's
+  covariance. Readings outside the gate (barcode misreads) are rejected and counted.
+* *unknown*: pgr's EKF association (:func:`pgr.estimation.association.associate`: the chi-square gate,
+  JCBB, the new-landmark test), run unchanged on a view of the smoother that holds the predicted
+  pose and the landmarks within reach with their joint marginal covariance from iSAM2. Unpaired
+  features far from every landmark are candidates; a candidate seen ``confirm_count`` times within
+  ``confirm_window`` s becomes a landmark and **all** its sightings become factors (the EKF can use
+  only the last one).
+
+GTSAM is an optional dependency (``pip install 'pgr[smoothing]'``); without it the back end is one
+line of error (:class:`SmoothingUnavailable`). Marginal covariances from GTSAM are in the pose's
+tangent space (body frame); they are rotated into the map frame here before pgr's formulas see them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError, PgrError
+from ..geometry.pose import wrap
+from ..params import param, validate_fields
+from .association import AssociationConfig, associate, chi2_quantile, individual_d2
+from .ekf_slam import control_noise
+from .measurement import inverse_measurement
+
+__all__ = [
+    "SmootherConfig",
+    "SmoothingUnavailable",
+    "SmootherResult",
+    "ISAM2Slam",
+    "smoother_loop",
+    "require_gtsam",
+    "ROBUST_KERNELS",
+]
+
+ROBUST_KERNELS = ("cauchy", "huber", "none")
+
+
+class SmoothingUnavailable(PgrError):
+    """The iSAM2 back end was asked for and GTSAM is not installed."""
+
+
+def require_gtsam():
+    """The ``gtsam`` module, or :class:`SmoothingUnavailable` with the one line that says how to get it."""
+    try:
+        import gtsam
+    except ImportError:
+        raise SmoothingUnavailable(
+            "--backend isam2 needs GTSAM, which is not installed: pip install 'pgr[smoothing]' (or pip install gtsam)"
+        ) from None
+    return gtsam
+
+
+@dataclass(frozen=True)
+class SmootherConfig:
+    """Settings of the iSAM2 back end (the process and measurement noise are the EKF's)."""
+
+    robust: str = param(
+        "robust", "robust kernel of the range-bearing factors", kind="string", choices=ROBUST_KERNELS, default="cauchy"
+    )
+    robust_k: float = param(
+        "robust_k",
+        "width of the robust kernel, in standard deviations of the whitened residual",
+        lo=0.0,
+        hi=1e3,
+        default=2.5,
+    )
+    node_interval: float = param(
+        "node_interval",
+        "longest time between two pose nodes when nothing is seen",
+        units="s",
+        lo=0.0,
+        hi=1e4,
+        default=1.0,
+    )
+    relinearize_threshold: float = param(
+        "relinearize_threshold",
+        "iSAM2 relinearises a variable whose update exceeds this",
+        lo=0.0,
+        hi=10.0,
+        lo_inclusive=True,
+        default=0.01,
+    )
+    relinearize_skip: int = param(
+        "relinearize_skip",
+        "updates between two relinearisation checks",
+        kind="integer",
+        lo=1,
+        hi=1000,
+        lo_inclusive=True,
+        default=1,
+    )
+    final_iterations: int = param(
+        "final_iterations",
+        "extra iSAM2 updates after the last reading (to converge the relinearisation)",
+        kind="integer",
+        lo=0,
+        hi=100,
+        lo_inclusive=True,
+        default=3,
+    )
+    map_prior_std: float = param(
+        "map_prior_std",
+        "standard deviation of the prior on a surveyed landmark (localisation)",
+        units="m",
+        lo=0.0,
+        hi=1e3,
+        default=1e-4,
+    )
+    wildfire_threshold: float = param(
+        "wildfire_threshold",
+        "iSAM2 stops back-substitution where the update falls below this",
+        lo=0.0,
+        hi=10.0,
+        lo_inclusive=True,
+        default=0.001,
+    )
+    update_every: int = param(
+        "update_every",
+        "pose nodes sent to iSAM2 together (1: an update at every node)",
+        kind="integer",
+        lo=1,
+        hi=10_000,
+        lo_inclusive=True,
+        default=1,
+    )
+    gate: bool = param("gate", "gate known-association readings on the iSAM2 marginals", kind="bool", default=True)
+    unknown_association: str = param(
+        "unknown_association",
+        "unknown association by the EKF front end run beside the smoother (ekf) or on iSAM2's joint marginals",
+        kind="string",
+        choices=("ekf", "marginals"),
+        default="ekf",
+    )
+    front_end_reset: float = param(
+        "front_end_reset",
+        "the EKF front end's mean is replaced by the smoother's estimate this often (0: never)",
+        units="s",
+        lo=0.0,
+        hi=1e6,
+        lo_inclusive=True,
+        default=10.0,
+    )
+    candidate_radius: float = param(
+        "candidate_radius",
+        "unknown association: landmarks this close to a feature's predicted position are tested against it",
+        units="m",
+        lo=0.0,
+        hi=1e4,
+        default=5.0,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass
+class SmootherResult:
+    """What :func:`smoother_loop` produced (the EKF's records, plus the online estimate and the nodes)."""
+
+    poses: np.ndarray  # (K, 3) smoothed, at the odometry records
+    dead_reckoning: np.ndarray  # (K, 3)
+    online: np.ndarray  # (K, 3) the estimate available at each record's time
+    cov_t: np.ndarray
+    pose_covs: np.ndarray  # (E, 3, 3) map-frame covariances at ``cov_t``
+    scans_used: int
+    landmarks: np.ndarray  # (N, 2)
+    landmark_covs: np.ndarray  # (N, 2, 2)
+    labels: list
+    node_t: np.ndarray
+    counts: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------- SE(2) helpers
+def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a (+) b for poses (..., 3)."""
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 0] + c * b[..., 0] - s * b[..., 1]
+    out[..., 1] = a[..., 1] + s * b[..., 0] + c * b[..., 1]
+    out[..., 2] = wrap(a[..., 2] + b[..., 2])
+    return out
+
+
+def _inverse(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    out = np.empty_like(a)
+    out[..., 0] = -c * a[..., 0] - s * a[..., 1]
+    out[..., 1] = s * a[..., 0] - c * a[..., 1]
+    out[..., 2] = -a[..., 2]
+    return out
+
+
+def _rot3(phi: float) -> np.ndarray:
+    """blockdiag(R(phi), 1): body-frame (tangent) perturbation -> map-frame perturbation of a pose."""
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _spd(C: np.ndarray, floor: float = 1e-12) -> np.ndarray:
+    C = 0.5 * (C + C.T)
+    return C + floor * np.eye(C.shape[0])
+
+
+class _Preintegrator:
+    """The odometry since the last node, in that node's frame, with its covariance."""
+
+    def __init__(self, motion, M, Q_rate) -> None:
+        self.motion, self.M, self.Q_rate = motion, M, Q_rate
+        self.reset()
+
+    def reset(self) -> None:
+        self.delta = np.zeros(3)
+        self.cov = np.zeros((3, 3))
+        self.steps = 0
+
+    def step(self, u0: float, u1: float, dt: float) -> None:
+        new, G, V = self.motion(self.delta, u0, u1, dt)
+        Mk = control_noise(self.M, dt)
+        self.cov = G @ self.cov @ G.T + V @ Mk @ V.T + self.Q_rate * dt
+        new[2] = float(wrap(new[2]))
+        self.delta = new
+        self.steps += 1
+
+
+class _MarginalView:
+    """What :func:`pgr.estimation.association.associate` reads from an EKF, from the smoother instead:
+    the predicted pose, the landmarks within reach and their joint covariance (pose first)."""
+
+    signature = False
+    d = 2
+
+    def __init__(self, pose: np.ndarray, cov: np.ndarray, lms: np.ndarray) -> None:
+        self.pose = pose
+        self.cov = cov
+        self.pose_cov = cov[:3, :3]
+        self._lms = lms
+
+    @property
+    def n_landmarks(self) -> int:
+        return self._lms.shape[0]
+
+    def landmarks(self) -> np.ndarray:
+        return self._lms
+
+
+@dataclass
+class _FrontEndLandmark:
+    xy: np.ndarray  # a new landmark as the EKF front end placed it
+
+
+@dataclass
+class _Candidate:
+    position: np.ndarray
+    cov: np.ndarray
+    seen: int
+    last_t: float
+    sightings: list  # (node, z (2,), R (2, 2))
+
+
+class ISAM2Slam:
+    """Range-bearing SLAM (or localisation on a given map) smoothed incrementally by iSAM2.
+
+    Drive it like the EKF: :meth:`advance` with each odometry interval, :meth:`scan` with each scan's
+    features (and labels, for known association), :meth:`node` where a pose node is wanted without
+    readings, :meth:`finish` at the end. New nodes and factors go to iSAM2 every ``update_every``
+    nodes (and whenever the association needs the marginals of something not yet sent).
+    """
+
+    def __init__(
+        self,
+        pose,
+        pose_cov,
+        motion,
+        M: np.ndarray,
+        Q_rate: np.ndarray,
+        cfg: SmootherConfig | None = None,
+        association: AssociationConfig | None = None,
+        known_map: dict | None = None,
+        t0: float = 0.0,
+        front_end=None,
+    ) -> None:
+        gtsam = require_gtsam()
+        self.gtsam = gtsam
+        self.cfg = cfg or SmootherConfig()
+        self.association = association or AssociationConfig()
+        p = np.asarray(pose, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ParameterError("pose", pose, "[x, y, phi] of finite numbers")
+        P0 = np.zeros((3, 3)) if pose_cov is None else np.asarray(pose_cov, dtype=float).reshape(3, 3)
+        if not np.all(np.isfinite(P0)) or np.any(np.linalg.eigvalsh(0.5 * (P0 + P0.T)) < -1e-12):
+            raise ParameterError("pose_cov", pose_cov, "a finite, symmetric positive semi-definite 3 x 3 matrix")
+        params = gtsam.ISAM2Params()
+        params.setRelinearizeThreshold(self.cfg.relinearize_threshold)
+        params.relinearizeSkip = self.cfg.relinearize_skip
+        params.setOptimizationParams(gtsam.ISAM2GaussNewtonParams(self.cfg.wildfire_threshold))
+        self.isam = gtsam.ISAM2(params)
+        self._graph = gtsam.NonlinearFactorGraph()
+        self._values = gtsam.Values()
+        self.pre = _Preintegrator(motion, M, Q_rate)  # the odometry since the newest node
+        self.node_t: list[float] = [float(t0)]
+        self.deltas: list[np.ndarray] = []  # the odometry from node i to node i + 1, in node i's frame
+        self.labels: list = []
+        self._index: dict = {}
+        self._lm_cache: list[np.ndarray] = []  # latest landmark estimates (refreshed when in reach)
+        self._lm_sent = 0  # landmarks 0 .. _lm_sent - 1 are in iSAM2
+        self._candidates: list[_Candidate] = []
+        self._models: dict = {}
+        self.counts = {
+            "predictions": 0,
+            "updates": 0,
+            "nodes": 1,
+            "features": 0,
+            "associated": 0,
+            "new": 0,
+            "rejected": 0,
+            "factors": 0,
+        }
+        self.localize = known_map is not None
+        # unknown association by an EKF beside the smoother (:class:`pgr.estimation.ekf_slam.EKFSlam`):
+        # its landmark j is the smoother's landmark _fe_map[j]
+        self.front_end = front_end
+        self._fe_motion = (motion, M, Q_rate)
+        self._fe_map: dict[int, int] = {}
+        self._fe_reset_t = float(t0)
+        self._fresh_map: dict[int, int] = {}
+        # the prior on the first pose: the map-frame covariance into the tangent (body) frame
+        Rt = _rot3(float(p[2])).T
+        prior = gtsam.noiseModel.Gaussian.Covariance(_spd(Rt @ P0 @ Rt.T))
+        self._graph.add(gtsam.PriorFactorPose2(self._X(0), gtsam.Pose2(*p), prior))
+        self._values.insert(self._X(0), gtsam.Pose2(*p))
+        if known_map:
+            mp = gtsam.noiseModel.Isotropic.Sigma(2, max(self.cfg.map_prior_std, 1e-9))
+            for lab, xy in known_map.items():
+                j = self._new_landmark_id(lab, np.asarray(xy, dtype=float)[:2])
+                if front_end is not None:
+                    self._fe_map[front_end.add_landmark(self._lm_cache[j], None, lab)] = j
+                self._graph.add(gtsam.PriorFactorPoint2(self._L(j), gtsam.Point2(*self._lm_cache[j]), mp))
+                self._values.insert(self._L(j), gtsam.Point2(*self._lm_cache[j]))
+        # the newest node in iSAM2, its estimate, and the odometry from it to the newest node
+        self._sent = 0
+        self._last = p.copy()
+        self._chain = (np.zeros(3), np.zeros((3, 3)))
+        self._unsent_nodes = 0
+        self.node_est = [p.copy()]  # each node's estimate when it was added (the online estimate)
+        self.flush()
+
+    # ------------------------------------------------------------------ keys and bookkeeping
+    def _X(self, i: int) -> int:
+        return self.gtsam.symbol("x", i)
+
+    def _L(self, j: int) -> int:
+        return self.gtsam.symbol("l", j)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.node_t)
+
+    @property
+    def n_landmarks(self) -> int:
+        return len(self.labels)
+
+    def _new_landmark_id(self, label, xy: np.ndarray) -> int:
+        j = len(self.labels)
+        self.labels.append(j if label is None else label)
+        if label is not None:
+            self._index[label] = j
+        self._lm_cache.append(np.asarray(xy, dtype=float).copy())
+        return j
+
+    def flush(self) -> None:
+        """Send the new nodes, landmarks and factors to iSAM2 (one incremental update).
+
+        Without a front end the newest node's estimate is read back (the online estimate, the guess
+        for the next node); with one, the front end's pose serves and the estimate is read back only
+        when the front end is reset (reading it costs a back-substitution over the changed tree).
+        """
+        self.isam.update(self._graph, self._values)
+        self.counts["updates"] += 1
+        self.counts["factors"] += self._graph.size()
+        self._graph = self.gtsam.NonlinearFactorGraph()
+        self._values = self.gtsam.Values()
+        newest = self.n_nodes - 1
+        if self.front_end is None:
+            e = self.isam.calculateEstimatePose2(self._X(newest))
+            self._last = np.array([e.x(), e.y(), e.theta()])
+            self.node_est[newest] = self._last.copy()
+        else:
+            self._last = self.node_est[newest].copy()
+        self._sent = newest
+        self._chain = (np.zeros(3), np.zeros((3, 3)))
+        self._unsent_nodes = 0
+        self._lm_sent = self.n_landmarks
+
+    def _noise(self, R: np.ndarray):
+        """The range-bearing noise model of one reading (pgr's R is (range, bearing); GTSAM's is (bearing, range))."""
+        key = R.tobytes()
+        model = self._models.get(key)
+        if model is None:
+            g = self.gtsam
+            Rg = np.array([[R[1, 1], R[1, 0]], [R[0, 1], R[0, 0]]])
+            if Rg[0, 1] == 0.0:
+                base = g.noiseModel.Diagonal.Sigmas(np.sqrt(np.diag(Rg)))
+            else:
+                base = g.noiseModel.Gaussian.Covariance(_spd(Rg))
+            k = self.cfg.robust_k
+            if self.cfg.robust == "cauchy":
+                model = g.noiseModel.Robust.Create(g.noiseModel.mEstimator.Cauchy.Create(k), base)
+            elif self.cfg.robust == "huber":
+                model = g.noiseModel.Robust.Create(g.noiseModel.mEstimator.Huber.Create(k), base)
+            else:
+                model = base
+            if len(self._models) < 4096:
+                self._models[key] = model
+        return model
+
+    def _factor(self, node: int, j: int, z: np.ndarray, R: np.ndarray) -> None:
+        g = self.gtsam
+        f = g.BearingRangeFactor2D(self._X(node), self._L(j), g.Rot2(float(z[1])), float(z[0]), self._noise(R))
+        self._graph.add(f)
+
+    # ------------------------------------------------------------------ odometry and nodes
+    def advance(self, u0: float, u1: float, dt: float) -> None:
+        """Integrate one odometry interval (the EKF's prediction)."""
+        if dt > 0:
+            self.pre.step(u0, u1, dt)
+            self.counts["predictions"] += 1
+            fe = self.front_end
+            if fe is not None:
+                motion, M, Q = self._fe_motion
+                new, G, V = motion(fe.pose, u0, u1, dt)
+                new[2] = float(wrap(new[2]))
+                fe.predict(new, G, V, control_noise(M, dt), Q * dt)
+
+    def _since_sent(self) -> tuple[np.ndarray, np.ndarray]:
+        """The odometry from the newest node in iSAM2 to now (its frame) and its covariance."""
+        a, Ca = self._chain
+        b, Cb = self.pre.delta, self.pre.cov
+        c, s = math.cos(a[2]), math.sin(a[2])
+        Ja = np.array([[1.0, 0.0, -s * b[0] - c * b[1]], [0.0, 1.0, c * b[0] - s * b[1]], [0.0, 0.0, 1.0]])
+        Jb = _rot3(float(a[2]))
+        return _compose(a, b), Ja @ Ca @ Ja.T + Jb @ Cb @ Jb.T
+
+    @property
+    def predicted_pose(self) -> np.ndarray:
+        """The online estimate now: the newest node in iSAM2 with the odometry since (with a front end,
+        the front end's pose, which is reset to the smoother's every ``front_end_reset`` s)."""
+        if self.front_end is not None:
+            return self.front_end.pose.copy()
+        return _compose(self._last, self._since_sent()[0])
+
+    def _marginals(self, keys: list[int]) -> np.ndarray:
+        """Joint marginal covariance of the newest node in iSAM2 and landmarks ``keys``, in the map frame."""
+        if keys and max(keys) >= self._lm_sent:
+            self.flush()
+        qk = [self._X(self._sent)] + [self._L(j) for j in keys]
+        C = np.array(self.isam.jointMarginalCovariance(qk).fullMatrix(), dtype=float)  # blocks in qk's order
+        T = _rot3(float(self._last[2]))
+        C[:3, :] = T @ C[:3, :]
+        C[:, :3] = C[:, :3] @ T.T
+        return C
+
+    def _predicted_joint(self, keys: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """(pose now, joint covariance of the pose now and landmarks ``keys``) in the map frame: the
+        newest node in iSAM2 and its marginals carried forward by the odometry since (an EKF prediction)."""
+        C = self._marginals(keys)
+        d, Cd = self._since_sent()
+        last = self._last
+        c, s = math.cos(last[2]), math.sin(last[2])
+        Ji = np.array([[1.0, 0.0, -s * d[0] - c * d[1]], [0.0, 1.0, c * d[0] - s * d[1]], [0.0, 0.0, 1.0]])
+        Jd = _rot3(float(last[2]))
+        P = C.copy()
+        P[:3, :3] = Ji @ C[:3, :3] @ Ji.T + Jd @ Cd @ Jd.T
+        P[:3, 3:] = Ji @ C[:3, 3:]
+        P[3:, :3] = P[:3, 3:].T
+        return _compose(last, d), 0.5 * (P + P.T)
+
+    def _new_node(self, t: float) -> int:
+        """A node at ``t`` joined to the newest one by the odometry since (sent at the next flush)."""
+        g = self.gtsam
+        i = self.n_nodes - 1
+        d = self.pre.delta
+        A = _rot3(float(d[2])).T  # the covariance of delta, (x, y, phi) in node i's frame, into the tangent at delta
+        noise = g.noiseModel.Gaussian.Covariance(_spd(A @ self.pre.cov @ A.T))
+        self._graph.add(g.BetweenFactorPose2(self._X(i), self._X(i + 1), g.Pose2(*d), noise))
+        self.deltas.append(d.copy())
+        self._chain = self._since_sent()
+        guess = self.predicted_pose if self.front_end is not None else _compose(self._last, self._chain[0])
+        self._values.insert(self._X(i + 1), g.Pose2(*guess))
+        self.node_t.append(float(t))
+        self.node_est.append(guess)
+        self.pre.reset()
+        self.counts["nodes"] += 1
+        self._unsent_nodes += 1
+        return i + 1
+
+    def _maybe_flush(self) -> None:
+        if self._unsent_nodes >= self.cfg.update_every:
+            self.flush()
+
+    def node(self, t: float) -> None:
+        """A pose node at ``t`` with no readings (nothing seen for ``node_interval`` s)."""
+        if self.pre.steps == 0:
+            return
+        self._new_node(t)
+        self._maybe_flush()
+
+    # ------------------------------------------------------------------ readings
+    def _refresh(self, js) -> None:
+        for j in js:
+            if j < self._lm_sent:
+                self._lm_cache[j] = np.asarray(self.isam.calculateEstimatePoint2(self._L(j)), dtype=float)
+
+    def scan(self, z: np.ndarray, R: np.ndarray, t: float, labels=None) -> None:
+        """The features ``z`` (k, 2: range, bearing) of one scan at ``t`` with noise ``R`` ((2, 2) or (k, 2, 2))."""
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        k = z.shape[0]
+        if k == 0 or z.size == 0:
+            return
+        if z.shape[1] != 2:
+            raise ParameterError("z", z.shape, "features with 2 columns (range, bearing); no signature here")
+        if not np.all(np.isfinite(z)):
+            raise ParameterError("z", "non-finite values", "finite ranges and bearings (drop bad readings first)")
+        R = np.asarray(R, dtype=float)
+        if R.ndim == 2:
+            R = np.broadcast_to(R, (k, 2, 2))
+        if R.shape != (k, 2, 2):
+            raise ParameterError("R", R.shape, f"(2, 2) or ({k}, 2, 2)")
+        self.counts["features"] += k
+        pending = None
+        if labels is not None:
+            labels = list(labels)
+            if len(labels) != k:
+                raise ParameterError("labels", len(labels), f"one label per feature ({k})")
+            pairs, fresh = self._known(z, R, labels)
+        elif self.front_end is not None:
+            pairs, fresh = self._front_end(z, R, t)
+        else:
+            pairs, pending = self._unknown(z, R)
+            fresh = []
+        fresh_map = self._fresh_map if labels is None and self.front_end is not None else {}
+        guess = self.predicted_pose
+        node = self.n_nodes - 1 if self.pre.steps == 0 else self._new_node(t)  # no motion: the newest node
+        for i, j in pairs:
+            self._factor(node, j, z[i], R[i])
+        self.counts["associated"] += len(pairs)
+        for i, lab in fresh:
+            if isinstance(lab, _FrontEndLandmark):  # the front end's estimate, and no label
+                xy, lab = lab.xy, None
+            else:
+                xy = inverse_measurement(guess, z[i], False)[0]
+            j = self._new_landmark_id(lab, xy)
+            j_fe = fresh_map.get(i)
+            if j_fe is not None:
+                self._fe_map[j_fe] = j
+            self._values.insert(self._L(j), self.gtsam.Point2(*xy))
+            self._factor(node, j, z[i], R[i])
+            self.counts["new"] += 1
+        if pending is not None:
+            self._candidates_step(node, t, *pending)
+        self._maybe_flush()
+
+    def _known(self, z, R, labels):
+        pairs, fresh, seen = [], [], set()
+        known = [(i, self._index[lab]) for i, lab in enumerate(labels) if lab in self._index]
+        for i, lab in enumerate(labels):
+            if lab in self._index:
+                continue
+            if self.localize:  # not on the given map: the map is held
+                self.counts["unmapped"] = self.counts.get("unmapped", 0) + 1
+                continue
+            if lab in seen:  # the same new landmark twice in one scan: keep the first
+                self.counts["rejected"] += 1
+                continue
+            seen.add(lab)
+            fresh.append((i, lab))
+        if not known or not self.cfg.gate:
+            return known, fresh
+        js = sorted({j for _, j in known})
+        if not self.localize:
+            self._refresh(js)
+        pose, C = self._predicted_joint(js)
+        view = _MarginalView(pose, C, np.array([self._lm_cache[j] for j in js]))
+        local = {j: a for a, j in enumerate(js)}
+        fi = np.array([i for i, _ in known])
+        cand = np.array([local[j] for _, j in known])
+        d2 = individual_d2(view, z[fi], R[fi], cand)[np.arange(len(known)), np.arange(len(known))]
+        gate = chi2_quantile(2, self.association.gate_probability)
+        for (i, j), v in zip(known, d2, strict=True):
+            if v < gate:
+                pairs.append((i, j))
+            else:
+                self.counts["rejected"] += 1
+        return pairs, fresh
+
+    def _front_end(self, z, R, t):
+        """Unknown association by the EKF front end: its pairs, its new landmarks."""
+        fe = self.front_end
+        if self.cfg.front_end_reset > 0 and t - self._fe_reset_t >= self.cfg.front_end_reset:
+            self._reset_front_end()
+            self._fe_reset_t = t
+        n0 = fe.n_landmarks
+        rep = fe.update(z, R, t=t)
+        self.counts["rejected"] += len(rep.rejected)
+        pairs = [(i, self._fe_map[j]) for i, j in rep.associated if j in self._fe_map]
+        fresh = []
+        self._fresh_map = {}
+        for a, i in enumerate(rep.new):
+            j_fe = n0 + a
+            fresh.append((i, _FrontEndLandmark(fe.landmarks()[j_fe, :2].copy())))
+            self._fresh_map[i] = j_fe
+        return pairs, fresh
+
+    def _reset_front_end(self) -> None:
+        """The front end's mean (pose and landmarks) replaced by the smoother's estimate; its covariance kept."""
+        self.flush()
+        fe = self.front_end
+        est = self.isam.calculateEstimate()
+        e = est.atPose2(self._X(self._sent))
+        self._last = np.array([e.x(), e.y(), e.theta()])
+        self.node_est[self._sent] = self._last.copy()
+        x = fe.mean
+        x[:3] = _compose(self._last, self.pre.delta)
+        for j_fe, j in self._fe_map.items():
+            if j < self._lm_sent and not self.localize:
+                xy = np.asarray(est.atPoint2(self._L(j)), dtype=float)
+                x[3 + fe.d * j_fe : 5 + fe.d * j_fe] = xy
+                self._lm_cache[j] = xy
+        self.counts["front_end_resets"] = self.counts.get("front_end_resets", 0) + 1
+
+    def _unknown(self, z, R):
+        cfg = self.association
+        pose = self.predicted_pose
+        js: list[int] = []
+        if self.n_landmarks:
+            # the landmarks within candidate_radius of a feature's predicted position (the joint
+            # marginal is computed for these only)
+            ang = pose[2] + z[:, 1]
+            fx = pose[0] + z[:, 0] * np.cos(ang)
+            fy = pose[1] + z[:, 0] * np.sin(ang)
+            lm = np.array(self._lm_cache)
+            d = np.hypot(lm[:, None, 0] - fx[None, :], lm[:, None, 1] - fy[None, :]).min(axis=1)
+            js = [int(j) for j in np.flatnonzero(d <= self.cfg.candidate_radius)]
+        self._refresh(js)
+        pose, C = self._predicted_joint(js)
+        pairs: list = []
+        unmatched = list(range(z.shape[0]))
+        if js:
+            view = _MarginalView(pose, C, np.array([self._lm_cache[j] for j in js]))
+            res = associate(view, z, R, cfg)
+            pairs = [(i, js[c]) for i, c in res.pairs]
+            unmatched = res.unmatched
+            self.counts["rejected"] += len(res.rejected)
+        if self.localize:  # the map is held: nothing new enters it
+            self.counts["unmapped"] = self.counts.get("unmapped", 0) + len(unmatched)
+            return pairs, None
+        return pairs, (pose, C[:3, :3], z, R, unmatched)
+
+    def _candidates_step(self, node: int, t: float, pose, Prr, z, R, unmatched) -> None:
+        """New-landmark candidates (unknown association), as the EKF's; a confirmed one enters the
+        graph with every sighting."""
+        cfg = self.association
+        self._candidates = [c for c in self._candidates if t - c.last_t <= cfg.confirm_window]
+        gate = chi2_quantile(2, cfg.gate_probability)
+        used: set[int] = set()
+        confirmed: list[_Candidate] = []
+        for i in unmatched:
+            lm, Gr, Gz = inverse_measurement(pose, z[i], False)
+            C = Gr @ Prr @ Gr.T + Gz @ R[i] @ Gz.T
+            sighting = (node, z[i].copy(), np.array(R[i]))
+            best, best_d2 = -1, math.inf
+            for ci, c in enumerate(self._candidates):
+                if ci in used:
+                    continue
+                e = lm - c.position
+                try:
+                    d2 = float(e @ np.linalg.solve(C + c.cov, e))
+                except np.linalg.LinAlgError:
+                    continue
+                if d2 < best_d2:
+                    best, best_d2 = ci, d2
+            if best >= 0 and best_d2 < gate:
+                c = self._candidates[best]
+                used.add(best)
+                c.seen += 1
+                c.last_t = t
+                c.position, c.cov = lm, C  # keep the latest sighting: the pose has moved on
+                c.sightings.append(sighting)
+                if c.seen >= cfg.confirm_count:
+                    confirmed.append(c)
+            else:
+                self._candidates.append(_Candidate(lm, C, 1, t, [sighting]))
+                used.add(len(self._candidates) - 1)
+                if cfg.confirm_count <= 1:
+                    confirmed.append(self._candidates[-1])
+        for c in confirmed:
+            j = self._new_landmark_id(None, c.position)
+            self._values.insert(self._L(j), self.gtsam.Point2(*c.position))
+            for nd, zz, RR in c.sightings:
+                self._factor(nd, j, zz, RR)
+            self.counts["new"] += 1
+            self.counts["associated"] += len(c.sightings) - 1
+        if confirmed:
+            self._candidates = [c for c in self._candidates if not any(c is d for d in confirmed)]
+
+    # ------------------------------------------------------------------ the end
+    def finish(self, t: float) -> None:
+        """A node at ``t`` for the odometry after the newest node, the last update, the extra iterations."""
+        if self.pre.steps:
+            self._new_node(max(float(t), self.node_t[-1] + 1e-9))
+        self.flush()
+        for _ in range(self.cfg.final_iterations):
+            self.isam.update()
+            self.counts["updates"] += 1
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """(node poses (n, 3), landmarks (N, 2)) from all readings."""
+        est = self.isam.calculateEstimate()
+        nodes = np.array([[p.x(), p.y(), p.theta()] for p in (est.atPose2(self._X(i)) for i in range(self.n_nodes))])
+        lms = np.array([est.atPoint2(self._L(j)) for j in range(self.n_landmarks)]).reshape(-1, 2)
+        return nodes, lms
+
+    def pose_cov(self, i: int, pose: np.ndarray) -> np.ndarray:
+        """The map-frame marginal covariance of node ``i`` (at its estimate ``pose``)."""
+        T = _rot3(float(pose[2]))
+        return T @ np.asarray(self.isam.marginalCovariance(self._X(i))) @ T.T
+
+    def landmark_cov(self, j: int) -> np.ndarray:
+        return np.asarray(self.isam.marginalCovariance(self._L(j)))
+
+
+def smoother_loop(
+    x0,
+    P0,
+    odo_t: np.ndarray,
+    controls: np.ndarray,
+    motion,
+    M: np.ndarray,
+    Q_rate: np.ndarray,
+    scan_t: np.ndarray,
+    scans: list[np.ndarray],
+    R_of,
+    labels: list | None = None,
+    cfg: SmootherConfig | None = None,
+    association: AssociationConfig | None = None,
+    known_map: dict | None = None,
+    n_covs: int = 100,
+) -> SmootherResult:
+    """The EKF's :func:`pgr.estimation.runs.filter_loop` with iSAM2: the same odometry intervals, the
+    same scans, the same noise; returns the smoothed path at every odometry record, the online
+    estimate and dead reckoning beside it."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread (as the EKF's loop)
+        return _smoother_loop(
+            x0, P0, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cfg, association, known_map, n_covs
+        )
+
+
+def _smoother_loop(
+    x0, P0, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cfg, association, known_map, n_covs
+) -> SmootherResult:
+    cfg = cfg or SmootherConfig()
+    odo_t = np.asarray(odo_t, dtype=float)
+    K = odo_t.size
+    front_end = None
+    if labels is None and cfg.unknown_association == "ekf":
+        from .ekf_slam import EKFSlam
+
+        front_end = EKFSlam(x0, P0, association=association)
+        if known_map is not None:
+            front_end.grow_map = False
+    sm = ISAM2Slam(x0, P0, motion, M, Q_rate, cfg, association, known_map, t0=float(odo_t[0]), front_end=front_end)
+    rec_node = np.zeros(K, dtype=np.int64)
+    rec_delta = np.zeros((K, 3))
+    dr = np.empty((K, 3))
+    dr[0] = np.asarray(x0, dtype=float)
+    dr_pose = dr[0].copy()
+    t_last = float(odo_t[0])
+    s, S = 0, len(scan_t)
+    used = 0
+
+    def do_scan(si: int) -> int:
+        z = scans[si]
+        if len(z):
+            sm.scan(z, R_of(z), float(scan_t[si]), None if labels is None else labels[si])
+            return 1
+        return 0
+
+    while s < S and scan_t[s] < t_last:  # scans before the first control: at the initial pose
+        do_scan(s)
+        s += 1
+    for k in range(K - 1):
+        u0, u1 = float(controls[k, 0]), float(controls[k, 1])
+        t_next = float(odo_t[k + 1])
+        while s < S and scan_t[s] < t_next:
+            ts = float(scan_t[s])
+            sm.advance(u0, u1, ts - t_last)
+            t_last = max(t_last, ts)
+            used += do_scan(s)
+            s += 1
+        sm.advance(u0, u1, t_next - t_last)
+        t_last = max(t_last, t_next)
+        if t_next - sm.node_t[-1] >= cfg.node_interval:
+            sm.node(t_next)
+        rec_node[k + 1] = sm.n_nodes - 1
+        rec_delta[k + 1] = sm.pre.delta
+        dr_pose = motion(dr_pose, u0, u1, t_next - float(odo_t[k]))[0]
+        dr[k + 1] = dr_pose
+    # the online estimate at each record: its node as estimated when it was added, with the odometry since
+    online = _compose(np.array(sm.node_est)[rec_node], rec_delta)
+    online[0] = np.asarray(x0, dtype=float)
+    sm.finish(float(odo_t[-1]))
+    nodes, lms = sm.estimate()
+    node_t = np.asarray(sm.node_t)
+    # the path: each record from the node before it with the odometry since, blended towards the node
+    # after it so that the path is continuous (the odometry between two nodes is not their estimate's)
+    a = _compose(nodes[rec_node], rec_delta)
+    nxt = np.minimum(rec_node + 1, len(nodes) - 1)
+    has_next = nxt > rec_node
+    poses = a.copy()
+    if np.any(has_next):
+        # b: the same record reached backwards from node i+1, X_{i+1} (-) Delta_i,i+1^-1 (+) delta
+        total = np.zeros((len(nodes), 3))
+        total[: len(sm.deltas)] = np.array(sm.deltas).reshape(-1, 3)
+        b = _compose(nodes[nxt], _compose(_inverse(total[rec_node]), rec_delta))
+        span = np.maximum(node_t[nxt] - node_t[rec_node], 1e-12)
+        w = np.clip((odo_t - node_t[rec_node]) / span, 0.0, 1.0)[:, None] * has_next[:, None]
+        diff = b - a
+        diff[:, 2] = wrap(diff[:, 2])
+        poses = a + w * diff
+        poses[:, 2] = wrap(poses[:, 2])
+    step = max(1, sm.n_nodes // max(n_covs, 1))
+    cov_idx = list(range(0, sm.n_nodes, step))
+    covs = np.array([sm.pose_cov(i, nodes[i]) for i in cov_idx]).reshape(-1, 3, 3)
+    lcovs = np.array([sm.landmark_cov(j) for j in range(sm.n_landmarks)]).reshape(-1, 2, 2)
+    return SmootherResult(
+        poses, dr, online, node_t[cov_idx], covs, used, lms, lcovs, list(sm.labels), node_t, dict(sm.counts)
+    )
