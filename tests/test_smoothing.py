@@ -144,7 +144,9 @@ def _least_squares(x0, odo_t, controls, scan_t, scans, labels):
 
 def test_isam2_matches_an_independent_least_squares_solution():
     x0, odo_t, controls, scan_t, scans, labels, scan_k, lms, truth = _problem()
-    cfg = SmootherConfig(robust="none", relinearize_threshold=0.0, final_iterations=10, node_interval=1e3)
+    cfg = SmootherConfig(
+        robust="none", relinearize_threshold=0.0, final_iterations=10, node_interval=1e3, odometry_floor=0.0
+    )
     r = smoother_loop(x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels, cfg)
     X, L, node_k, names = _least_squares(x0, odo_t, controls, scan_t, scans, labels)
     assert r.labels == names and len(r.node_t) == len(node_k)

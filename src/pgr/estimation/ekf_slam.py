@@ -61,11 +61,11 @@ __all__ = [
 _SYMMETRISE_EVERY = 20
 
 
-def control_noise(M, dt: float) -> np.ndarray:
-    """The control noise of one prediction of length ``dt``: ``M`` itself (a matrix, per step), or
-    ``M(dt)`` (a callable, e.g. ``M_step + M_rate / dt`` for a noise density: then ``V M V^T`` grows
-    linearly with time, whatever the odometry rate)."""
-    return M(dt) if callable(M) else M
+def control_noise(M, u0: float, u1: float, dt: float) -> np.ndarray:
+    """The control noise of one prediction of length ``dt`` with controls ``(u0, u1)``: ``M`` itself (a
+    matrix, per step), or ``M(u0, u1, dt)`` (a callable, e.g. ``M_step + M_rate(u) / dt`` for a noise
+    density: then ``V M V^T`` grows linearly with time, whatever the odometry rate)."""
+    return M(u0, u1, dt) if callable(M) else M
 
 
 def _rank_update(P: np.ndarray, U: np.ndarray, W: np.ndarray) -> None:

@@ -74,16 +74,28 @@ class VictoriaParkConfig:
 
 @dataclass(frozen=True)
 class MRCLAMConfig:
-    """Filter settings for MRCLAM (chosen on Dataset 6, see BENCHMARKS.md/README)."""
+    """Filter settings for MRCLAM, chosen on Dataset 6 (robots 1-5, known association; BENCHMARKS.md).
 
-    speed_std: float = 0.1  # m/s
-    turn_rate_std: float = 0.3  # rad/s
-    # the odometry is the commanded velocity, which the robot follows with a lag: model the rest as
-    # an additive pose random walk per sqrt(s)
-    pose_rate_std: tuple[float, float, float] = (0.1, 0.1, math.radians(5.0))
-    noise: MeasurementNoise = MeasurementNoise(range_std=0.1, bearing_std=0.02)
+    * The logged odometry is the commanded velocity: the robots follow it about 0.2 s later
+      (``odometry_lag``; the lag that best explains the Vicon turn rate) at 0.92 of the speed and
+      0.97 of the turn rate (``speed_scale``, ``turn_scale``: least squares of the Vicon increments
+      over 5 s windows give 0.88-0.94 and 0.93-0.97; 0.97 by the grid of BENCHMARKS.md. Over 0.1 s
+      windows the turn scale comes out 0.76-0.86, which is the noise of the commands, not the robot).
+    * Process noise as densities (white noise on v and omega, so it does not depend on the odometry
+      rate): 0.04 m/sqrt(s) on the distance, 0.02 rad/sqrt(s) on the heading even at rest, plus
+      0.2 sqrt(s) times |omega| (turning on the spot drifts most). No per-step or pose random walk.
+    * Range 0.7 m (far above the 0.13 m scatter of a reading: 1.4-9.8 % of the ranges are more than
+      0.4 m short and range errors are correlated from one reading to the next), bearing 0.02 rad.
+    * Known association still gates each reading at chi2(2, 0.99): a few readings carry the barcode of
+      another landmark (off by 126-177 deg in bearing).
+    """
+
+    speed_std: float = 0.0  # m/s, per odometry step
+    turn_rate_std: float = 0.0  # rad/s, per odometry step
+    pose_rate_std: tuple[float, float, float] = (0.0, 0.0, 0.0)  # an additive pose random walk per sqrt(s)
+    noise: MeasurementNoise = MeasurementNoise(range_std=0.7, bearing_std=0.02)
     association: AssociationConfig = AssociationConfig(
-        gate_probability=0.95,
+        gate_probability=0.99,
         new_landmark_probability=0.999999,
         confirm_count=3,
         confirm_window=10.0,
@@ -96,13 +108,13 @@ class MRCLAMConfig:
         lo=-5.0,
         hi=5.0,
         lo_inclusive=True,
-        default=0.0,
+        default=0.2,
     )
     speed_scale: float = param(
-        "speed_scale", "the robot's speed over the logged (commanded) speed", lo=0.0, hi=10.0, default=1.0
+        "speed_scale", "the robot's speed over the logged (commanded) speed", lo=0.0, hi=10.0, default=0.92
     )
     turn_scale: float = param(
-        "turn_scale", "the robot's turn rate over the logged (commanded) turn rate", lo=0.0, hi=10.0, default=1.0
+        "turn_scale", "the robot's turn rate over the logged (commanded) turn rate", lo=0.0, hi=10.0, default=0.97
     )
     speed_noise: float = param(
         "speed_noise",
@@ -111,7 +123,7 @@ class MRCLAMConfig:
         lo=0.0,
         hi=100.0,
         lo_inclusive=True,
-        default=0.0,
+        default=0.04,
     )
     turn_noise: float = param(
         "turn_noise",
@@ -120,7 +132,16 @@ class MRCLAMConfig:
         lo=0.0,
         hi=100.0,
         lo_inclusive=True,
-        default=0.0,
+        default=0.02,
+    )
+    turn_noise_per_turn: float = param(
+        "turn_noise_per_turn",
+        "turn-rate noise density per unit of turn rate (heading noise that grows with |omega|, on the spot too)",
+        units="sqrt(s)",
+        lo=0.0,
+        hi=100.0,
+        lo_inclusive=True,
+        default=0.2,
     )
 
     def __post_init__(self) -> None:
@@ -261,7 +282,7 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
             dt = ts - t_last
             if dt > 0:
                 new, G, V = motion(ekf.pose, u0, u1, dt)
-                ekf.predict(new, G, V, control_noise(M, dt), Q_rate * dt)
+                ekf.predict(new, G, V, control_noise(M, u0, u1, dt), Q_rate * dt)
                 t_last = ts
             z = scans[s]
             if len(z):
@@ -271,7 +292,7 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
         dt = t_next - t_last
         if dt > 0:
             new, G, V = motion(ekf.pose, u0, u1, dt)
-            ekf.predict(new, G, V, control_noise(M, dt), Q_rate * dt)
+            ekf.predict(new, G, V, control_noise(M, u0, u1, dt), Q_rate * dt)
             t_last = t_next
         ekf.pose[2] = float(wrap(ekf.pose[2]))
         dt_dr = t_next - float(odo_t[k])
@@ -552,10 +573,10 @@ def run_mrclam(
         ]
     )
     M_step = np.diag([cfg.speed_std**2, cfg.turn_rate_std**2])
-    M_rate = np.diag([cfg.speed_noise**2, cfg.turn_noise**2])
+    sv2, sw2, kw2 = cfg.speed_noise**2, cfg.turn_noise**2, cfg.turn_noise_per_turn**2
 
-    def M(dt: float) -> np.ndarray:  # per-step noise plus a density (independent of the odometry rate)
-        return M_step + M_rate / dt
+    def M(v: float, w: float, dt: float) -> np.ndarray:  # per step, plus densities (whatever the odometry rate)
+        return M_step + np.diag([sv2, sw2 + kw2 * w * w]) / dt
 
     Q_rate = np.diag(np.square(cfg.pose_rate_std))
     R = cfg.noise.matrix(False)
@@ -612,6 +633,12 @@ def run_mrclam(
     }
     if res.online is not None:
         metrics["position_rmse_online_m"] = rmse(interp_xy(t, res.online, gt_t), gxy)
+    # what is left after the best rigid 2-D fit of the path onto the ground truth: the part of the error
+    # that is not a rotation and shift of the whole map (which nothing after the start can observe)
+    if len(gxy) >= 2:
+        Rf, tf = rigid_align(est, gxy)
+        metrics["position_rmse_rigid_fit_m"] = rmse(est @ Rf.T + tf, gxy)
+        metrics["rigid_fit_rotation_deg"] = math.degrees(math.atan2(Rf[1, 0], Rf[0, 0]))
     counts = dict(res.counts)
     counts.update(data.skipped)
     counts["scans"] = len(scans)

@@ -15,8 +15,9 @@ The factor graph (Kaess et al., iSAM2, IJRR 2012; the GTSAM library, Dellaert et
 * In **localisation** (a surveyed map given) each landmark has a prior of ``map_prior_std``
   (1e-4 m): the map is held, only the poses are estimated.
 
-**Incremental.** One ``ISAM2.update`` per node (relinearisation threshold ``relinearize_threshold``,
-checked every ``relinearize_skip`` updates), so the newest pose is estimated as the data arrive:
+**Incremental.** One ``ISAM2.update`` every ``update_every`` (5) nodes (relinearisation threshold
+``relinearize_threshold`` 0.1, checked every ``relinearize_skip`` (10) updates: GTSAM's defaults), so
+the newest pose is estimated as the data arrive:
 ``online`` is that estimate at each record (the newest node and the odometry since), the smoothed
 path is every node re-estimated at the end with all readings.
 
@@ -108,7 +109,7 @@ class SmootherConfig:
         lo=0.0,
         hi=10.0,
         lo_inclusive=True,
-        default=0.01,
+        default=0.1,
     )
     relinearize_skip: int = param(
         "relinearize_skip",
@@ -117,7 +118,17 @@ class SmootherConfig:
         lo=1,
         hi=1000,
         lo_inclusive=True,
-        default=1,
+        default=10,
+    )
+    odometry_floor: float = param(
+        "odometry_floor",
+        "standard deviation added to each axis of a pose-to-pose factor (a robot at rest has no lateral "
+        "noise, and an exact constraint makes the system indeterminate)",
+        units="m, rad",
+        lo=0.0,
+        hi=1.0,
+        lo_inclusive=True,
+        default=1e-3,
     )
     final_iterations: int = param(
         "final_iterations",
@@ -151,7 +162,7 @@ class SmootherConfig:
         lo=1,
         hi=10_000,
         lo_inclusive=True,
-        default=1,
+        default=5,
     )
     gate: bool = param("gate", "gate known-association readings on the iSAM2 marginals", kind="bool", default=True)
     unknown_association: str = param(
@@ -245,7 +256,7 @@ class _Preintegrator:
 
     def step(self, u0: float, u1: float, dt: float) -> None:
         new, G, V = self.motion(self.delta, u0, u1, dt)
-        Mk = control_noise(self.M, dt)
+        Mk = control_noise(self.M, u0, u1, dt)
         self.cov = G @ self.cov @ G.T + V @ Mk @ V.T + self.Q_rate * dt
         new[2] = float(wrap(new[2]))
         self.delta = new
@@ -459,7 +470,7 @@ class ISAM2Slam:
                 motion, M, Q = self._fe_motion
                 new, G, V = motion(fe.pose, u0, u1, dt)
                 new[2] = float(wrap(new[2]))
-                fe.predict(new, G, V, control_noise(M, dt), Q * dt)
+                fe.predict(new, G, V, control_noise(M, u0, u1, dt), Q * dt)
 
     def _since_sent(self) -> tuple[np.ndarray, np.ndarray]:
         """The odometry from the newest node in iSAM2 to now (its frame) and its covariance."""
@@ -510,7 +521,7 @@ class ISAM2Slam:
         i = self.n_nodes - 1
         d = self.pre.delta
         A = _rot3(float(d[2])).T  # the covariance of delta, (x, y, phi) in node i's frame, into the tangent at delta
-        noise = g.noiseModel.Gaussian.Covariance(_spd(A @ self.pre.cov @ A.T))
+        noise = g.noiseModel.Gaussian.Covariance(_spd(A @ self.pre.cov @ A.T, self.cfg.odometry_floor**2))
         self._graph.add(g.BetweenFactorPose2(self._X(i), self._X(i + 1), g.Pose2(*d), noise))
         self.deltas.append(d.copy())
         self._chain = self._since_sent()

@@ -40,7 +40,8 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     ref = run.reference
     ax.plot(ref[:, 0], ref[:, 1], ".", color="#999999", ms=2, label=reference_label)
     ax.plot(dr[:, 0], dr[:, 1], "-", color="#e41a1c", lw=0.8, alpha=0.7, label="dead reckoning")
-    ax.plot(poses[:, 0], poses[:, 1], "-", color="#377eb8", lw=1.0, label="EKF-SLAM")
+    name = {"isam2": "iSAM2 (smoothed)"}.get(getattr(run, "backend", "ekf"), "EKF-SLAM")
+    ax.plot(poses[:, 0], poses[:, 1], "-", color="#377eb8", lw=1.0, label=name)
     if len(lms):
         ax.plot(lms[:, 0], lms[:, 1], "+", color="#4daf4a", ms=5, label=f"map ({len(lms)} landmarks)")
         for m, c in zip(lms, covs, strict=False):
