@@ -22,9 +22,10 @@ The cases (seeded, so a tally can be reproduced):
 
 Classes: ``clear error`` (exit 2 and one ``pgr: error:`` line), ``ran`` (exit 0, or 1 for a
 mission that failed a goal), ``interrupted, result kept`` (a process stopped by a signal that left
-the previous result whole), ``interrupted before start`` (the signal came while Python was still
-importing, before ``main`` set its handlers: Python's own KeyboardInterrupt traceback or death by
-SIGTERM, with nothing written), and the failures: ``traceback`` (an exception out of ``main``, or a
+the previous result whole), ``interrupted before start`` (the process died by the signal: it came
+while ``main`` had no handlers set, Python still importing pgr or ``main`` already returned, so
+Python's default applied: a KeyboardInterrupt traceback or death by SIGTERM; the folder must hold
+the old result or the new one whole), and the failures: ``traceback`` (an exception out of ``main``, or a
 traceback on stderr), ``unclear error`` (exit 2 without exactly one error line), ``hang`` (over the
 time-out), ``crash`` (a process killed by another signal, or an unexpected exit code), ``wrong
 result`` (exit 0 but a summary with no finite final pose), ``data lost`` (a previous result changed
@@ -531,10 +532,10 @@ def processes(env: Env, m: int, tally: Counter, examples: dict, work: Path) -> N
                 _, err = p.communicate()
                 cls, detail = "hang", "over 300 s"
             codes.append(p.returncode)
-            early = p.returncode == -signal.SIGTERM or (
-                err.rstrip().endswith("KeyboardInterrupt") and "pgr/cli/__init__.py" not in err
-            )
-            if early:  # the signal came before main() set its handlers: Python's default, nothing written yet
+            # died by the signal: it came while main() had no handlers set (Python was still importing
+            # pgr, or main had returned), so Python's default applied; the folder is judged below
+            early = p.returncode in (-signal.SIGTERM, -signal.SIGINT)
+            if early:
                 cls = "interrupted before start"
             elif "Traceback" in err:
                 cls, detail = "traceback", err[-400:]

@@ -232,7 +232,8 @@ def output_folder(out: str | Path, *, replace: bool = True, create: bool = True)
                 os.rename(aside / name, target)
             raise OutputError(f"{target}: cannot move the new result into place ({_why(exc)})") from None
         if aside is not None:
-            shutil.rmtree(aside, ignore_errors=True)
+            with signals_deferred():  # a signal inside rmtree could leave its file descriptors broken
+                shutil.rmtree(aside, ignore_errors=True)
     finally:
         if staging is not None:
             with signals_deferred():
