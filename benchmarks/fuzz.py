@@ -534,7 +534,9 @@ def processes(env: Env, m: int, tally: Counter, examples: dict, work: Path) -> N
             codes.append(p.returncode)
             # died by the signal: it came while main() had no handlers set (Python was still importing
             # pgr, or main had returned), so Python's default applied; the folder is judged below
-            early = p.returncode in (-signal.SIGTERM, -signal.SIGINT)
+            early = p.returncode in (-signal.SIGTERM, -signal.SIGINT) or (
+                p.returncode == 1 and "Fatal Python error: init_import_site" in err  # in Python's own start-up
+            )
             if early:
                 cls = "interrupted before start"
             elif "Traceback" in err:
