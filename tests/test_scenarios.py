@@ -79,7 +79,11 @@ def err(tmp_path, text) -> str:
         ("lambda2 = 0.1", "lambda2 = 0.0", "[controller] lambda2 = 0.0: out of range"),
         ("n = 2", "n = 1", "[controller] n = 1: out of range (allowed: 1 < n <= 100)"),
         ("n = 2", 'n = "two"', "[controller] n = 'two': wrong type (expected a number)"),
-        ("wheelbase = 0.256", "wheelbase = 0", "[robot] wheelbase = 0: out of range (allowed: 0.001 <= wheelbase <= 1000)"),
+        (
+            "wheelbase = 0.256",
+            "wheelbase = 0",
+            "[robot] wheelbase = 0: out of range (allowed: 0.001 <= wheelbase <= 1000)",
+        ),
         (
             "max_steer = 0.5236",
             "max_steer = 1.6",
