@@ -148,22 +148,19 @@ class MRCLAMConfig:
         validate_fields(self)
 
 
-#: With unknown association a large process noise makes every landmark compatible with every
-#: feature (the MRCLAM landmarks stand in clusters 0.15-0.25 m apart); this setting keeps the gate
-#: discriminating at the price of a filter that trusts the commanded-velocity odometry more.
+#: Unknown association: the same process model; a range of 0.3 m and a 95 % gate, so that the gate
+#: still separates landmarks (the MRCLAM landmarks stand in clusters 0.15-0.25 m apart: with 0.7 m
+#: every landmark of a cluster is compatible with every feature and most readings are ambiguous).
 MRCLAM_UNKNOWN = MRCLAMConfig(
-    speed_std=0.05,
-    turn_rate_std=0.1,
-    pose_rate_std=(0.01, 0.01, math.radians(0.5)),
+    noise=MeasurementNoise(range_std=0.3, bearing_std=0.02),
     association=AssociationConfig(
-        gate_probability=0.99,
+        gate_probability=0.95,
         new_landmark_probability=1 - 1e-6,
         confirm_count=3,
         confirm_window=10.0,
         search_radius=3.0,
     ),
 )
-
 
 #: Localisation on the surveyed map (``--mode localize``): the known-association settings.
 MRCLAM_LOCALIZE = MRCLAMConfig()
@@ -250,6 +247,7 @@ def filter_loop(
     BLAS runs on one thread here: the filter's matrices are a few hundred rows, where waking a second
     thread costs more than it gives (Victoria Park: 30 s with two threads, 20 s with one).
     """
+    import scipy.linalg.blas  # noqa: F401  (loaded before the limit: its BLAS would otherwise keep a spinning thread)
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
@@ -396,6 +394,10 @@ def run_victoria_park(
         raise ParameterError("backend", backend, " / ".join(f'"{b}"' for b in BACKENDS))
     if backend == "isam2" and cfg.signature:
         raise ParameterError("signature", True, "False with the isam2 back end (its landmarks are points)")
+    if backend == "isam2" and smoother is None:
+        from .smoothing import SmootherConfig
+
+        smoother = SmootherConfig(update_every=20)  # an update every 20 scans (about 4 s of driving): for time
     if until is not None:
         from dataclasses import replace as _replace
 

@@ -789,6 +789,7 @@ def smoother_loop(
     """The EKF's :func:`pgr.estimation.runs.filter_loop` with iSAM2: the same odometry intervals, the
     same scans, the same noise; returns the smoothed path at every odometry record, the online
     estimate and dead reckoning beside it."""
+    import scipy.linalg.blas  # noqa: F401  (loaded before the limit, so that the limit covers its BLAS too)
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread (as the EKF's loop)
