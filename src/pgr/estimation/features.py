@@ -128,24 +128,56 @@ def segment_scan(ranges, p: LaserParams, ex: CircleExtractor | None = None) -> l
 
 def _segments(r: np.ndarray, p: LaserParams, ex: CircleExtractor) -> list[np.ndarray]:
     ok = np.isfinite(r)
-    segs: list[np.ndarray] = []
-    cur: list[int] = []
     k = math.sin(p.step) / math.sin(ex.breakpoint_lambda - p.step) if ex.breakpoint_lambda > p.step else 1.0
-    for i in range(r.size):
-        if not ok[i]:
-            if cur:
-                segs.append(np.array(cur))
-                cur = []
-            continue
-        if cur:
-            prev = r[cur[-1]]
-            if abs(r[i] - prev) > prev * k + 3.0 * float(p.range_std(prev)):
-                segs.append(np.array(cur))
-                cur = []
-        cur.append(i)
-    if cur:
-        segs.append(np.array(cur))
-    return segs
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return []
+    prev = r[idx[:-1]]
+    # a new segment after a missing beam, or at a range jump beyond the breakpoint rule
+    jump = np.abs(r[idx[1:]] - prev) > prev * k + 3.0 * p.range_std(prev)
+    starts = np.flatnonzero((idx[1:] != idx[:-1] + 1) | jump) + 1
+    return np.split(idx, starts)
+
+
+def _solve_normal(G: np.ndarray, m: int) -> tuple[float, ...] | None:
+    """The Gauss-Newton step from ``G = U^T U`` with ``U = [J | res]`` (``m`` = 2 or 3 unknowns):
+    ``(J^T J) step = -J^T res`` by Cramer's rule on floats (a 2x2 or 3x3 solve: no LAPACK call per
+    iteration); ``None`` when the normal matrix is singular or the step is not finite."""
+    a = G.tolist()
+    if m == 2:
+        (p, q), (_, s) = a[0][:2], a[1][:2]
+        b0, b1 = -a[0][2], -a[1][2]
+        det = p * s - q * q
+        if not det > 0.0:
+            return None
+        step = ((b0 * s - q * b1) / det, (p * b1 - q * b0) / det)
+    else:
+        (p, q, u), (_, s, v), (_, _, w) = a[0][:3], a[1][:3], a[2][:3]
+        b0, b1, b2 = -a[0][3], -a[1][3], -a[2][3]
+        c00, c01, c02 = s * w - v * v, u * v - q * w, q * v - s * u
+        det = p * c00 + q * c01 + u * c02
+        if not det > 0.0:
+            return None
+        c11, c12, c22 = p * w - u * u, q * u - p * v, p * s - q * q
+        step = (
+            (c00 * b0 + c01 * b1 + c02 * b2) / det,
+            (c01 * b0 + c11 * b1 + c12 * b2) / det,
+            (c02 * b0 + c12 * b1 + c22 * b2) / det,
+        )
+    return step if all(math.isfinite(v) for v in step) else None
+
+
+def _circle_columns(x: np.ndarray, y: np.ndarray, cx: float, cy: float, r: float, m: int) -> np.ndarray:
+    """``U = [J | res]`` of the circle residuals dist - r: J's columns d(res)/d(cx, cy[, r])."""
+    dx, dy = x - cx, y - cy
+    dist = np.maximum(np.hypot(dx, dy), 1e-12)
+    U = np.empty((x.size, m + 1))
+    U[:, 0] = -dx / dist
+    U[:, 1] = -dy / dist
+    if m == 3:
+        U[:, 2] = -1.0
+    U[:, m] = dist - r
+    return U
 
 
 def fit_circle(pts: np.ndarray, iterations: int = 10):
@@ -157,34 +189,24 @@ def fit_circle(pts: np.ndarray, iterations: int = 10):
         sol, *_ = np.linalg.lstsq(A, b, rcond=None)
     except np.linalg.LinAlgError:
         return None
-    cx, cy = 0.5 * sol[0], 0.5 * sol[1]
-    rr = sol[2] + cx * cx + cy * cy
+    cx, cy = 0.5 * float(sol[0]), 0.5 * float(sol[1])
+    rr = float(sol[2]) + cx * cx + cy * cy
     if not (rr > 0):
         return None
     r = math.sqrt(rr)
-    J = np.empty((x.size, 3))
     for _ in range(iterations):
-        dx, dy = x - cx, y - cy
-        dist = np.maximum(np.hypot(dx, dy), 1e-12)
-        res = dist - r
-        J[:, 0] = -dx / dist
-        J[:, 1] = -dy / dist
-        J[:, 2] = -1.0
-        try:
-            step = np.linalg.lstsq(J, -res, rcond=None)[0]
-        except np.linalg.LinAlgError:
+        U = _circle_columns(x, y, cx, cy, r, 3)
+        step = _solve_normal(U.T @ U, 3)
+        if step is None:
             return None
         cx, cy, r = cx + step[0], cy + step[1], r + step[2]
-        if np.max(np.abs(step)) < 1e-10:
+        if max(abs(step[0]), abs(step[1]), abs(step[2])) < 1e-10:
             break
-    dx, dy = x - cx, y - cy
-    dist = np.maximum(np.hypot(dx, dy), 1e-12)
-    res = dist - r
-    J[:, 0] = -dx / dist
-    J[:, 1] = -dy / dist
-    J[:, 2] = -1.0
     if not all(math.isfinite(v) for v in (cx, cy, r)) or r <= 0:
         return None
+    U = _circle_columns(x, y, cx, cy, r, 3)
+    res = U[:, 3]
+    J = U[:, :3]
     return cx, cy, r, float(np.sqrt(np.mean(res * res))), J.T @ J
 
 
@@ -205,18 +227,19 @@ def _isolated(r: np.ndarray, seg: np.ndarray, p: LaserParams) -> bool:
 
 def _fit_centre(pts: np.ndarray, cx: float, cy: float, radius: float, iterations: int = 10):
     """Gauss-Newton for the centre of a circle of known ``radius``; returns (cx, cy, JtJ) or None."""
-    J = np.empty((pts.shape[0], 2))
+    x, y = pts[:, 0], pts[:, 1]
+    U = _circle_columns(x, y, cx, cy, radius, 2)
     for _ in range(iterations):
-        dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
-        dist = np.maximum(np.hypot(dx, dy), 1e-12)
-        J[:, 0] = -dx / dist
-        J[:, 1] = -dy / dist
-        step = np.linalg.lstsq(J, -(dist - radius), rcond=None)[0]
+        step = _solve_normal(U.T @ U, 2)
+        if step is None:
+            return None
         cx, cy = cx + step[0], cy + step[1]
-        if np.max(np.abs(step)) < 1e-10:
+        U = _circle_columns(x, y, cx, cy, radius, 2)
+        if max(abs(step[0]), abs(step[1])) < 1e-10:
             break
     if not (math.isfinite(cx) and math.isfinite(cy)):
         return None
+    J = U[:, :2]
     return cx, cy, J.T @ J
 
 
