@@ -22,6 +22,14 @@ def _raw():
     return tomllib.loads(EXAMPLE.read_text())
 
 
+def _raw_exact():
+    """The example with every pipe surveyed exactly (surveyed = position)."""
+    d = _raw()
+    for p in d["pipes"]:
+        p.pop("surveyed", None)
+    return d
+
+
 def test_plan_order_nearest_and_two_opt():
     pts = [(0.0, 1.0), (5.0, 0.0), (1.0, 0.0), (4.0, 1.0)]
     assert plan_order((0.0, 0.0), pts, "given") == [0, 1, 2, 3]
@@ -56,7 +64,7 @@ def test_goal_pose_puts_the_pipe_abeam_of_the_arm():
     ],
 )
 def test_impossible_missions_are_refused_before_driving(edit, match):
-    d = _raw()
+    d = _raw_exact()
     edit(d)
     with pytest.raises(MissionError, match=match):
         parse_mission(d, "m.toml")
@@ -118,7 +126,8 @@ def test_example_mission_completes_with_the_estimate_in_the_loop(mission_run):
     for g in s["goals"]:
         assert g["position_error_m"] <= s["tolerances"]["accept_position_m"]
         assert g["heading_error_rad"] <= s["tolerances"]["accept_heading_rad"]
-    assert s["switches"] >= 1  # the start stops on S1 first and is recovered by switching
+    assert s["stops"] >= 1  # the start stops on S1 first and is recovered by a manoeuvre
+    assert sum(g["landmark"] >= 0 for g in s["goals"]) == 6  # every goal followed its mapped pipe
     assert s["estimate_rmse_m"] > 0.0 and s["map_matched"] == 14
     assert (out / "mission.png").stat().st_size > 50_000
     tr = (out / "trajectory.csv").read_text().splitlines()[0]
@@ -205,3 +214,75 @@ def test_goals_csv_quotes_names_and_escapes_formulas(tmp_path):
     assert rows[0][0] == "name" and all(len(r) == len(rows[0]) for r in rows)
     names = {r[0] for r in rows[1:]}
     assert "'" + d["pipes"][0]["name"] in names and "'-1+2" in names
+
+
+def _small(d, names, tmp_path, **mission):
+    """The example cut to the pipes ``names`` (visited in that order), with ``mission`` changes."""
+    d["pipes"] = [p for p in d["pipes"] if p["name"] in names]
+    d["pipes"].sort(key=lambda p: names.index(p["name"]))
+    d["mission"].update(order="given", **mission)
+    return _write(d, tmp_path / "m.toml")
+
+
+def test_a_pipe_that_is_not_there_fails_and_the_mission_goes_on(tmp_path):
+    from pgr.engines.goals import NOT_FOUND
+
+    d = _raw()
+    d["mission"]["start"] = [-4.2, 1.0, 0.0]
+    g1 = next(p for p in d["pipes"] if p["name"] == "G1")
+    g1["present"] = False  # listed in the survey, missing on the site
+    path = _small(d, ["G1", "G2"], tmp_path, on_failure="continue")
+    code = main(["mission", str(path), "--out", str(tmp_path / "o"), "--no-figure"])
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    g = {x["name"]: x for x in s["goals"]}
+    assert code == 1 and g["G1"]["outcome"] == "not_found" and g["G1"]["reason"].startswith(NOT_FOUND)
+    assert g["G1"]["landmark"] == -1
+    assert g["G2"]["outcome"] == "reached" and g["G2"]["within_tolerance"] and g["G2"]["landmark"] >= 0
+    assert s["failed_goal"]["name"] == "G1"
+
+
+def test_a_mission_that_loses_its_map_stops_itself(tmp_path):
+    d = _raw()
+    d["estimator"]["feature_max_range"] = 0.01  # the laser's features are never used: dead reckoning
+    path = _small(d, ["G1", "G2"], tmp_path, on_failure="continue", max_blind_time=3.0)
+    code = main(["mission", str(path), "--out", str(tmp_path / "o"), "--no-figure"])
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert code == 1
+    assert [g["outcome"] for g in s["goals"]] == ["lost", "not_attempted"]  # whatever on_failure says
+    assert "no laser update for 3.1 s (max_blind_time 3 s)" in s["goals"][0]["reason"] and s["total_time_s"] < 4.0
+    assert s["event_counts"].get("map_lost") == 1
+
+
+def test_an_anchored_goal_follows_its_landmark_not_the_surveyed_position():
+    from pgr.engines.closed_loop import run_goals
+    from pgr.mission.survey import run_mission
+
+    d = _raw_exact()
+    m = parse_mission(d, "m.toml")
+    tg = m.targets[m.order[0]]
+    wrong = (tg.position[0] + 0.25, tg.position[1] - 0.15)  # surveyed 0.29 m off
+    from dataclasses import replace
+
+    m = replace(m, targets=tuple(replace(t, surveyed=wrong) if t is tg else t for t in m.targets), order=m.order[:1])
+    goals = m.goals()
+    assert goals[0].pose != goals[0].true_pose and goals[0].anchor.surveyed == wrong
+    # with the true pose and the true map the anchored goal is the goal beside the true pipe
+    res = run_goals(
+        m.model,
+        m.gains,
+        m.start,
+        m.spec,
+        goals,
+        duration=400.0,
+        control_period=0.05,
+        termination=m.termination,
+        switching=m.switching,
+        estimator="perfect",
+    )
+    g = res.goals[0]
+    assert g.outcome == "reached" and g.landmark == 0 and g.position_error_m < 0.006
+    assert g.driven_goal == pytest.approx(tg.goal(m.arm_offset))
+    assert res.event_counts.get("anchored") == 1
+    # fixed in the map frame, the same goal ends beside the surveyed position: 0.29 m off
+    fixed = run_mission(replace(m, goal_anchor="map"), scan_record_every=0).goals[0]
+    assert fixed.landmark == -1 and fixed.position_error_m > 0.2

@@ -1,5 +1,6 @@
 """``pgr mission``: check and drive a survey mission (every pipe in turn, EKF-SLAM in the loop) and
-write summary.json, goals.csv, trajectory.csv, scans.npz, mission.png and mission.gif.
+write summary.json, goals.csv, trajectory.csv, scans.npz, mission.png, mission-approaches.png and
+mission.gif.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ GOALS_COLUMNS = (
     "distance_m",
     "stops",
     "switches",
+    "landmark",
 )
 
 
@@ -31,12 +33,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "mission",
         help="drive a survey mission: every pipe in turn, localised by EKF-SLAM",
         description="Check the mission (impossible goals are refused before driving), drive it, and write "
-        "summary.json, goals.csv, trajectory.csv, scans.npz, mission.png and mission.gif. Exit code 1 when a "
+        "summary.json, goals.csv, trajectory.csv, scans.npz, mission.png, mission-approaches.png and mission.gif. "
+        "Exit code 1 when a "
         "goal is not reached within the mission's tolerances.",
     )
     mi.add_argument("mission", metavar="MISSION.toml")
     mi.add_argument("--out", required=True, metavar="DIR")
-    mi.add_argument("--no-figure", action="store_true", help="skip mission.png and mission.gif")
+    mi.add_argument("--no-figure", action="store_true", help="skip mission.png, mission-approaches.png and mission.gif")
     mi.add_argument("--no-animation", action="store_true", help="skip mission.gif")
     mi.add_argument("--frames", type=declared(FRAMES), default=120, help=f"frames of mission.gif ({FRAMES.allowed})")
     mi.set_defaults(func=_cmd_mission)
@@ -73,15 +76,17 @@ def _cmd_mission(args: argparse.Namespace) -> int:
                     f"{g['distance_m']:.3f}",
                     g["stops"],
                     g["switches"],
+                    g["landmark"],
                 )
                 for g in summary["goals"]
             ],
         )
         if not args.no_figure:
             from ..plotting import save
-            from ..plotting.mission import mission_animation, mission_figure
+            from ..plotting.mission import mission_animation, mission_approaches, mission_figure
 
             save(mission_figure(mission, res, summary), out / "mission.png")
+            save(mission_approaches(mission, res, summary), out / "mission-approaches.png")
             if not args.no_animation:
                 mission_animation(mission, res, out / "mission.gif", frames=args.frames)
     out = Path(args.out)

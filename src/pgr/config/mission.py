@@ -3,7 +3,9 @@
 The keys are the declarations of the objects they set (:mod:`pgr.params`), as for scenarios
 (:mod:`pgr.config.scenario`, whose [laser] and [estimator] tables a mission shares); a mission's
 defaults are the Chapter 6 robot car (:data:`pgr.models.CHAPTER6_CAR`), its gains
-(:data:`pgr.laws.pgr_origin.CHAPTER6_GAINS`) and the extended switching. Every goal is checked
+(:data:`pgr.laws.pgr_origin.CHAPTER6_GAINS`), the complete strategy (a stall is resolved by a
+Reeds-Shepp manoeuvre, so every goal is reached to the controller's tolerances) and tighter
+controller tolerances (:data:`MISSION_TOLERANCES`). Every goal is checked
 before driving (:func:`pgr.mission.survey.check_mission`).
 """
 
@@ -12,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..engines.estimators import EstimationSpec
+from ..engines.estimators import EstimationSpec, MapWatch
 from ..engines.goals import Body
 from ..engines.single import START, RunSettings
 from ..errors import PgrError, ScenarioError
@@ -29,6 +31,9 @@ __all__ = ["MISSION_SCHEMA", "PIPE_KEYS", "parse_mission", "load_mission", "miss
 
 _CAR_ONLY = ("robot", "model", ("car",))
 _MISSION_DEFAULTS = {"control_period": 0.05, "duration": 1e4}
+#: a mission's controller tolerances: tighter than a scenario's, inside the acceptance tolerances
+#: (accept_position 0.02 m, accept_heading 0.035 rad) with room for the estimate's error
+MISSION_TOLERANCES = Termination(position_tolerance=0.005, heading_tolerance=0.015)
 
 MISSION_SCHEMA: dict[str, dict[str, Key]] = {
     "": SCHEMA[""],
@@ -40,7 +45,7 @@ MISSION_SCHEMA: dict[str, dict[str, Key]] = {
     },
     "controller": keys_of(PGROriginGains, defaults=CHAPTER6_GAINS),
     "switching": {
-        **keys_of(SwitchingConfig, defaults=SwitchingConfig("extended")),
+        **keys_of(SwitchingConfig, defaults=SwitchingConfig("complete")),
         **keys_of(Termination, only=STOP_KEYS),
     },
     "laser": SCHEMA["laser"],
@@ -54,8 +59,10 @@ MISSION_SCHEMA: dict[str, dict[str, Key]] = {
         **keys_of(Mission, only=("order",)),
         **{k: Key(k_.param, False, _MISSION_DEFAULTS[k]) for k, k_ in keys_of(RunSettings).items()},
         **keys_of(Mission, only=("goal_timeout",)),
-        **keys_of(Termination, only=("position_tolerance", "heading_tolerance")),
+        **keys_of(Termination, only=("position_tolerance", "heading_tolerance"), defaults=MISSION_TOLERANCES),
         **keys_of(Mission, only=("accept_position", "accept_heading", "on_failure")),
+        **keys_of(Mission, only=("goal_anchor", "search_radius")),
+        **keys_of(MapWatch),
     },
 }
 # the table order of the README: start, order, control_period, goal_timeout, duration, ...
@@ -73,6 +80,10 @@ MISSION_SCHEMA["mission"] = {
         "accept_position",
         "accept_heading",
         "on_failure",
+        "goal_anchor",
+        "search_radius",
+        "max_blind_time",
+        "max_pose_std",
     )
 }
 
@@ -81,7 +92,9 @@ PIPE_KEYS = {
     **keys_of(PipeTarget, required=("position",), exclude=("diameter",)),
     **keys_of(PipeTarget, only=("diameter",), no_defaults=True),
 }
-PIPE_KEYS = {k: PIPE_KEYS[k] for k in ("name", "position", "diameter", "standoff", "approach", "side")}
+PIPE_KEYS = {
+    k: PIPE_KEYS[k] for k in ("name", "position", "surveyed", "present", "diameter", "standoff", "approach", "side")
+}
 
 
 def mission_schema_table() -> str:
@@ -108,6 +121,8 @@ def _targets(path: str, pipes_raw, pipe_diameter: float) -> list[PipeTarget]:
         vals.setdefault("name", f"P{i + 1}")
         vals.setdefault("diameter", pipe_diameter)
         vals["position"] = tuple(vals["position"])
+        if vals.get("surveyed") is not None:
+            vals["surveyed"] = tuple(vals["surveyed"])
         targets.append(build(PipeTarget, vals))
     names = [tg.name for tg in targets]
     if len(set(names)) != len(names):
@@ -132,7 +147,8 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         term = build(Termination, {**ms, **sw})
         check_restart_speed(switching, term)
         laser = laser_from_table(t["laser"])
-        seen = [[tg.position[0], tg.position[1], 0.5 * tg.diameter] for tg in targets] + site_pipes(si, "clutter")
+        seen = [[tg.position[0], tg.position[1], 0.5 * tg.diameter] for tg in targets if tg.present]
+        seen += site_pipes(si, "clutter")
         site = Site(pipes=seen, walls=si.get("walls") or [])
         est = estimator_from_table(t["estimator"])
         run = build(RunSettings, ms)
@@ -144,7 +160,7 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         laser.check_period(ms["control_period"])
     except PgrError as exc:
         raise ScenarioError(path, f"[laser] {exc} ([mission] control_period)") from None
-    order = plan_order(ms["start"][:2], [tg.position for tg in targets], ms["order"])
+    order = plan_order(ms["start"][:2], [tg.surveyed for tg in targets], ms["order"])
     mission = build(
         Mission,
         {**rb, **ms, **si},
@@ -161,6 +177,7 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         control_period=ms["control_period"],
         duration=run.duration,
         bounds=tuple(si["bounds"]) if "bounds" in si else None,
+        watch=build(MapWatch, ms),
         description=t[""].get("description", ""),
         source=path,
         raw=dict(data),

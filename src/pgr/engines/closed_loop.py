@@ -9,7 +9,13 @@ Every control period ``h``:
    sample and the events, with the true pose in the map frame and the estimate beside it;
 3. when the goal's run ends (``converged``, ``stopped``, ``timeout``, or a collision of the true
    footprint with a pipe), the goal sequencer (:mod:`pgr.engines.goals`) closes the goal and
-   starts the next one (the robot stands for that period), or ends the run;
+   starts the next one (the robot stands for that period), or ends the run. A goal anchored to a
+   landmark (:class:`pgr.engines.goals.Anchor`) follows the landmark's estimate from the moment it
+   is mapped; an approach that ends at the surveyed goal with no landmark found is ``not_found``.
+   When the estimate can no longer be trusted (``watch``, :class:`pgr.engines.estimators.MapWatch`:
+   no laser update for too long, or the pose uncertainty too large) the goal is ``lost`` and the run
+   ends there, whatever ``on_failure`` says: no goal is reached by a robot that does not know where
+   it is;
 4. the true robot moves along its exact arc (:func:`pgr.models.arc_step`); the estimator is told
    the applied inputs (odometry, prediction) and scans the true site when a scan is due.
 
@@ -36,7 +42,7 @@ from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
 from ..limits import check_recording
 from ..models import Car, Unicycle
-from .estimators import EstimationSpec, PerfectEstimator, SlamEstimator
+from .estimators import EstimationSpec, MapWatch, PerfectEstimator, SlamEstimator
 from .goals import Body, Goal, GoalSequencer
 from .result import BASE_COLUMNS, ClosedLoopResult, Recorder
 from .single import check_run
@@ -108,6 +114,7 @@ def run_goals(
     on_failure: str = "stop",
     scan_record_every: int = 0,
     estimator=None,
+    watch: MapWatch | None = None,
 ) -> ClosedLoopResult:
     """Drive to each goal in turn with the estimate in the loop (one filter, one map).
 
@@ -115,6 +122,7 @@ def run_goals(
     adapter (``"perfect"``: :class:`PerfectEstimator`, the true pose). At each goal the gains are
     reset. ``body`` enables collision checks of the true footprint against the pipes. Every
     ``scan_record_every``-th scan is kept in ``result.estimate.scans`` (for animations and bags).
+    ``watch`` ends the run when the estimate is lost (module docstring); ``None``: never.
     """
     from threadpoolctl import threadpool_limits
 
@@ -125,12 +133,12 @@ def run_goals(
     if estimator is None or estimator == "slam":
         estimator = SlamEstimator(model, spec or EstimationSpec(), pose, run.control_period, scan_record_every)
     elif estimator == "perfect":
-        estimator = PerfectEstimator(model, pose)
+        estimator = PerfectEstimator(model, pose, spec.site.pipes if spec is not None else None)
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
-        return _drive(model, pose, run, reg, seq, estimator, spec, body)
+        return _drive(model, pose, run, reg, seq, estimator, spec, body, watch)
 
 
-def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body) -> ClosedLoopResult:
+def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body, watch) -> ClosedLoopResult:
     x, y, th = pose
     h = run.control_period
     n_steps = steps_until_timeout(run.duration, h)
@@ -144,6 +152,9 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
     for k in range(n_steps + 1):
         t = k * h
         xe, ye, the = est.pose()
+        ev = seq.follow(t, (x, y, th), est.landmarks)
+        if ev is not None:
+            log.note(ev)
         cmd = reg.step(t, (xe, ye, the))
         true_local = reg.to_goal_frame((x, y, th))
         sx, sy, sth = est.pose_std()
@@ -170,7 +181,20 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
             log.note(Event(ev.t, ev.type, (x, y, th), {**ev.data, "estimate": [xe, ye, the], "goal": seq.index}))
         status = cmd.status
         outcome = None
-        if status is not Status.DRIVING:
+        lost = est.lost(t, watch) if watch is not None else ""
+        if lost:
+            log.note(Event(t, EventKind.MAP_LOST, (x, y, th), {"reason": lost, "goal": seq.index}))
+            outcome, reason = "lost", lost
+        elif status is Status.CONVERGED and seq.missing_landmark():
+            ev = seq.follow(t, (x, y, th), est.landmarks)  # mapped at the last scan?
+            if ev is None:
+                outcome, reason = "not_found", seq.not_found_reason()
+            else:  # found at last: approach the landmark's goal with the time left
+                log.note(ev)
+                left = seq.goal.timeout - (t - seq.t_start)
+                reg.reset(reg.goal, timeout=max(min(left, run.duration - t), 1e-12), t0=t)
+                continue
+        elif status is not Status.DRIVING:
             outcome, reason = seq.outcome_of(cmd), seq.reason(cmd, t)
         elif body is not None:
             j = body.hits(x, y, th, pipes)

@@ -13,6 +13,10 @@ and gives its result at the end.
   filter starts at the known start pose, optionally with an initial error (``initial_pose_std``).
 * :class:`PerfectEstimator` gives the true pose: the closed loop then drives exactly as the
   single-run simulator does (a test holds the two together).
+
+Each adapter also answers ``landmarks()`` (the map, for goals anchored to landmarks:
+:class:`pgr.engines.goals.Anchor`) and ``lost(t, watch)``: why the estimate can no longer be trusted
+at ``t`` (:class:`MapWatch`: no laser update for too long, or the pose uncertainty too large), or "".
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from ..params import param, param_of, validate_fields
 __all__ = [
     "EstimatorConfig",
     "EstimationSpec",
+    "MapWatch",
     "ClosedLoopEstimate",
     "SlamEstimator",
     "PerfectEstimator",
@@ -131,6 +136,45 @@ class EstimatorConfig:
 
 
 @dataclass(frozen=True)
+class MapWatch:
+    """When the closed loop stops trusting its estimate (the run then ends: ``lost``)."""
+
+    max_blind_time: float = param(
+        "max_blind_time",
+        "the run stops when no laser update has corrected the estimate for this long; inf: never",
+        units="s",
+        default=10.0,
+        lo=0.0,
+        infinite_ok=True,
+    )
+    max_pose_std: float = param(
+        "max_pose_std",
+        "... or when the 1-sigma position uncertainty of the estimate exceeds this; inf: never",
+        units="m",
+        default=0.25,
+        lo=0.0,
+        infinite_ok=True,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def check(self, t: float, last_update: float, position_std: float) -> str:
+        """Why the estimate is lost at ``t`` (the last corrected at ``last_update``), or ""."""
+        if t - last_update > self.max_blind_time:
+            return (
+                f"the estimate lost the map: no laser update for {t - last_update:.1f} s"
+                f" (max_blind_time {self.max_blind_time:g} s) at t = {t:.2f} s"
+            )
+        if position_std > self.max_pose_std:
+            return (
+                f"the estimate lost the map: position sigma {position_std:.3f} m beyond max_pose_std"
+                f" {self.max_pose_std:g} m at t = {t:.2f} s"
+            )
+        return ""
+
+
+@dataclass(frozen=True)
 class EstimationSpec:
     """Everything the EKF-SLAM of the loop needs: the laser, the true site it scans, the filter."""
 
@@ -204,6 +248,7 @@ class SlamEstimator:
         self.scans_t: list[float] = []
         self.scans_r: list[np.ndarray] = []
         self.feature_counts = {"scans": 0, "features": 0, "bad_readings": 0}
+        self.last_update = 0.0  # the time of the last update that associated a feature (the start: known)
 
     # -- what the controller sees ------------------------------------------------------------------
 
@@ -222,6 +267,15 @@ class SlamEstimator:
     @property
     def n_landmarks(self) -> int:
         return self.ekf.n_landmarks
+
+    def landmarks(self) -> np.ndarray:
+        """The map estimate (N, 2 or 3): landmark positions in the map frame."""
+        return self.ekf.landmarks()
+
+    def lost(self, t: float, watch: MapWatch) -> str:
+        """Why the estimate cannot be trusted at ``t`` (:class:`MapWatch`), or ""."""
+        C = self.ekf.pose_cov
+        return watch.check(t, self.last_update, math.sqrt(max(C[0, 0] + C[1, 1], 0.0)))
 
     def sample(self, k: int, t: float) -> None:
         """Keep the pose covariance at the sample ``k`` (every :attr:`COV_EVERY`)."""
@@ -273,7 +327,9 @@ class SlamEstimator:
         if not ec.signature:
             z = z[:, :2]
             Rk = Rk[:, :2, :2]
-        self.ekf.update(z, Rk + self.floor[None], t=t)
+        rep = self.ekf.update(z, Rk + self.floor[None], t=t)
+        if rep.associated:
+            self.last_update = t
 
     def result(self, metrics: dict) -> ClosedLoopEstimate:
         ekf, site = self.ekf, self.spec.site
@@ -300,10 +356,18 @@ class SlamEstimator:
 class PerfectEstimator:
     """The true pose, no map: the closed loop with it is the single-run simulator."""
 
-    def __init__(self, model, start: Pose) -> None:
+    def __init__(self, model, start: Pose, landmarks=None) -> None:
         self.model = model
         self._pose = tuple(float(v) for v in start)
-        self.n_landmarks = 0
+        self._landmarks = np.empty((0, 2)) if landmarks is None else np.asarray(landmarks, dtype=float)[:, :2]
+        self.n_landmarks = len(self._landmarks)
+
+    def landmarks(self) -> np.ndarray:
+        """The true landmarks it was given (a perfect map)."""
+        return self._landmarks
+
+    def lost(self, t: float, watch: MapWatch) -> str:
+        return ""
 
     def pose(self) -> Pose:
         return self._pose  # type: ignore[return-value]

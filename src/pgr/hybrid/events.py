@@ -76,6 +76,8 @@ class EventKind(StrEnum):
     GOAL_REACHED = "goal_reached"
     GOAL_FAILED = "goal_failed"
     COLLISION = "collision"
+    ANCHORED = "anchored"
+    MAP_LOST = "map_lost"
     LEFT_PASSAGE = "left_passage"
     PIECE_SWITCH = "piece_switch"
     ROUTE_COMPLETED = "route_completed"

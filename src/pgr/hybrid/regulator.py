@@ -241,6 +241,12 @@ class Regulator:
         self._plan: Manoeuvre | None = None
         self._plan_t0 = 0.0
 
+    def retarget(self, goal) -> None:
+        """Move the goal (a pose in the map frame) without starting over: the gains, the switches,
+        the clock, a manoeuvre under way and the heading's branch stay. For a goal that is refined as
+        it is approached (a landmark's estimate); the heading should change by little."""
+        self.goal = as_pose(goal, "goal")
+
     @property
     def gains(self) -> PGROriginGains:
         """The gains in force (switched at stops)."""

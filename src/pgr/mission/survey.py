@@ -11,9 +11,26 @@ improved by 2-opt) and, per pipe, the stand-off distance and the approach headin
 goal's frame (the origin of the law moved to the goal) with saturation, singular stops and gain
 switching, fed with the EKF-SLAM estimate; one filter and one map serve the whole mission.
 
-Before driving, every goal is checked: inside the site's bounds, and the body at the goal pose
-clear of every pipe, clutter object and wall (the footprint of :class:`pgr.engines.goals.Body`). A
-mission that fails a check is refused with the goal and the reason (:class:`MissionError`).
+**Where the pipe is.** A pipe has two positions: ``surveyed``, where the robot is told it is (an old
+survey, a hand-held GPS: decimetres off), and ``position``, where it really is in the simulated
+site (``surveyed`` defaults to it; ``present = false`` removes it from the site). The robot plans
+from the surveyed positions. With ``goal_anchor = "pipe"`` (the default) each goal is anchored to
+its pipe (:class:`pgr.engines.goals.Anchor`): once a mapped landmark lies within ``search_radius``
+of the surveyed position, the goal follows that landmark's EKF estimate, so the robot stops beside
+the pipe its laser measures, not beside a map position that has drifted; nothing mapped there when
+the robot arrives: the goal fails as ``not_found``. ``goal_anchor = "map"`` keeps the goals fixed
+in the map frame at the surveyed positions (the behaviour before anchoring). The true errors
+``position_error_m`` and ``heading_error_rad`` are always the true pose against the goal built
+from the true pipe.
+
+**Trust.** The run stops itself when its estimate cannot be trusted (:class:`MapWatch`: no laser
+update for ``max_blind_time``, or the position sigma beyond ``max_pose_std``): that goal is
+``lost`` and the remaining goals are not attempted, whatever ``on_failure`` says.
+
+Before driving, the start and every goal are checked: inside the site's bounds, the body clear of
+every pipe, clutter object and wall (the footprint of :class:`pgr.engines.goals.Body`), and the pipe
+inside the laser's view from its goal (so that the final approach keeps measuring it). A mission
+that fails a check is refused with the goal and the reason (:class:`MissionError`).
 """
 
 from __future__ import annotations
@@ -24,8 +41,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..engines.closed_loop import capture_radius, run_goals
-from ..engines.estimators import EstimationSpec
-from ..engines.goals import ON_FAILURE, Body, Goal
+from ..engines.estimators import EstimationSpec, MapWatch
+from ..engines.goals import ON_FAILURE, SEARCH_RADIUS, Anchor, Body, Goal
 from ..errors import PgrError
 from ..estimation.laser import SITE_PARAMS
 from ..hybrid.rules import Termination
@@ -34,10 +51,22 @@ from ..laws.pgr_origin import PGROriginGains
 from ..models import Car, Unicycle
 from ..params import param, param_of, validate_fields
 
-__all__ = ["Mission", "MissionError", "PipeTarget", "ORDERS", "plan_order", "check_mission", "run_mission"]
+__all__ = [
+    "Mission",
+    "MissionError",
+    "PipeTarget",
+    "ORDERS",
+    "GOAL_ANCHORS",
+    "plan_order",
+    "check_mission",
+    "run_mission",
+    "survey_errors",
+]
 
 #: visiting orders: as listed, greedy nearest neighbour, nearest neighbour improved by 2-opt
 ORDERS = ("given", "nearest", "shortest")
+#: where the goals live: beside the mapped pipe (anchored), or fixed in the map frame
+GOAL_ANCHORS = ("pipe", "map")
 
 
 class MissionError(PgrError):
@@ -49,7 +78,9 @@ class PipeTarget:
     """A pipe to visit and the pose to stop at beside it."""
 
     name: str = param("name", "label", kind="string")
-    position: tuple[float, float] = param("position", "pipe centre [x, y]", kind="point", units="m")
+    position: tuple[float, float] = param(
+        "position", "pipe centre [x, y]: where it really is in the simulated site", kind="point", units="m"
+    )
     diameter: float = param_of(
         SITE_PARAMS["pipe_diameter"], key="diameter", doc="pipe diameter; default: [site] pipe_diameter", default=0.115
     )
@@ -64,16 +95,41 @@ class PipeTarget:
         default="left",
         choices=("left", "right"),
     )
+    surveyed: tuple[float, float] | None = param(
+        "surveyed",
+        "where the robot is told the pipe is [x, y]; default: position",
+        kind="point",
+        units="m",
+        default=None,
+        optional=True,
+    )
+    present: bool = param(
+        "present", "the pipe is in the simulated site (false: it is missing)", kind="bool", default=True
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        if self.surveyed is None:
+            object.__setattr__(self, "surveyed", self.position)
 
-    def goal(self, arm_offset: float) -> tuple[float, float, float]:
+    def offset(self, arm_offset: float) -> tuple[float, float]:
+        """The goal's position minus the pipe's, in the map frame: -R(approach) (arm_offset, +-standoff)."""
         c, s = math.cos(self.approach), math.sin(self.approach)
         lat = self.standoff if self.side == "left" else -self.standoff
-        gx = self.position[0] - (c * arm_offset - s * lat)
-        gy = self.position[1] - (s * arm_offset + c * lat)
-        return gx, gy, self.approach
+        return -(c * arm_offset - s * lat), -(s * arm_offset + c * lat)
+
+    def goal_beside(self, point, arm_offset: float) -> tuple[float, float, float]:
+        """The goal pose beside a pipe at ``point``."""
+        dx, dy = self.offset(arm_offset)
+        return float(point[0]) + dx, float(point[1]) + dy, self.approach
+
+    def goal(self, arm_offset: float) -> tuple[float, float, float]:
+        """The goal beside the true pipe: what the true errors are measured against."""
+        return self.goal_beside(self.position, arm_offset)
+
+    def planned_goal(self, arm_offset: float) -> tuple[float, float, float]:
+        """The goal beside the surveyed position: what the robot plans with before it sees the pipe."""
+        return self.goal_beside(self.surveyed, arm_offset)
 
 
 @dataclass(frozen=True)
@@ -107,12 +163,12 @@ class Mission:
         "accept_position",
         "a goal counts as reached when the true pose is this close",
         units="m",
-        default=0.05,
+        default=0.02,
         lo=0.0,
         hi=100.0,
     )
     accept_heading: float = param(
-        "accept_heading", "... and this close in heading", units="rad", default=0.1, lo=0.0, hi=math.pi
+        "accept_heading", "... and this close in heading", units="rad", default=0.035, lo=0.0, hi=math.pi
     )
     on_failure: str = param(
         "on_failure",
@@ -127,6 +183,15 @@ class Mission:
         kind="bounds",
         default=None,
     )
+    goal_anchor: str = param(
+        "goal_anchor",
+        "pipe: each goal follows the estimate of its pipe once mapped; map: goals fixed at the surveyed positions",
+        kind="string",
+        default="pipe",
+        choices=GOAL_ANCHORS,
+    )
+    search_radius: float = param_of(SEARCH_RADIUS, default=0.5)
+    watch: MapWatch = field(default_factory=MapWatch)
     description: str = ""
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
@@ -136,13 +201,31 @@ class Mission:
 
     @property
     def capture_radius(self) -> float:
-        """A stall this close to the goal (estimate) ends the approach: 5 x the controller's tolerance."""
+        """A stall this close to the goal (estimate) ends the approach: 5 x the controller's tolerance;
+        0 (off) with the complete strategy, which manoeuvres instead of accepting a stall."""
+        if self.switching.manoeuvres:
+            return 0.0
         return min(self.accept_position, capture_radius(self.termination))
 
     def goals(self) -> list[Goal]:
-        return [
-            Goal(self.targets[i].goal(self.arm_offset), self.targets[i].name, self.goal_timeout) for i in self.order
-        ]
+        out = []
+        for i in self.order:
+            tg = self.targets[i]
+            anchor = (
+                Anchor(tuple(tg.surveyed), tg.offset(self.arm_offset), self.search_radius)
+                if self.goal_anchor == "pipe"
+                else None
+            )
+            out.append(
+                Goal(
+                    tg.planned_goal(self.arm_offset),
+                    tg.name,
+                    self.goal_timeout,
+                    anchor=anchor,
+                    true_pose=tg.goal(self.arm_offset),
+                )
+            )
+        return out
 
 
 def plan_order(start_xy, points, rule: str) -> list[int]:
@@ -179,6 +262,15 @@ def plan_order(start_xy, points, rule: str) -> list[int]:
     return order
 
 
+def survey_errors(n: int, max_error: float, seed: int) -> np.ndarray:
+    """``n`` survey errors (n, 2) in m, uniform in the disc of radius ``max_error`` (seeded): the
+    error of a surveyed pipe position (an old survey, a hand-held GPS)."""
+    rng = np.random.default_rng(seed)
+    r = max_error * np.sqrt(rng.random(n))
+    a = rng.uniform(-math.pi, math.pi, n)
+    return np.column_stack([r * np.cos(a), r * np.sin(a)])
+
+
 def _wall_points(walls: np.ndarray, step: float = 0.01) -> np.ndarray:
     pts = []
     for x1, y1, x2, y2 in walls:
@@ -188,28 +280,73 @@ def _wall_points(walls: np.ndarray, step: float = 0.01) -> np.ndarray:
     return np.vstack(pts) if pts else np.empty((0, 3))
 
 
+def _known_objects(m: Mission) -> np.ndarray:
+    """What the robot knows of the site before driving: the mission pipes at their surveyed
+    positions, and the other objects (clutter) of the site."""
+    present = sum(tg.present for tg in m.targets)
+    pipes = [[tg.surveyed[0], tg.surveyed[1], 0.5 * tg.diameter] for tg in m.targets]
+    return np.vstack([np.asarray(pipes, dtype=float).reshape(-1, 3), m.spec.site.pipes[present:]])
+
+
+def _outside(m: Mission, qx: float, qy: float) -> bool:
+    if m.bounds is None:
+        return False
+    x0, x1, y0, y1 = m.bounds
+    return not (x0 <= qx <= x1 and y0 <= qy <= y1)
+
+
+def pipe_in_view(m: Mission, tg: PipeTarget) -> str:
+    """Why the laser would not see pipe ``tg`` from its goal pose (so the final approach could not
+    keep measuring it), or ""."""
+    from ..estimation.laser import sensor_pose
+
+    lp = m.spec.laser
+    sx, sy, sth = sensor_pose(tg.planned_goal(m.arm_offset), lp)
+    dx, dy = tg.surveyed[0] - sx, tg.surveyed[1] - sy
+    rng = math.hypot(dx, dy)
+    bearing = math.remainder(math.atan2(dy, dx) - sth, 2.0 * math.pi)
+    if abs(bearing) > 0.5 * lp.fov:
+        return (
+            f"the pipe is at bearing {math.degrees(bearing):.1f} deg from the laser at the goal, outside its field"
+            f" of view (+-{math.degrees(0.5 * lp.fov):.1f} deg)"
+        )
+    if not lp.range_min < rng <= lp.range_max:
+        return (
+            f"the pipe is {rng:.3g} m from the laser at the goal, outside its range"
+            f" ({lp.range_min:g}, {lp.range_max:g}] m"
+        )
+    return ""
+
+
 def check_mission(m: Mission) -> None:
-    """Refuse, before driving, a mission with an impossible goal (see the module docstring)."""
-    obstacles = m.spec.site.pipes
+    """Refuse, before driving, a mission with an impossible start or goal (see the module docstring).
+
+    The checks use what the robot knows: the pipes at their surveyed positions."""
+    obstacles = _known_objects(m)
     walls = _wall_points(m.spec.site.walls)
     where = m.source
+    sx, sy, _ = m.start
+    if _outside(m, sx, sy):
+        raise MissionError(
+            f"{where}: the start pose {list(m.start)} is beyond the site {list(m.bounds)}: refused before driving"
+        )
     j = m.body.hits(*m.start, obstacles)
     if j >= 0:
         raise MissionError(
             f"{where}: the start pose {list(m.start)} overlaps the object at "
             f"({obstacles[j, 0]:g}, {obstacles[j, 1]:g}): refused before driving"
         )
+    if walls.size and m.body.hits(*m.start, walls) >= 0:
+        raise MissionError(f"{where}: the start pose {list(m.start)} crosses a wall: refused before driving")
     for tg in m.targets:
-        gx, gy, gp = tg.goal(m.arm_offset)
-        px, py = tg.position
-        if m.bounds is not None:
-            x0, x1, y0, y1 = m.bounds
-            for what, (qx, qy) in (("pipe", (px, py)), ("goal", (gx, gy))):
-                if not (x0 <= qx <= x1 and y0 <= qy <= y1):
-                    raise MissionError(
-                        f"{where}: pipe {tg.name}: its {what} ({qx:g}, {qy:g}) is beyond the site "
-                        f"{list(m.bounds)}: refused before driving"
-                    )
+        gx, gy, gp = tg.planned_goal(m.arm_offset)
+        px, py = tg.surveyed
+        for what, (qx, qy) in (("pipe", tg.position), ("surveyed position", (px, py)), ("goal", (gx, gy))):
+            if _outside(m, qx, qy):
+                raise MissionError(
+                    f"{where}: pipe {tg.name}: its {what} ({qx:g}, {qy:g}) is beyond the site "
+                    f"{list(m.bounds)}: refused before driving"
+                )
         for ox, oy, orad in obstacles:
             if math.hypot(gx - ox, gy - oy) <= orad:
                 raise MissionError(
@@ -229,6 +366,13 @@ def check_mission(m: Mission) -> None:
             raise MissionError(f"{where}: pipe {tg.name}: unreachable goal: {why}: refused before driving")
         if walls.size and m.body.hits(gx, gy, gp, walls) >= 0:
             raise MissionError(f"{where}: pipe {tg.name}: the body at the goal crosses a wall: refused before driving")
+        if m.goal_anchor == "pipe":
+            why = pipe_in_view(m, tg)
+            if why:
+                raise MissionError(
+                    f"{where}: pipe {tg.name}: {why}; an anchored goal needs the pipe in view at the end of"
+                    " the approach (change standoff, side, approach or [laser] mount/fov): refused before driving"
+                )
 
 
 def run_mission(m: Mission, scan_record_every: int = 1):
@@ -246,4 +390,5 @@ def run_mission(m: Mission, scan_record_every: int = 1):
         body=m.body,
         on_failure=m.on_failure,
         scan_record_every=scan_record_every,
+        watch=m.watch,
     )

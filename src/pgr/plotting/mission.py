@@ -15,7 +15,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 from ..limits import FRAMES  # noqa: E402
 from .slam import covariance_ellipse  # noqa: E402
 
-__all__ = ["mission_figure", "mission_animation"]
+__all__ = ["mission_figure", "mission_animation", "mission_approaches"]
 
 
 def _body(ax, pose, body, **kw):
@@ -138,3 +138,97 @@ def mission_animation(mission, result, path, frames: int = 120, fps: int = 12, b
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     anim.save(str(path), writer=PillowWriter(fps=fps), dpi=72)
     plt.close(fig)
+
+
+def _arm(pose, arm_offset: float) -> tuple[float, float]:
+    x, y, th = pose
+    return x + arm_offset * math.cos(th), y + arm_offset * math.sin(th)
+
+
+def mission_approaches(mission, result, summary: dict, title: str = ""):
+    """A zoom on each pipe at the end of its approach: for each goal, a panel of the pipe's
+    surroundings (the true pipe, its surveyed position, the landmark estimate the goal followed, the
+    last metres of the true and estimated paths, the body at the end) and, below it, a panel at the
+    millimetre scale around the arm point (the true arm point, the goal's arm point built from the
+    true pipe, the estimate's, the acceptance circle)."""
+    targets = {t.name: t for t in mission.targets}
+    goals = [g for g in result.goals if g.outcome != "not_attempted"]
+    n = max(len(goals), 1)
+    cols = min(n, 3)
+    blocks = math.ceil(n / cols)
+    fig, axes = plt.subplots(2 * blocks, cols, figsize=(4.2 * cols, 8.2 * blocks), squeeze=False)
+    ex = result.extra
+    a = mission.arm_offset
+    acc = mission.accept_position
+    for ax in axes.flat:
+        ax.set_visible(False)
+    for k, g in enumerate(goals):
+        tg = targets.get(g.name)
+        top, low = axes[2 * (k // cols), k % cols], axes[2 * (k // cols) + 1, k % cols]
+        top.set_visible(True)
+        low.set_visible(True)
+        i = min(int(np.searchsorted(result.t, g.t_end, side="right")) - 1, result.t.size - 1)
+        i0 = int(np.searchsorted(result.t, g.t_start))
+        true_end = (float(result.x[i]), float(result.y[i]), float(result.theta[i]))
+        est_end = (float(ex["est_x"][i]), float(ex["est_y"][i]), float(ex["est_theta"][i]))
+        goal = g.goal
+        driven = g.driven_goal if g.driven_goal is not None else goal
+        # -- the pipe's surroundings ------------------------------------------------------------
+        cx, cy = tg.position if tg is not None else goal[:2]
+        half = 0.65
+        sl = slice(i0, i + 1)
+        top.plot(result.x[sl], result.y[sl], "-", color="#222222", lw=1.0, label="true path")
+        top.plot(ex["est_x"][sl], ex["est_y"][sl], "--", color="#377eb8", lw=0.9, label="estimate")
+        if tg is not None:
+            top.add_patch(
+                plt.Circle(tg.position, 0.5 * tg.diameter, color="#d95f02" if tg.present else "#f4c7a1", zorder=3)
+            )
+            top.plot(*tg.surveyed, "s", mfc="none", mec="#7570b3", ms=8, mew=1.5, label="surveyed position", zorder=4)
+            if g.landmark >= 0:
+                lm = (driven[0] - tg.offset(a)[0], driven[1] - tg.offset(a)[1])
+                top.plot(*lm, "+", color="#4daf4a", ms=12, mew=2, label="pipe estimate (the goal's anchor)", zorder=5)
+        _body(top, true_end, mission.body, fill=False, ec="#222222", lw=1.2)
+        top.annotate(
+            "",
+            xy=(goal[0] + 0.3 * math.cos(goal[2]), goal[1] + 0.3 * math.sin(goal[2])),
+            xytext=goal[:2],
+            arrowprops=dict(arrowstyle="-|>", color="#1b9e77", lw=1.4),
+        )
+        top.set_xlim(cx - half, cx + half)
+        top.set_ylim(cy - half, cy + half)
+        top.set_aspect("equal")
+        top.grid(alpha=0.3)
+        top.set_title(f"{g.name}: {g.outcome}", fontsize=10)
+        top.tick_params(labelsize=7)
+        if k == 0:
+            top.legend(fontsize=6.5, loc="upper left")
+        # -- the arm point at the millimetre scale ----------------------------------------------
+        ga = _arm(goal, a)
+        ta = np.subtract(_arm(true_end, a), ga) * 1e3
+        ea = np.subtract(_arm(est_end, a), ga) * 1e3
+        da = np.subtract(_arm(driven, a), ga) * 1e3
+        low.add_patch(plt.Circle((0, 0), acc * 1e3, fill=False, ls=":", color="#1b9e77", lw=1.2))
+        low.plot(0, 0, "o", color="#1b9e77", ms=7, label="goal (true pipe)")
+        low.plot(*da, "o", mfc="none", mec="#377eb8", ms=8, mew=1.4, label="goal driven to (pipe estimate)")
+        low.plot(*ea, "x", color="#377eb8", ms=8, mew=1.8, label="estimate's arm point")
+        low.plot(*ta, "o", color="#222222", ms=5, label="true arm point")
+        lim = max(acc * 1e3 * 1.3, 1.15 * float(np.max(np.abs(np.concatenate([ta, ea, da])))))
+        low.set_xlim(-lim, lim)
+        low.set_ylim(-lim, lim)
+        low.set_aspect("equal")
+        low.grid(alpha=0.3)
+        low.set_xlabel("x - goal (mm)", fontsize=8)
+        low.set_ylabel("y - goal (mm)", fontsize=8)
+        low.tick_params(labelsize=7)
+        pe = "-" if math.isnan(g.position_error_m) else f"{g.position_error_m * 1e3:.1f} mm"
+        he = "-" if math.isnan(g.heading_error_rad) else f"{math.degrees(g.heading_error_rad):.2f} deg"
+        low.set_title(f"arm point: error {pe}, heading {he}", fontsize=9)
+        if k == 0:
+            low.legend(fontsize=6.5, loc="upper left")
+    ok = "success" if summary["success"] else f"FAILED at {summary['failed_goal']['name']}"
+    fig.suptitle(
+        title or f"{mission.name}: the end of each approach ({ok}; dotted circle: accept_position {acc * 1e3:.0f} mm)",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    return fig

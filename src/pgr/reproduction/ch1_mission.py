@@ -3,9 +3,11 @@
 The application of Section 1.1 (Figs. 1.1-1.3), one function per study:
 
 * :func:`survey_mission`: ``examples/landfill_survey.toml``, six monitoring pipes visited on the
-  EKF-SLAM estimate, with the tolerances and the goal table;
-* :func:`survey_with_worse_lasers`: the same mission with noisier, shorter-range lasers over noise
-  seeds;
+  EKF-SLAM estimate, their goals anchored to the mapped pipes, with the tolerances, the goal table
+  and a zoom on each final approach;
+* :func:`survey_across_seeds_and_lasers`: the same mission over seeds, every surveyed position moved
+  by up to 0.3 m (uniform in a disc), with the URG-04LX and with noisier, shorter-range lasers, and
+  with the goals fixed in the map frame (the behaviour before anchoring) for comparison;
 * :func:`ros2_export_note`: how a run folder becomes a ROS 2 bag and back.
 """
 
@@ -13,20 +15,24 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import time
 import tomllib
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from ..config.mission import parse_mission
 from ..io.summaries import mission_summary
-from ..mission.survey import run_mission
+from ..mission.survey import run_mission, survey_errors
 from ..plotting import save
 from . import Row, Section, Study, section
 
 __all__ = ["run", "EXAMPLE"]
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "landfill_survey.toml"
-#: the lasers of the worse-laser study: label, changes to the mission's [laser] table
+#: the survey error of the seeds study: every surveyed position moved by up to this (m)
+SURVEY_ERROR = 0.3
+#: the lasers of the seeds study: label, changes to the mission's [laser] table
 LASERS = [
     ("URG-04LX (1 cm, 4 m)", {}),
     ("3 cm, 2.5 m", {"range_noise": 0.03, "range_noise_fraction": 0.03, "range_max": 2.5}),
@@ -44,15 +50,17 @@ def _example_text() -> str:
 
 def _goal_table(s: dict) -> list[str]:
     rows = [
-        "| goal | outcome | position error (mm) | heading error (deg) | time (s) | distance (m) | switches |",
-        "|---|---|---|---|---|---|---|",
+        "| goal | outcome | position error (mm) | heading error (deg) | time (s) | distance (m) | stops |"
+        " manoeuvres / switches | anchored to landmark |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for g in s["goals"]:
         pe = "" if math.isnan(g["position_error_m"]) else f"{g['position_error_m'] * 1e3:.1f}"
         he = "" if math.isnan(g["heading_error_rad"]) else f"{math.degrees(g['heading_error_rad']):.2f}"
+        lm = "-" if g["landmark"] < 0 else str(g["landmark"])
         rows.append(
             f"| {g['name']} | {g['outcome']} | {pe} | {he} | {g['time_s']:.1f} | {g['distance_m']:.2f} |"
-            f" {g['switches']} |"
+            f" {g['stops']} | {g.get('manoeuvres', 0)} / {g['switches']} | {lm} |"
         )
     return rows
 
@@ -62,21 +70,23 @@ def run(out: Path, quick: bool) -> Section:
     raw = tomllib.loads(_example_text())
     return section(
         "Section 1.1: the survey mission",
-        [survey_mission(fig_dir, quick, raw), survey_with_worse_lasers(fig_dir, quick, raw), ros2_export_note()],
+        [survey_mission(fig_dir, quick, raw), survey_across_seeds_and_lasers(fig_dir, quick, raw), ros2_export_note()],
     )
 
 
 def survey_mission(fig_dir: Path, quick: bool, raw: dict) -> Study:
     """The survey mission of ``raw`` (the example's TOML) with EKF-SLAM in the loop."""
-    from ..plotting.mission import mission_animation, mission_figure
+    from ..plotting.mission import mission_animation, mission_approaches, mission_figure
 
     t0 = time.perf_counter()
     m = parse_mission(raw, "examples/landfill_survey.toml")
     res = run_mission(m)
     s = mission_summary(m, res, time.perf_counter() - t0)
     save(mission_figure(m, res, s), fig_dir / "mission.png")
+    save(mission_approaches(m, res, s), fig_dir / "mission-approaches.png")
     if not quick:
         mission_animation(m, res, fig_dir / "mission.gif", frames=90)
+    surveyed_off = [math.dist(tg.position, tg.surveyed) for tg in m.targets]
     rows = [
         Row(
             "Survey mission: every pipe reached with the estimate in the loop",
@@ -84,7 +94,7 @@ def survey_mission(fig_dir: Path, quick: bool, raw: dict) -> Study:
             f"{'yes' if s['success'] else 'no'}: {sum(g['within_tolerance'] for g in s['goals'])} of {len(s['goals'])} "
             f"within {s['tolerances']['accept_position_m'] * 1e3:.0f} mm / "
             f"{math.degrees(s['tolerances']['accept_heading_rad']):.1f} deg",
-            f"worst {s['max_position_error_m'] * 1e3:.0f} mm",
+            f"worst {s['max_position_error_m'] * 1e3:.1f} mm, {math.degrees(s['max_heading_error_rad']):.2f} deg",
             "new",
         )
     ]
@@ -92,85 +102,164 @@ def survey_mission(fig_dir: Path, quick: bool, raw: dict) -> Study:
         "`pgr mission examples/landfill_survey.toml --out DIR`: the robot car of Chapter 6 visits six monitoring"
         " pipes (orange) among eight other posts and along a fence, and stops at each with the pipe 0.35 m to its"
         " left, abeam of the arm (0.128 m ahead of the rear axle), heading along the pipe's approach. PGR-O runs"
-        " in each goal's frame with the steering limit, singular stops and extended switching, on the EKF-SLAM"
-        " estimate only (URG-04LX, unknown association); the order is planned (nearest neighbour + 2-opt):"
-        f" {' -> '.join(s['order'])}.",
+        " in each goal's frame with the steering limit and the complete strategy (a stall is resolved by a"
+        " Reeds-Shepp manoeuvre), on the EKF-SLAM estimate only (URG-04LX, unknown association); the order is"
+        f" planned (nearest neighbour + 2-opt) from the surveyed positions: {' -> '.join(s['order'])}.",
+        "",
+        "**Goals anchored to the pipes.** The robot is told where each pipe is (`surveyed`: in the example"
+        f" {min(surveyed_off) * 1e3:.0f}-{max(surveyed_off) * 1e3:.0f} mm from the true pipe, as an old survey or a"
+        " hand-held GPS would be). It plans from those positions; once the laser has mapped a landmark within"
+        f" {m.search_radius:g} m of a pipe's surveyed position, that goal follows the landmark's EKF-SLAM estimate."
+        " The map drifts along the tour (every new pipe is placed from a pose that has already drifted), but the"
+        " robot and the pipe beside it drift together: the laser measures the pipe a metre away to about a"
+        " centimetre, and the goal is defined by the pipe, not by the map frame.",
         "",
         f"- **{'success' if s['success'] else 'FAILED'}** in {s['total_time_s']:.0f} s of driving"
         f" ({s['distance_m']:.1f} m; {res.t.size} control samples, {s['counts']['scans']} scans, wall time"
         f" {s['wall_seconds']:.0f} s). The start is the Fig. 5.5 situation relative to G1: the car stops on S1"
-        f" first and is restarted by switching ({s['switches']} switch).",
+        f" first and is restarted by a manoeuvre ({s['stops']} stalls in all).",
         f"- Tolerances: the controller ends an approach when its *estimate* is within"
         f" {s['tolerances']['controller_position_m'] * 1e3:.0f} mm and"
-        f" {s['tolerances']['controller_heading_rad']:.2f} rad, or when the car stalls within"
-        f" {m.capture_radius * 1e3:.0f} mm (near the goal u1 = -lambda1 x cos(theta) - lambda2 y sin(theta)"
-        " vanishes before a residual heading error does, and a car cannot turn on the spot); a goal is *reached*"
+        f" {s['tolerances']['controller_heading_rad']:.3f} rad of the goal it follows; a goal is *reached*"
         f" when the *true* pose is within {s['tolerances']['accept_position_m'] * 1e3:.0f} mm and"
-        f" {math.degrees(s['tolerances']['accept_heading_rad']):.1f} deg.",
+        f" {math.degrees(s['tolerances']['accept_heading_rad']):.1f} deg of the goal built from the true pipe.",
         f"- Map: {s['map_matched']} of 14 objects, RMS {s['map_rmse_m'] * 1e3:.0f} mm, {s['map_spurious']} spurious;"
-        f" estimate error RMS {s['estimate_rmse_m'] * 1e3:.0f} mm.",
+        f" estimate error RMS {s['estimate_rmse_m'] * 1e3:.0f} mm (the map-frame errors the anchoring makes"
+        " irrelevant to the survey).",
         "",
         *_goal_table(s),
         "",
-        "The true errors grow along the tour: EKF-SLAM is relative, and the map drifts with the robot (every new"
-        " pipe is placed from a pose that has already drifted). The filter knows it (its 1-sigma position"
-        " uncertainty grows to several centimetres), and the drift, not the controller, sets the tolerance a pure"
-        " SLAM survey can promise. Surveyed pipe positions (a prior map) would remove it.",
-        "",
         "![mission](figures/mission.png)",
+        "",
+        "The end of each approach (top: the pipe, its surveyed position, the pipe estimate the goal followed;"
+        " bottom: the arm point at the millimetre scale):",
+        "",
+        "![final approaches](figures/mission-approaches.png)",
         "",
         *(["![mission animation](figures/mission.gif)", ""] if not quick else []),
     ]
     return Study.of(body, rows)
 
 
-def survey_with_worse_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
-    """The same mission with the lasers of :data:`LASERS`, over several noise seeds (one run is one
-    draw of the drift)."""
-    from ..plotting.mission import mission_figure
+def _seed_run(job: tuple) -> dict:
+    """One mission of the seeds study (a process-pool job): returns its summary."""
+    raw, label, change, seed, anchor = job
+    d = copy.deepcopy(raw)
+    d["laser"].update(change)
+    d["estimator"]["seed"] = seed
+    d["mission"]["goal_anchor"] = anchor
+    err = survey_errors(len(d["pipes"]), SURVEY_ERROR, 1000 + seed)
+    for p, e in zip(d["pipes"], err, strict=True):
+        p["surveyed"] = [p["position"][0] + float(e[0]), p["position"][1] + float(e[1])]
+    m = parse_mission(d, f"landfill_survey ({label}, seed {seed}, goals {anchor})")
+    t0 = time.perf_counter()
+    r = run_mission(m, scan_record_every=0)
+    s = mission_summary(m, r, time.perf_counter() - t0)
+    s["study"] = {"laser": label, "seed": seed, "goal_anchor": anchor, "survey_error_m": err.tolist()}
+    return s
 
-    seeds = (1,) if quick else (1, 2, 3)
-    study = []
-    for label, change in LASERS:
-        for seed in seeds:
-            d = copy.deepcopy(raw)
-            d["laser"].update(change)
-            d["estimator"]["seed"] = seed
-            mw = parse_mission(d, f"landfill_survey ({label}, seed {seed})")
-            rw = run_mission(mw, scan_record_every=0)
-            study.append((label, seed, mw, rw, mission_summary(mw, rw)))
-    worst_label = LASERS[-1][0]
-    _, _, mw, rw, sw = next(x for x in study if x[0] == worst_label)
-    ok = "success" if sw["success"] else "failed"
-    save(mission_figure(mw, rw, sw, f"laser {worst_label}: {ok}"), fig_dir / "mission-worse-laser.png")
-    ltab = [
-        "| laser | seed | success | goals within tolerance | worst goal error (mm) | mean goal error (mm) |"
-        " estimate RMS (mm) | map RMS (mm) | map matched / spurious |",
-        "|---|---|---|---|---|---|---|---|---|",
+
+def _stats(runs: list[dict]) -> dict:
+    goals = [g for s in runs for g in s["goals"]]
+    pe = [g["position_error_m"] for g in goals if not math.isnan(g["position_error_m"])]
+    he = [g["heading_error_rad"] for g in goals if not math.isnan(g["heading_error_rad"])]
+    return {
+        "missions": len(runs),
+        "successes": sum(s["success"] for s in runs),
+        "goals": len(goals),
+        "within": sum(g["within_tolerance"] for g in goals),
+        "mean_mm": 1e3 * sum(pe) / len(pe) if pe else math.nan,
+        "worst_mm": 1e3 * max(pe) if pe else math.nan,
+        "mean_deg": math.degrees(sum(he) / len(he)) if he else math.nan,
+        "worst_deg": math.degrees(max(he)) if he else math.nan,
+        "time_s": sum(s["total_time_s"] for s in runs) / len(runs),
+        "failures": sorted({f"{g['outcome']}" for g in goals if not g["within_tolerance"]}),
+    }
+
+
+def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
+    """The mission over seeds with surveyed positions off by up to :data:`SURVEY_ERROR`, with the
+    lasers of :data:`LASERS`, and with the goals fixed in the map frame for comparison; the runs are
+    independent and go to a process pool (deterministic: each run is seeded)."""
+    from ..plotting.mission import mission_approaches
+
+    seeds = (1, 2) if quick else tuple(range(1, 11))
+    fixed_seeds = seeds[:1] if quick else seeds[:3]
+    jobs = [(raw, label, change, seed, "pipe") for label, change in LASERS for seed in seeds]
+    jobs += [(raw, LASERS[0][0], LASERS[0][1], seed, "map") for seed in fixed_seeds]
+    workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        runs = list(pool.map(_seed_run, jobs))
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for s in runs:
+        groups.setdefault((s["study"]["laser"], s["study"]["goal_anchor"]), []).append(s)
+    tab = [
+        "| laser | goals | missions | missions successful | goals within 20 mm / 2.0 deg | mean error (mm) |"
+        " worst error (mm) | mean heading error (deg) | worst heading error (deg) | mean mission time (s) |"
+        " failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    agg: dict[str, list[float]] = {}
-    for label, seed, _mw, _rw, ss in study:
-        errs = [g["position_error_m"] for g in ss["goals"] if not math.isnan(g["position_error_m"])]
-        mean_e = sum(errs) / len(errs) if errs else math.nan
-        agg.setdefault(label, []).append(mean_e)
-        ltab.append(
-            f"| {label} | {seed} | {'yes' if ss['success'] else 'no'} |"
-            f" {sum(g['within_tolerance'] for g in ss['goals'])} of {len(ss['goals'])} |"
-            f" {ss['max_position_error_m'] * 1e3:.0f} | {mean_e * 1e3:.0f} | {ss['estimate_rmse_m'] * 1e3:.0f} |"
-            f" {ss['map_rmse_m'] * 1e3:.0f} | {ss['map_matched']} / {ss['map_spurious']} |"
+    for (label, anchor), rs in groups.items():
+        st = _stats(rs)
+        tab.append(
+            f"| {label} | {'anchored to the pipe' if anchor == 'pipe' else 'fixed in the map frame'} |"
+            f" {st['missions']} | {st['successes']} | {st['within']} of {st['goals']} | {st['mean_mm']:.1f} |"
+            f" {st['worst_mm']:.1f} | {st['mean_deg']:.2f} | {st['worst_deg']:.2f} | {st['time_s']:.0f} |"
+            f" {', '.join(st['failures']) or '-'} |"
         )
-    means = {k: sum(v) / len(v) for k, v in agg.items()}
-    mean_text = ", ".join(f"{k}: {v * 1e3:.0f} mm" for k, v in means.items())
-    rows = [Row("... mean goal error against the laser", "", mean_text, f"{len(seeds)} seed(s) each", "new")]
+    urg = _stats(groups[(LASERS[0][0], "pipe")])
+    rows = [
+        Row(
+            f"... over {len(seeds)} seeds, surveyed positions off by up to {SURVEY_ERROR * 1e3:.0f} mm (URG-04LX)",
+            "",
+            f"{urg['successes']} of {urg['missions']} missions, {urg['within']} of {urg['goals']} goals within"
+            " 20 mm / 2.0 deg",
+            f"mean {urg['mean_mm']:.1f} mm, worst {urg['worst_mm']:.1f} mm / {urg['worst_deg']:.2f} deg",
+            "new",
+        )
+    ]
+    for label, _ in LASERS[1:]:
+        st = _stats(groups[(label, "pipe")])
+        rows.append(
+            Row(
+                f"... with a laser of {label}",
+                "",
+                f"{st['successes']} of {st['missions']} missions, {st['within']} of {st['goals']} goals",
+                f"mean {st['mean_mm']:.1f} mm, worst {st['worst_mm']:.1f} mm / {st['worst_deg']:.2f} deg",
+                "new",
+            )
+        )
+    # the worst run of the worst laser, with the zoom on each approach
+    worst_label = LASERS[-1][0]
+    ws = max(groups[(worst_label, "pipe")], key=lambda s: s["max_position_error_m"])
+    _, _, change, seed, _ = next(j for j in jobs if j[1] == worst_label and j[3] == ws["study"]["seed"])
+    d = copy.deepcopy(raw)
+    d["laser"].update(change)
+    d["estimator"]["seed"] = seed
+    for p, e in zip(d["pipes"], ws["study"]["survey_error_m"], strict=True):
+        p["surveyed"] = [p["position"][0] + e[0], p["position"][1] + e[1]]
+    mw = parse_mission(d, f"landfill_survey ({worst_label}, seed {seed})")
+    rw = run_mission(mw, scan_record_every=0)
+    sw = mission_summary(mw, rw)
+    save(
+        mission_approaches(mw, rw, sw, f"laser {worst_label}, seed {seed} (its worst run): the end of each approach"),
+        fig_dir / "mission-worse-laser.png",
+    )
     body = [
-        "#### The same mission with worse lasers",
+        "#### Across seeds, survey errors and lasers",
         "",
-        f"Range noise and range of the laser changed, everything else equal, {len(seeds)} noise seed(s) each"
-        " (one run is one draw of the drift, so a single run can mislead):",
+        f"The example mission over {len(seeds)} seeds (odometry and laser noise), every surveyed position moved by"
+        f" up to {SURVEY_ERROR * 1e3:.0f} mm (seeded, uniform in a disc; seed 1000 + the noise seed), with the"
+        " URG-04LX and with two worse lasers (range noise and range changed, everything else equal). The goals"
+        ' fixed in the map frame (`goal_anchor = "map"`: the behaviour before anchoring, at the surveyed'
+        f" positions) are run on {len(fixed_seeds)} of the seeds for comparison. `pgr reproduce` runs these"
+        f" {len(jobs)} missions in a pool of {workers} processes.",
         "",
-        *ltab,
+        *tab,
         "",
-        f"Mean goal error: {mean_text}.",
+        "With fixed goals the robot stops beside where the pipe was said to be, so the survey error passes"
+        " straight into the result; anchored, the error is the controller's tolerance plus the laser's relative"
+        " precision plus the map's rotation (which turns the goal about the pipe by the heading error).",
         "",
         "![worse laser](figures/mission-worse-laser.png)",
         "",
