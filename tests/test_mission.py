@@ -286,3 +286,35 @@ def test_an_anchored_goal_follows_its_landmark_not_the_surveyed_position():
     # fixed in the map frame, the same goal ends beside the surveyed position: 0.29 m off
     fixed = run_mission(replace(m, goal_anchor="map"), scan_record_every=0).goals[0]
     assert fixed.landmark == -1 and fixed.position_error_m > 0.2
+
+
+def test_the_seeds_table_counts_missions_goals_and_failures():
+    from pgr.reproduction.ch1_mission import LASERS, _groups, _seeds_table
+
+    def summary(laser, anchor, errs, outcome="reached"):
+        goals = [
+            {
+                "position_error_m": e,
+                "heading_error_rad": 0.01,
+                "within_tolerance": e <= 0.02 and outcome == "reached",
+                "outcome": outcome if i == 0 else "reached",
+            }
+            for i, e in enumerate(errs)
+        ]
+        return {
+            "success": all(g["within_tolerance"] for g in goals),
+            "goals": goals,
+            "total_time_s": 400.0,
+            "tolerances": {"accept_position_m": 0.02, "accept_heading_rad": 0.035},
+            "study": {"laser": laser, "goal_anchor": anchor},
+        }
+
+    runs = [summary(LASERS[0][0], "pipe", [0.004, 0.006]), summary(LASERS[0][0], "pipe", [0.003, 0.010])]
+    runs += [summary(LASERS[0][0], "map", [0.12, 0.05])]
+    runs += [summary(lab, "pipe", [0.03, 0.01], "timeout") for lab, _ in LASERS[1:]]
+    tab, rows = _seeds_table(_groups(runs), 2)
+    assert "goals within 20 mm / 2.0 deg" in tab[0] and len(tab) == 2 + 4
+    assert "| 2 | 2 | 4 of 4 | 5.8 | 10.0 |" in tab[2]
+    assert "fixed in the map frame | 1 | 0 | 0 of 2 | 85.0 | 120.0 |" in tab[3]
+    assert tab[4].endswith("| outside tolerance, timeout |")
+    assert rows[0].ours.startswith("2 of 2 missions, 4 of 4 goals") and "worst 10.0 mm" in rows[0].deviation

@@ -173,28 +173,29 @@ def _stats(runs: list[dict]) -> dict:
         "mean_deg": math.degrees(sum(he) / len(he)) if he else math.nan,
         "worst_deg": math.degrees(max(he)) if he else math.nan,
         "time_s": sum(s["total_time_s"] for s in runs) / len(runs),
-        "failures": sorted({f"{g['outcome']}" for g in goals if not g["within_tolerance"]}),
+        "failures": sorted(
+            {
+                g["outcome"] if g["outcome"] != "reached" else "outside tolerance"
+                for g in goals
+                if not g["within_tolerance"]
+            }
+        ),
     }
 
 
-def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
-    """The mission over seeds with surveyed positions off by up to :data:`SURVEY_ERROR`, with the
-    lasers of :data:`LASERS`, and with the goals fixed in the map frame for comparison; the runs are
-    independent and go to a process pool (deterministic: each run is seeded)."""
-    from ..plotting.mission import mission_approaches
-
-    seeds = (1, 2) if quick else tuple(range(1, 11))
-    fixed_seeds = seeds[:1] if quick else seeds[:3]
-    jobs = [(raw, label, change, seed, "pipe") for label, change in LASERS for seed in seeds]
-    jobs += [(raw, LASERS[0][0], LASERS[0][1], seed, "map") for seed in fixed_seeds]
-    workers = max(1, min(len(jobs), os.cpu_count() or 1))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        runs = list(pool.map(_seed_run, jobs))
+def _groups(runs: list[dict]) -> dict[tuple[str, str], list[dict]]:
     groups: dict[tuple[str, str], list[dict]] = {}
     for s in runs:
         groups.setdefault((s["study"]["laser"], s["study"]["goal_anchor"]), []).append(s)
+    return groups
+
+
+def _seeds_table(groups: dict[tuple[str, str], list[dict]], n_seeds: int) -> tuple[list[str], list[Row]]:
+    """The seeds study's table (one line per laser and goal kind) and its rows of the summary."""
+    tol = next(iter(groups.values()))[0]["tolerances"]
+    within = f"{tol['accept_position_m'] * 1e3:.0f} mm / {math.degrees(tol['accept_heading_rad']):.1f} deg"
     tab = [
-        "| laser | goals | missions | missions successful | goals within 20 mm / 2.0 deg | mean error (mm) |"
+        f"| laser | goals | missions | missions successful | goals within {within} | mean error (mm) |"
         " worst error (mm) | mean heading error (deg) | worst heading error (deg) | mean mission time (s) |"
         " failures |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
@@ -210,10 +211,10 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
     urg = _stats(groups[(LASERS[0][0], "pipe")])
     rows = [
         Row(
-            f"... over {len(seeds)} seeds, surveyed positions off by up to {SURVEY_ERROR * 1e3:.0f} mm (URG-04LX)",
-            "",
-            f"{urg['successes']} of {urg['missions']} missions, {urg['within']} of {urg['goals']} goals within"
-            " 20 mm / 2.0 deg",
+            f"... over {n_seeds} seeds, surveyed positions off by up to {SURVEY_ERROR * 1e3:.0f} mm (URG-04LX)",
+            "(no survey error in the dissertation)",
+            f"{urg['successes']} of {urg['missions']} missions, {urg['within']} of {urg['goals']} goals"
+            f" within {within}",
             f"mean {urg['mean_mm']:.1f} mm, worst {urg['worst_mm']:.1f} mm / {urg['worst_deg']:.2f} deg",
             "new",
         )
@@ -229,6 +230,24 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
                 "new",
             )
         )
+    return tab, rows
+
+
+def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
+    """The mission over seeds with surveyed positions off by up to :data:`SURVEY_ERROR`, with the
+    lasers of :data:`LASERS`, and with the goals fixed in the map frame for comparison; the runs are
+    independent and go to a process pool (deterministic: each run is seeded)."""
+    from ..plotting.mission import mission_approaches
+
+    seeds = (1, 2) if quick else tuple(range(1, 11))
+    fixed_seeds = seeds[:1] if quick else seeds[:3]
+    jobs = [(raw, label, change, seed, "pipe") for label, change in LASERS for seed in seeds]
+    jobs += [(raw, LASERS[0][0], LASERS[0][1], seed, "map") for seed in fixed_seeds]
+    workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        runs = list(pool.map(_seed_run, jobs))
+    groups = _groups(runs)
+    tab, rows = _seeds_table(groups, len(seeds))
     # the worst run of the worst laser, with the zoom on each approach
     worst_label = LASERS[-1][0]
     ws = max(groups[(worst_label, "pipe")], key=lambda s: s["max_position_error_m"])
