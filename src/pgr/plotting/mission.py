@@ -61,10 +61,23 @@ def mission_figure(mission, result, summary: dict, title: str = ""):
     for m_, c in zip(est.landmarks, est.landmark_covs, strict=False):
         ax.plot(m_[0], m_[1], "+", color="#4daf4a", ms=8, mew=1.4)
         covariance_ellipse(ax, m_[:2], c[:2, :2], 3.0, color="#4daf4a", lw=0.8)
-    for e in result.events:
-        if e.type == "gain_switch":
-            ax.plot(e.pose[0], e.pose[1], "x", color="#e41a1c", ms=10, mew=2)
-    ax.plot([], [], "x", color="#e41a1c", ms=10, mew=2, label="gain switch")
+    marks = {"gain_switch": ("x", "gain switch"), "manoeuvre": ("^", "manoeuvre (complete strategy)")}
+    for kind, (mk, label) in marks.items():
+        pts = [e.pose for e in result.events if e.type == kind]
+        if pts:
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], mk, color="#e41a1c", ms=9, mew=2, mfc="none", label=label)
+    off = [tg for tg in mission.targets if math.dist(tg.position, tg.surveyed) > 1e-9]
+    if off:
+        ax.plot(
+            [tg.surveyed[0] for tg in off],
+            [tg.surveyed[1] for tg in off],
+            "s",
+            mfc="none",
+            mec="#7570b3",
+            ms=7,
+            mew=1.3,
+            label="surveyed pipe positions",
+        )
     ax.plot([], [], "+", color="#4daf4a", ms=8, label=f"map: {len(est.landmarks)} landmarks (3-sigma ellipses)")
     ax.plot([], [], "o", color="#d95f02", label="monitoring pipes")
     ax.plot([], [], "o", color="#555555", label="other posts")
