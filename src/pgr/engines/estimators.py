@@ -143,7 +143,7 @@ class MapWatch:
         "max_blind_time",
         "the run stops when no laser update has corrected the estimate for this long; inf: never",
         units="s",
-        default=10.0,
+        default=30.0,
         lo=0.0,
         infinite_ok=True,
     )

@@ -148,6 +148,7 @@ def _seed_run(job: tuple) -> dict:
     d["laser"].update(change)
     d["estimator"]["seed"] = seed
     d["mission"]["goal_anchor"] = anchor
+    d["mission"]["on_failure"] = "continue"  # every goal tried: the goal statistics count all six
     err = survey_errors(len(d["pipes"]), SURVEY_ERROR, 1000 + seed)
     for p, e in zip(d["pipes"], err, strict=True):
         p["surveyed"] = [p["position"][0] + float(e[0]), p["position"][1] + float(e[1])]
@@ -271,7 +272,9 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
         f" up to {SURVEY_ERROR * 1e3:.0f} mm (seeded, uniform in a disc; seed 1000 + the noise seed), with the"
         " URG-04LX and with two worse lasers (range noise and range changed, everything else equal). The goals"
         ' fixed in the map frame (`goal_anchor = "map"`: the behaviour before anchoring, at the surveyed'
-        f" positions) are run on {len(fixed_seeds)} of the seeds for comparison. `pgr reproduce` runs these"
+        f" positions) are run on {len(fixed_seeds)} of the seeds for comparison. Every goal is tried"
+        ' (`on_failure = "continue"`), so the goal counts cover all six goals of each mission. `pgr reproduce`'
+        " runs these"
         f" {len(jobs)} missions in a pool of {workers} processes.",
         "",
         *tab,
