@@ -149,7 +149,7 @@ class MapWatch:
     )
     max_pose_std: float = param(
         "max_pose_std",
-        "... or when the 1-sigma position uncertainty of the estimate exceeds this; inf: never",
+        "... or when the 1-sigma position uncertainty of the robot relative to its map exceeds this; inf: never",
         units="m",
         default=0.25,
         lo=0.0,
@@ -274,8 +274,22 @@ class SlamEstimator:
 
     def lost(self, t: float, watch: MapWatch) -> str:
         """Why the estimate cannot be trusted at ``t`` (:class:`MapWatch`), or ""."""
-        C = self.ekf.pose_cov
-        return watch.check(t, self.last_update, math.sqrt(max(C[0, 0] + C[1, 1], 0.0)))
+        return watch.check(t, self.last_update, self.map_relative_std())
+
+    def map_relative_std(self) -> float:
+        """The 1-sigma position uncertainty of the robot relative to its map: the position block of the
+        pose covariance conditioned on the landmarks, P_rr - P_rm P_mm^-1 P_mr. The uncertainty in the
+        start frame grows along any SLAM tour (the whole map drifts with the robot); relative to the map
+        it stays small while the laser keeps measuring landmarks, and grows when it does not."""
+        P = self.ekf.cov
+        C = P[:2, :2]
+        if self.ekf.n_landmarks:
+            Prm = P[:2, 3:]
+            try:
+                C = C - Prm @ np.linalg.solve(P[3:, 3:], Prm.T)
+            except np.linalg.LinAlgError:
+                pass
+        return math.sqrt(max(float(C[0, 0] + C[1, 1]), 0.0))
 
     def sample(self, k: int, t: float) -> None:
         """Keep the pose covariance at the sample ``k`` (every :attr:`COV_EVERY`)."""
