@@ -24,7 +24,7 @@ in the map frame at the surveyed positions (the behaviour before anchoring). The
 from the true pipe.
 
 **Trust.** The run stops itself when its estimate cannot be trusted (:class:`MapWatch`: no laser
-update for ``max_blind_time``, or the position sigma beyond ``max_pose_std``): that goal is
+update for ``max_blind_time``, or the position sigma relative to the map beyond ``max_pose_std``): that goal is
 ``lost`` and the remaining goals are not attempted, whatever ``on_failure`` says.
 
 Before driving, the start and every goal are checked: inside the site's bounds, the body clear of
