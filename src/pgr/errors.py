@@ -6,7 +6,18 @@ Every error that a user can cause (a bad parameter, a bad scenario file, a bad C
 
 from __future__ import annotations
 
-__all__ = ["PgrError", "ParameterError", "ScenarioError", "OutputError"]
+__all__ = [
+    "PgrError",
+    "ParameterError",
+    "ScenarioError",
+    "OutputError",
+    "MissingExtra",
+    "require_extra",
+    "DISTRIBUTION",
+]
+
+#: the name of pgr's distribution on the package index (the import name and the command are ``pgr``)
+DISTRIBUTION = "pgr-regulator"
 
 
 class PgrError(Exception):
@@ -41,3 +52,22 @@ class ScenarioError(PgrError):
 class OutputError(PgrError):
     """An output (``--out``) cannot be written: it is a file, a folder pgr did not write, not
     writable, locked by another pgr command, or the disk is full. The previous result is kept."""
+
+
+class MissingExtra(PgrError):
+    """A command needs an optional dependency (an extra of :data:`DISTRIBUTION`) that is not installed."""
+
+    def __init__(self, what: str, extra: str, module: str) -> None:
+        self.what, self.extra, self.module = what, extra, module
+        super().__init__(f"{what} needs the '{extra}' extra: pip install '{DISTRIBUTION}[{extra}]'")
+
+
+def require_extra(module: str, extra: str, what: str):
+    """Import ``module`` (of the extra ``extra``) for ``what`` (a command, e.g. ``"pgr export"``), or
+    raise :class:`MissingExtra`, which says in one line which extra to install."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingExtra(what, extra, module) from None

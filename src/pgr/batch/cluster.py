@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from urllib.parse import urlsplit
 
-from ..errors import PgrError
+from ..errors import PgrError, require_extra
 from ..limits import CONNECT_TIMEOUT
 
 __all__ = ["DaskExecutor"]
@@ -89,10 +89,7 @@ class DaskExecutor:
         timeout = CONNECT_TIMEOUT.check(timeout)
         host, port = parse_address(address)
         _probe(address, host, port, timeout)
-        try:
-            from distributed import Client
-        except ImportError:  # pragma: no cover - dask is a declared dependency
-            raise PgrError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from None
+        Client = require_extra("distributed", "cluster", "pgr atlas --scheduler").Client
         try:
             self.client = Client(f"tcp://{host}:{port}", timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:

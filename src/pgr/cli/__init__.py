@@ -22,7 +22,7 @@ from ..errors import PgrError
 from . import analyze, atlas, bench, compare, export, mission, reproduce, run, scenarios, slam
 from ._common import _Parser
 
-__all__ = ["main", "Terminated"]
+__all__ = ["main", "Terminated", "version"]
 
 
 class Terminated(BaseException):
@@ -38,6 +38,22 @@ def _on_sigterm(signum: int, frame: object) -> None:
 _COMMANDS = (run, scenarios, analyze, atlas, compare, bench, slam, mission, export, reproduce)
 
 
+def version() -> str:
+    """The installed distribution's version (``importlib.metadata``), else ``pgr.__version__`` (a
+    source tree on ``PYTHONPATH``)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    from ..errors import DISTRIBUTION
+
+    try:
+        return dist_version(DISTRIBUTION)
+    except PackageNotFoundError:
+        from .. import __version__
+
+        return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``pgr`` parser with every command; each parsed command carries its handler as ``func``."""
     p = _Parser(
@@ -47,9 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
             "run scenarios, analyse them and reproduce the studies of Dai (2015)."
         ),
     )
-    from .. import __version__
-
-    p.add_argument("--version", action="version", version=f"pgr {__version__}")
+    p.add_argument("--version", action="version", version=f"pgr {version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for command in _COMMANDS:
         command.register(sub)

@@ -66,6 +66,10 @@ def _cmd_atlas(args: argparse.Namespace) -> int:
     from ..io.atomic import output_folder
     from ..io.outputs import write_summary
 
+    if args.scheduler:
+        from ..errors import require_extra
+
+        require_extra("distributed", "cluster", "pgr atlas --scheduler")  # before any work
     sc = load_scenario(args.scenario)
     grid = _grid_of(sc)
     with output_folder(args.out) as out:

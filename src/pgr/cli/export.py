@@ -19,8 +19,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from ..errors import require_extra
     from ..io.atomic import output_folder
     from ..io.rosbag import export_run
+
+    require_extra("rosbags", "ros", "pgr export")  # before any work: one line without the extra
 
     with output_folder(args.out, replace=False, create=False) as bag:  # rosbag2 creates its folder
         counts = export_run(args.run_dir, bag)

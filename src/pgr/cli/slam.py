@@ -12,7 +12,7 @@ from ._common import _Parser
 
 _BACKEND_HELP = (
     "ekf: pgr's EKF-SLAM (the default); isam2: every pose and reading smoothed incrementally by iSAM2 "
-    "(GTSAM, pip install 'pgr[smoothing]'), robust (Cauchy) range-bearing factors"
+    "(GTSAM: the 'smoothing' extra, pip install 'pgr-regulator[smoothing]'), robust (Cauchy) range-bearing factors"
 )
 
 
@@ -108,7 +108,10 @@ def _cmd_slam(args: argparse.Namespace) -> int:
 
 def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
     """``pgr slam rosbag``."""
+    from ..errors import require_extra
     from ..io.atomic import output_folder
+
+    require_extra("rosbags", "ros", "pgr slam rosbag")  # before any work: one line without the extra
     from ..io.rosbag import slam_from_bag
     from ..io.slam_outputs import write_slam_outputs
 

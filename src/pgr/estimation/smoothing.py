@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError, PgrError
+from ..errors import DISTRIBUTION, ParameterError, PgrError
 from ..geometry.pose import wrap
 from ..params import param, validate_fields
 from .association import AssociationConfig, associate, chi2_quantile, individual_d2
@@ -76,7 +76,8 @@ def require_gtsam():
         import gtsam
     except ImportError:
         raise SmoothingUnavailable(
-            "--backend isam2 needs GTSAM, which is not installed: pip install 'pgr[smoothing]' (or pip install gtsam)"
+            f"--backend isam2 needs GTSAM (the 'smoothing' extra), which is not installed: "
+            f"pip install '{DISTRIBUTION}[smoothing]' (or pip install gtsam)"
         ) from None
     return gtsam
 

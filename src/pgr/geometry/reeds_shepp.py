@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import PgrError
+from ..errors import DISTRIBUTION, PgrError
 from ..models import arc_step
 from ..params import positive
 from .pose import wrap
@@ -73,7 +73,10 @@ __all__ = [
 LEFT, STRAIGHT, RIGHT = 1, 0, -1
 BACKENDS = ("ompl", "pgr")
 #: the one line a user sees when the ``ompl`` backend is asked for and OMPL is not installed
-OMPL_MISSING = "the Reeds-Shepp length with backend 'ompl' needs OMPL: pip install 'pgr[compare]' (or pip install ompl)"
+OMPL_MISSING = (
+    "the Reeds-Shepp length with backend 'ompl' needs OMPL (the 'compare' extra): "
+    f"pip install '{DISTRIBUTION}[compare]' (or pip install ompl)"
+)
 #: a candidate word is a path when it ends this close to the goal (in units of R)
 _END_TOL = 1e-7
 _HALF_PI = 0.5 * math.pi
