@@ -143,15 +143,18 @@ def test_export_to_mcap_and_read_back(mission_run, tmp_path):
     bag = tmp_path / "bag"
     assert main(["export", str(out), "--out", str(bag)]) == 0
     assert list(bag.glob("*.mcap")) and (bag / "metadata.yaml").is_file()
-    msgs = read_bag(bag)
+    msgs = read_bag(bag)  # rosbags, which wrote it
     for topic in ("/odom", "/ground_truth", "/tf", "/tf_static", "/scan", "/cmd_vel", "/ackermann_cmd", "/landmarks"):
         assert topic in msgs, topic
     traj = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
-    t0, odom = msgs["/odom"][100]
-    assert odom.header.frame_id == "map" and odom.child_frame_id == "base_link"
     head = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert odom.pose.pose.position.x == pytest.approx(traj[100, head.index("est_x")])
+    est = msgs["/odometry/filtered"][100][1]
+    assert est.header.frame_id == "map" and est.child_frame_id == "base_link"
+    assert est.pose.pose.position.x == pytest.approx(traj[100, head.index("est_x")])
+    odom = msgs["/odom"][100][1]
+    assert odom.header.frame_id == "odom" and odom.child_frame_id == "base_link"
     gt = msgs["/ground_truth"][100][1]
+    assert gt.child_frame_id == "base_link_ground_truth"
     assert gt.pose.pose.position.y == pytest.approx(traj[100, head.index("y")])
     yaw = 2 * math.atan2(gt.pose.pose.orientation.z, gt.pose.pose.orientation.w)
     assert math.remainder(yaw - traj[100, head.index("theta")], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
@@ -159,8 +162,12 @@ def test_export_to_mcap_and_read_back(mission_run, tmp_path):
     assert len(scan.ranges) == 683 and scan.range_max == pytest.approx(4.0)
     ack = msgs["/ackermann_cmd"][100][1]
     assert ack.drive.steering_angle == pytest.approx(traj[100, head.index("u2")], abs=1e-6)
-    assert len(msgs["/landmarks"][0][1].markers) == 14
+    assert len(msgs["/landmarks"][-1][1].markers) == 14 + 1  # a DELETEALL, then the 14 pipes mapped
     assert main(["export", str(out), "--out", str(bag)]) == 2  # the bag folder exists
+    # and read by an independent decoder (mcap + mcap-ros2-support), checked against the CSV files
+    bagcheck = pytest.importorskip("bagcheck")
+    bagcheck.check_trajectory_bag(bag, out, is_car=True, estimate=True, scans=True)
+    assert sum(f.stat().st_size for f in bag.glob("*.mcap")) < 10e6  # zstd chunks (24 MB uncompressed)
 
 
 def test_slam_offline_on_the_bag(mission_run, tmp_path):

@@ -44,7 +44,19 @@ from .single import check_run
 __all__ = ["run_goals", "simulate_closed_loop", "CLOSED_LOOP_COLUMNS"]
 
 #: the columns of a closed-loop run beyond :data:`pgr.engines.result.BASE_COLUMNS`
-CLOSED_LOOP_COLUMNS = ("est_x", "est_y", "est_theta", "std_x", "std_y", "std_theta", "landmarks", "goal")
+CLOSED_LOOP_COLUMNS = (
+    "est_x",
+    "est_y",
+    "est_theta",
+    "std_x",
+    "std_y",
+    "std_theta",
+    "landmarks",
+    "goal",
+    "cov_xy",
+    "cov_xtheta",
+    "cov_ytheta",
+)
 _LOOP_EVENTS = (EventKind.GOAL_START, EventKind.GOAL_REACHED, EventKind.GOAL_FAILED, EventKind.COLLISION)
 
 
@@ -147,6 +159,7 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
         cmd = reg.step(t, (xe, ye, the))
         true_local = reg.to_goal_frame((x, y, th))
         sx, sy, sth = est.pose_std()
+        cxy, cxt, cyt = est.pose_cross_cov()
         rec.row(
             t,
             x,
@@ -164,6 +177,9 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
             sth,
             est.n_landmarks,
             seq.index,
+            cxy,
+            cxt,
+            cyt,
         )
         est.sample(k, t)
         for ev in cmd.records:  # the controller's events, at the true pose with the estimate beside
@@ -183,6 +199,8 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
             if not seq.advance(outcome) or k == n_steps:
                 break
             log.note(seq.start(t, (x, y, th)))
+            odo_v.append(0.0)  # the robot stands for this period: no odometry, the rows stay aligned
+            odo_w.append(0.0)
             continue  # the next sample commands towards the new goal
         xn, yn, thn = model.step(x, y, th, cmd.u1, cmd.u2, h)
         seq.distance += math.hypot(xn - x, yn - y)
@@ -222,6 +240,6 @@ def _result(rec: Recorder, log: EventLog, seq: GoalSequencer, est, odo_v, odo_w)
         "final_true_position_error_m": results[-1].position_error_m if single else math.nan,
         "final_true_heading_error_rad": results[-1].heading_error_rad if single else math.nan,
     }
-    res.estimate = est.result(metrics)
+    res.estimate = est.result(metrics, float(res.t[-1]) if n else None)
     res.goals = results
     return res

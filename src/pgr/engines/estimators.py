@@ -153,6 +153,10 @@ class ClosedLoopEstimate:
     metrics: dict
     scan_t: np.ndarray = field(default_factory=lambda: np.empty(0))
     scans: np.ndarray = field(default_factory=lambda: np.empty((0, 0), dtype=np.float32))
+    #: the map as it changed: times (M,), landmark counts (M,), the landmarks stacked (sum of counts, 2)
+    map_t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    map_count: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    map_xy: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
 
 
 def map_metrics(lms: np.ndarray, pipes: np.ndarray, max_dist: float = 0.3) -> dict:
@@ -178,6 +182,10 @@ class SlamEstimator:
 
     #: the pose covariance is kept every this many control samples (for plots)
     COV_EVERY = 10
+    #: the map is kept when a landmark enters or leaves it or moves by more than this (m) ...
+    MAP_MOVE = 0.01
+    #: ... at most once in this many seconds (the last map is always kept)
+    MAP_PERIOD = 1.0
 
     def __init__(self, model, spec: EstimationSpec, start: Pose, control_period: float, scan_record_every: int = 0):
         lp, site, ec = spec.laser, spec.site, spec.estimator
@@ -204,6 +212,9 @@ class SlamEstimator:
         self.scans_t: list[float] = []
         self.scans_r: list[np.ndarray] = []
         self.feature_counts = {"scans": 0, "features": 0, "bad_readings": 0}
+        self.map_t: list[float] = []
+        self.map_snapshots: list[np.ndarray] = []
+        self._keep_map(0.0)
 
     # -- what the controller sees ------------------------------------------------------------------
 
@@ -219,9 +230,26 @@ class SlamEstimator:
         C = self.ekf.pose_cov
         return math.sqrt(max(C[0, 0], 0)), math.sqrt(max(C[1, 1], 0)), math.sqrt(max(C[2, 2], 0))
 
+    def pose_cross_cov(self) -> tuple[float, float, float]:
+        """The off-diagonal terms (xy, x theta, y theta) of the EKF's pose covariance (the sensor pose,
+        as :meth:`pose_std`)."""
+        C = self.ekf.pose_cov
+        return float(C[0, 1]), float(C[0, 2]), float(C[1, 2])
+
     @property
     def n_landmarks(self) -> int:
         return self.ekf.n_landmarks
+
+    def _keep_map(self, t: float, final: bool = False) -> None:
+        """Keep the map at ``t`` when it changed (:attr:`MAP_MOVE`, :attr:`MAP_PERIOD`)."""
+        lms = self.ekf.landmarks()[:, :2]
+        if self.map_snapshots:
+            last = self.map_snapshots[-1]
+            same = last.shape == lms.shape and (last.size == 0 or float(np.abs(last - lms).max()) <= self.MAP_MOVE)
+            if same or (not final and t - self.map_t[-1] < self.MAP_PERIOD):
+                return
+        self.map_t.append(t)
+        self.map_snapshots.append(lms.copy())
 
     def sample(self, k: int, t: float) -> None:
         """Keep the pose covariance at the sample ``k`` (every :attr:`COV_EVERY`)."""
@@ -274,9 +302,12 @@ class SlamEstimator:
             z = z[:, :2]
             Rk = Rk[:, :2, :2]
         self.ekf.update(z, Rk + self.floor[None], t=t)
+        self._keep_map(t)
 
-    def result(self, metrics: dict) -> ClosedLoopEstimate:
+    def result(self, metrics: dict, t_end: float | None = None) -> ClosedLoopEstimate:
         ekf, site = self.ekf, self.spec.site
+        if t_end is not None:
+            self._keep_map(t_end, final=True)
         lms = ekf.landmarks().copy()
         n = ekf.n_landmarks
         return ClosedLoopEstimate(
@@ -294,6 +325,9 @@ class SlamEstimator:
             scans=np.asarray(self.scans_r)
             if self.scans_r
             else np.empty((0, self.spec.laser.n_beams), dtype=np.float32),
+            map_t=np.asarray(self.map_t),
+            map_count=np.array([len(m) for m in self.map_snapshots], dtype=np.int64),
+            map_xy=np.concatenate(self.map_snapshots).reshape(-1, 2),
         )
 
 
@@ -311,6 +345,9 @@ class PerfectEstimator:
     def pose_std(self) -> tuple[float, float, float]:
         return 0.0, 0.0, 0.0
 
+    def pose_cross_cov(self) -> tuple[float, float, float]:
+        return 0.0, 0.0, 0.0
+
     def sample(self, k: int, t: float) -> None:
         pass
 
@@ -321,6 +358,6 @@ class PerfectEstimator:
     def observe(self, true_pose: Pose, k: int, t: float) -> None:
         pass
 
-    def result(self, metrics: dict) -> ClosedLoopEstimate:
+    def result(self, metrics: dict, t_end: float | None = None) -> ClosedLoopEstimate:
         e = np.empty((0, 2))
         return ClosedLoopEstimate(e, np.empty((0, 2, 2)), e, e, np.empty(0), np.empty((0, 3, 3)), {}, metrics)

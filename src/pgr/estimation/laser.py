@@ -21,7 +21,16 @@ import numpy as np
 from ..errors import ParameterError
 from ..params import Param, param, validate_fields
 
-__all__ = ["LaserParams", "Site", "SITE_PARAMS", "scan", "sensor_pose", "beam_angles", "URG_04LX"]
+__all__ = [
+    "LaserParams",
+    "Site",
+    "SITE_PARAMS",
+    "scan",
+    "sensor_pose",
+    "vehicle_pose_cov",
+    "beam_angles",
+    "URG_04LX",
+]
 
 
 @dataclass(frozen=True)
@@ -171,6 +180,17 @@ def sensor_pose(vehicle_pose, p: LaserParams) -> np.ndarray:
     mx, my, myaw = p.mount
     c, s = math.cos(th), math.sin(th)
     return np.array([x + c * mx - s * my, y + s * mx + c * my, th + myaw])
+
+
+def vehicle_pose_cov(sensor_cov, vehicle_heading: float, mount) -> np.ndarray:
+    """The 3x3 covariance of the vehicle pose (x, y, theta) from the covariance of the sensor pose
+    that :func:`sensor_pose` gives for it: J P J^T with J the Jacobian of the vehicle pose
+    (x_s - R(theta) m, y_s - ..., theta_s - yaw_m) with respect to the sensor pose."""
+    P = np.asarray(sensor_cov, dtype=float).reshape(3, 3)
+    mx, my, _ = (float(v) for v in mount)
+    c, s = math.cos(vehicle_heading), math.sin(vehicle_heading)
+    J = np.array([[1.0, 0.0, s * mx + c * my], [0.0, 1.0, -c * mx + s * my], [0.0, 0.0, 1.0]])
+    return J @ P @ J.T
 
 
 def _cast(origin: np.ndarray, dirs: np.ndarray, site: Site) -> np.ndarray:

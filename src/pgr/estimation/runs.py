@@ -191,6 +191,7 @@ class SlamRun:
     backend: str = "ekf"
     mode: str = "slam"
     online: np.ndarray | None = None  # (K, 3) the smoother's estimate at each record's time (isam2)
+    time_origin: float = 0.0  # the dataset's own time of t = 0 (s; MRCLAM: Unix time of the first odometry)
 
 
 def rigid_align(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -673,4 +674,5 @@ def run_mrclam(
         backend=backend,
         mode=mode,
         online=res.online,
+        time_origin=data.t0,
     )

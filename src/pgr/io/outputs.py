@@ -95,7 +95,9 @@ def write_trajectory_csv(path: str | Path, result: SimulationResult) -> None:
 
 def write_scans(path: str | Path, estimate, laser) -> None:
     """The recorded laser scans of a closed-loop or mission run (``scans.npz``), with the laser's
-    geometry in LaserScan terms (angle_min, angle_max, angle_increment, scan_time, range limits)."""
+    geometry in LaserScan terms (angle_min, angle_max, angle_increment, scan_time, range limits), and
+    the filter's map as it changed (``map_t``, ``map_count``, ``map_xy``: the landmarks of every kept
+    map stacked; :class:`pgr.engines.estimators.ClosedLoopEstimate`)."""
     from ..estimation.laser import beam_angles
 
     ang = beam_angles(laser)
@@ -110,4 +112,7 @@ def write_scans(path: str | Path, estimate, laser) -> None:
         range_min=laser.range_min,
         range_max=laser.range_max,
         mount=np.asarray(laser.mount),
+        map_t=np.asarray(getattr(estimate, "map_t", np.empty(0)), dtype=float),
+        map_count=np.asarray(getattr(estimate, "map_count", np.empty(0)), dtype=np.int64),
+        map_xy=np.asarray(getattr(estimate, "map_xy", np.empty((0, 2))), dtype=float).reshape(-1, 2),
     )

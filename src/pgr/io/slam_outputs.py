@@ -1,4 +1,5 @@
-"""The outputs of a SLAM run (EKF or iSAM2) on a dataset or a bag: ``summary.json``, ``path.csv``, ``map.csv``."""
+"""The outputs of a SLAM run (EKF or iSAM2) on a dataset or a bag: ``summary.json``, ``path.csv``,
+``pose_cov.csv``, ``map.csv``."""
 
 from __future__ import annotations
 
@@ -12,8 +13,13 @@ __all__ = ["write_slam_outputs"]
 
 
 def write_slam_outputs(run, out: Path) -> dict:
-    """summary.json, path.csv and map.csv of a dataset run (:class:`pgr.estimation.runs.SlamRun`);
-    returns the summary. The figure (``slam.png``) is :func:`pgr.plotting.slam.slam_figure`."""
+    """summary.json, path.csv, pose_cov.csv and map.csv of a dataset run
+    (:class:`pgr.estimation.runs.SlamRun`); returns the summary.
+
+    ``path.csv`` times are the dataset's seconds less ``summary["time_origin_s"]`` (MRCLAM: the Unix
+    time of the first odometry record; Victoria Park and bags: 0, their times are kept as they are).
+    ``pose_cov.csv`` holds the filter's 3x3 pose covariance where the run kept it (``t`` and the six
+    entries ``xx, xy, xphi, yy, yphi, phiphi``). The figure (``slam.png``) is :func:`pgr.plotting.slam.slam_figure`."""
 
     m = run.metrics
     summary = {
@@ -27,6 +33,7 @@ def write_slam_outputs(run, out: Path) -> dict:
         "odometry_records": int(run.t.size),
         "scans": int(run.counts.get("scans", 0)),
         "seconds": run.seconds,
+        "time_origin_s": float(getattr(run, "time_origin", 0.0)),
         **{k: v for k, v in m.items() if k not in ("position_rmse_m", "dead_reckoning_rmse_m")},
         "alignment": run.alignment.get("method", ""),
         "counts": run.counts,
@@ -39,6 +46,16 @@ def write_slam_outputs(run, out: Path) -> dict:
         cols.append(online)
         header += ",online_x,online_y,online_phi"
     np.savetxt(out / "path.csv", np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.6f")
+    covs = np.asarray(run.pose_covs, dtype=float).reshape(-1, 3, 3)
+    iu = np.triu_indices(3)
+    np.savetxt(
+        out / "pose_cov.csv",
+        np.column_stack([np.asarray(run.cov_t, dtype=float).reshape(-1), covs[:, iu[0], iu[1]]]),
+        delimiter=",",
+        header="t,xx,xy,xphi,yy,yphi,phiphi",
+        comments="",
+        fmt="%.9g",
+    )
     lm = run.landmarks
     rows = [
         [str(lab), *(f"{v:.6f}" for v in lm[j]), *(f"{v:.6g}" for v in np.sqrt(np.diag(run.landmark_covs[j])))]
