@@ -136,6 +136,16 @@ def test_cli_slam_mrclam(tmp_path, capsys):
     for key in ("position_rmse_m", "dead_reckoning_rmse_m", "landmarks", "steps", "seconds", "landmark_rmse_m"):
         assert key in s
     assert (tmp_path / "map.csv").read_text().startswith("label,x,y")
+    # the dataset's own time survives (pgr export stamps path.csv's t + time_origin_s): the Unix time
+    # of the first odometry record, which the filter applies odometry_lag later
+    from pgr.estimation.runs import MRCLAMConfig
+
+    first = next(ln for ln in (MR / "Robot1_Odometry.dat").read_text().splitlines() if ln.strip()[:1].isdigit())
+    t_path = np.loadtxt(tmp_path / "path.csv", delimiter=",", skiprows=1, max_rows=1)[0]
+    assert s["time_origin_s"] == pytest.approx(float(first.split()[0]), abs=1e-6) and s["time_origin_s"] > 1e9
+    assert t_path == pytest.approx(MRCLAMConfig().odometry_lag, abs=1e-6)
+    cov = np.loadtxt(tmp_path / "pose_cov.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert cov.shape[1] == 7 and np.all(cov[:, [1, 4, 6]] >= 0)
 
 
 def test_cli_slam_errors_are_one_line(tmp_path, capsys):

@@ -11,7 +11,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "export",
         help="export a run folder to a ROS 2 bag (MCAP) for Foxglove or ros2 bag play",
         description="Read the output folder of pgr run, pgr mission or pgr slam and write a ROS 2 bag in MCAP "
-        "storage: /odom, /ground_truth, /tf, /tf_static, /scan, /cmd_vel, /ackermann_cmd, /landmarks.",
+        "storage (zstd chunks, REP 105 frames map -> odom -> base_link -> laser): /odom, /odometry/filtered, "
+        "/ground_truth, /dead_reckoning, /tf, /tf_static (transient-local), /scan, /cmd_vel (TwistStamped), "
+        "/cmd_vel_unstamped, /ackermann_cmd, /landmarks. Needs the 'ros' extra (rosbags).",
     )
     ex.add_argument("run_dir", metavar="RUN_DIR")
     ex.add_argument("--out", required=True, metavar="BAG_DIR", help="the bag folder (must not exist)")
