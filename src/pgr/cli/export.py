@@ -11,7 +11,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "export",
         help="export a run folder to a ROS 2 bag (MCAP) for Foxglove or ros2 bag play",
         description="Read the output folder of pgr run, pgr mission or pgr slam and write a ROS 2 bag in MCAP "
-        "storage: /odom, /ground_truth, /tf, /tf_static, /scan, /cmd_vel, /ackermann_cmd, /landmarks.",
+        "storage (zstd chunks, REP 105 frames map -> odom -> base_link -> laser): /odom, /odometry/filtered, "
+        "/ground_truth, /dead_reckoning, /tf, /tf_static (transient-local), /scan, /cmd_vel (TwistStamped), "
+        "/cmd_vel_unstamped, /ackermann_cmd, /landmarks. Needs the 'ros' extra (rosbags).",
     )
     ex.add_argument("run_dir", metavar="RUN_DIR")
     ex.add_argument("--out", required=True, metavar="BAG_DIR", help="the bag folder (must not exist)")
@@ -19,8 +21,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from ..errors import require_extra
     from ..io.atomic import output_folder
     from ..io.rosbag import export_run
+
+    require_extra("rosbags", "ros", "pgr export")  # before any work: one line without the extra
 
     with output_folder(args.out, replace=False, create=False) as bag:  # rosbag2 creates its folder
         counts = export_run(args.run_dir, bag)
