@@ -169,7 +169,7 @@ def test_bad_construction_is_a_clear_error():
         Regulator(CAR, G, timeout=-1.0)
     with pytest.raises(PgrError, match="not PGR-O"):
         Regulator.from_scenario(builtin_scenario_path("table3-2-pgra-ccw"))
-    with pytest.raises(PgrError, match="no such file"):
+    with pytest.raises(PgrError, match="not a file and not a shipped scenario"):
         Regulator.from_scenario("no-such-scenario.toml")
 
 

@@ -128,8 +128,12 @@ def run_atlas(
     chunk_starts: int = 262_144,
     progress: Callable[[int, int, float], None] | None = None,
     executor=None,
+    goal=(0.0, 0.0, 0.0),
 ) -> Atlas:
-    """Simulate every start of ``grid``; ``progress(done, total, elapsed)`` after each chunk.
+    """Simulate every start of ``grid`` to ``goal``; ``progress(done, total, elapsed)`` after each chunk.
+
+    The grid and ``goal`` are in the map frame, and so are the final poses
+    (:func:`pgr.batch.simulate_batch` takes the starts into the goal's frame).
 
     ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
     returning results in order (see :mod:`pgr.batch.cluster`); without it the chunks run here.
@@ -168,6 +172,7 @@ def run_atlas(
             switching=switching,
             engine=engine,
             threads=threads,
+            goal=goal,
         )
         return a, b, r
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..engines.single import check_run
 from ..errors import PgrError
-from ..geometry.pose import TWO_PI
+from ..geometry.pose import TWO_PI, as_pose, from_frame, to_frame
 from ..hybrid.events import Outcome, StatusCode
 from ..hybrid.manoeuvre import piece_commands, plan_manoeuvres
 from ..hybrid.rules import (
@@ -341,8 +341,14 @@ def simulate_batch(
     engine: str = "auto",
     threads: int | None = None,
     chunk: int = 64,
+    goal=(0.0, 0.0, 0.0),
 ) -> BatchResult:
-    """Run PGR-O from every start in ``starts`` (shape (N, 3)); see the module docstring."""
+    """Run PGR-O from every start in ``starts`` (shape (N, 3)) to ``goal`` (default the origin); see the
+    module docstring.
+
+    The starts and ``goal`` are in the map frame: the starts are taken into the goal's frame
+    (:func:`pgr.geometry.pose.to_frame`, the Regulator's transform), the engines run there, and the
+    poses of the result (``final_pose``, ``first_stop``) come back in the map frame."""
     if engine not in ENGINES:
         raise PgrError(f"engine = {engine!r}: unknown (allowed: {', '.join(ENGINES)})")
     starts = np.asarray(starts, dtype=np.float64)
@@ -352,6 +358,8 @@ def simulate_batch(
         raise PgrError("starts must be finite numbers")
     if len(starts) and pose_problem(*np.abs(starts).max(axis=0).tolist()) is not None:
         raise PgrError(f"starts must be within {POSE_RANGE}")
+    goal = as_pose(goal, "goal", bounded=True)
+    starts = to_frame(starts, goal)
     term = termination or Termination()
     sw = switching or SwitchingConfig()
     check_restart_speed(sw, term)
@@ -442,10 +450,10 @@ def simulate_batch(
         stops=stops,
         switches=switches,
         crossings=out["crossings"].astype(np.int64),
-        final_pose=np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]),
+        final_pose=from_frame(np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]), goal),
         final_lambda1=out["lam1"],
         final_lambda2=out["lam2"],
-        first_stop=first_stop,
+        first_stop=from_frame(first_stop, goal),
         steps=int(steps.sum()),
         seconds=seconds,
         engine=used,

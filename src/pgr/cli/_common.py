@@ -67,9 +67,14 @@ def declared(p: Param) -> Callable[[str], Any]:
     return convert
 
 
-def _draw_run(result, title: str, u2_label: str, path, scenario) -> None:
-    """Draw a run (``trajectory.png``, or the passage figure) and, in the closed loop, ``closed_loop.png``."""
-    from ..plotting import save
+def _draw_run(result, title: str, u2_label: str | None, path, scenario) -> None:
+    """Draw a run (``trajectory.png``, or the passage figure) and, in the closed loop, ``closed_loop.png``.
+    ``u2_label`` ``None``: the model's input in words (:mod:`pgr.plotting.labels`)."""
+    from ..plotting import labels, save
+
+    kind = scenario.model.kind if scenario is not None else "unicycle"
+    if u2_label is None:
+        u2_label = labels.steering(kind)
 
     if scenario is not None and scenario.passage is not None:
         from ..plotting.passage import passage_figure
@@ -85,13 +90,26 @@ def _draw_run(result, title: str, u2_label: str, path, scenario) -> None:
     else:
         from ..plotting import trajectory_figure
 
-        fig = trajectory_figure(result, title, u2_label=u2_label)
+        limit = getattr(scenario.model, "max_steer", None) if scenario is not None else None
+        fig = trajectory_figure(
+            result,
+            title,
+            u2_label=u2_label,
+            goal=scenario.goal if scenario is not None else (0.0, 0.0, 0.0),
+            steer_limit=limit,
+            kind=kind,
+        )
     save(fig, path)
     if getattr(result, "estimate", None) is not None:
         from ..plotting.slam import closed_loop_figure
 
         save(
-            closed_loop_figure(result, f"{title}: {result.outcome} with EKF-SLAM in the loop"),
+            closed_loop_figure(
+                result,
+                f"{title}: {result.outcome} with EKF-SLAM in the loop",
+                goal=scenario.goal if scenario is not None else (0.0, 0.0, 0.0),
+                kind=kind,
+            ),
             Path(path).with_name("closed_loop.png"),
         )
 
@@ -135,7 +153,7 @@ class _FigureWorker:
             self.proc.start()
             child.close()
 
-    def draw(self, result, title: str, u2_label: str, path: Path, scenario=None) -> None:
+    def draw(self, result, title: str, u2_label: str | None, path: Path, scenario=None) -> None:
         if self.proc is None:
             _draw_run(result, title, u2_label, path, scenario)
         else:

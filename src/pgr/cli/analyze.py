@@ -39,7 +39,7 @@ def _register_surfaces(asub: argparse._SubParsersAction) -> None:
         description="Draw S1 and S2 (5-1) and simulate random starts without switching: "
         "which stop on a surface. Writes surfaces.png, surfaces.json, starts.csv.",
     )
-    pa.add_argument("scenario")
+    pa.add_argument("scenario", help="scenario file (.toml) or the name of a shipped one")
     pa.add_argument("--out", required=True, metavar="DIR")
     pa.add_argument(
         "--extent", type=declared(EXTENT), default=5.0, help=f"half-width of the x-y square, m ({EXTENT.allowed})"
@@ -58,7 +58,7 @@ def _register_ftheta(asub: argparse._SubParsersAction) -> None:
         "the scenario's switching strategy gives there) or for a circle centre (--centre, with the "
         "scenario's gains). Writes ftheta.png, ftheta.json, ftheta.csv.",
     )
-    pf.add_argument("scenario")
+    pf.add_argument("scenario", help="scenario file (.toml) or the name of a shipped one")
     pf.add_argument("--out", required=True, metavar="DIR")
     pf.add_argument("--at", type=finite, nargs=3, metavar=("X", "Y", "THETA"))
     pf.add_argument("--centre", type=finite, nargs=2, metavar=("XC", "YC"))
@@ -73,7 +73,7 @@ def _register_regions(asub: argparse._SubParsersAction) -> None:
         description="Draw regions I-IV (with quadrants) of a minimum-turning-circle centre; "
         "--mark X Y THETA places the right-circle centre of a pose. Writes regions.png/json.",
     )
-    pr.add_argument("scenario")
+    pr.add_argument("scenario", help="scenario file (.toml) or the name of a shipped one")
     pr.add_argument("--out", required=True, metavar="DIR")
     pr.add_argument(
         "--mark",
@@ -93,7 +93,7 @@ def _register_restart(asub: argparse._SubParsersAction) -> None:
         "prediction and the gains used. --json prints one JSON object; --out also simulates the "
         "restart and writes restart.png and restart.json.",
     )
-    ps.add_argument("scenario")
+    ps.add_argument("scenario", help="scenario file (.toml) or the name of a shipped one")
     ps.add_argument("--at", type=finite, nargs=3, metavar=("X", "Y", "THETA"), required=True)
     ps.add_argument(
         "--u1-before",
@@ -107,11 +107,17 @@ def _register_restart(asub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from ..config.scenario import load_scenario
+    from ..config.scenario import load_scenario_or_builtin
+    from ..errors import PgrError
     from ..io.atomic import output_folder
 
     _check_poses(args)
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_or_builtin(args.scenario)
+    if tuple(scenario.goal) != (0.0, 0.0, 0.0):
+        raise PgrError(
+            f"{scenario.source}: [run] goal = {list(scenario.goal)}: pgr analyze works in the goal's frame "
+            "(the goal at the origin); remove [run] goal and give the poses relative to the goal"
+        )
     analysis = {
         "surfaces": _analyze_surfaces,
         "ftheta": _analyze_ftheta,

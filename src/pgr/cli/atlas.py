@@ -28,7 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "with the full hybrid behaviour (saturation, stops, switching) and write DIR/atlas.npz (per-start "
         "outcome, time, stops, switches, final pose, with the axes and parameters), DIR/summary.json and figures.",
     )
-    at.add_argument("scenario")
+    at.add_argument("scenario", help="scenario file (.toml) or the name of a shipped one")
     at.add_argument("--out", required=True, metavar="DIR")
     at.add_argument(
         "--threads",
@@ -62,11 +62,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _cmd_atlas(args: argparse.Namespace) -> int:
     from ..batch.atlas import save_atlas
-    from ..config.scenario import load_scenario
+    from ..config.scenario import load_scenario_or_builtin
     from ..io.atomic import output_folder
     from ..io.outputs import write_summary
 
-    sc = load_scenario(args.scenario)
+    sc = load_scenario_or_builtin(args.scenario)
     grid = _grid_of(sc)
     with output_folder(args.out) as out:
         executor = None
@@ -128,6 +128,7 @@ def _runner(sc: Any, engine: str, threads: int | None) -> Callable[..., Any]:
             switching=switching,
             engine=engine,
             threads=threads,
+            goal=sc.goal,
             **extra,
         )
 
@@ -145,6 +146,7 @@ def _params(sc: Any, grid: Any) -> dict[str, Any]:
         "switching": switching_block(sc.switching, sc.termination),
         "duration": sc.duration,
         "control_period": sc.control_period,
+        "goal": list(sc.goal),
         "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
     }
 
@@ -190,6 +192,7 @@ def _figures(
             sc.gains.lam2,
             sc.atlas.get("headings", 4),
             f"{sc.name}: outcome by start ({lab}, {grid.size:,} starts)",
+            goal=sc.goal,
         ),
         out / "outcome_maps.png",
     )

@@ -22,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(controllers: success_fraction, median/p95 time, median/p95 path length over the Reeds-Shepp length, "
         "median reversals, max steering, median final errors), DIR/compare.npz (per start) and two figures.",
     )
-    cp.add_argument("scenario")
+    cp.add_argument("scenario", help="scenario file (.toml) or the name of a shipped one")
     cp.add_argument("--out", required=True, metavar="DIR")
     cp.add_argument(
         "--threads",
@@ -44,13 +44,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..batch.compare import CONTROLLERS, compare_controllers, controller_metrics, reeds_shepp_lengths
-    from ..config.scenario import load_scenario
+    from ..config.scenario import load_scenario_or_builtin
     from ..errors import PgrError
+    from ..geometry.pose import to_frame
     from ..io.atomic import output_folder
     from ..io.outputs import write_summary
     from .atlas import _grid_of
 
-    sc = load_scenario(args.scenario)
+    sc = load_scenario_or_builtin(args.scenario)
     grid = _grid_of(sc)
     names = CONTROLLERS if args.controllers is None else tuple(c.strip() for c in args.controllers.split(","))
     bad = [c for c in names if c not in CONTROLLERS]
@@ -59,11 +60,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with output_folder(args.out) as out:
         xs, ys, ts = grid.axes()
         starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
+        local = to_frame(starts, sc.goal)  # every controller drives to the origin of the goal's frame
         runs = compare_controllers(
             sc.model,
             sc.gains,
             sc.switching,
-            starts,
+            local,
             duration=sc.duration,
             control_period=sc.control_period,
             termination=sc.termination,
@@ -71,11 +73,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             threads=args.threads,
             progress=lambda n: print(f"pgr compare: {n} on {len(starts):,} starts", file=sys.stderr),
         )
-        yard = reeds_shepp_lengths(sc.model, starts)
+        yard = reeds_shepp_lengths(sc.model, local)
         summary = {
             "scenario": sc.name,
             "starts": int(len(starts)),
             "grid": {"x": list(grid.x), "y": list(grid.y), "theta": list(grid.theta)},
+            "goal": list(sc.goal),
             "model": sc.model.to_dict(),
             "gains": sc.gains.to_dict(),
             "paper_strategy": sc.switching.strategy,

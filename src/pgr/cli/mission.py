@@ -34,7 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "summary.json, goals.csv, trajectory.csv, scans.npz, mission.png and mission.gif. Exit code 1 when a "
         "goal is not reached within the mission's tolerances.",
     )
-    mi.add_argument("mission", metavar="MISSION.toml")
+    mi.add_argument(
+        "mission", metavar="MISSION", help="mission file (.toml) or the name of a shipped one (pgr scenarios list)"
+    )
     mi.add_argument("--out", required=True, metavar="DIR")
     mi.add_argument("--no-figure", action="store_true", help="skip mission.png and mission.gif")
     mi.add_argument("--no-animation", action="store_true", help="skip mission.gif")
@@ -44,13 +46,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _cmd_mission(args: argparse.Namespace) -> int:
     """Exit code 0 on success, 1 when a goal is not reached within the tolerances."""
+    from ..config import shipped
     from ..config.mission import load_mission
     from ..io.atomic import output_folder
     from ..io.outputs import write_csv, write_scans, write_summary, write_trajectory_csv
     from ..io.summaries import mission_summary
     from ..mission.survey import run_mission
 
-    mission = load_mission(args.mission)  # refuses impossible goals before driving
+    mission = load_mission(shipped.resolve(args.mission, "mission"))  # refuses impossible goals before driving
     with output_folder(args.out) as out:
         t0 = time.perf_counter()
         res = run_mission(mission)

@@ -17,19 +17,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Simulate one scenario (TOML) and write summary.json, trajectory.csv and "
         "trajectory.png into the output folder. 'pgr scenarios keys' lists the scenario keys.",
     )
-    r.add_argument("scenario", help="scenario file (.toml); 'pgr scenarios path NAME' gives a shipped one")
+    r.add_argument(
+        "scenario", metavar="SCENARIO", help="scenario file (.toml) or the name of a shipped one (pgr scenarios list)"
+    )
     r.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     r.add_argument("--no-figure", action="store_true", help="skip trajectory.png")
     r.set_defaults(func=_cmd_run)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from ..config.scenario import load_scenario, run_scenario
+    from ..config.scenario import load_scenario_or_builtin, run_scenario
     from ..io.atomic import output_folder
     from ..io.outputs import write_summary, write_trajectory_csv
     from ..io.summaries import run_summary
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_or_builtin(args.scenario)
     with output_folder(args.out) as out:
         worker = None if args.no_figure else _FigureWorker()
         try:
@@ -37,8 +39,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             result = run_scenario(scenario)
             wall = time.perf_counter() - t0
             if worker is not None:
-                u2_label = "u2 [rad]" if scenario.model.kind == "car" else "u2 [rad/s]"
-                worker.draw(result, scenario.name, u2_label, out / "trajectory.png", scenario)
+                worker.draw(result, scenario.name, None, out / "trajectory.png", scenario)
             summary = run_summary(result, scenario, wall)
             write_summary(out / "summary.json", summary)
             write_trajectory_csv(out / "trajectory.csv", result)

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +21,7 @@ from ..batch.atlas import ATLAS_PARAMS
 from ..engines.estimators import EstimationSpec, EstimatorConfig
 from ..engines.passage import Disturbance, PassageMetricsSpec, simulate_passage
 from ..engines.result import SimulationResult
-from ..engines.single import START, RunSettings, simulate
+from ..engines.single import GOAL, START, RunSettings, simulate
 from ..errors import PgrError, ScenarioError
 from ..estimation.laser import SITE_PARAMS, LaserParams, Site
 from ..geometry.routes import S_SHAPE_PARAMS, Arc, Line, Route, s_shaped_passage
@@ -33,7 +32,9 @@ from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..laws.pgr_straight import PGRSParams
 from ..models import MODEL_PARAM, Car, Unicycle
 from ..params import Param
-from .schema import Key, build, key, key_table, keys_of, nearest, read_toml, validate_tables
+from . import shipped
+from .schema import Key, build, key, key_table, keys_of, read_toml, validate_tables
+from .schema import json_schema as _json_schema
 
 __all__ = [
     "Scenario",
@@ -47,6 +48,7 @@ __all__ = [
     "builtin_scenarios",
     "builtin_scenario_path",
     "schema_table",
+    "json_schema",
     "laser_from_table",
     "estimator_from_table",
 ]
@@ -111,6 +113,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "metrics": keys_of(PassageMetricsSpec),
     "run": {
         "start": key(START, required=True),
+        "goal": key(GOAL, default=list(GOAL.default), only_for=_ORIGIN),
         **keys_of(RunSettings, required=("duration", "control_period")),
         **keys_of(Termination, only=("position_tolerance", "heading_tolerance")),
     },
@@ -126,6 +129,18 @@ _REQUIRED_TABLES = ("robot", "controller", "run")
 def schema_table() -> str:
     """The scenario keys as a Markdown table (the README's and ``pgr scenarios keys``)."""
     return key_table(SCHEMA)
+
+
+def json_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of a scenario file (``pgr scenarios schema``), from :data:`SCHEMA`."""
+    return _json_schema(
+        SCHEMA,
+        _REQUIRED_TABLES,
+        "pgr scenario file",
+        "One run of pgr (pgr run FILE): the robot, the controller, the run and optional tables. Units are SI "
+        "(m, rad, s). Generated from the key declarations (pgr scenarios keys); the parser checks the same "
+        "ranges and also the rules between keys stated in the descriptions.",
+    )
 
 
 @dataclass(frozen=True)
@@ -155,6 +170,7 @@ class Scenario:
     estimation: EstimationSpec | None = None  # EKF-SLAM in the loop (Fig. 6.11)
     description: str = ""
     source: str = ""
+    goal: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [run] goal, map frame (pgr-origin)
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 
     def controller(self) -> PGROrigin:
@@ -293,6 +309,7 @@ def parse_scenario(data: Mapping[str, Any], path: str = "<scenario>") -> Scenari
         estimation=estimation,
         description=t[""].get("description", ""),
         source=path,
+        goal=tuple(run_t.get("goal", GOAL.default)),
         raw=dict(data),
     )
 
@@ -328,10 +345,11 @@ def _build_estimation(path: str, t: dict, run: dict) -> EstimationSpec:
         laser.check_period(run["control_period"])
     except PgrError as exc:
         raise ScenarioError(path, f"[laser] {exc}") from None
-    x0, y0 = run["start"][0], run["start"][1]
-    for i, (px, py, pr) in enumerate(pipes):
-        if math.hypot(x0 - px, y0 - py) <= pr:
-            raise ScenarioError(path, f"[run] start = {run['start']!r} is inside pipe {i + 1} of [site] pipes")
+    for name in ("start", "goal"):
+        x0, y0 = run[name][0], run[name][1]
+        for i, (px, py, pr) in enumerate(pipes):
+            if math.hypot(x0 - px, y0 - py) <= pr:
+                raise ScenarioError(path, f"[run] {name} = {run[name]!r} is inside pipe {i + 1} of [site] pipes")
     return EstimationSpec(laser, site, est)
 
 
@@ -342,11 +360,9 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def load_scenario_or_builtin(path: str | Path) -> Scenario:
-    """A scenario file, or where no file of that name exists, the shipped scenario of that name."""
-    p = Path(path)
-    if not p.exists() and p.parent == Path(".") and p.stem in builtin_scenarios():
-        p = builtin_scenario_path(p.stem)
-    return load_scenario(p)
+    """A scenario file, or where no file of that name exists, the shipped scenario of that name
+    (:func:`pgr.config.shipped.resolve`: a name that is neither is one line with the nearest names)."""
+    return load_scenario(shipped.resolve(path, "scenario"))
 
 
 def run_scenario(scenario: Scenario) -> SimulationResult:
@@ -372,6 +388,7 @@ def run_scenario(scenario: Scenario) -> SimulationResult:
             control_period=scenario.control_period,
             termination=scenario.termination,
             switching=scenario.switching,
+            goal=scenario.goal,
         )
     return simulate(
         scenario.model,
@@ -381,19 +398,15 @@ def run_scenario(scenario: Scenario) -> SimulationResult:
         control_period=scenario.control_period,
         termination=scenario.termination,
         switching=scenario.switching,
+        goal=scenario.goal,
     )
 
 
 def builtin_scenarios() -> list[str]:
     """Names of the scenarios shipped with pgr (``pgr scenarios list``)."""
-    root = resources.files("pgr") / "data" / "scenarios"
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    return shipped.names("scenario")
 
 
 def builtin_scenario_path(name: str) -> Path:
     """Path of a shipped scenario by name (``fig2-4``), or raise :class:`ScenarioError`."""
-    names = builtin_scenarios()
-    stem = name[:-5] if name.endswith(".toml") else name
-    if stem not in names:
-        raise ScenarioError(name, f"no shipped scenario of that name{nearest(stem, names)}")
-    return Path(str(resources.files("pgr") / "data" / "scenarios" / f"{stem}.toml"))
+    return shipped.path_of(name, ("scenario",))

@@ -18,7 +18,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from ..geometry.routes import Arc, Line
-from ..params import Param, declared, nearest
+from ..params import HEADING_LIMIT, POSITION_LIMIT, Param, declared, nearest
 
 __all__ = [
     "Key",
@@ -30,6 +30,8 @@ __all__ = [
     "read_toml",
     "coerce",
     "nearest",
+    "json_schema",
+    "JSON_SCHEMA_DIALECT",
 ]
 
 _FROM_PARAM = object()
@@ -273,3 +275,140 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
         raise ScenarioError(str(p), "not a text file (TOML must be UTF-8)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(str(p), f"not valid TOML: {exc}") from None
+
+
+# -- the JSON Schema of a file, from the same tables ------------------------------------------------
+
+#: the dialect of :func:`json_schema`
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+_NUMBER = {"type": "number"}
+
+
+def _bounds_of(p: Param) -> dict[str, Any]:
+    """``minimum`` / ``exclusiveMinimum`` / ``maximum`` / ``exclusiveMaximum`` of a declared number."""
+    out: dict[str, Any] = {}
+    if p.lo is not None:
+        out["minimum" if p.lo_inclusive else "exclusiveMinimum"] = p.lo
+    if p.hi is not None:
+        out["maximum" if p.hi_inclusive else "exclusiveMaximum"] = p.hi
+    return out
+
+
+def _numbers(n: int, item: dict[str, Any] | None = None) -> dict[str, Any]:
+    return {"type": "array", "items": item or _NUMBER, "minItems": n, "maxItems": n}
+
+
+def _pose_schema() -> dict[str, Any]:
+    xy = {"type": "number", "minimum": -POSITION_LIMIT, "maximum": POSITION_LIMIT}
+    th = {"type": "number", "minimum": -HEADING_LIMIT, "maximum": HEADING_LIMIT}
+    return {"type": "array", "prefixItems": [xy, xy, th], "items": False, "minItems": 3, "maxItems": 3}
+
+
+def _value_schema(k: Key) -> dict[str, Any]:
+    """The JSON Schema of one key's value: its kind, range and choices, as :meth:`Param.problem` checks them
+    (what involves another key stays in the description)."""
+    p, kind = k.param, k.kind
+    if kind in ("number", "integer"):
+        return {"type": kind, **_bounds_of(p)}
+    if kind == "string":
+        return {"type": "string", **({"enum": list(p.choices)} if p.choices else {})}
+    if kind == "bool":
+        return {"type": "boolean"}
+    if kind == "pose":
+        return _pose_schema()
+    if kind == "point":
+        return _numbers(2)
+    if kind == "range":
+        return _numbers(2)
+    if kind == "nonneg3":
+        return _numbers(3, {"type": "number", "minimum": 0})
+    if kind == "bounds":
+        return _numbers(4)
+    if kind == "axis":
+        return {
+            "type": "array",
+            "prefixItems": [_NUMBER, _NUMBER, {"type": "integer", "minimum": 1}],
+            "items": False,
+            "minItems": 3,
+            "maxItems": 3,
+        }
+    if kind == "points":
+        return {"type": "array", "items": {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 3}}
+    if kind == "segments":
+        return {"type": "array", "items": _numbers(4)}
+    if kind == "pieces":
+        return {"type": "array", "minItems": 1, "items": {"oneOf": [_piece_schema(t) for t in PIECE_KEYS]}}
+    raise ValueError(f"no JSON Schema for the kind {kind!r} of {p.key}")  # pragma: no cover (a new kind)
+
+
+def _piece_schema(kind: str) -> dict[str, Any]:
+    keys = PIECE_KEYS[kind]
+    props: dict[str, Any] = {"type": {"const": kind}}
+    props.update({n: _key_schema(k) for n, k in keys.items() if n != "type"})
+    return {
+        "type": "object",
+        "properties": props,
+        "required": [n for n, k in keys.items() if k.required or n == "type"],
+        "additionalProperties": False,
+    }
+
+
+def _key_schema(k: Key) -> dict[str, Any]:
+    out = _value_schema(k)
+    text = k.doc
+    if k.allowed:
+        text += f"; allowed: {k.allowed}"
+    if k.only_for is not None:
+        t2, k2, values = k.only_for
+        text += f"; only for {_label(t2, k2)} = " + " or ".join(f'"{v}"' for v in values)
+    out["description"] = text
+    if k.default is not None:
+        out["default"] = list(k.default) if isinstance(k.default, tuple) else k.default
+    return out
+
+
+def json_schema(
+    schema: Mapping[str, Mapping[str, Key]], required: tuple[str, ...], title: str, description: str = ""
+) -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a file described by the key tables ``schema`` (the ones the
+    parser checks, :func:`validate_tables`): every key with its type, range, choices, default and
+    meaning, the required tables and keys, no other key (``additionalProperties: false``), and the keys
+    that apply only for another key's values as ``if``/``then``/``else``. What the parser checks between
+    two keys (``control_period <= duration``) is stated in the descriptions."""
+    props: dict[str, Any] = {n: _key_schema(k) for n, k in schema.get("", {}).items()}
+    conditions: list[dict[str, Any]] = []
+    for table, keys in schema.items():
+        if not table:
+            continue
+        props[table] = {
+            "type": "object",
+            "properties": {n: _key_schema(k) for n, k in keys.items()},
+            "required": [n for n, k in keys.items() if k.required and k.only_for is None],
+            "additionalProperties": False,
+        }
+        groups: dict[tuple, list[tuple[str, Key]]] = {}
+        for n, k in keys.items():
+            if k.only_for is not None:
+                t2, k2, values = k.only_for
+                groups.setdefault((t2, k2, tuple(values)), []).append((n, k))
+        for (t2, k2, values), members in groups.items():
+            when: dict[str, Any] = {"properties": {k2: {"enum": list(values)}}, "required": [k2]}
+            if t2:
+                when = {"properties": {t2: when}, "required": [t2]}
+            need = [n for n, k in members if k.required]
+            then = {"properties": {table: {"required": need}}} if need else {}
+            otherwise = {"properties": {table: {"properties": {n: False for n, _ in members}}}}
+            conditions.append({"if": when, "then": then, "else": otherwise})
+    out: dict[str, Any] = {
+        "$schema": JSON_SCHEMA_DIALECT,
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": props,
+        "required": list(required),
+        "additionalProperties": False,
+    }
+    if conditions:
+        out["allOf"] = conditions
+    return out

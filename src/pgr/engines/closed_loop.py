@@ -67,8 +67,9 @@ def simulate_closed_loop(
     control_period: float,
     termination: Termination | None = None,
     switching: SwitchingConfig | None = None,
+    goal=(0.0, 0.0, 0.0),
 ) -> ClosedLoopResult:
-    """PGR-O with EKF-SLAM in the loop to the origin of the start frame (Fig. 6.11).
+    """PGR-O with EKF-SLAM in the loop to ``goal`` (map frame; default the origin, as in Fig. 6.11).
 
     A stall within five times the position tolerance of the goal ends the run as converged (the
     capture radius, see the module docstring)."""
@@ -80,7 +81,7 @@ def simulate_closed_loop(
         gains,
         start,
         spec,
-        [Goal((0.0, 0.0, 0.0), "origin")],
+        [Goal(as_pose(goal, "goal", bounded=True), "origin" if tuple(goal) == (0.0, 0.0, 0.0) else "goal")],
         duration=duration,
         control_period=control_period,
         termination=term,

@@ -27,10 +27,18 @@ from ..models import Car, Unicycle, arc_step
 from ..params import POSE_RANGE, Param, param, validate_fields
 from .result import BASE_COLUMNS, Recorder, SimulationResult
 
-__all__ = ["simulate", "RunSettings", "check_run", "START"]
+__all__ = ["simulate", "RunSettings", "check_run", "START", "GOAL"]
 
 #: the start pose of a run
 START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose", note=POSE_RANGE)
+#: the goal pose of a run (PGR-O works in its frame)
+GOAL = Param(
+    "goal",
+    "goal pose [x m, y m, theta rad] in the map frame: the robot stops there with that heading (pgr-origin)",
+    kind="pose",
+    note=POSE_RANGE,
+    default=(0.0, 0.0, 0.0),
+)
 
 
 @dataclass(frozen=True)

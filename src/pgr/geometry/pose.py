@@ -64,20 +64,46 @@ def as_pose(value, name: str = "pose", bounded: bool = False) -> Pose:
     return out  # type: ignore[return-value]
 
 
-def to_frame(pose, frame) -> Pose:
-    """``pose`` (map frame) in the frame whose origin is the pose ``frame``; the heading is not wrapped."""
+def _columns(pose):
+    """``(x, y, theta, stack)``: the three coordinates of one pose, or the columns of an (N, 3) array
+    of poses, and how to put the result back together (a tuple, or an (N, 3) array)."""
+    if isinstance(pose, np.ndarray) and pose.ndim == 2:
+        if pose.shape[1] != 3:
+            raise ParameterError("poses", pose.shape, "an array of shape (N, 3)")
+        a = np.asarray(pose, dtype=float)
+        return a[:, 0], a[:, 1], a[:, 2], _stack_array
     x, y, th = pose
+    return x, y, th, _stack_tuple
+
+
+def _stack_tuple(x, y, th):
+    return x, y, th
+
+
+def _stack_array(x, y, th):
+    return np.column_stack([x, y, th])
+
+
+def to_frame(pose, frame):
+    """``pose`` (map frame) in the frame whose origin is the pose ``frame``; the heading is not wrapped.
+
+    ``pose`` is one pose (a tuple comes back) or an (N, 3) array of poses (an array comes back): the
+    same lines for one robot (the Regulator) and for a batch of starts (the batch engine)."""
+    x, y, th, stack = _columns(pose)
     ox, oy, ophi = frame
     if ox == 0.0 and oy == 0.0 and ophi == 0.0:
-        return x, y, th
+        return stack(x, y, th)
     c, s = math.cos(ophi), math.sin(ophi)
     dx, dy = x - ox, y - oy
-    return c * dx + s * dy, -s * dx + c * dy, th - ophi
+    return stack(c * dx + s * dy, -s * dx + c * dy, th - ophi)
 
 
-def from_frame(local, frame) -> Pose:
-    """The inverse of :func:`to_frame`: a pose given in ``frame`` as a map-frame pose."""
-    xl, yl, thl = local
+def from_frame(local, frame):
+    """The inverse of :func:`to_frame`: a pose (or an (N, 3) array of poses) given in ``frame`` as
+    map-frame poses."""
+    xl, yl, thl, stack = _columns(local)
     ox, oy, ophi = frame
+    if ox == 0.0 and oy == 0.0 and ophi == 0.0:
+        return stack(xl, yl, thl)
     c, s = math.cos(ophi), math.sin(ophi)
-    return ox + c * xl - s * yl, oy + s * xl + c * yl, thl + ophi
+    return stack(ox + c * xl - s * yl, oy + s * xl + c * yl, thl + ophi)

@@ -187,12 +187,13 @@ class Regulator:
         self.reset()
 
     @classmethod
-    def from_scenario(cls, scenario, goal=(0.0, 0.0, 0.0), *, timeout: float | None = None) -> Regulator:
+    def from_scenario(cls, scenario, goal=None, *, timeout: float | None = None) -> Regulator:
         """The controller a scenario describes: its robot, gains, ``[switching]`` and tolerances.
 
         ``scenario`` is a scenario file (a path; a shipped scenario's name such as
         ``"fig5-5-switching.toml"`` also works where no such file exists) or a parsed
-        :class:`pgr.config.scenario.Scenario`. ``timeout`` defaults to the scenario's ``[run] duration``.
+        :class:`pgr.config.scenario.Scenario`. ``goal`` defaults to the scenario's ``[run] goal`` (the
+        origin where it has none), ``timeout`` to its ``[run] duration``.
         """
         if isinstance(scenario, str | os.PathLike):
             # the one import of the configuration layer from the core: this constructor reads a file
@@ -208,7 +209,7 @@ class Regulator:
             scenario.gains,
             switching=scenario.switching,
             termination=scenario.termination,
-            goal=goal,
+            goal=getattr(scenario, "goal", (0.0, 0.0, 0.0)) if goal is None else goal,
             timeout=scenario.duration if timeout is None else timeout,
         )
 

@@ -6,7 +6,7 @@ import math
 from typing import Any
 
 from .. import __version__
-from ..geometry.pose import wrap
+from ..geometry.pose import to_frame, wrap
 from ..hybrid.rules import STOP_KEYS
 from ..params import as_table
 
@@ -19,8 +19,11 @@ def switching_block(switching, termination) -> dict:
 
 
 def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dict:
-    """The content of ``summary.json`` for one run."""
+    """The content of ``summary.json`` for one run. The final errors are against the scenario's goal
+    (``[run] goal``, the origin without one), taken in the goal's frame."""
     x, y, th = result.final_pose
+    goal = tuple(getattr(scenario, "goal", (0.0, 0.0, 0.0))) if scenario is not None else (0.0, 0.0, 0.0)
+    xl, yl, thl = to_frame((x, y, th), goal)
     d: dict[str, Any] = {
         "outcome": result.outcome,
         "final_pose": [x, y, th],
@@ -28,8 +31,8 @@ def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dic
         "events": [e.to_dict() for e in result.events],
         "message": result.message,
         "event_counts": dict(result.event_counts),
-        "final_position_error_m": math.hypot(x, y),
-        "final_heading_error_rad": abs(wrap(th)),
+        "final_position_error_m": math.hypot(xl, yl),
+        "final_heading_error_rad": abs(wrap(thl)),
         "steps": int(len(result.t) - 1),
         "pgr_version": __version__,
     }
@@ -48,6 +51,7 @@ def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dic
                 **head,
                 **d,
                 **common,
+                "goal": list(goal),
                 "controller": {"law": scenario.law, **scenario.gains.to_dict()},
                 "switching": switching_block(scenario.switching, scenario.termination),
                 "switches": result.event_counts.get("gain_switch", 0),

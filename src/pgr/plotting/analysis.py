@@ -18,6 +18,7 @@ from ..analysis import (  # noqa: E402
     region_of_centre,
 )
 from ..laws.pgr_origin import PGROriginGains
+from . import labels  # noqa: E402
 
 __all__ = ["surfaces_figure", "ftheta_figure", "regions_figure", "restart_figure"]
 
@@ -66,9 +67,9 @@ def surfaces_figure(
             label="stops on S1/S2",
         )
         ax.legend(loc="upper left", fontsize=8)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("theta [rad]")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
+    ax.set_zlabel(labels.HEADING)
     ax.set_zlim(-math.pi, math.pi)
     ax.set_title("S1 (red) and S2 (blue): u1 = 0 (5-1)")
     ax.view_init(elev=22, azim=-60)
@@ -76,16 +77,16 @@ def surfaces_figure(
     a2 = fig.add_subplot(1, 2, 2)
     Xf, Yf, S1f, _ = _surface_grid(gains, extent, 241)
     im = a2.pcolormesh(Xf, Yf, S1f, cmap="twilight", shading="auto", vmin=-math.pi, vmax=math.pi)
-    fig.colorbar(im, ax=a2, label="heading on S1 [rad] (S2 = S1 - pi)")
+    fig.colorbar(im, ax=a2, label="heading theta on S1 (rad) (S2 = S1 - pi)")
     if starts is not None and stopped is not None:
         a2.scatter(starts[~stopped, 0], starts[~stopped, 1], c="tab:green", s=8, label="converges")
         a2.scatter(starts[stopped, 0], starts[stopped, 1], c="black", s=10, marker="x", label="stops")
         a2.legend(loc="upper right", fontsize=8)
     a2.axvline(0, color="white", lw=1)
     a2.set_aspect("equal")
-    a2.set_xlabel("x [m]")
-    a2.set_ylabel("y [m]")
-    a2.set_title(f"lambda1 = {gains.lam1:g}, lambda2 = {gains.lam2:g}")
+    a2.set_xlabel(labels.position("x"))
+    a2.set_ylabel(labels.position("y"))
+    a2.set_title(f"{labels.gain('lambda1')} = {gains.lam1:g}, {labels.gain('lambda2')} = {gains.lam2:g}", fontsize=9)
     if title:
         fig.suptitle(title)
     fig.subplots_adjust(left=0.02, right=0.96, wspace=0.15)
@@ -127,8 +128,8 @@ def ftheta_figure(
     ax.set_ylim(-clip, clip)
     ax.set_xticks([-math.pi, -math.pi / 2, 0, math.pi / 2, math.pi])
     ax.set_xticklabels(["-pi", "-pi/2", "0", "pi/2", "pi"])
-    ax.set_xlabel("theta [rad]")
-    ax.set_ylabel("F(theta) [1/s]")
+    ax.set_xlabel(labels.HEADING)
+    ax.set_ylabel("F(theta) (1/s)")
     region = region_of_centre(centre[0], centre[1], R)
     ax.set_title(title or f"{side} circle centre ({centre[0]:.3f}, {centre[1]:.3f}) m, region {region}")
     ax.grid(True, alpha=0.3)
@@ -182,8 +183,8 @@ def regions_figure(
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_aspect("equal")
-    ax.set_xlabel("x of the circle centre [m]")
-    ax.set_ylabel("y of the circle centre [m]")
+    ax.set_xlabel("circle centre x (m)")
+    ax.set_ylabel("circle centre y (m)")
     ax.set_title(title or f"Region division (Fig. 6.8), R = {R * 1000:.1f} mm")
     fig.tight_layout()
     return fig
@@ -217,8 +218,8 @@ def restart_figure(a: RestartAnalysis, R: float, sim=None, title: str = ""):
     ax.plot(0, 0, "+", color="black", ms=14, mew=2)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
     ax.legend(fontsize=8, loc="best")
     ax.set_title(title or f"restart prediction: {a.prediction} (region {a.region})", fontsize=10)
     fig.tight_layout()

@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from . import labels  # noqa: E402
+
 __all__ = ["success_maps", "distributions", "save_compare_figures"]
 
 _COLOURS = {
@@ -38,9 +40,9 @@ def success_maps(success: dict[str, np.ndarray], xs, ys, title: str = ""):
         ax.set_aspect("equal")
         ax.plot(0, 0, "k+", ms=10)
         ax.set_title(f"{name}\n{100 * success[name].mean():.1f} % arrive", fontsize=10)
-        ax.set_xlabel("start x (m)")
+        ax.set_xlabel(labels.start_position("x"))
         if j % cols == 0:
-            ax.set_ylabel("start y (m)")
+            ax.set_ylabel(labels.start_position("y"))
     for ax in list(axes.flat)[len(names) :]:
         ax.set_axis_off()
     if mesh is not None:

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from ..limits import FRAMES  # noqa: E402
+from . import labels  # noqa: E402
 from .slam import covariance_ellipse  # noqa: E402
 
 __all__ = ["mission_figure", "mission_animation"]
@@ -72,8 +73,8 @@ def mission_figure(mission, result, summary: dict, title: str = ""):
     _body(ax, mission.start, mission.body, fill=False, ec="#984ea3", lw=1.5)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
     ok = "success" if summary["success"] else f"FAILED at {summary['failed_goal']['name']}"
     ax.set_title(
         title

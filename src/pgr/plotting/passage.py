@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from ..engines.result import SimulationResult
 from ..geometry.routes import Arc, Route
+from . import labels  # noqa: E402
 from .trajectory import decimate, pose_arrow, thin  # noqa: E402
 
 __all__ = ["passage_figure", "draw_route"]
@@ -47,7 +48,7 @@ def passage_figure(
     route: Route,
     widths=None,
     title: str = "",
-    u2_label: str = "u2 [rad/s]",
+    u2_label: str = labels.steering("unicycle"),
 ):
     """Several runs on one passage (as the dissertation overlays lambda or d_t values)."""
     fig = plt.figure(figsize=(12, 5.6))
@@ -69,11 +70,11 @@ def passage_figure(
     pose_arrow(ax, r0.x[0], r0.y[0], r0.theta[0], 0.08 * span, "black", lw=2)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
     ax.legend(fontsize=8, loc="best")
     ax.set_title(title, fontsize=10)
-    a1.set_ylabel("u1 [m/s]")
+    a1.set_ylabel(labels.speed())
     # spikes (the frame re-set puts the robot where d phi_r/dy is singular) would flatten the plot:
     # show the 0.5-99.5 % range and say when values are cut off
     allu2 = np.concatenate([r.u2 for r, _ in runs])
@@ -83,7 +84,7 @@ def passage_figure(
         a2.set_ylim(lo - pad, hi + pad)
         u2_label += f"\n(peaks to {allu2.min():.1f} / {allu2.max():.1f} cut off)"
     a2.set_ylabel(u2_label)
-    a2.set_xlabel("t [s]")
+    a2.set_xlabel(labels.TIME)
     for a in (a1, a2):
         a.grid(True, alpha=0.3)
         a.axvline(5.0, color="grey", lw=0.6, ls=":")

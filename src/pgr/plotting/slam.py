@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Ellipse  # noqa: E402
 
+from . import labels  # noqa: E402
+
 __all__ = ["slam_figure", "covariance_ellipse"]
 
 
@@ -61,8 +63,8 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
     m = run.metrics
     ax.set_title(
         f"{run.dataset}: RMS error {m['position_rmse_m']:.2f} m (dead reckoning {m['dead_reckoning_rmse_m']:.2f} m)"
@@ -75,7 +77,7 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     )
     err = np.linalg.norm(est - ref, axis=1)
     ax2.plot(run.reference_t - run.t[0], err, "-", color="#377eb8", lw=0.8)
-    ax2.set_xlabel("time (s)")
+    ax2.set_xlabel(labels.TIME)
     ax2.set_ylabel(f"position error against {reference_label} (m)")
     ax2.set_title(f"median {np.median(err):.2f} m, 95th percentile {np.percentile(err, 95):.2f} m", fontsize=10)
     ax2.grid(alpha=0.3)
@@ -84,8 +86,11 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     plt.close(fig)
 
 
-def closed_loop_figure(result, title: str = ""):
-    """Fig. 6.11's loop: the site, true and estimated paths, the map with 3-sigma ellipses, the errors."""
+def closed_loop_figure(result, title: str = "", *, goal=(0.0, 0.0, 0.0), kind: str = "car"):
+    """Fig. 6.11's loop: the site, true and estimated paths, the map with 3-sigma ellipses, the errors;
+    ``goal`` is drawn as the robot's outline at the goal heading, ``kind`` names the second input."""
+    from .trajectory import goal_pose
+
     est = result.estimate
     ex = result.extra
     fig = plt.figure(figsize=(13, 6.2))
@@ -115,10 +120,11 @@ def closed_loop_figure(result, title: str = ""):
     if sw:
         ax.plot([], [], "o", color="#e41a1c", mfc="none", label="singular stop / gain switch")
     ax.plot(result.x[0], result.y[0], "s", color="#984ea3", ms=7, label="start")
-    ax.plot(0, 0, "*", color="#ff7f00", ms=14, label="goal (origin)")
+    span = max(float(np.ptp(result.x)), float(np.ptp(result.y)), 1e-3)
+    goal_pose(ax, goal, 0.06 * span, "goal pose (origin)" if tuple(goal) == (0.0, 0.0, 0.0) else "goal pose", "#ff7f00")
     ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
     m = est.metrics
     ax.set_title(title or f"closed loop: {result.outcome}; map RMS error {m['map_rmse_m'] * 1000:.1f} mm", fontsize=10)
     ax.legend(fontsize=8, loc="best")
@@ -127,7 +133,7 @@ def closed_loop_figure(result, title: str = ""):
     err = np.hypot(ex["est_x"] - result.x, ex["est_y"] - result.y)
     a1.plot(result.t, err * 1000, color="#377eb8", lw=1, label="position error of the estimate")
     a1.plot(result.t, 3000 * np.hypot(ex["std_x"], ex["std_y"]), color="#999999", lw=1, ls="--", label="3 sigma")
-    a1.set_ylabel("mm")
+    a1.set_ylabel("position error (mm)")
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3)
     a1.set_title(
@@ -136,9 +142,9 @@ def closed_loop_figure(result, title: str = ""):
         fontsize=10,
     )
     a2 = fig.add_subplot(gs[1, 1], sharex=a1)
-    a2.plot(result.t, result.u1, color="#222222", lw=1, label="u1 (m/s)")
-    a2.plot(result.t, result.u2, color="#e41a1c", lw=1, label="u2 (rad)")
-    a2.set_xlabel("time (s)")
+    a2.plot(result.t, result.u1, color="#222222", lw=1, label=labels.speed())
+    a2.plot(result.t, result.u2, color="#e41a1c", lw=1, label=labels.steering(kind))
+    a2.set_xlabel(labels.TIME)
     a2.legend(fontsize=8)
     a2.grid(alpha=0.3)
     fig.tight_layout()

@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..engines.result import SimulationResult
+from . import labels as lbl
 
 __all__ = ["trajectory_figure", "multi_trajectory_figure", "save"]
 
@@ -90,6 +91,33 @@ def _draw_path(ax, r: SimulationResult, color, label=None, arrows=8, span=None):
     pose_arrow(ax, r.x[-1], r.y[-1], r.theta[-1], 0.6 * L, color, lw=1.0)
 
 
+def goal_pose(ax, goal, size: float, label: str | None = "goal pose", color: str = "black") -> None:
+    """The goal pose: a dashed outline of the robot (a body ``size`` long, its rear axle on the goal
+    position) and an arrow along the goal heading, so the heading to arrive with is visible."""
+    gx, gy, gth = goal
+    c, s = math.cos(gth), math.sin(gth)
+    length, width = size, 0.55 * size
+    back = 0.2 * length
+    corners = [(-back, -width / 2), (length - back, -width / 2), (length - back, width / 2), (-back, width / 2)]
+    xs = [gx + c * u - s * v for u, v in corners + corners[:1]]
+    ys = [gy + s * u + c * v for u, v in corners + corners[:1]]
+    ax.plot(xs, ys, "--", color=color, lw=1.1, zorder=8, label=label)
+    pose_arrow(ax, gx, gy, gth, 1.2 * length, color, lw=2.0, zorder=8)
+    ax.plot(gx, gy, "+", color=color, ms=12, mew=2, zorder=9)
+
+
+def steering_limit(ax, limit: float, scale: float = 1.0) -> None:
+    """Dashed lines at +-``limit`` (the car's u2max), labelled "steering limit"."""
+    for sign in (1.0, -1.0):
+        ax.axhline(
+            sign * limit * scale,
+            color="tab:red",
+            ls="--",
+            lw=1.0,
+            label=f"{lbl.STEERING_LIMIT} = {limit:.3f} rad ({math.degrees(limit):.0f} deg)" if sign > 0 else None,
+        )
+
+
 def _events(ax, r: SimulationResult, seen: set):
     for kind, style in _EVENT_STYLE.items():
         evs = r.events_of(kind)
@@ -113,11 +141,18 @@ def trajectory_figure(
     r: SimulationResult,
     title: str = "",
     *,
-    u2_label: str = "u2",
+    u2_label: str | None = None,
     length_unit: str = "m",
     annotate: Sequence[tuple[float, float, str]] = (),
+    goal=(0.0, 0.0, 0.0),
+    steer_limit: float | None = None,
+    kind: str = "unicycle",
 ):
-    """x-y path (start pose, heading arrows, events, goal) beside u1(t) and u2(t)."""
+    """x-y path (start pose, heading arrows, events, the goal pose) beside u1(t) and u2(t), in the map
+    frame. ``kind`` (``"car"`` or ``"unicycle"``) names the second input; ``steer_limit`` (a car's
+    u2max, rad) draws the steering limit in the u2 plot; ``goal`` is drawn as the robot's outline at the
+    goal heading."""
+    u2_label = lbl.steering(kind) if u2_label is None else u2_label
     k = 1000.0 if length_unit == "mm" else 1.0
     fig = plt.figure(figsize=(11, 5.2))
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.9, wspace=0.22, hspace=0.08)
@@ -129,27 +164,32 @@ def trajectory_figure(
     _draw_path(ax, rs, "tab:blue", label="path")
     seen: set = set()
     _events(ax, rs, seen)
-    ax.plot(0, 0, "+", color="black", ms=14, mew=2, label="goal (origin)", zorder=8)
+    gx, gy, gth = goal
+    origin = (gx, gy, gth) == (0.0, 0.0, 0.0)
+    goal_pose(ax, (gx * k, gy * k, gth), 0.08 * _scale([rs]), "goal pose (origin)" if origin else "goal pose")
     for xa, ya, text in annotate:
         ax.plot(xa * k, ya * k, "D", color="tab:red", mfc="none", ms=9, zorder=8)
         ax.annotate(text, (xa * k, ya * k), textcoords="offset points", xytext=(8, -14), fontsize=9, color="tab:red")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel(f"x [{length_unit}]")
-    ax.set_ylabel(f"y [{length_unit}]")
+    ax.set_xlabel(lbl.position("x", length_unit))
+    ax.set_ylabel(lbl.position("y", length_unit))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "trajectory")
     a1.plot(*decimate(r.t, r.u1 * k), color="tab:blue")
     a1.axhline(0, color="grey", lw=0.8)
-    a1.set_ylabel(f"u1 [{length_unit}/s]")
+    a1.set_ylabel(lbl.speed(length_unit))
     a1.grid(True, alpha=0.3)
     a2.plot(*decimate(r.t, r.u2), color="tab:green", label="applied")
     if not np.allclose(r.u2, r.u2_command):
-        a2.plot(*decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label="commanded")
+        a2.plot(*decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label="commanded (before the limit)")
+    if steer_limit is not None:
+        steering_limit(a2, steer_limit)
+    if steer_limit is not None or not np.allclose(r.u2, r.u2_command):
         a2.legend(fontsize=8, loc="best")
     a2.axhline(0, color="grey", lw=0.8)
     a2.set_ylabel(u2_label)
-    a2.set_xlabel("t [s]")
+    a2.set_xlabel(lbl.TIME)
     a2.grid(True, alpha=0.3)
     plt.setp(a1.get_xticklabels(), visible=False)
     fig.suptitle(f"outcome: {r.outcome} at t = {r.time:.2f} s", fontsize=10)
@@ -184,18 +224,18 @@ def multi_trajectory_figure(results: Sequence[SimulationResult], labels: Sequenc
         _events(ax, r, seen)
         a1.plot(*decimate(r.t, r.u1), color=c)
         a2.plot(*decimate(r.t, r.u2), color=c)
-    ax.plot(0, 0, "+", color="black", ms=14, mew=2, zorder=8)
+    goal_pose(ax, (0.0, 0.0, 0.0), 0.07 * span, "goal pose (origin)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(lbl.position("x"))
+    ax.set_ylabel(lbl.position("y"))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.1), ncol=2, frameon=False)
     ax.set_title(title)
-    for a, lab in ((a1, "u1 [m/s]"), (a2, "u2 [rad/s]")):
+    for a, lab in ((a1, lbl.speed()), (a2, lbl.steering("unicycle"))):
         a.axhline(0, color="grey", lw=0.8)
         a.set_ylabel(lab)
         a.grid(True, alpha=0.3)
-    a2.set_xlabel("t [s]")
+    a2.set_xlabel(lbl.TIME)
     plt.setp(a1.get_xticklabels(), visible=False)
     return fig
 

@@ -156,7 +156,7 @@ def fig2_4_experiment_start(fig_dir: Path, sc: Scenario) -> tuple[Study, Simulat
     rev = r.events_of("reversal")
     save(
         trajectory_figure(
-            r, "Fig. 2.4: start (-0.7 m, 0.3 m, pi), n = 2, lambda = lambda1 = lambda2 = 0.1", u2_label="u2 [rad/s]"
+            r, "Fig. 2.4: start (-0.7 m, 0.3 m, pi), n = 2, lambda = lambda1 = lambda2 = 0.1", kind="unicycle"
         ),
         fig_dir / "fig2-4.png",
     )
@@ -270,7 +270,7 @@ def y_axis_oscillation(fig_dir: Path, quick: bool, fig24_gains: PGROriginGains, 
         ys.append((h, ry))
     save(
         trajectory_figure(
-            ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s", u2_label="u2 [rad/s]"
+            ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s", kind="unicycle"
         ),
         fig_dir / "yaxis-sliding.png",
     )

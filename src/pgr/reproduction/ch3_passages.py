@@ -29,6 +29,7 @@ from ..laws.pgr_arc import PassageTracker
 from ..laws.pgr_straight import PGRSParams
 from ..models import Car, Unicycle
 from ..plotting import save
+from ..plotting.labels import steering as steering_label
 from ..plotting.passage import passage_figure
 from . import Row, Section, Study, section
 
@@ -472,7 +473,7 @@ def cars_on_passages(fig_dir: Path) -> Study:
             tr.route,
             [tr.widths(p) for p in tr.route.pieces],
             "Car-like robots, improved PGR-A, r = 4 m",
-            u2_label="steering u2 [rad]",
+            u2_label=steering_label("car"),
         ),
         fig_dir / "cars-on-arc.png",
     )

@@ -58,7 +58,8 @@ def fig5_5_singular_stop(fig_dir: Path, sc: Scenario) -> Study:
         trajectory_figure(
             r,
             "Fig. 5.5: car, L = 256 mm, u2max = pi/6, from (-4000 mm, 3000 mm, 5pi/6)",
-            u2_label="u2 [rad]",
+            kind="car",
+            steer_limit=math.pi / 6,
             length_unit="mm",
             annotate=[(PAPER_P1[0], PAPER_P1[1], "paper's P1")],
         ),

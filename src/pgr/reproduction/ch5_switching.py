@@ -21,6 +21,7 @@ from ..analysis import classify_pose
 from ..hybrid.switching import SwitchingConfig
 from ..plotting import save, trajectory_figure
 from ..plotting.analysis import surfaces_figure
+from ..plotting.labels import position as position_label
 from . import Row, Study
 from .saturated_car import GAINS, U1P, mm, simulate_car
 
@@ -47,7 +48,8 @@ def fig5_5_with_switching(fig_dir: Path) -> Study:
         trajectory_figure(
             r55,
             "Fig. 5.5 with switching: u1' = 30 mm/s, lambda2 = 0.1 -> lambda2'",
-            u2_label="u2 [rad]",
+            kind="car",
+            steer_limit=math.pi / 6,
             length_unit="mm",
         ),
         fig_dir / "fig5-5-switching.png",
@@ -113,9 +115,9 @@ def figs5_3_to_5_7_outside_d1_d2(fig_dir: Path) -> Study:
         ax.plot(0, 0, "+", color="black", ms=14, mew=2)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
-        ax.set_xlabel("x [m]")
+        ax.set_xlabel(position_label("x"))
         ax.set_title(f"starts {cls}: grey = no switching (stops at X), colour = with switching", fontsize=10)
-    axes[0].set_ylabel("y [m]")
+    axes[0].set_ylabel(position_label("y"))
     fig.tight_layout()
     save(fig, fig_dir / "fig5-3-5-7.png")
     rows = [

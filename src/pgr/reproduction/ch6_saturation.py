@@ -330,8 +330,8 @@ def _agreement_figure(grid, agree: int, path: Path) -> None:
         ax.axvline(v, color="black", lw=0.8)
         ax.axhline(v, color="black", lw=0.8)
     ax.set_aspect("equal")
-    ax.set_xlabel("x of the right-circle centre [m]")
-    ax.set_ylabel("y of the right-circle centre [m]")
+    ax.set_xlabel("right-circle centre x (m)")
+    ax.set_ylabel("right-circle centre y (m)")
     ax.set_title(
         f"prediction vs simulation: {agree}/{len(grid)} agree\n(circle: predicted to converge, square: second "
         "stop; filled red = disagreement;\nthe situations of one centre are drawn around it)",
