@@ -54,7 +54,7 @@ def _suggest(name: str, kinds: tuple[str, ...]) -> str:
     stem = stem[:-5] if stem.endswith(".toml") else stem
     pool = {_key(n): n for kind in kinds for n in names(kind)}
     close = difflib.get_close_matches(_key(stem), list(pool), n=2, cutoff=0.5)
-    hint = "; did you mean " + " or ".join(pool[c] for c in close) + "?" if close else ""
+    hint = "; did you mean " + " or ".join(f"'{pool[c]}'" for c in close) + "?" if close else ""
     return f"{hint} (pgr scenarios list)"
 
 
@@ -72,7 +72,7 @@ def path_of(name: str, kinds: tuple[str, ...] = ("scenario",)) -> Path:
 def resolve(arg: str | Path, kind: str = "scenario") -> Path:
     """A file argument: ``arg`` itself when it exists, else the shipped file of that name, else
     :class:`PgrError`: ``no scenario 'fig5-5x': not a file and not a shipped scenario; did you
-    mean fig5-5? (pgr scenarios list)``."""
+    mean 'fig5-5'? (pgr scenarios list)``."""
     p = Path(arg)
     if p.exists():
         return p
