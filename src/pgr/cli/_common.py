@@ -86,6 +86,7 @@ def _draw_run(result, title: str, u2_label: str | None, path, scenario) -> None:
             [tr.widths(p) for p in tr.route.pieces],
             title,
             u2_label,
+            steer_limit=getattr(scenario.model, "max_steer", None),
         )
     else:
         from ..plotting import trajectory_figure

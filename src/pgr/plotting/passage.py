@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from ..engines.result import SimulationResult
 from ..geometry.routes import Arc, Route
 from . import labels  # noqa: E402
-from .trajectory import decimate, pose_arrow, thin  # noqa: E402
+from .trajectory import decimate, pose_arrow, steering_limit, thin  # noqa: E402
 
 __all__ = ["passage_figure", "draw_route"]
 
@@ -49,8 +49,10 @@ def passage_figure(
     widths=None,
     title: str = "",
     u2_label: str = labels.steering("unicycle"),
+    steer_limit: float | None = None,
 ):
-    """Several runs on one passage (as the dissertation overlays lambda or d_t values)."""
+    """Several runs on one passage (as the dissertation overlays lambda or d_t values); ``steer_limit``
+    (a car's u2max, rad) draws the steering limit in the u2 plot."""
     fig = plt.figure(figsize=(12, 5.6))
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.1, top=0.9, wspace=0.22, hspace=0.1)
     gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1])
@@ -83,6 +85,9 @@ def passage_figure(
     if allu2.min() < lo - pad or allu2.max() > hi + pad:
         a2.set_ylim(lo - pad, hi + pad)
         u2_label += f"\n(peaks to {allu2.min():.1f} / {allu2.max():.1f} cut off)"
+    if steer_limit is not None:
+        steering_limit(a2, steer_limit)
+        a2.legend(fontsize=8, loc="best")
     a2.set_ylabel(u2_label)
     a2.set_xlabel(labels.TIME)
     for a in (a1, a2):

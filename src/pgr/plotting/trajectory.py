@@ -182,7 +182,8 @@ def trajectory_figure(
     a1.grid(True, alpha=0.3)
     a2.plot(*decimate(r.t, r.u2), color="tab:green", label="applied")
     if not np.allclose(r.u2, r.u2_command):
-        a2.plot(*decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label="commanded (before the limit)")
+        commanded = "commanded (before the limit)" if steer_limit is not None else "commanded"
+        a2.plot(*decimate(r.t, r.u2_command), color="tab:green", ls=":", lw=1, label=commanded)
     if steer_limit is not None:
         steering_limit(a2, steer_limit)
     if steer_limit is not None or not np.allclose(r.u2, r.u2_command):
