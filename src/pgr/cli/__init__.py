@@ -14,6 +14,7 @@ result kept (:func:`pgr.io.atomic.output_folder`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 import threading
@@ -74,6 +75,12 @@ def main(argv: list[str] | None = None) -> int:
         msg = str(exc).replace("\n", " ")
         sys.stderr.write(f"pgr: error: {msg}\n")
         return 2
+    except BrokenPipeError:  # the reader of stdout left (pgr scenarios schema | head): no traceback
+        import os
+
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the final flush goes nowhere
+        return 141
     except KeyboardInterrupt:
         sys.stderr.write("pgr: interrupted\n")
         return 130
