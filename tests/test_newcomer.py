@@ -290,3 +290,45 @@ def test_trajectory_figure_says_speed_and_steering_and_draws_the_goal_and_the_li
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+CLOSED_LOOP = """
+[robot]
+model = "car"
+wheelbase = 0.256
+max_steer = 0.5235987755982988
+[controller]
+law = "pgr-origin"
+n = 2
+lambda = 0.5
+lambda1 = 0.1
+lambda2 = 0.1
+[switching]
+strategy = "lambda2"
+[run]
+start = [0.0, 0.0, 0.0]
+goal = GOAL
+duration = 60.0
+control_period = 0.05
+[laser]
+scan_period = 0.2
+[site]
+pipes = [[0.5, 1.2], [1.5, -1.0], [2.5, 1.0], [3.0, -0.5]]
+[estimator]
+seed = 1
+"""
+
+
+def test_the_closed_loop_drives_to_the_goal_on_the_estimate():
+    from pgr.config.scenario import run_scenario
+    from pgr.io.summaries import run_summary
+
+    sc = parse_scenario(tomllib.loads(CLOSED_LOOP.replace("GOAL", "[1.5, 0.3, 0.0]")), "cl.toml")
+    r = run_scenario(sc)
+    s = run_summary(r, sc)
+    assert s["goal"] == [1.5, 0.3, 0.0] and s["outcome"] == "converged"
+    x, y, _ = r.final_pose
+    assert math.hypot(x - 1.5, y - 0.3) == pytest.approx(s["final_true_position_error_m"], abs=1e-9)
+    assert s["final_true_position_error_m"] < 0.03
+    with pytest.raises(ScenarioError, match=r"\[run\] goal = \[2.5, 1.0, 0.0\] is inside pipe 3"):
+        parse_scenario(tomllib.loads(CLOSED_LOOP.replace("GOAL", "[2.5, 1.0, 0.0]")), "cl.toml")
