@@ -13,7 +13,8 @@ import numpy as np  # noqa: E402
 
 from ..engines.result import SimulationResult
 from ..geometry.routes import Arc, Route
-from .trajectory import decimate, pose_arrow, thin  # noqa: E402
+from . import labels  # noqa: E402
+from .trajectory import decimate, pose_arrow, steering_limit, thin  # noqa: E402
 
 __all__ = ["passage_figure", "draw_route"]
 
@@ -47,9 +48,11 @@ def passage_figure(
     route: Route,
     widths=None,
     title: str = "",
-    u2_label: str = "u2 [rad/s]",
+    u2_label: str = labels.steering("unicycle"),
+    steer_limit: float | None = None,
 ):
-    """Several runs on one passage (as the dissertation overlays lambda or d_t values)."""
+    """Several runs on one passage (as the dissertation overlays lambda or d_t values); ``steer_limit``
+    (a car's u2max, rad) draws the steering limit in the u2 plot."""
     fig = plt.figure(figsize=(12, 5.6))
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.1, top=0.9, wspace=0.22, hspace=0.1)
     gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1])
@@ -69,11 +72,11 @@ def passage_figure(
     pose_arrow(ax, r0.x[0], r0.y[0], r0.theta[0], 0.08 * span, "black", lw=2)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
     ax.legend(fontsize=8, loc="best")
     ax.set_title(title, fontsize=10)
-    a1.set_ylabel("u1 [m/s]")
+    a1.set_ylabel(labels.speed())
     # spikes (the frame re-set puts the robot where d phi_r/dy is singular) would flatten the plot:
     # show the 0.5-99.5 % range and say when values are cut off
     allu2 = np.concatenate([r.u2 for r, _ in runs])
@@ -82,8 +85,11 @@ def passage_figure(
     if allu2.min() < lo - pad or allu2.max() > hi + pad:
         a2.set_ylim(lo - pad, hi + pad)
         u2_label += f"\n(peaks to {allu2.min():.1f} / {allu2.max():.1f} cut off)"
+    if steer_limit is not None:
+        steering_limit(a2, steer_limit)
+        a2.legend(fontsize=8, loc="best")
     a2.set_ylabel(u2_label)
-    a2.set_xlabel("t [s]")
+    a2.set_xlabel(labels.TIME)
     for a in (a1, a2):
         a.grid(True, alpha=0.3)
         a.axvline(5.0, color="grey", lw=0.6, ls=":")
