@@ -267,3 +267,69 @@ def test_filter_never_returns_nan(x, y, th, r, b, v, steer):
     ekf.update(np.array([[r * 1.01, wrap(b + 0.01)]]), R, labels=[0])
     ekf.update(np.array([[r, b]]), R)
     assert np.all(np.isfinite(ekf.mean)) and np.all(np.isfinite(ekf.cov))
+
+
+@pytest.mark.parametrize("model", ["car", "generic"])
+def test_pending_predictions_equal_dense_ones(model):
+    """Predictions are kept as the pose block and the product of their G's until the map is needed:
+    after several of them (the motion models' G, or any G) Sigma equals the dense step-by-step one."""
+    rng = np.random.default_rng(5)
+    ekf, R = _random_filter(rng, 6, False)
+    x, P = ekf.mean.copy(), ekf.cov.copy()
+    for _ in range(7):
+        new, G, V = car_motion(ekf.pose, 0.9, rng.uniform(-0.4, 0.4), 0.1, 0.256, 0.1)
+        if model == "generic":
+            G = G + rng.normal(scale=0.05, size=(3, 3))
+        M = np.array([[0.02, 0.003], [0.003, 0.01]])
+        Q = np.diag([1e-4, 2e-4, 1e-5])
+        x, P = dense_predict(x, P, new, G, V, M, Q)
+        ekf.predict(new, G, V, M, Q)
+        np.testing.assert_allclose(ekf.pose_cov, P[:3, :3], atol=1e-14)
+    C = ekf.cov
+    np.testing.assert_allclose(C, P, atol=1e-13)
+    assert np.array_equal(C, C.T)  # one triangle is kept: symmetric by construction
+    for j in range(ekf.n_landmarks):
+        np.testing.assert_allclose(ekf.landmark_cov(j), P[3 + 2 * j : 5 + 2 * j, 3 + 2 * j : 5 + 2 * j], atol=1e-14)
+
+
+def test_motion_steps_are_the_arrays_in_floats():
+    """The filter loops use the float form of each motion model (``*_step``): the very same numbers."""
+    from pgr.estimation.motion import car_step, unicycle_step, victoria_park_step
+
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        p = rng.normal(size=3)
+        v, s, dt = rng.normal(), rng.uniform(-0.5, 0.5), rng.uniform(0.01, 0.3)
+        pairs = [
+            (car_motion(p, v, s, dt, 2.83, 3.78, 0.5, True), car_step(p, v, s, dt, 2.83, 3.78, 0.5, True)),
+            (victoria_park_motion(p, v, s, dt), victoria_park_step(p, v, s, dt)),
+            (unicycle_motion(p, v, s, dt, 0.1, -0.2), unicycle_step(p, v, s, dt, 0.1, -0.2)),
+        ]
+        for arrays, floats in pairs:
+            for a, f in zip(arrays, floats, strict=True):
+                assert np.array_equal(a, np.array(f))
+
+
+def test_gating_closed_form_equals_the_general_one():
+    """Point landmarks are gated with a closed form of S = H Sigma H^T + R; it equals the general solve."""
+    from pgr.estimation.association import _innovation_cov, individual_d2, joint_d2
+
+    rng = np.random.default_rng(8)
+    ekf, _ = _random_filter(rng, 9, False)
+    cand = np.array([0, 3, 4, 8])
+    zh, Hr, Hl = ekf.predicted(cand)
+    z = zh[:3] + rng.normal(scale=[0.3, 0.2], size=(3, 2))
+    R = np.array([[[0.02, 0.001], [0.001, 0.01]]] * 3)
+    S = _innovation_cov(ekf, Hr, Hl, cand)[None] + R[:, None]
+    nu = z[:, None] - zh[None]
+    nu[..., 1] = wrap(nu[..., 1])
+    ref = np.einsum("knm,knm->kn", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+    np.testing.assert_allclose(individual_d2(ekf, z, R, cand), ref, rtol=1e-10)
+    # the joint distance: the small joint block of Sigma, or the terms the update keeps, agree
+    pairs = [(0, 0), (1, 3), (2, 4)]
+    assert joint_d2(ekf, pairs, z, R) == pytest.approx(joint_d2(ekf, pairs, z, R, keep=True), rel=1e-10)
+    # the kept terms belong to the state they were computed on: a prediction makes new ones
+    before = ekf.joint_terms(pairs, z, R)
+    new, G, V = car_motion(ekf.pose, 0.5, 0.1, 0.1, 0.256, 0.1)
+    ekf.predict(new, G, V, np.diag([0.01, 0.01]))
+    assert ekf.joint_terms(pairs, z, R) is not before

@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.pose import wrap
 from ..params import positive, real
-from .measurement import predict_measurement
+from .measurement import stacked_jacobian
 
 __all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
 
@@ -91,56 +91,82 @@ class AssociationResult:
     nodes: int = 0
 
 
-def _gather(ekf, cand: np.ndarray):
-    d = ekf.d
-    P = ekf.cov
-    idx = 3 + d * cand[:, None] + np.arange(d)[None, :]  # (Nc, d)
-    Prl = np.transpose(P[:3][:, idx], (1, 0, 2))  # (Nc, 3, d)
-    Pll = P[idx[:, :, None], idx[:, None, :]]  # (Nc, d, d)
-    return Prl, Pll
+def _solve_quadratic(S: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """nu^T S^-1 nu over the leading axes of ``S`` (..., m, m) and ``nu`` (..., m); closed form for m = 2
+    (``S`` symmetric positive definite; infinite where it is not)."""
+    if S.shape[-1] == 2:
+        a, b, d = S[..., 0, 0], S[..., 1, 0], S[..., 1, 1]
+        x, y = nu[..., 0], nu[..., 1]
+        det = a * d - b * b
+        q = d * x * x - 2.0 * b * x * y + a * y * y
+        return np.divide(q, det, out=np.full(q.shape, np.inf), where=det > 0.0)
+    sol = np.linalg.solve(S, nu[..., None])[..., 0]
+    return np.einsum("...m,...m->...", nu, sol)
+
+
+def _innovation_cov(ekf, Hr: np.ndarray, Hl: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(Nc, m, m) H Sigma H^T of each candidate landmark's reading (without the reading noise)."""
+    H = np.concatenate([Hr, Hl], axis=2)  # (Nc, m, 3 + d): the pose and the landmark columns
+    return H @ ekf.pose_landmark_cov(cand) @ np.transpose(H, (0, 2, 1))
 
 
 def individual_d2(ekf, z: np.ndarray, R: np.ndarray, cand: np.ndarray) -> np.ndarray:
     """(k, Nc) Mahalanobis distances of every feature to every candidate landmark."""
-    pose = ekf.pose
-    zh, Hr, Hl = predict_measurement(pose, ekf.landmarks()[cand], ekf.signature)
-    Prr = ekf.pose_cov
-    Prl, Pll = _gather(ekf, cand)
-    cross = np.einsum("nij,njk,nlk->nil", Hr, Prl, Hl)
-    Sbar = (
-        np.einsum("nij,jk,nlk->nil", Hr, Prr, Hr)
-        + cross
-        + np.transpose(cross, (0, 2, 1))
-        + np.einsum("nij,njk,nlk->nil", Hl, Pll, Hl)
-    )
-    S = Sbar[None, :, :, :] + R[:, None, :, :]  # (k, Nc, m, m)
+    zh, Hr, Hl = ekf.predicted(cand)
+    if ekf.d == 2:
+        return _point_d2(ekf, z, R, cand, zh, Hl)
+    S = _innovation_cov(ekf, Hr, Hl, cand)[None, :, :, :] + R[:, None, :, :]  # (k, Nc, m, m)
     nu = z[:, None, :] - zh[None, :, :]
     nu[..., 1] = wrap(nu[..., 1])
-    sol = np.linalg.solve(S, nu[..., None])[..., 0]
-    return np.einsum("knm,knm->kn", nu, sol)
+    return _solve_quadratic(S, nu)
 
 
-def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray) -> float:
-    """Joint Mahalanobis distance of a hypothesis (the pairs' stacked innovation)."""
+def _point_d2(ekf, z, R, cand, zh, Hl) -> np.ndarray:
+    """:func:`individual_d2` for point landmarks in closed form: the reading depends on the pose and the
+    landmark only through ``w = (m - p, phi)``, ``z = A w`` with ``A = [[J, 0], [J, -1]]`` row-wise
+    (``J = Hl``), so ``S = A Cov(w) A^T + R`` with ``Cov(w)`` from nine entries of Sigma per landmark."""
+    mxpx, mxpy, mxph, mypx, mypy, myph, mxmx, mymx, mymy = ekf.point_landmark_terms(cand)
+    (pxx, pxy, pxh), (_, pyy, pyh), (_, _, phh) = ekf.pose_cov.tolist()
+    cxx = mxmx - 2.0 * mxpx + pxx
+    cxy = mymx - mxpy - mypx + pxy
+    cyy = mymy - 2.0 * mypy + pyy
+    chx = mxph - pxh
+    chy = myph - pyh
+    a0, a1, b0, b1 = Hl[:, 0, 0], Hl[:, 0, 1], Hl[:, 1, 0], Hl[:, 1, 1]
+    s00 = a0 * (a0 * cxx + a1 * cxy) + a1 * (a0 * cxy + a1 * cyy)
+    s10 = b0 * (a0 * cxx + a1 * cxy) + b1 * (a0 * cxy + a1 * cyy) - (a0 * chx + a1 * chy)
+    s11 = b0 * (b0 * cxx + b1 * cxy) + b1 * (b0 * cxy + b1 * cyy) - 2.0 * (b0 * chx + b1 * chy) + phh
+    S00 = s00[None, :] + R[:, 0, 0, None]
+    S10 = s10[None, :] + (0.5 * (R[:, 1, 0] + R[:, 0, 1]))[:, None]
+    S11 = s11[None, :] + R[:, 1, 1, None]
+    x = z[:, 0, None] - zh[None, :, 0]
+    y = wrap(z[:, 1, None] - zh[None, :, 1])
+    det = S00 * S11 - S10 * S10
+    q = S11 * x * x - 2.0 * S10 * x * y + S00 * y * y
+    return np.divide(q, det, out=np.full(q.shape, np.inf), where=det > 0.0)
+
+
+def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray, keep: bool = False) -> float:
+    """Joint Mahalanobis distance of a hypothesis (the pairs' stacked innovation). ``keep``: through
+    :meth:`EKFSlam.joint_terms` (O(N), kept for the update that follows) instead of the small joint block
+    of Sigma (JCBB's many trial hypotheses)."""
     if not pairs:
         return 0.0
+    if keep:
+        return ekf.joint_terms(pairs, z, R).nis
     d = ekf.d
     m = z.shape[1]
     fi = np.array([p[0] for p in pairs])
     lj = np.array([p[1] for p in pairs])
-    zh, Hr, Hl = predict_measurement(ekf.pose, ekf.landmarks()[lj], ekf.signature)
-    nu = (z[fi] - zh).copy()
+    zh, Hr, Hl = ekf.predicted(lj)
+    nu = z[fi] - zh
     nu[:, 1] = wrap(nu[:, 1])
     p = len(pairs)
-    idx = np.concatenate([np.arange(3)] + [3 + d * j + np.arange(d) for j in lj])
-    Psub = ekf.cov[np.ix_(idx, idx)]
-    H = np.zeros((p * m, idx.size))
-    for a in range(p):
-        H[a * m : (a + 1) * m, :3] = Hr[a]
-        H[a * m : (a + 1) * m, 3 + a * d : 3 + (a + 1) * d] = Hl[a]
+    idx = np.concatenate([np.arange(3), (3 + d * lj[:, None] + np.arange(d)[None, :]).reshape(-1)])
+    Psub = ekf.submatrix(idx)
+    H = stacked_jacobian(Hr, Hl)
     S = H @ Psub @ H.T
-    for a in range(p):
-        S[a * m : (a + 1) * m, a * m : (a + 1) * m] += R[fi[a]]
+    S.reshape(p, m, p, m)[np.arange(p), :, np.arange(p), :] += R[fi]
     v = nu.reshape(-1)
     try:
         return float(v @ np.linalg.solve(S, v))
@@ -231,7 +257,8 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
         nn = _nearest_neighbour(d2, gate)
         unambiguous = bool(np.all(compat.sum(axis=0) <= 1) and np.all(compat.sum(axis=1) <= 1))
         trial = [(i, int(cand[c])) for i, c in nn]
-        if unambiguous and joint_d2(ekf, trial, z, R) < chi2_quantile(m * max(len(trial), 1), cfg.gate_probability):
+        joint_gate = chi2_quantile(m * max(len(trial), 1), cfg.gate_probability)
+        if unambiguous and joint_d2(ekf, trial, z, R, keep=True) < joint_gate:
             pairs_c = nn  # every feature has at most one candidate and together they agree: JCBB's answer
         else:
             pairs_c, res.nodes = _jcbb(ekf, z, R, d2, cand, cfg.gate_probability, cfg.max_nodes)
@@ -240,10 +267,11 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     res.pairs = [(i, int(cand[c])) for i, c in pairs_c]
     paired = {i for i, _ in pairs_c}
     new_t = chi2_quantile(m, cfg.new_landmark_probability)
+    nearest = np.min(d2, axis=1).tolist()
     for i in range(k):
         if i in paired:
             continue
-        if float(np.min(d2[i])) > new_t:
+        if nearest[i] > new_t:
             res.unmatched.append(i)
         else:
             res.rejected.append(i)

@@ -24,6 +24,7 @@ __all__ = [
     "predict_measurement",
     "measurement_jacobians",
     "inverse_measurement",
+    "stacked_jacobian",
 ]
 
 
@@ -53,30 +54,38 @@ class MeasurementNoise:
 def predict_measurement(pose, landmarks: np.ndarray, signature: bool):
     """h(X, j) (6-18) for landmarks ``(k, 2|3)``: returns ``(z_hat (k, m), Hr (k, m, 3), Hl (k, m, d))``."""
     lm = np.atleast_2d(np.asarray(landmarks, dtype=float))
-    dx = lm[:, 0] - pose[0]
-    dy = lm[:, 1] - pose[1]
-    q = np.maximum(dx * dx + dy * dy, 1e-12)
-    r = np.sqrt(q)
+    px, py, ph = float(pose[0]), float(pose[1]), float(pose[2])
     k = lm.shape[0]
     m = 3 if signature else 2
+    D = lm[:, :2] - (px, py)  # (dx, dy)
+    q = np.maximum(D[:, 0] * D[:, 0] + D[:, 1] * D[:, 1], 1e-12)
+    r = np.sqrt(q)
     z = np.empty((k, m))
     z[:, 0] = r
-    z[:, 1] = wrap(np.arctan2(dy, dx) - pose[2])
-    Hr = np.zeros((k, m, 3))
+    z[:, 1] = wrap(np.arctan2(D[:, 1], D[:, 0]) - ph)
     Hl = np.zeros((k, m, m))
-    Hr[:, 0, 0] = -dx / r
-    Hr[:, 0, 1] = -dy / r
-    Hr[:, 1, 0] = dy / q
-    Hr[:, 1, 1] = -dx / q
+    Hl[:, 0, :2] = D / r[:, None]  # (dx / r, dy / r)
+    Dq = D / q[:, None]
+    Hl[:, 1, 0] = -Dq[:, 1]  # -dy / q
+    Hl[:, 1, 1] = Dq[:, 0]  # dx / q
+    Hr = np.empty((k, m, 3))
+    Hr[:, :, :2] = -Hl[:, :, :2]
+    Hr[:, :, 2] = 0.0
     Hr[:, 1, 2] = -1.0
-    Hl[:, 0, 0] = dx / r
-    Hl[:, 0, 1] = dy / r
-    Hl[:, 1, 0] = -dy / q
-    Hl[:, 1, 1] = dx / q
     if signature:
         z[:, 2] = lm[:, 2]
         Hl[:, 2, 2] = 1.0
     return z, Hr, Hl
+
+
+def stacked_jacobian(Hr: np.ndarray, Hl: np.ndarray) -> np.ndarray:
+    """The joint Jacobian of k readings (``Hr`` (k, m, 3), ``Hl`` (k, m, d)) restricted to its non-zero
+    columns, the pose and the k landmarks in order: (k m, 3 + k d), block-diagonal in the landmarks."""
+    k, m, d = Hl.shape
+    H = np.zeros((k, m, 3 + k * d))
+    H[:, :, :3] = Hr
+    H[:, :, 3:].reshape(k, m, k, d)[np.arange(k), :, np.arange(k), :] = Hl
+    return H.reshape(k * m, 3 + k * d)
 
 
 def measurement_jacobians(pose, landmark, signature: bool) -> tuple[np.ndarray, np.ndarray]:

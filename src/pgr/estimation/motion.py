@@ -36,7 +36,44 @@ import math
 
 import numpy as np
 
-__all__ = ["offset_point_motion", "car_motion", "unicycle_motion", "victoria_park_motion"]
+__all__ = [
+    "offset_point_motion",
+    "car_motion",
+    "unicycle_motion",
+    "victoria_park_motion",
+    "offset_point_step",
+    "car_step",
+    "unicycle_step",
+    "victoria_park_step",
+]
+
+# Each model is written once, in floats (``*_step``: ``(pose', G, V)`` as tuples, for the filter loops
+# over the datasets, where a NumPy array per step costs more than the arithmetic); ``*_motion`` returns
+# the same numbers as arrays.
+
+
+def _arrays(out):
+    new, G, V = out
+    return np.array(new), np.array(G), np.array(V)
+
+
+def offset_point_step(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False):
+    """:func:`offset_point_motion` in floats: ``(pose', G, V)`` as tuples (rows)."""
+    x, y, phi = float(pose[0]), float(pose[1]), float(pose[2])
+    pm = phi + 0.5 * omega * dt if midpoint else phi
+    c, s = math.cos(pm), math.sin(pm)
+    ox = a * s + b * c  # the point's offset, rotated, as it enters the velocity
+    oy = a * c - b * s
+    new = (x + dt * (v * c - omega * ox), y + dt * (v * s + omega * oy), phi + dt * omega)
+    dxdp = dt * (-v * s - omega * oy)  # d x' / d pm
+    dydp = dt * (v * c - omega * ox)
+    G = ((1.0, 0.0, dxdp), (0.0, 1.0, dydp), (0.0, 0.0, 1.0))
+    v01, v11 = -dt * ox, dt * oy
+    if midpoint:
+        v01 += 0.5 * dt * dxdp
+        v11 += 0.5 * dt * dydp
+    V = ((dt * c, v01), (dt * s, v11), (0.0, dt))
+    return new, G, V
 
 
 def offset_point_motion(
@@ -50,19 +87,20 @@ def offset_point_motion(
     drifts sideways by about 0.25 mm a step, a bias the filter would have to absorb.
     Returns ``(pose', G, V)`` with ``V`` the Jacobian with respect to ``(v, omega)``.
     """
-    x, y, phi = float(pose[0]), float(pose[1]), float(pose[2])
-    pm = phi + 0.5 * omega * dt if midpoint else phi
-    c, s = math.cos(pm), math.sin(pm)
-    ox = a * s + b * c  # the point's offset, rotated, as it enters the velocity
-    oy = a * c - b * s
-    new = np.array([x + dt * (v * c - omega * ox), y + dt * (v * s + omega * oy), phi + dt * omega])
-    dxdp = dt * (-v * s - omega * oy)  # d x' / d pm
-    dydp = dt * (v * c - omega * ox)
-    G = np.array([[1.0, 0.0, dxdp], [0.0, 1.0, dydp], [0.0, 0.0, 1.0]])
-    V = np.array([[dt * c, -dt * ox], [dt * s, dt * oy], [0.0, dt]])
-    if midpoint:
-        V[0, 1] += 0.5 * dt * dxdp
-        V[1, 1] += 0.5 * dt * dydp
+    return _arrays(offset_point_step(pose, v, omega, dt, a, b, midpoint))
+
+
+def car_step(
+    pose, v: float, steer: float, dt: float, wheelbase: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False
+):
+    """:func:`car_motion` in floats."""
+    t = math.tan(steer)
+    omega = v * t / wheelbase
+    new, G, Vw = offset_point_step(pose, v, omega, dt, a, b, midpoint)
+    # chain rule: d omega / d v = tan / L, d omega / d steer = v (1 + tan^2) / L
+    dw_dv = t / wheelbase
+    dw_ds = v * (1.0 + t * t) / wheelbase
+    V = tuple((r[0] + r[1] * dw_dv, r[1] * dw_ds) for r in Vw)
     return new, G, V
 
 
@@ -74,15 +112,27 @@ def car_motion(
     Returns ``(pose', G, V)``; ``G`` is (6-15) (for ``b = 0``) and ``V`` the Jacobian with respect to
     ``(v, steer)``.
     """
+    return _arrays(car_step(pose, v, steer, dt, wheelbase, a, b, midpoint))
+
+
+def victoria_park_step(
+    pose,
+    encoder_speed: float,
+    steer: float,
+    dt: float,
+    wheelbase: float = 2.83,
+    a: float = 3.78,
+    b: float = 0.5,
+    encoder_offset: float = 0.76,
+):
+    """:func:`victoria_park_motion` in floats."""
     t = math.tan(steer)
-    omega = v * t / wheelbase
-    new, G, Vw = offset_point_motion(pose, v, omega, dt, a, b, midpoint)
-    # chain rule: d omega / d v = tan / L, d omega / d steer = v (1 + tan^2) / L
-    dw_dv = t / wheelbase
-    dw_ds = v * (1.0 + t * t) / wheelbase
-    V = np.empty((3, 2))
-    V[:, 0] = Vw[:, 0] + Vw[:, 1] * dw_dv
-    V[:, 1] = Vw[:, 1] * dw_ds
+    den = 1.0 - t * encoder_offset / wheelbase
+    v = encoder_speed / den
+    new, G, Vc = car_step(pose, v, steer, dt, wheelbase, a, b)
+    dv_de = 1.0 / den
+    dv_ds = encoder_speed * encoder_offset * (1.0 + t * t) / (wheelbase * den * den)
+    V = tuple((r[0] * dv_de, r[1] + r[0] * dv_ds) for r in Vc)
     return new, G, V
 
 
@@ -102,16 +152,12 @@ def victoria_park_motion(
     ``a = 0.95 + L = 3.78`` m). Returns ``(pose', G, V)`` with ``V`` with respect to
     ``(encoder_speed, steer)``.
     """
-    t = math.tan(steer)
-    den = 1.0 - t * encoder_offset / wheelbase
-    v = encoder_speed / den
-    new, G, Vc = car_motion(pose, v, steer, dt, wheelbase, a, b)
-    dv_de = 1.0 / den
-    dv_ds = encoder_speed * encoder_offset * (1.0 + t * t) / (wheelbase * den * den)
-    V = np.empty((3, 2))
-    V[:, 0] = Vc[:, 0] * dv_de
-    V[:, 1] = Vc[:, 1] + Vc[:, 0] * dv_ds
-    return new, G, V
+    return _arrays(victoria_park_step(pose, encoder_speed, steer, dt, wheelbase, a, b, encoder_offset))
+
+
+def unicycle_step(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False):
+    """:func:`unicycle_motion` in floats."""
+    return offset_point_step(pose, v, omega, dt, a, b, midpoint)
 
 
 def unicycle_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False):

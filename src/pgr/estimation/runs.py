@@ -35,7 +35,7 @@ from .association import AssociationConfig
 from .datasets import VICTORIA_PARK_VEHICLE, MRCLAMRobot, VictoriaPark
 from .ekf_slam import EKFSlam, control_noise
 from .measurement import MeasurementNoise
-from .motion import unicycle_motion, victoria_park_motion
+from .motion import unicycle_motion, unicycle_step, victoria_park_motion, victoria_park_step
 
 __all__ = [
     "SlamRun",
@@ -255,32 +255,43 @@ def filter_loop(
 
 
 def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cov_every):
+    # plain floats in the loop: a NumPy scalar or a 3-element array per odometry step costs more than
+    # the arithmetic (the motion model may return tuples: the ``*_step`` models of .motion)
     K = odo_t.size
-    poses = np.empty((K, 3))
-    dr = np.empty((K, 3))
-    poses[0] = ekf.pose
-    dr[0] = ekf.pose
-    dr_pose = ekf.pose.copy()
-    t_last = float(odo_t[0])
+    odo = odo_t.tolist()
+    ctl = controls[:, :2].tolist()
+    st = scan_t.tolist()
+    Mc = M if callable(M) else np.asarray(M, dtype=float).tolist()
+    Qr = np.asarray(Q_rate, dtype=float)
+    Ql = Qr.tolist() if np.any(Qr) else None
+
+    def Q_of(dt: float):
+        return None if Ql is None else [[q * dt for q in r] for r in Ql]
+
+    x = ekf.pose
+    poses = [x.tolist()]
+    dr = [x.tolist()]
+    dr_pose = tuple(x.tolist())
+    t_last = odo[0]
     s = 0
-    S = scan_t.size
-    while s < S and scan_t[s] < t_last:  # scans before the first control: at the initial pose
+    S = len(st)
+    while s < S and st[s] < t_last:  # scans before the first control: at the initial pose
         z = scans[s]
         if len(z):
-            ekf.update(z, R_of(z), labels=None if labels is None else labels[s], t=float(scan_t[s]))
+            ekf.update(z, R_of(z), labels=None if labels is None else labels[s], t=st[s])
         s += 1
     cov_t: list[float] = [t_last]
     covs: list[np.ndarray] = [ekf.pose_cov.copy()]
     scans_used = 0
     for k in range(K - 1):
-        u0, u1 = float(controls[k, 0]), float(controls[k, 1])
-        t_next = float(odo_t[k + 1])
-        while s < S and scan_t[s] < t_next:
-            ts = float(scan_t[s])
+        u0, u1 = ctl[k]
+        t_next = odo[k + 1]
+        while s < S and st[s] < t_next:
+            ts = st[s]
             dt = ts - t_last
             if dt > 0:
                 new, G, V = motion(ekf.pose, u0, u1, dt)
-                ekf.predict(new, G, V, control_noise(M, u0, u1, dt), Q_rate * dt)
+                ekf.predict(new, G, V, control_noise(Mc, u0, u1, dt), Q_of(dt))
                 t_last = ts
             z = scans[s]
             if len(z):
@@ -288,19 +299,21 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
                 scans_used += 1
             s += 1
         dt = t_next - t_last
+        x = ekf.pose
         if dt > 0:
-            new, G, V = motion(ekf.pose, u0, u1, dt)
-            ekf.predict(new, G, V, control_noise(M, u0, u1, dt), Q_rate * dt)
+            new, G, V = motion(x, u0, u1, dt)
+            ekf.predict(new, G, V, control_noise(Mc, u0, u1, dt), Q_of(dt))
             t_last = t_next
-        ekf.pose[2] = float(wrap(ekf.pose[2]))
-        dt_dr = t_next - float(odo_t[k])
-        dr_pose = motion(dr_pose, u0, u1, dt_dr)[0]
-        poses[k + 1] = ekf.pose
-        dr[k + 1] = dr_pose
+        h = float(x[2])
+        if not -math.pi < h <= math.pi:
+            x[2] = wrap(h)
+        dr_pose = motion(dr_pose, u0, u1, t_next - odo[k])[0]
+        poses.append(x.tolist())
+        dr.append(dr_pose)
         if (k + 1) % cov_every == 0:
             cov_t.append(t_next)
             covs.append(ekf.pose_cov.copy())
-    return poses, dr, np.asarray(cov_t), np.asarray(covs), scans_used
+    return np.array(poses), np.array(dr, dtype=float), np.asarray(cov_t), np.asarray(covs), scans_used
 
 
 def landmark_arrays(ekf: EKFSlam):
@@ -341,11 +354,13 @@ def estimate(
     labels: list | None = None,
     known_map: dict | None = None,
     smoother=None,
+    step=None,
 ) -> Estimate:
     """Run ``backend`` (``ekf`` or ``isam2``) over the odometry and the scans with the same noise.
 
     ``known_map`` (label -> position) holds a surveyed map: the EKF gets it with zero variance, the
-    smoother with a tight prior, and neither adds landmarks (localisation).
+    smoother with a tight prior, and neither adds landmarks (localisation). ``step`` is ``motion`` in
+    floats (tuples; the ``*_step`` models of :mod:`.motion`), for the EKF's loop.
     """
     if backend not in BACKENDS:
         raise ParameterError("backend", backend, " / ".join(f'"{b}"' for b in BACKENDS))
@@ -372,7 +387,9 @@ def estimate(
         for lab, xy in known_map.items():
             ekf.add_landmark(xy, None, lab)
         ekf.grow_map = False
-    poses, dr, cov_t, covs, used = filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels)
+    poses, dr, cov_t, covs, used = filter_loop(
+        ekf, odo_t, controls, step or motion, M, Q_rate, scan_t, scans, R_of, labels
+    )
     lms, lcovs = landmark_arrays(ekf)
     return Estimate(poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts))
 
@@ -421,6 +438,9 @@ def run_victoria_park(
     def motion(pose, ve, steer, dt):
         return victoria_park_motion(pose, ve, steer, dt, veh["wheelbase"], veh["a"], veh["b"], veh["encoder_offset"])
 
+    def step(pose, ve, steer, dt):  # the same model in floats, for the filter loop
+        return victoria_park_step(pose, ve, steer, dt, veh["wheelbase"], veh["a"], veh["b"], veh["encoder_offset"])
+
     M = np.diag([cfg.speed_std**2, cfg.steer_std**2])
     Q_rate = np.diag(np.square(cfg.pose_rate_std))
     R = cfg.noise.matrix(cfg.signature)
@@ -436,7 +456,7 @@ def run_victoria_park(
     if backend == "ekf":
         ekf = EKFSlam(x0, P0, signature=cfg.signature, association=cfg.association)
         poses, dr, cov_t, covs, used = filter_loop(
-            ekf, data.odometry_time, controls, motion, M, Q_rate, data.scan_time, scans, lambda z: R
+            ekf, data.odometry_time, controls, step, M, Q_rate, data.scan_time, scans, lambda z: R
         )
         lms, lcovs = landmark_arrays(ekf)
         res = Estimate(poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts))
@@ -577,8 +597,10 @@ def run_mrclam(
     M_step = np.diag([cfg.speed_std**2, cfg.turn_rate_std**2])
     sv2, sw2, kw2 = cfg.speed_noise**2, cfg.turn_noise**2, cfg.turn_noise_per_turn**2
 
+    (m00, m01), (m10, m11) = M_step.tolist()
+
     def M(v: float, w: float, dt: float) -> np.ndarray:  # per step, plus densities (whatever the odometry rate)
-        return M_step + np.diag([sv2, sw2 + kw2 * w * w]) / dt
+        return np.array([[m00 + sv2 / dt, m01], [m10, m11 + (sw2 + kw2 * w * w) / dt]])
 
     Q_rate = np.diag(np.square(cfg.pose_rate_std))
     R = cfg.noise.matrix(False)
@@ -609,6 +631,7 @@ def run_mrclam(
         labels,
         known_map if mode == "localize" else None,
         smoother,
+        unicycle_step,
     )
     seconds = _time.perf_counter() - start
     poses, dr, lms = res.poses, res.dead_reckoning, res.landmarks

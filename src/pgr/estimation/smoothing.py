@@ -50,7 +50,7 @@ from ..errors import ParameterError, PgrError
 from ..geometry.pose import wrap
 from ..params import param, validate_fields
 from .association import AssociationConfig, associate, chi2_quantile, individual_d2
-from .ekf_slam import control_noise
+from .ekf_slam import EKFSlam, control_noise
 from .measurement import inverse_measurement
 
 __all__ = [
@@ -261,27 +261,6 @@ class _Preintegrator:
         new[2] = float(wrap(new[2]))
         self.delta = new
         self.steps += 1
-
-
-class _MarginalView:
-    """What :func:`pgr.estimation.association.associate` reads from an EKF, from the smoother instead:
-    the predicted pose, the landmarks within reach and their joint covariance (pose first)."""
-
-    signature = False
-    d = 2
-
-    def __init__(self, pose: np.ndarray, cov: np.ndarray, lms: np.ndarray) -> None:
-        self.pose = pose
-        self.cov = cov
-        self.pose_cov = cov[:3, :3]
-        self._lms = lms
-
-    @property
-    def n_landmarks(self) -> int:
-        return self._lms.shape[0]
-
-    def landmarks(self) -> np.ndarray:
-        return self._lms
 
 
 @dataclass
@@ -620,7 +599,7 @@ class ISAM2Slam:
         if not self.localize:
             self._refresh(js)
         pose, C = self._predicted_joint(js)
-        view = _MarginalView(pose, C, np.array([self._lm_cache[j] for j in js]))
+        view = EKFSlam.from_state(np.concatenate([pose, np.ravel([self._lm_cache[j] for j in js])]), C)
         local = {j: a for a, j in enumerate(js)}
         fi = np.array([i for i, _ in known])
         cand = np.array([local[j] for _, j in known])
@@ -686,7 +665,7 @@ class ISAM2Slam:
         pairs: list = []
         unmatched = list(range(z.shape[0]))
         if js:
-            view = _MarginalView(pose, C, np.array([self._lm_cache[j] for j in js]))
+            view = EKFSlam.from_state(np.concatenate([pose, np.ravel([self._lm_cache[j] for j in js])]), C)
             res = associate(view, z, R, cfg)
             pairs = [(i, js[c]) for i, c in res.pairs]
             unmatched = res.unmatched
@@ -806,7 +785,6 @@ def _smoother_loop(
     K = odo_t.size
     front_end = None
     if labels is None and cfg.unknown_association == "ekf":
-        from .ekf_slam import EKFSlam
 
         front_end = EKFSlam(x0, P0, association=association)
         if known_map is not None:
