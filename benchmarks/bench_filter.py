@@ -96,13 +96,14 @@ def _run(src: str, code: str, *args: str) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--baseline", required=True, metavar="BASE_SRC", help="the src folder of the baseline checkout")
+    ap.add_argument("--current", default=None, metavar="SRC", help="the src folder measured (default: this checkout's)")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--data", default=None, help="folder with victoria_park/ (default: ../shared/data)")
     ap.add_argument("--sizes", default="50,100,200,400,800")
     ap.add_argument("--skip-victoria-park", action="store_true")
     ap.add_argument("--json", default=None, metavar="FILE")
     args = ap.parse_args(argv)
-    own = str(Path(__file__).resolve().parents[1] / "src")
+    own = args.current or str(Path(__file__).resolve().parents[1] / "src")
     codes = {"baseline": args.baseline, "current": own}
     res: dict = {"vp": {k: [] for k in codes}, "scan": {k: [] for k in codes}}
     vp = None

@@ -502,10 +502,10 @@ class EKFSlam:
 
     def _check_features(self, z, R):
         m = self.d
-        z = np.asarray(z, dtype=float)
+        if not (isinstance(z, np.ndarray) and z.dtype == np.float64 and z.ndim == 2):
+            z = np.atleast_2d(np.asarray(z, dtype=float))
         if z.size == 0:
             return np.empty((0, m)), np.empty((0, m, m))
-        z = np.atleast_2d(z)
         if z.shape[1] != m:
             raise ParameterError(
                 "z", z.shape, f"features with {m} columns (range, bearing{', signature' if m == 3 else ''})"

@@ -100,7 +100,8 @@ def car_step(
     # chain rule: d omega / d v = tan / L, d omega / d steer = v (1 + tan^2) / L
     dw_dv = t / wheelbase
     dw_ds = v * (1.0 + t * t) / wheelbase
-    V = tuple((r[0] + r[1] * dw_dv, r[1] * dw_ds) for r in Vw)
+    (v00, v01), (v10, v11), (v20, v21) = Vw
+    V = ((v00 + v01 * dw_dv, v01 * dw_ds), (v10 + v11 * dw_dv, v11 * dw_ds), (v20 + v21 * dw_dv, v21 * dw_ds))
     return new, G, V
 
 
@@ -132,7 +133,8 @@ def victoria_park_step(
     new, G, Vc = car_step(pose, v, steer, dt, wheelbase, a, b)
     dv_de = 1.0 / den
     dv_ds = encoder_speed * encoder_offset * (1.0 + t * t) / (wheelbase * den * den)
-    V = tuple((r[0] * dv_de, r[1] + r[0] * dv_ds) for r in Vc)
+    (v00, v01), (v10, v11), (v20, v21) = Vc
+    V = ((v00 * dv_de, v01 + v00 * dv_ds), (v10 * dv_de, v11 + v10 * dv_ds), (v20 * dv_de, v21 + v20 * dv_ds))
     return new, G, V
 
 

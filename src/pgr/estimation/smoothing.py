@@ -785,7 +785,6 @@ def _smoother_loop(
     K = odo_t.size
     front_end = None
     if labels is None and cfg.unknown_association == "ekf":
-
         front_end = EKFSlam(x0, P0, association=association)
         if known_map is not None:
             front_end.grow_map = False
