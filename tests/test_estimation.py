@@ -333,3 +333,18 @@ def test_gating_closed_form_equals_the_general_one():
     new, G, V = car_motion(ekf.pose, 0.5, 0.1, 0.1, 0.256, 0.1)
     ekf.predict(new, G, V, np.diag([0.01, 0.01]))
     assert ekf.joint_terms(pairs, z, R) is not before
+
+
+def test_an_ekf_from_a_given_belief():
+    """``EKFSlam.from_state`` (the smoother's marginals for the association): the same distances as an
+    EKF that reached that belief; a covariance of the wrong size is one clear error."""
+    from pgr.estimation.association import individual_d2
+
+    rng = np.random.default_rng(9)
+    ekf, _ = _random_filter(rng, 5, False)
+    view = EKFSlam.from_state(ekf.mean.copy(), ekf.cov)
+    z = ekf.predicted(np.arange(5))[0] + 0.05
+    R = np.array([np.diag([0.01, 0.001])] * 5)
+    np.testing.assert_allclose(individual_d2(view, z, R, np.arange(5)), individual_d2(ekf, z, R, np.arange(5)))
+    with pytest.raises(ParameterError, match="cov"):
+        EKFSlam.from_state(ekf.mean, np.eye(4))
