@@ -257,6 +257,7 @@ class SlamEstimator:
         self.scans_r: list[np.ndarray] = []
         self.feature_counts = {"scans": 0, "features": 0, "bad_readings": 0}
         self.last_update = 0.0  # the time of the last update that associated a feature (the start: known)
+        self._relative_std = 0.0  # map_relative_std() at the last scan
         self.map_t: list[float] = []
         self.map_snapshots: list[np.ndarray] = []
         self._keep_map(0.0)
@@ -291,7 +292,7 @@ class SlamEstimator:
 
     def lost(self, t: float, watch: MapWatch) -> str:
         """Why the estimate cannot be trusted at ``t`` (:class:`MapWatch`), or ""."""
-        return watch.check(t, self.last_update, self.map_relative_std())
+        return watch.check(t, self.last_update, self._relative_std)
 
     def map_relative_std(self) -> float:
         """The 1-sigma position uncertainty of the robot relative to its map: the position block of the
@@ -361,18 +362,18 @@ class SlamEstimator:
         fc["features"] += len(f.features)
         fc["bad_readings"] += f.bad_readings
         feats = [ft for ft in f.features if ft.range <= ec.feature_max_range]
-        if not feats:
-            return
-        z = np.array([ft.z for ft in feats])
-        Rk = np.array([ft.cov for ft in feats])
-        z[:, 1] = wrap(z[:, 1] + lp.mount[2])
-        if not ec.signature:
-            z = z[:, :2]
-            Rk = Rk[:, :2, :2]
-        rep = self.ekf.update(z, Rk + self.floor[None], t=t)
-        if rep.associated:
-            self.last_update = t
-        self._keep_map(t)
+        if feats:
+            z = np.array([ft.z for ft in feats])
+            Rk = np.array([ft.cov for ft in feats])
+            z[:, 1] = wrap(z[:, 1] + lp.mount[2])
+            if not ec.signature:
+                z = z[:, :2]
+                Rk = Rk[:, :2, :2]
+            rep = self.ekf.update(z, Rk + self.floor[None], t=t)
+            if rep.associated:
+                self.last_update = t
+            self._keep_map(t)
+        self._relative_std = self.map_relative_std()  # once a scan: MapWatch reads it
 
     def result(self, metrics: dict, t_end: float | None = None) -> ClosedLoopEstimate:
         ekf, site = self.ekf, self.spec.site
