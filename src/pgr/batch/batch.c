@@ -14,7 +14,9 @@
  * finite-math-only is safe for finite inputs.
  */
 #include <math.h>
+#include <omp.h>
 #include <stdint.h>
+#include <time.h>
 
 #ifndef PGR_BLOCK
 #define PGR_BLOCK 2048 /* robots per block: a block's arrays should stay in cache */
@@ -54,17 +56,39 @@ static inline double pgr_turn_demand(double xi, double yi, double ti, double c, 
     return -lam * (ti - thr) + ff; /* unicycle: u2; car: N / L (tan(u2) = N / u1) */
 }
 
+/* The exact arc over h (pgr.models.arc_step) from (x, y, theta) with c, s = cos, sin(theta) (already
+ * known from the law): the cos and sin of the mid heading theta + half by the angle sum from c, s and
+ * sin(half), two vector sin calls fewer; cos(half) = +-sqrt(1 - sin(half)^2), negative only for
+ * pi/2 < |half| < 3 pi/2 (mod 2 pi). */
+static inline void pgr_arc(double xi, double yi, double ti, double c, double s, double u1, double omega, double h,
+                           double *xn, double *yn, double *tn)
+{
+    const double half = 0.5 * omega * h;
+    const double hs = half * half;
+    const double sh = sin(half);
+    const double sinc = fabs(half) < 1e-4 ? 1.0 - hs / 6.0 + hs * hs / 120.0 : sh / (half == 0.0 ? 1.0 : half);
+    const double ds = u1 * h * sinc;
+    const double hw = half - TWO_PI * rint(half * (1.0 / TWO_PI));
+    const double ch = copysign(sqrt(fmax(1.0 - sh * sh, 0.0)), HALF_PI - fabs(hw));
+    *xn = xi + ds * (c * ch - s * sh);
+    *yn = yi + ds * (s * ch + c * sh);
+    *tn = ti + 2.0 * half;
+}
+
 /* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
-static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
-                      double *restrict x, double *restrict y, double *restrict th,
-                      const double *restrict lam1, const double *restrict lam2,
-                      double *restrict status, double *restrict steps, double *restrict crossings,
-                      double *restrict u1_at_stop, double *restrict u1_sign, double *restrict reversals,
-                      double *restrict path, double *restrict kappa, const double *restrict cross_base)
+/* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
+ * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
+ * no robot of the block can reach in this chunk), with the same results to the last bit. */
+static inline __attribute__((always_inline)) void
+run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car, const int complete,
+             const int timing_out, double *restrict x, double *restrict y, double *restrict th,
+             const double *restrict lam1, const double *restrict lam2, double *restrict status,
+             double *restrict steps, double *restrict crossings, double *restrict u1_at_stop,
+             double *restrict u1_sign, double *restrict reversals, double *restrict path, double *restrict kappa,
+             const double *restrict cross_base)
 {
     const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
-    const int64_t is_car = p->is_car;
     const double n_steps = p->n_steps;
     /* parameters as locals: loads through p inside the loop could alias the stores and block
        vectorisation */
@@ -86,7 +110,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             double u1;
             const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
             const double lim = fabs(u1) * T / L;
-            const double omega = is_car ? fmin(fmax(w, -lim), lim) : w; /* is_car is loop-invariant */
+            const double omega = car ? fmin(fmax(w, -lim), lim) : w;
             /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
             const double r2 = xi * xi + yi * yi;
             const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
@@ -97,25 +121,16 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
             const double g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
             /* masks are 0.0 / 1.0 doubles combined by products: short-circuit logic, integer masks and
                integer arrays all stop gcc from vectorising this loop */
+            /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
+            const double away = ((r2 > pos_tol2) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0);
             const double stall = (1.0 - conv) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) * ((fabs(omega) < stop_turn) ? 1.0 : 0.0) *
-                                (((r2 > pos_tol2) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0) +
-                                 stall_at_goal * ((r2 <= pos_tol2) ? 1.0 : 0.0));
-            const double chatter = (crossings[i] - cross_base[i] >= max_crossings) ? 1.0 : 0.0;
-            const double stop = fmax(stall, (1.0 - conv) * chatter);
-            const double tout = (1.0 - conv) * (1.0 - stop) * ((steps[i] >= n_steps) ? 1.0 : 0.0);
+                                 (complete ? away + stall_at_goal * ((r2 <= pos_tol2) ? 1.0 : 0.0) : away);
+            const double chatter = complete ? ((crossings[i] - cross_base[i] >= max_crossings) ? 1.0 : 0.0) : 0.0;
+            const double stop = complete ? fmax(stall, (1.0 - conv) * chatter) : stall;
+            const double tout = timing_out ? (1.0 - conv) * (1.0 - stop) * ((steps[i] >= n_steps) ? 1.0 : 0.0) : 0.0;
             const double go = active * (1.0 - conv) * (1.0 - stop) * (1.0 - tout);
-            /* exact arc over h (pgr.models.arc_step) */
-            const double half = 0.5 * omega * h;
-            const double hs = half * half;
-            const double sh = sin(half);
-            const double sinc = fabs(half) < 1e-4 ? 1.0 - hs / 6.0 + hs * hs / 120.0 : sh / (half == 0.0 ? 1.0 : half);
-            const double ds = u1 * h * sinc;
-            /* cos and sin of the mid heading ti + half by the angle sum, from c, s (already known) and
-               sh: two vector sin calls fewer. cos(half) = +-sqrt(1 - sh^2), negative only for
-               pi/2 < |half| < 3 pi/2 (mod 2 pi) */
-            const double hw = half - TWO_PI * rint(half * (1.0 / TWO_PI));
-            const double ch = copysign(sqrt(fmax(1.0 - sh * sh, 0.0)), HALF_PI - fabs(hw));
-            const double xn = xi + ds * (c * ch - s * sh), yn = yi + ds * (s * ch + c * sh), tn = ti + 2.0 * half;
+            double xn, yn, tn;
+            pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
             const double cross = (((xi < 0.0) ? 1.0 : 0.0) * ((xn > 0.0) ? 1.0 : 0.0) +
                                   ((xi > 0.0) ? 1.0 : 0.0) * ((xn < 0.0) ? 1.0 : 0.0)) *
                                  ((xn * xn + yn * yn > pos_tol2) ? 1.0 : 0.0);
@@ -140,19 +155,78 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk,
     }
 }
 
-/* Run every robot for up to `chunk` samples; OpenMP threads over blocks of robots. */
+/* A block of robots for up to `chunk` samples, in the copy of the loop for this model, strategy and clock. */
+static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
+                      const double *lam1, const double *lam2, double *status, double *steps, double *crossings,
+                      double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
+                      const double *cross_base)
+{
+    double latest = 0.0; /* a robot's clock grows by at most one a sample */
+    for (long i = lo; i < hi; i++) latest = fmax(latest, steps[i]);
+    const int timing_out = latest + (double)chunk - 1.0 >= p->n_steps;
+    /* not isfinite(): finite-math-only folds it to 1. A count never exceeds 2^53, so a larger max_crossings (inf:
+       off) never fires */
+    const int complete = p->stall_at_goal != 0.0 || p->max_crossings <= 9007199254740992.0;
+#define PGR_RUN(CAR, COMPLETE, TIMING_OUT)                                                                            \
+    run_block_as(lo, hi, p, chunk, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings,      \
+                 u1_at_stop, u1_sign, reversals, path, kappa, cross_base)
+    if (p->is_car) {
+        if (complete) {
+            if (timing_out) PGR_RUN(1, 1, 1); else PGR_RUN(1, 1, 0);
+        } else {
+            if (timing_out) PGR_RUN(1, 0, 1); else PGR_RUN(1, 0, 0);
+        }
+    } else {
+        if (complete) {
+            if (timing_out) PGR_RUN(0, 1, 1); else PGR_RUN(0, 1, 0);
+        } else {
+            if (timing_out) PGR_RUN(0, 0, 1); else PGR_RUN(0, 0, 0);
+        }
+    }
+#undef PGR_RUN
+}
+
+/* Seconds of this thread: wall (CLOCK_MONOTONIC) and CPU (CLOCK_THREAD_CPUTIME_ID, the time this thread
+ * was actually running, whatever else the machine does). */
+static inline void pgr_clocks(double *wall, double *cpu)
+{
+    struct timespec a, b;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    *wall = a.tv_sec + 1e-9 * a.tv_nsec;
+    *cpu = b.tv_sec + 1e-9 * b.tv_nsec;
+}
+
+/* Run every robot for up to `chunk` samples; OpenMP threads over blocks of robots, never more threads than
+ * blocks (an idle thread would only cost a wake-up). busy (NULL, or 3 doubles a thread): each thread adds its
+ * wall and CPU seconds inside blocks and the number of blocks it ran, the load balance of the call. */
 void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
                      double *x, double *y, double *th, const double *lam1, const double *lam2,
                      double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
-                     double *reversals, double *path, double *kappa, const double *cross_base)
+                     double *reversals, double *path, double *kappa, const double *cross_base, double *busy)
 {
     const long block = PGR_BLOCK;
     const long nblocks = (count + block - 1) / block;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
-    for (long b = 0; b < nblocks; b++) {
-        const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
-        run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals,
-                  path, kappa, cross_base);
+    const int32_t nt = (nblocks < nthreads) ? (int32_t)(nblocks > 0 ? nblocks : 1) : nthreads;
+#pragma omp parallel num_threads(nt) if (nt > 1)
+    {
+        double w0 = 0.0, c0 = 0.0, w1, c1;
+        long mine = 0;
+        if (busy) pgr_clocks(&w0, &c0);
+#pragma omp for schedule(dynamic, 1) nowait
+        for (long b = 0; b < nblocks; b++) {
+            const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
+            run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign,
+                      reversals, path, kappa, cross_base);
+            mine++;
+        }
+        if (busy) {
+            pgr_clocks(&w1, &c1);
+            const int t = omp_get_thread_num();
+            busy[3 * t] += w1 - w0;
+            busy[3 * t + 1] += c1 - c0;
+            busy[3 * t + 2] += (double)mine;
+        }
     }
 }
 
@@ -205,14 +279,17 @@ __attribute__((optimize("fp-contract=off"))) void pgr_manoeuvre_chunk(long count
     }
 }
 
-/* The bare step for benchmarks: car-like PGR-O with saturation, no events (the NumPy contender's work). */
+/* The bare step, the benchmark's limit (pgr bench: `limit`): the car-like law, the saturation and the exact
+ * arc of the kernel above (the same functions, flags and blocks), every lane active, no rules, no events, no
+ * per-robot gains. */
 void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nthreads,
                     double *x, double *y, double *th, double l1, double l2)
 {
-    const long block = 2048;
+    const long block = PGR_BLOCK;
     const long nblocks = (count + block - 1) / block;
+    const int32_t nt = (nblocks < nthreads) ? (int32_t)(nblocks > 0 ? nblocks : 1) : nthreads;
     const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
-#pragma omp parallel for schedule(static) num_threads(nthreads)
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (nt > 1)
     for (long b = 0; b < nblocks; b++) {
         const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
         for (int32_t k = 0; k < n_steps; k++) {
@@ -224,14 +301,11 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
                 const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
                 const double lim = fabs(u1) * T / L;
                 const double omega = fmin(fmax(w, -lim), lim);
-                const double half = 0.5 * omega * h;
-                const double sh = sin(half);
-                const double sinc = fabs(half) < 1e-4 ? 1.0 - half * half / 6.0 : sh / (half == 0.0 ? 1.0 : half);
-                const double ds = u1 * h * sinc;
-                const double mid = ti + half;
-                x[i] = xi + ds * sin(mid + HALF_PI);
-                y[i] = yi + ds * sin(mid);
-                th[i] = ti + 2.0 * half;
+                double xn, yn, tn;
+                pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
+                x[i] = xn;
+                y[i] = yn;
+                th[i] = tn;
             }
         }
     }

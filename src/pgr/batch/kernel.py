@@ -2,11 +2,12 @@
 
 ``batch.c`` (beside this module) is compiled on first use with the machine's C compiler (``cc``, or
 ``$CC``) with ``-O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math -fopenmp``
-and cached in a per-user folder, ``$PGR_CACHE_DIR/kernels-UID`` (default ``~/.cache/pgr``), created
-0700 and checked to be the user's, keyed by the source, the flags, the compiler and the CPU. The
-library is written atomically (built beside its name, renamed in) with its SHA-256 recorded, and the
-hash is checked on the very bytes loaded before every load: a truncated, replaced or planted file is
-rebuilt, never loaded; a library that still cannot be loaded leaves the NumPy engine, with a warning.
+(and ``-mprefer-vector-width=512`` on x86-64) and cached in a per-user folder,
+``$PGR_CACHE_DIR/kernels-UID`` (default ``~/.cache/pgr``), created 0700 and checked to be the
+user's, keyed by the source, the flags, the compiler and the CPU. The library is written atomically
+(built beside its name, renamed in) with its SHA-256 recorded, and the hash is checked on the very
+bytes loaded before every load: a truncated, replaced or planted file is rebuilt, never loaded; a
+library that still cannot be loaded leaves the NumPy engine, with a warning.
 
 It is linked without ``-ffast-math``: with it gcc adds ``crtfastmath.o``, which would switch the
 whole Python process to flush-to-zero when the library is loaded. The kernel is the one hand copy of
@@ -42,6 +43,11 @@ _FLAGS = [
     "-fopenmp",
     "-fPIC",
 ]
+# x86: gcc prefers 256-bit vectors even where the CPU has AVX-512; the kernel's loop runs about 1.5 times
+# faster in 512-bit vectors (libmvec's AVX-512 sin and atan), measured in BENCHMARKS.md. The option is
+# x86-only (ignored by the CPUs without AVX-512).
+if platform.machine().lower() in ("x86_64", "amd64"):
+    _FLAGS.insert(2, "-mprefer-vector-width=512")
 #: linked WITHOUT -ffast-math (see the module docstring)
 _LINK = ["-shared", "-fopenmp"]
 
@@ -252,6 +258,7 @@ def load_kernel():
         ctypes.c_int32,
         ctypes.c_int32,
         *([dp] * 14),
+        ctypes.c_void_p,  # busy: NULL, or 3 doubles a thread (wall s, CPU s, blocks)
     ]
     lib.pgr_batch_chunk.restype = None
     lib.pgr_manoeuvre_chunk.argtypes = [
