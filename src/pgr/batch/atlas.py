@@ -128,8 +128,12 @@ def run_atlas(
     chunk_starts: int = 262_144,
     progress: Callable[[int, int, float], None] | None = None,
     executor=None,
+    profile: list | None = None,
 ) -> Atlas:
     """Simulate every start of ``grid``; ``progress(done, total, elapsed)`` after each chunk.
+
+    ``profile`` (a list, optional) receives each chunk's profile of :func:`pgr.batch.simulate_batch`
+    (its workers' wall and CPU seconds) when the chunks run here.
 
     ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
     returning results in order (see :mod:`pgr.batch.cluster`); without it the chunks run here.
@@ -158,6 +162,7 @@ def run_atlas(
 
     def one(ab):
         a, b = ab
+        prof: dict = {}
         r = simulate_batch(
             model,
             gains,
@@ -168,7 +173,10 @@ def run_atlas(
             switching=switching,
             engine=engine,
             threads=threads,
+            profile=prof,
         )
+        if profile is not None and executor is None:
+            profile.append(prof)
         return a, b, r
 
     done = 0

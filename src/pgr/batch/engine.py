@@ -11,8 +11,8 @@ tens of bytes a run.
 
 Engines:
 
-``c``       the C kernel, vectorised across robots by gcc with glibc's vector math (libmvec) and
-            threaded with OpenMP, compiled on first use and cached (:mod:`pgr.batch.kernel`).
+``c``       the C kernel, vectorised across robots by gcc with glibc's vector math (libmvec),
+            compiled on first use and cached (:mod:`pgr.batch.kernel`).
 ``numpy``   the shared formulas on NumPy arrays (portable, no compiler, one core).
 ``auto``    ``c`` if it can be built here, else ``numpy``.
 
@@ -21,13 +21,23 @@ The C kernel evaluates the car's turn rate without atan/tan: with u2 = atan2(L w
 the same number up to rounding. Gain switches happen between chunks of samples: a stopped robot
 waits, its own clock (``steps``) does not advance, and it restarts from the stop pose at its own
 time, as the Regulator does.
+
+Threads: ``threads`` workers (Python threads; the kernel releases the GIL), each driving its own
+lanes (:data:`LANES` robots) with the one-threaded kernel and taking the next starts of a shared
+queue into the lanes of its finished robots. No barrier joins the workers between chunks: the
+driver's work between chunks (switches, manoeuvre plans) runs in parallel, a worker that the
+machine deschedules does not hold the others up, and the lanes stay full until the queue is empty.
+A batch of fewer than :data:`MIN_STARTS_PER_THREAD` starts a thread runs on fewer threads. A robot's
+result does not depend on the lanes it runs in or on the robots beside it.
 """
 
 from __future__ import annotations
 
 import ctypes
 import math
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +76,11 @@ _FINAL_STOP = 4.0
 _MANOEUVRE = 5.0
 #: the working set is compacted when fewer than this share of its robots is still running
 _COMPACT_BELOW = 0.85
+#: robots a worker drives at once (its lanes): the kernel runs them in blocks that stay in cache, and the
+#: driver's work between chunks is spread over this many robots
+LANES = 16_384
+#: starts a worker needs at least: a smaller batch runs on fewer threads (measured: BENCHMARKS.md)
+MIN_STARTS_PER_THREAD = 256
 
 
 @dataclass
@@ -122,7 +137,8 @@ def kernel_params(
 
 
 class _Lanes:
-    """The state of the robots still running (a working set, compacted as robots finish)."""
+    """A worker's working set: the state of the robots in its lanes. Finished robots leave their lanes to
+    new starts while there are any (``refill``); after that the set is compacted as robots finish."""
 
     ARRAYS = (
         "x",
@@ -144,21 +160,22 @@ class _Lanes:
     #: the arrays written back into the results (the rest is working state)
     RESULTS = 12
 
-    def __init__(self, starts: np.ndarray, gains: PGROriginGains) -> None:
-        N = len(starts)
-        self.ids = np.arange(N)
-        self.x = np.ascontiguousarray(starts[:, 0]).copy()
-        self.y = np.ascontiguousarray(starts[:, 1]).copy()
-        self.th = np.ascontiguousarray(starts[:, 2]).copy()
+    def __init__(self, ids: np.ndarray, starts: np.ndarray, gains: PGROriginGains, out: dict) -> None:
+        N = len(ids)
+        self.ids = ids
+        self.gains = gains
+        self.x = np.ascontiguousarray(starts[ids, 0])
+        self.y = np.ascontiguousarray(starts[ids, 1])
+        self.th = np.ascontiguousarray(starts[ids, 2])
         self.lam1 = np.full(N, gains.lam1)
         self.lam2 = np.full(N, gains.lam2)
         # every per-robot array is float64 (the kernel vectorises only then; counts are exact to 2^53)
         for name in self.ARRAYS[5:]:
             setattr(self, name, np.zeros(N))
-        self.out = {k: np.zeros(N) for k in self.ARRAYS[: self.RESULTS]}
+        self.out = out  # the results of all robots (shared by the workers; each writes its own robots)
 
     def write_back(self, sel) -> None:
-        for k in self.out:
+        for k in self.ARRAYS[: self.RESULTS]:
             self.out[k][self.ids[sel]] = getattr(self, k)[sel]
 
     def compact(self, keep) -> None:
@@ -166,6 +183,32 @@ class _Lanes:
         self.ids = self.ids[keep]
         for k in self.ARRAYS:
             setattr(self, k, np.ascontiguousarray(getattr(self, k)[keep]))
+
+    def refill(self, slots: np.ndarray, ids: np.ndarray, starts: np.ndarray) -> None:
+        """Robots ``ids`` (new starts) take the lanes ``slots`` of finished robots (written back first)."""
+        self.write_back(slots)
+        self.ids[slots] = ids
+        self.x[slots], self.y[slots], self.th[slots] = starts[ids, 0], starts[ids, 1], starts[ids, 2]
+        self.lam1[slots], self.lam2[slots] = self.gains.lam1, self.gains.lam2
+        for name in self.ARRAYS[5:]:
+            getattr(self, name)[slots] = 0.0
+
+
+class _Queue:
+    """The starts not yet given to a worker, handed out in order under a lock."""
+
+    def __init__(self, n: int) -> None:
+        self.n, self.next = n, 0
+        self.lock = threading.Lock()
+
+    def take(self, k: int) -> np.ndarray:
+        with self.lock:
+            a = self.next
+            self.next = min(self.n, a + max(0, k))
+        return np.arange(a, self.next)
+
+    def empty(self) -> bool:
+        return self.next >= self.n
 
 
 def numpy_chunk(
@@ -341,8 +384,17 @@ def simulate_batch(
     engine: str = "auto",
     threads: int | None = None,
     chunk: int = 64,
+    lanes: int = LANES,
+    profile: dict | None = None,
 ) -> BatchResult:
-    """Run PGR-O from every start in ``starts`` (shape (N, 3)); see the module docstring."""
+    """Run PGR-O from every start in ``starts`` (shape (N, 3)); see the module docstring.
+
+    ``threads`` workers (at most one per :data:`MIN_STARTS_PER_THREAD` starts) each drive ``lanes``
+    robots with the one-threaded kernel, taking new starts into the lanes of finished robots.
+    ``profile`` (a dict, optional) receives, per worker, its wall and CPU seconds (the CPU seconds of its
+    thread: the time it actually ran, whatever else the machine does) and its wall and CPU seconds inside
+    the kernel (``workers``: a list of dicts), and the lanes of a worker (``lanes``).
+    """
     if engine not in ENGINES:
         raise PgrError(f"engine = {engine!r}: unknown (allowed: {', '.join(ENGINES)})")
     starts = np.asarray(starts, dtype=np.float64)
@@ -370,23 +422,103 @@ def simulate_batch(
     turns = starts[:, 2] - start_heading(starts[:, 2])
     starts = starts.copy()
     starts[:, 2] -= turns
-    s = _Lanes(starts, gains)
-    stops = np.zeros(N, dtype=np.int32)
-    switches = np.zeros(N, dtype=np.int32)
-    manoeuvres = np.zeros(N, dtype=np.int32)
-    first_stop = np.full((N, 3), np.nan)
-    complete = sw.manoeuvres
-    p = kernel_params(model, gains, h, n_steps, term, sw)
-    playing = _Manoeuvres(model, sw, p, duration, term, lib) if complete else None
-    pos_of_id = np.arange(N)
+    ctx = _Run(
+        model=model,
+        gains=gains,
+        starts=starts,
+        term=term,
+        sw=sw,
+        h=h,
+        duration=duration,
+        chunk=chunk,
+        lib=lib,
+        p=kernel_params(model, gains, h, n_steps, term, sw),
+        queue=_Queue(N),
+        out={k: np.zeros(N) for k in _Lanes.ARRAYS[: _Lanes.RESULTS]},
+        stops=np.zeros(N, dtype=np.int32),
+        switches=np.zeros(N, dtype=np.int32),
+        manoeuvres=np.zeros(N, dtype=np.int32),
+        first_stop=np.full((N, 3), np.nan),
+        pos_of_id=np.zeros(N, dtype=np.int64),
+    )
+    workers = max(1, min(threads, N // MIN_STARTS_PER_THREAD))
+    width = max(1, min(int(lanes), -(-N // workers)))
     t0 = time.perf_counter()
-    while True:
+    if workers == 1:
+        records = [_drive(ctx, width)]
+    else:
+        with ThreadPoolExecutor(workers, thread_name_prefix="pgr-batch") as ex:
+            records = list(ex.map(lambda _: _drive(ctx, width), range(workers)))
+    seconds = time.perf_counter() - t0
+    if profile is not None:
+        profile["workers"] = records
+        profile["lanes"] = width
+    out = ctx.out
+    status = out["status"]
+    steps = out["steps"]
+    return BatchResult(
+        outcome=np.where(status == _FINAL_STOP, StatusCode.STOPPED, status).astype(np.uint8),
+        time=steps * h,
+        stops=ctx.stops,
+        switches=ctx.switches,
+        crossings=out["crossings"].astype(np.int64),
+        final_pose=np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]),
+        final_lambda1=out["lam1"],
+        final_lambda2=out["lam2"],
+        first_stop=ctx.first_stop,
+        steps=int(steps.sum()),
+        seconds=seconds,
+        engine=used,
+        reversals=out["reversals"].astype(np.int64),
+        path_length=out["path"],
+        peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"],
+        manoeuvres=ctx.manoeuvres,
+    )
+
+
+@dataclass
+class _Run:
+    """What the workers of one batch share: the run's settings, the queue of starts and the results
+    (each worker writes only its own robots)."""
+
+    model: Unicycle | Car
+    gains: PGROriginGains
+    starts: np.ndarray
+    term: Termination
+    sw: SwitchingConfig
+    h: float
+    duration: float
+    chunk: int
+    lib: object
+    p: Params
+    queue: _Queue
+    out: dict
+    stops: np.ndarray
+    switches: np.ndarray
+    manoeuvres: np.ndarray
+    first_stop: np.ndarray
+    pos_of_id: np.ndarray
+
+
+def _drive(c: _Run, width: int) -> dict:
+    """One worker: ``width`` lanes, filled from the queue, run chunk by chunk until every robot it took
+    has ended; the gain switches and manoeuvres between chunks. Returns its timings."""
+    t_start, cpu_start = time.perf_counter(), time.thread_time()
+    s = _Lanes(c.queue.take(width), c.starts, c.gains, c.out)
+    c.pos_of_id[s.ids] = np.arange(len(s.ids))
+    sw, lib, p, chunk = c.sw, c.lib, c.p, c.chunk
+    complete = sw.manoeuvres
+    playing = _Manoeuvres(c.model, sw, p, c.duration, c.term, lib) if complete else None
+    busy = np.zeros(3)  # the kernel's own clocks: wall s, CPU s, blocks
+    kernel_wall = 0.0
+    while len(s.ids):
         if lib is not None:
+            k0 = time.perf_counter()
             lib.pgr_batch_chunk(
                 len(s.ids),
                 ctypes.byref(p),
                 chunk,
-                threads,
+                1,
                 s.x,
                 s.y,
                 s.th,
@@ -401,59 +533,66 @@ def simulate_batch(
                 s.path,
                 s.kappa,
                 s.cross_base,
+                busy.ctypes.data,
             )
+            kernel_wall += time.perf_counter() - k0
         else:
-            numpy_chunk(model, gains, term, h, duration, chunk, s, sw)
+            numpy_chunk(c.model, c.gains, c.term, c.h, c.duration, chunk, s, sw)
         st = np.flatnonzero(s.status == StatusCode.STOPPED)
         if len(st):
             rid = s.ids[st]
-            new = st[stops[rid] == 0]
-            first_stop[s.ids[new]] = np.column_stack([s.x[new], s.y[new], s.th[new]])
-            stops[rid] += 1
+            new = st[c.stops[rid] == 0]
+            c.first_stop[s.ids[new]] = np.column_stack([s.x[new], s.y[new], s.th[new]])
+            c.stops[rid] += 1
         if len(st) and complete:
-            can = manoeuvres[rid] < sw.max_manoeuvres
+            can = c.manoeuvres[rid] < sw.max_manoeuvres
             s.status[st[~can]] = _FINAL_STOP
             if can.any():
-                manoeuvres[rid[can]] += 1
+                c.manoeuvres[rid[can]] += 1
                 playing.add(s, st[can])
         elif len(st):
-            count = switches[rid]
+            count = c.switches[rid]
             restart = switch_stopped(
-                st, s.x, s.y, s.th, s.lam1, s.lam2, count, s.u1_at_stop, s.u1_sign, gains, sw, model, term.stop_speed
+                st,
+                s.x,
+                s.y,
+                s.th,
+                s.lam1,
+                s.lam2,
+                count,
+                s.u1_at_stop,
+                s.u1_sign,
+                c.gains,
+                sw,
+                c.model,
+                c.term.stop_speed,
             )
-            switches[rid] = count
+            c.switches[rid] = count
             s.status[st] = np.where(restart, 0.0, _FINAL_STOP)
         if playing is not None:
-            playing.play(s, pos_of_id, chunk, threads)
+            playing.play(s, c.pos_of_id, chunk, 1)
         running = (s.status == 0) | (s.status == _MANOEUVRE)
+        if running.all():
+            continue
+        if not c.queue.empty():  # new starts into the lanes of the finished robots
+            slots = np.flatnonzero(~running)
+            ids = c.queue.take(len(slots))
+            slots = slots[: len(ids)]
+            s.refill(slots, ids, c.starts)
+            c.pos_of_id[ids] = slots
+            running[slots] = True
         if not running.any():
             s.write_back(np.ones(len(s.ids), dtype=bool))
             break
         if running.mean() < _COMPACT_BELOW:  # compacting costs a copy: only when enough lanes are idle
             s.compact(running)
-            pos_of_id[s.ids] = np.arange(len(s.ids))
-    seconds = time.perf_counter() - t0
-    out = s.out
-    status = out["status"]
-    steps = out["steps"]
-    return BatchResult(
-        outcome=np.where(status == _FINAL_STOP, StatusCode.STOPPED, status).astype(np.uint8),
-        time=steps * h,
-        stops=stops,
-        switches=switches,
-        crossings=out["crossings"].astype(np.int64),
-        final_pose=np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]),
-        final_lambda1=out["lam1"],
-        final_lambda2=out["lam2"],
-        first_stop=first_stop,
-        steps=int(steps.sum()),
-        seconds=seconds,
-        engine=used,
-        reversals=out["reversals"].astype(np.int64),
-        path_length=out["path"],
-        peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"],
-        manoeuvres=manoeuvres,
-    )
+            c.pos_of_id[s.ids] = np.arange(len(s.ids))
+    return {
+        "seconds": time.perf_counter() - t_start,
+        "cpu_seconds": time.thread_time() - cpu_start,
+        "kernel_seconds": kernel_wall,
+        "kernel_cpu_seconds": float(busy[1]),
+    }
 
 
 def bare_numpy_steps(model: Car, gains: PGROriginGains, x, y, th, h: float, n_steps: int):
