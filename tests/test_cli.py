@@ -255,3 +255,5 @@ def test_bench_json_contract():
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     assert {"engine", "numpy", "single"} <= set(d) and all(d[k] > 0 for k in ("engine", "numpy", "single"))
+    # the limit (the bare vectorised step) beside them, timed in the same run (None without the C kernel)
+    assert "limit" in d and (d["limit"] is None if d["engine_kind"] == "numpy" else d["limit"] > 0)

@@ -4,11 +4,20 @@
   lambda2 switching), on ``starts`` random starts in [-5, 5] m x [-5, 5] m x [-pi, pi] (seed 0);
 * ``numpy``: the bare car-like PGR-O step with saturation (exact arc, no events), NumPy-vectorised
   on one thread, on the first 20 000 of the same starts for 200 steps;
-* ``single``: :func:`pgr.simulate` on one of the starts for 300 s.
+* ``single``: :func:`pgr.simulate` on one of the starts for 300 s;
+* ``limit``: the bare car step of the C kernel (``pgr_bare_steps`` in ``batch.c``: the same law,
+  saturation and exact arc, the same compiler flags and blocks, every lane active, no hybrid logic),
+  on the same starts for 200 steps with the same threads: what the hardware allows the engine.
+  ``None`` where the C kernel is not available.
+
+``engine_per_cpu_second`` and ``limit_per_cpu_second`` divide by the CPU seconds of the process
+instead of the wall time: on a machine shared with other work they stay put while the wall rates
+move with the load.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import platform
@@ -17,11 +26,13 @@ import time
 import numpy as np
 
 from ..engines.single import simulate
+from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..limits import BENCH_HORIZON, BENCH_STARTS, check_threads
 from ..models import Car
-from .engine import bare_numpy_steps, simulate_batch
+from .engine import bare_numpy_steps, kernel_params, simulate_batch
+from .kernel import load_kernel
 
 __all__ = ["run_bench"]
 
@@ -38,6 +49,22 @@ def _machine() -> str:
     )
 
 
+def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int = 200) -> tuple:
+    """Robot-steps per second and per CPU second of the kernel's bare car step on the starts ``S``
+    (None, None without the kernel)."""
+    lib = load_kernel()
+    if lib is None:
+        return None, None
+    p = kernel_params(car, g, 0.01, steps, Termination())
+    x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
+    lib.pgr_bare_steps(min(len(x), 4096), ctypes.byref(p), 2, threads, x, y, th, g.lam1, g.lam2)  # warm
+    x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
+    t0, c0 = time.perf_counter(), time.process_time()
+    lib.pgr_bare_steps(len(x), ctypes.byref(p), steps, threads, x, y, th, g.lam1, g.lam2)
+    n = len(x) * steps
+    return n / (time.perf_counter() - t0), n / max(time.process_time() - c0, 1e-9)
+
+
 def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None) -> dict:
     starts, horizon, threads = BENCH_STARTS.check(starts), BENCH_HORIZON.check(horizon), check_threads(threads)
     car = Car(0.256, math.pi / 6)
@@ -48,14 +75,16 @@ def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None 
     )
     sw = SwitchingConfig("lambda2", 0.02)
     simulate_batch(car, g, S[:64], duration=0.1, control_period=0.01)  # build / load the kernel first
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     b = simulate_batch(car, g, S, duration=horizon, control_period=0.01, switching=sw, threads=threads)
     engine = b.steps / (time.perf_counter() - t0)
+    engine_cpu = b.steps / max(time.process_time() - c0, 1e-9)
     n_np = min(20_000, starts)
     x, y, th = (S[:n_np, k].copy() for k in range(3))
     t0 = time.perf_counter()
     bare_numpy_steps(car, g, x, y, th, 0.01, 200)
     numpy_rate = n_np * 200 / (time.perf_counter() - t0)
+    limit, limit_cpu = _limit(car, g, S, threads)
     law = PGROrigin(g, Car(0.256))
     t0 = time.perf_counter()
     r = simulate(Car(0.256), law, (0.0, 1.0, 0.1), duration=300.0, control_period=0.01)
@@ -66,6 +95,12 @@ def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None 
         "single": single,
         "ratio_engine_numpy": engine / numpy_rate,
         "ratio_engine_single": engine / single,
+        "limit": limit,
+        "ratio_engine_limit": engine / limit if limit else None,
+        # per CPU second of the process (the time its threads actually ran): load-independent
+        "engine_per_cpu_second": engine_cpu,
+        "limit_per_cpu_second": limit_cpu,
+        "ratio_engine_limit_cpu": engine_cpu / limit_cpu if limit_cpu else None,
         "engine_kind": b.engine,
         "starts": starts,
         "horizon_s": horizon,

@@ -1,4 +1,4 @@
-"""``pgr bench``: robot-steps per second of the batch engine, plain NumPy and the single-run simulator."""
+"""``pgr bench``: robot-steps per second of the batch engine, its limit, plain NumPy and the single-run simulator."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pgr bench``."""
     be = subparsers.add_parser(
         "bench",
-        help="robot-steps per second of the batch engine, plain NumPy and the single-run simulator",
+        help="robot-steps per second of the batch engine, its limit, plain NumPy and the single-run simulator",
         description="Measure, in one run on the same starts, the robot-steps per second of the batch engine (full "
         "hybrid behaviour), a plain NumPy-vectorised car-like PGR-O step with saturation (one thread, no events) "
-        "and the single-run simulator.",
+        "and the single-run simulator, and the limit: the C kernel's bare vectorised car step (the same law, "
+        "saturation and exact arc, every lane active, no hybrid logic) on the same starts and threads.",
     )
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.add_argument("--starts", type=declared(BENCH_STARTS), default=200_000, help=BENCH_STARTS.allowed)
@@ -39,7 +40,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(res))
     else:
         print(f"machine: {res['machine']}")
-        for k in ("engine", "numpy", "single"):
-            print(f"{k:>8}: {res[k] / 1e6:10.2f} M robot-steps/s")
+        for k in ("engine", "limit", "numpy", "single"):
+            if res[k] is not None:
+                print(f"{k:>8}: {res[k] / 1e6:10.2f} M robot-steps/s")
         print(f"engine / numpy: {res['ratio_engine_numpy']:.1f}x; engine / single: {res['ratio_engine_single']:.0f}x")
+        if res["limit"]:
+            print(
+                f"engine / limit (the bare vectorised step): {res['ratio_engine_limit']:.2f} "
+                f"(per CPU second: {res['ratio_engine_limit_cpu']:.2f})"
+            )
     return 0
