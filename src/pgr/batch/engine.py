@@ -195,17 +195,21 @@ class _Lanes:
 
 
 class _Queue:
-    """The starts not yet given to a worker, handed out in order under a lock."""
+    """The starts not yet given to a worker, handed out under a lock in a fixed shuffled order: neighbours
+    in a grid of starts end alike (a region of slow robots), so each worker gets a sample of the whole
+    batch, not a region of it (measured: BENCHMARKS.md)."""
 
     def __init__(self, n: int) -> None:
         self.n, self.next = n, 0
+        self.order = np.random.default_rng(0).permutation(n)
         self.lock = threading.Lock()
 
     def take(self, k: int) -> np.ndarray:
         with self.lock:
             a = self.next
             self.next = min(self.n, a + max(0, k))
-        return np.arange(a, self.next)
+            b = self.next
+        return self.order[a:b].copy()
 
     def empty(self) -> bool:
         return self.next >= self.n
