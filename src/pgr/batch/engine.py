@@ -78,7 +78,7 @@ _MANOEUVRE = 5.0
 _COMPACT_BELOW = 0.85
 #: robots a worker drives at once (its lanes): the kernel runs them in blocks that stay in cache, and the
 #: driver's work between chunks is spread over this many robots
-LANES = 16_384
+LANES = 8192
 #: starts a worker needs at least: a smaller batch runs on fewer threads (measured: BENCHMARKS.md)
 MIN_STARTS_PER_THREAD = 256
 
@@ -199,15 +199,18 @@ class _Queue:
     in a grid of starts end alike (a region of slow robots), so each worker gets a sample of the whole
     batch, not a region of it (measured: BENCHMARKS.md)."""
 
-    def __init__(self, n: int) -> None:
-        self.n, self.next = n, 0
+    def __init__(self, n: int, workers: int = 1) -> None:
+        self.n, self.next, self.workers = n, 0, workers
         self.order = np.random.default_rng(0).permutation(n)
         self.lock = threading.Lock()
 
     def take(self, k: int) -> np.ndarray:
+        """Up to ``k`` starts, and at most a fair share of what is left: the first worker whose lanes
+        empty must not take all the rest while the others' lanes empty too (measured: BENCHMARKS.md)."""
         with self.lock:
             a = self.next
-            self.next = min(self.n, a + max(0, k))
+            share = -(-(self.n - a) // self.workers)
+            self.next = min(self.n, a + max(0, min(k, share)))
             b = self.next
         return self.order[a:b].copy()
 
@@ -426,6 +429,7 @@ def simulate_batch(
     turns = starts[:, 2] - start_heading(starts[:, 2])
     starts = starts.copy()
     starts[:, 2] -= turns
+    workers = max(1, min(threads, N // MIN_STARTS_PER_THREAD))
     ctx = _Run(
         model=model,
         gains=gains,
@@ -437,7 +441,7 @@ def simulate_batch(
         chunk=chunk,
         lib=lib,
         p=kernel_params(model, gains, h, n_steps, term, sw),
-        queue=_Queue(N),
+        queue=_Queue(N, workers),
         out={k: np.zeros(N) for k in _Lanes.ARRAYS[: _Lanes.RESULTS]},
         stops=np.zeros(N, dtype=np.int32),
         switches=np.zeros(N, dtype=np.int32),
@@ -445,7 +449,6 @@ def simulate_batch(
         first_stop=np.full((N, 3), np.nan),
         pos_of_id=np.zeros(N, dtype=np.int64),
     )
-    workers = max(1, min(threads, N // MIN_STARTS_PER_THREAD))
     width = max(1, min(int(lanes), -(-N // workers)))
     t0 = time.perf_counter()
     if workers == 1:
