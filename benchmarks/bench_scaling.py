@@ -103,7 +103,7 @@ def main() -> None:
     cases = [(1, 2000.0)] + [(n, 60.0) for n in (64, 128, 256, 512, 1024, 4096)]
     for n, dur in cases:
         if n == 1:
-            S = np.array([[0.0, 1.0, 0.1]])  # on the y-axis: runs the whole 2000 s (2e5 steps)
+            S = np.array([[1.505, 1.249, -0.607]])  # a time-out: runs the whole 2000 s (2e5 steps)
         else:
             S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
         w1, w2, wf = [], [], []

@@ -160,6 +160,8 @@ def run_atlas(
         i, j, k = np.unravel_index(np.arange(a, b), shape)
         return np.column_stack([xs[i], ys[j], ts[k]])
 
+    keep = profile if executor is None else None  # the closure goes to the workers: no executor in it
+
     def one(ab):
         a, b = ab
         prof: dict = {}
@@ -175,8 +177,8 @@ def run_atlas(
             threads=threads,
             profile=prof,
         )
-        if profile is not None and executor is None:
-            profile.append(prof)
+        if keep is not None:
+            keep.append(prof)
         return a, b, r
 
     done = 0
