@@ -1,0 +1,54 @@
+"""The batch engine's workers: a robot's result does not depend on the worker, the lanes it ran in or
+the robots that came and went beside it (lanes refilled from the queue, compacted once it is empty),
+and a small batch runs on one thread."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pgr import Car, PGROriginGains
+from pgr.batch import simulate_batch
+from pgr.batch.engine import MIN_STARTS_PER_THREAD
+from pgr.hybrid.switching import SwitchingConfig
+
+CAR = Car(0.256, math.pi / 6)
+G = PGROriginGains(2, 0.5, 0.1, 0.1)
+
+
+def _starts(n, seed):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), rng.uniform(-math.pi, math.pi, n)])
+
+
+@pytest.mark.parametrize("strategy, engine", [("lambda2", "auto"), ("complete", "auto"), ("lambda2", "numpy")])
+def test_two_workers_with_refilled_lanes_give_the_one_thread_result(strategy, engine):
+    n = 2 * MIN_STARTS_PER_THREAD + 37 if engine != "numpy" else 2 * MIN_STARTS_PER_THREAD
+    S = _starts(n, 11)
+    kw = dict(
+        duration=12.0 if engine != "numpy" else 4.0,
+        control_period=0.01,
+        switching=SwitchingConfig(strategy, 0.02),
+        engine=engine,
+    )
+    one = simulate_batch(CAR, G, S, threads=1, **kw)
+    prof: dict = {}
+    two = simulate_batch(CAR, G, S, threads=2, lanes=96, profile=prof, **kw)  # many refills
+    assert len(prof["workers"]) == 2 and prof["lanes"] == 96
+    assert all(w["cpu_seconds"] >= 0 and w["seconds"] > 0 for w in prof["workers"])
+    # robots end at different samples, or take different manoeuvres
+    assert len(set(one.outcome.tolist())) >= 2 or len(set(one.manoeuvres.tolist())) >= 2
+    for k in ("outcome", "stops", "switches", "crossings", "reversals", "manoeuvres"):
+        assert np.array_equal(getattr(one, k), getattr(two, k)), k
+    assert one.steps == two.steps and np.array_equal(one.time, two.time)
+    assert np.abs(one.final_pose - two.final_pose).max() < 1e-9
+    assert np.abs(one.path_length - two.path_length).max() < 1e-9
+    assert np.array_equal(np.isnan(one.first_stop), np.isnan(two.first_stop))
+
+
+def test_a_small_batch_runs_on_one_thread():
+    prof: dict = {}
+    b = simulate_batch(CAR, G, _starts(5, 2), duration=5.0, control_period=0.01, threads=2, profile=prof)
+    assert len(prof["workers"]) == 1 and len(b.outcome) == 5
+    empty = simulate_batch(CAR, G, np.zeros((0, 3)), duration=5.0, control_period=0.01, threads=2)
+    assert len(empty.outcome) == 0 and empty.steps == 0
