@@ -129,11 +129,15 @@ def run_atlas(
     progress: Callable[[int, int, float], None] | None = None,
     executor=None,
     goal=(0.0, 0.0, 0.0),
+    profile: list | None = None,
 ) -> Atlas:
     """Simulate every start of ``grid`` to ``goal``; ``progress(done, total, elapsed)`` after each chunk.
 
     The grid and ``goal`` are in the map frame, and so are the final poses
     (:func:`pgr.batch.simulate_batch` takes the starts into the goal's frame).
+
+    ``profile`` (a list, optional) receives each chunk's profile of :func:`pgr.batch.simulate_batch`
+    (its workers' wall and CPU seconds) when the chunks run here.
 
     ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
     returning results in order (see :mod:`pgr.batch.cluster`); without it the chunks run here.
@@ -160,8 +164,11 @@ def run_atlas(
         i, j, k = np.unravel_index(np.arange(a, b), shape)
         return np.column_stack([xs[i], ys[j], ts[k]])
 
+    keep = profile if executor is None else None  # the closure goes to the workers: no executor in it
+
     def one(ab):
         a, b = ab
+        prof: dict = {}
         r = simulate_batch(
             model,
             gains,
@@ -173,7 +180,10 @@ def run_atlas(
             engine=engine,
             threads=threads,
             goal=goal,
+            profile=prof,
         )
+        if keep is not None:
+            keep.append(prof)
         return a, b, r
 
     done = 0
