@@ -27,10 +27,10 @@ LAYERS = [
     ("io",),
     ("plotting",),
     ("reproduction",),
-    ("cli",),
+    ("cli", "__main__"),
 ]
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
-EDGE = ("config", "io", "plotting", "reproduction", "cli")
+EDGE = ("config", "io", "plotting", "reproduction", "cli", "__main__")
 
 #: the one upward import: the convenience constructor that reads a scenario file
 ALLOWED = {("hybrid.regulator", "config.scenario"): "Regulator.from_scenario reads a scenario file"}
@@ -120,7 +120,7 @@ def test_the_numerics_never_import_the_edge():
 
 def test_nothing_imports_the_cli_and_the_root_imports_only_the_core():
     g = graph()
-    assert not [m for m, deps in g.items() if top(m) != "cli" and any(top(d) == "cli" for d in deps)]
+    assert not [m for m, deps in g.items() if top(m) not in ("cli", "__main__") and any(top(d) == "cli" for d in deps)]
     assert not [d for d in g[""] if top(d) in EDGE + ("estimation", "batch", "mission")]
 
 
