@@ -149,9 +149,7 @@ def test_the_batch_engine_drives_to_the_goal_as_the_regulator_does(engine):
     goal = (2.0, 1.0, math.pi / 2)
     starts = np.array([[0.0, 0.0, 0.0], [-1.0, 3.0, 2.0], [4.0, -1.0, -1.0], [2.5, 2.5, 3.0]])
     sw = SwitchingConfig("lambda2", 0.02)
-    b = simulate_batch(
-        CAR, GAINS, starts, duration=80.0, control_period=0.02, switching=sw, engine=engine, goal=goal
-    )
+    b = simulate_batch(CAR, GAINS, starts, duration=80.0, control_period=0.02, switching=sw, engine=engine, goal=goal)
     law = PGROrigin(GAINS, CAR)
     for i, s in enumerate(starts):
         r = simulate(CAR, law, tuple(s), duration=80.0, control_period=0.02, switching=sw, goal=goal)
@@ -173,9 +171,7 @@ def test_to_frame_takes_one_pose_or_an_array_with_the_same_numbers():
 
 
 def test_atlas_with_a_goal_reports_it_and_ends_at_it(tmp_path):
-    extra = (
-        '[switching]\nstrategy = "lambda2"\n[atlas]\nx = [0.0, 4.0, 3]\ny = [-1.0, 3.0, 3]\ntheta = [0.0, 1.5, 2]\n'
-    )
+    extra = '[switching]\nstrategy = "lambda2"\n[atlas]\nx = [0.0, 4.0, 3]\ny = [-1.0, 3.0, 3]\ntheta = [0.0, 1.5, 2]\n'
     p = tmp_path / "a.toml"
     p.write_text(scenario_text((2.0, 1.0, 1.5708), extra=extra))
     assert main(["atlas", str(p), "--out", str(tmp_path / "o"), "--no-compare", "--no-figures"]) == 0

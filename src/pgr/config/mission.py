@@ -160,7 +160,7 @@ def parse_mission(data: dict[str, Any], path: str = "<mission>") -> Mission:
         laser.check_period(ms["control_period"])
     except PgrError as exc:
         raise ScenarioError(path, f"[laser] {exc} ([mission] control_period)") from None
-    order = plan_order(ms["start"][:2], [tg.surveyed for tg in targets], ms["order"])
+    order = plan_order(ms["start"][:2], [tg.surveyed for tg in targets], ms["order"], [tg.approach for tg in targets])
     mission = build(
         Mission,
         {**rb, **ms, **si},

@@ -27,6 +27,8 @@ from ..params import Param, param, param_of, validate_fields
 __all__ = ["Anchor", "Goal", "GoalResult", "Body", "GoalSequencer", "ON_FAILURE", "NOT_FOUND"]
 
 ON_FAILURE = ("stop", "continue")
+#: outcomes that end the run whatever ``on_failure`` says
+ENDS_RUN = ("lost", "collision")
 #: the reason of a goal whose landmark was not found (the ``not_found`` outcome)
 NOT_FOUND = "pipe not found near its surveyed position"
 
@@ -275,17 +277,21 @@ class GoalSequencer:
 
     def advance(self, outcome: str) -> bool:
         """Move past the finished goal; True if there is a next goal to drive to. A ``lost`` goal
-        (the estimate cannot be trusted) ends the run whatever ``on_failure`` says."""
+        (the estimate cannot be trusted) and a ``collision`` (the body touches a pipe) end the run
+        whatever ``on_failure`` says."""
         self.index += 1
-        if self.index == len(self.goals) or outcome == "lost":
+        if self.index == len(self.goals) or outcome in ENDS_RUN:
             return False
         return outcome == "reached" or self.on_failure == "continue"
 
     def not_attempted(self, t: float) -> None:
         """Records for the goals never started (after a failure with ``on_failure = "stop"``, or after
         the estimate was lost)."""
-        lost = any(r.outcome == "lost" for r in self.results)
-        why = "the run stopped: the estimate lost the map" if lost else "an earlier goal failed"
+        end = next((r.outcome for r in self.results if r.outcome in ENDS_RUN), None)
+        why = {
+            "lost": "the run stopped: the estimate lost the map",
+            "collision": "the run stopped: the body hit a pipe",
+        }.get(end or "", "an earlier goal failed")
         for j in range(len(self.results), len(self.goals)):
             g = self.goals[j]
             self.results.append(GoalResult(g.name or f"goal {j + 1}", tuple(g.scored_pose), "not_attempted", why, t, t))

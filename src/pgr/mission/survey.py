@@ -25,7 +25,9 @@ from the true pipe.
 
 **Trust.** The run stops itself when its estimate cannot be trusted (:class:`MapWatch`: no laser
 update for ``max_blind_time``, or the position sigma relative to the map beyond ``max_pose_std``): that goal is
-``lost`` and the remaining goals are not attempted, whatever ``on_failure`` says.
+``lost`` and the remaining goals are not attempted, whatever ``on_failure`` says; so does a collision
+of the body with a pipe. The visiting order prefers legs that approach each goal along its heading
+(:func:`plan_order`): a goal reached from ahead of it is reversed into, with the laser facing away.
 
 Before driving, the start and every goal are checked: inside the site's bounds, the body clear of
 every pipe, clutter object and wall (the footprint of :class:`pgr.engines.goals.Body`), and the pipe
@@ -228,17 +230,36 @@ class Mission:
         return out
 
 
-def plan_order(start_xy, points, rule: str) -> list[int]:
-    """Visiting order: ``given``, greedy ``nearest`` neighbour, or ``shortest`` (nearest + 2-opt)."""
+#: the weight (m) of the approach term in the cost of a leg (:func:`plan_order`)
+APPROACH_WEIGHT = 2.0
+
+
+def plan_order(start_xy, points, rule: str, headings=None) -> list[int]:
+    """Visiting order: ``given``, greedy ``nearest`` neighbour, or ``shortest`` (nearest + 2-opt).
+
+    The cost of a leg is its length; with the goals' ``headings`` it is its length plus
+    :data:`APPROACH_WEIGHT` x (1 - cos(the leg's direction - the next goal's heading)): a goal is best
+    approached along its heading, with its pipe ahead in the laser's view (a car that reaches a goal
+    from ahead of it reverses in, blind, past the pipe). The costs are then asymmetric; 2-opt keeps a
+    reversal only when the whole path gets cheaper."""
     n = len(points)
     if rule == "given" or n <= 1:
         return list(range(n))
     P = np.asarray(points, dtype=float)
+    H = None if headings is None else np.asarray(headings, dtype=float)
+
+    def cost(a, j: int) -> float:
+        d = P[j] - a
+        leg = float(np.hypot(*d))
+        if H is None or leg == 0.0:
+            return leg
+        return leg + APPROACH_WEIGHT * (1.0 - math.cos(math.atan2(d[1], d[0]) - H[j]))
+
     cur = np.asarray(start_xy, dtype=float)
     left = list(range(n))
     order: list[int] = []
     while left:
-        j = min(left, key=lambda i: float(np.hypot(*(P[i] - cur))))
+        j = min(left, key=lambda i: cost(cur, i))
         order.append(j)
         left.remove(j)
         cur = P[j]
@@ -246,8 +267,12 @@ def plan_order(start_xy, points, rule: str) -> list[int]:
         return order
 
     def length(o):
-        pts = np.vstack([np.asarray(start_xy, dtype=float)[None, :], P[o]])
-        return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        a = np.asarray(start_xy, dtype=float)
+        total = 0.0
+        for j in o:
+            total += cost(a, j)
+            a = P[j]
+        return total
 
     best = length(order)
     improved = True

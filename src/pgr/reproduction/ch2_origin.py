@@ -269,9 +269,7 @@ def y_axis_oscillation(fig_dir: Path, quick: bool, fig24_gains: PGROriginGains, 
         ry = simulate(u, PGROrigin(fig22_gains, u), (0.0, 1.0, 0.0), duration=30.0, control_period=h)
         ys.append((h, ry))
     save(
-        trajectory_figure(
-            ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s", kind="unicycle"
-        ),
+        trajectory_figure(ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s", kind="unicycle"),
         fig_dir / "yaxis-sliding.png",
     )
     n_rand = 50 if quick else 200
