@@ -325,3 +325,11 @@ def test_the_seeds_table_counts_missions_goals_and_failures():
     assert "fixed in the map frame | 1 | 0 | 0 of 2 | 85.0 | 120.0 |" in tab[3]
     assert tab[4].endswith("| outside tolerance, timeout |")
     assert rows[0].ours.startswith("2 of 2 missions, 4 of 4 goals") and "worst 10.0 mm" in rows[0].deviation
+
+
+def test_the_order_prefers_approaching_each_goal_along_its_heading():
+    pts = [(1.0, 0.0), (2.0, 0.0)]
+    assert plan_order((0.0, 0.0), pts, "shortest") == [0, 1]
+    # the first point faces back west: reach the far one first, then come back along its heading
+    assert plan_order((0.0, 0.0), pts, "shortest", [math.pi, 0.0]) == [1, 0]
+    assert plan_order((0.0, 0.0), pts, "nearest", [math.pi, 0.0]) == [1, 0]
