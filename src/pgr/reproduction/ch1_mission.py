@@ -234,28 +234,17 @@ def _seeds_table(groups: dict[tuple[str, str], list[dict]], n_seeds: int) -> tup
     return tab, rows
 
 
-def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
-    """The mission over seeds with surveyed positions off by up to :data:`SURVEY_ERROR`, with the
-    lasers of :data:`LASERS`, and with the goals fixed in the map frame for comparison; the runs are
-    independent and go to a process pool (deterministic: each run is seeded)."""
+def _worse_laser_figure(raw: dict, groups: dict, fig_dir: Path) -> None:
+    """The worst run of the worst laser, run again, with the zoom on each approach."""
     from ..plotting.mission import mission_approaches
 
-    seeds = (1, 2) if quick else tuple(range(1, 11))
-    fixed_seeds = seeds[:1] if quick else seeds[:3]
-    jobs = [(raw, label, change, seed, "pipe") for label, change in LASERS for seed in seeds]
-    jobs += [(raw, LASERS[0][0], LASERS[0][1], seed, "map") for seed in fixed_seeds]
-    workers = max(1, min(len(jobs), os.cpu_count() or 1))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        runs = list(pool.map(_seed_run, jobs))
-    groups = _groups(runs)
-    tab, rows = _seeds_table(groups, len(seeds))
-    # the worst run of the worst laser, with the zoom on each approach
-    worst_label = LASERS[-1][0]
+    worst_label, change = LASERS[-1]
     ws = max(groups[(worst_label, "pipe")], key=lambda s: s["max_position_error_m"])
-    _, _, change, seed, _ = next(j for j in jobs if j[1] == worst_label and j[3] == ws["study"]["seed"])
+    seed = ws["study"]["seed"]
     d = copy.deepcopy(raw)
     d["laser"].update(change)
     d["estimator"]["seed"] = seed
+    d["mission"]["on_failure"] = "continue"
     for p, e in zip(d["pipes"], ws["study"]["survey_error_m"], strict=True):
         p["surveyed"] = [p["position"][0] + e[0], p["position"][1] + e[1]]
     mw = parse_mission(d, f"landfill_survey ({worst_label}, seed {seed})")
@@ -265,6 +254,23 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
         mission_approaches(mw, rw, sw, f"laser {worst_label}, seed {seed} (its worst run): the end of each approach"),
         fig_dir / "mission-worse-laser.png",
     )
+
+
+def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Study:
+    """The mission over seeds with surveyed positions off by up to :data:`SURVEY_ERROR`, with the
+    lasers of :data:`LASERS`, and with the goals fixed in the map frame for comparison; the runs are
+    independent and go to a process pool (deterministic: each run is seeded)."""
+    seeds = (1,) if quick else tuple(range(1, 11))
+    fixed_seeds = () if quick else seeds[:3]
+    jobs = [(raw, label, change, seed, "pipe") for label, change in LASERS for seed in seeds]
+    jobs += [(raw, LASERS[0][0], LASERS[0][1], seed, "map") for seed in fixed_seeds]
+    workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        runs = list(pool.map(_seed_run, jobs))
+    groups = _groups(runs)
+    tab, rows = _seeds_table(groups, len(seeds))
+    if not quick:  # the worst run of the worst laser again, for the zoom on each approach
+        _worse_laser_figure(raw, groups, fig_dir)
     body = [
         "#### Across seeds, survey errors and lasers",
         "",
@@ -272,7 +278,7 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
         f" up to {SURVEY_ERROR * 1e3:.0f} mm (seeded, uniform in a disc; seed 1000 + the noise seed), with the"
         " URG-04LX and with two worse lasers (range noise and range changed, everything else equal). The goals"
         ' fixed in the map frame (`goal_anchor = "map"`: the behaviour before anchoring, at the surveyed'
-        f" positions) are run on {len(fixed_seeds)} of the seeds for comparison. Every goal is tried"
+        f" positions) are run on {len(fixed_seeds) or 'none (--quick)'} of the seeds for comparison. Every goal is tried"
         ' (`on_failure = "continue"`), so the goal counts cover all six goals of each mission. `pgr reproduce`'
         " runs these"
         f" {len(jobs)} missions in a pool of {workers} processes.",
@@ -283,8 +289,7 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
         " straight into the result; anchored, the error is the controller's tolerance plus the laser's relative"
         " precision plus the map's rotation (which turns the goal about the pipe by the heading error).",
         "",
-        "![worse laser](figures/mission-worse-laser.png)",
-        "",
+        *(["![worse laser](figures/mission-worse-laser.png)", ""] if not quick else []),
     ]
     return Study.of(body, rows)
 
