@@ -278,7 +278,8 @@ def survey_across_seeds_and_lasers(fig_dir: Path, quick: bool, raw: dict) -> Stu
         f" up to {SURVEY_ERROR * 1e3:.0f} mm (seeded, uniform in a disc; seed 1000 + the noise seed), with the"
         " URG-04LX and with two worse lasers (range noise and range changed, everything else equal). The goals"
         ' fixed in the map frame (`goal_anchor = "map"`: the behaviour before anchoring, at the surveyed'
-        f" positions) are run on {len(fixed_seeds) or 'none (--quick)'} of the seeds for comparison. Every goal is tried"
+        f" positions) are run on {len(fixed_seeds) or 'none (--quick)'} of the seeds for comparison."
+        " Every goal is tried"
         ' (`on_failure = "continue"`), so the goal counts cover all six goals of each mission. `pgr reproduce`'
         " runs these"
         f" {len(jobs)} missions in a pool of {workers} processes.",
