@@ -221,6 +221,8 @@ def _seeds_table(groups: dict[tuple[str, str], list[dict]], n_seeds: int) -> tup
         )
     ]
     for label, _ in LASERS[1:]:
+        if (label, "pipe") not in groups:
+            continue
         st = _stats(groups[(label, "pipe")])
         rows.append(
             Row(
