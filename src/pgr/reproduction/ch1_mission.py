@@ -201,7 +201,8 @@ def _seeds_table(groups: dict[tuple[str, str], list[dict]], n_seeds: int) -> tup
         " failures |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for (label, anchor), rs in groups.items():
+    order = {lab: i for i, (lab, _) in enumerate(LASERS)}
+    for (label, anchor), rs in sorted(groups.items(), key=lambda kv: (order.get(kv[0][0], 99), kv[0][1] != "pipe")):
         st = _stats(rs)
         tab.append(
             f"| {label} | {'anchored to the pipe' if anchor == 'pipe' else 'fixed in the map frame'} |"
