@@ -47,6 +47,7 @@ from ..engines.estimators import EstimationSpec, MapWatch
 from ..engines.goals import ON_FAILURE, SEARCH_RADIUS, Anchor, Body, Goal
 from ..errors import PgrError
 from ..estimation.laser import SITE_PARAMS
+from ..geometry.pose import wrap
 from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROriginGains
@@ -329,7 +330,7 @@ def pipe_in_view(m: Mission, tg: PipeTarget) -> str:
     sx, sy, sth = sensor_pose(tg.planned_goal(m.arm_offset), lp)
     dx, dy = tg.surveyed[0] - sx, tg.surveyed[1] - sy
     rng = math.hypot(dx, dy)
-    bearing = math.remainder(math.atan2(dy, dx) - sth, 2.0 * math.pi)
+    bearing = wrap(math.atan2(dy, dx) - sth)
     if abs(bearing) > 0.5 * lp.fov:
         return (
             f"the pipe is at bearing {math.degrees(bearing):.1f} deg from the laser at the goal, outside its field"

@@ -141,9 +141,10 @@ def survey_mission(fig_dir: Path, quick: bool, raw: dict) -> Study:
     return Study.of(body, rows)
 
 
-def _seed_run(job: tuple) -> dict:
-    """One mission of the seeds study (a process-pool job): returns its summary."""
-    raw, label, change, seed, anchor = job
+def _seed_mission(raw: dict, label: str, change: dict, seed: int, anchor: str):
+    """The example mission of the seeds study: ``raw`` with the laser ``change``, the noise ``seed``,
+    the surveyed positions moved by :func:`pgr.mission.survey.survey_errors` (seed 1000 + ``seed``),
+    the goals ``anchor``-ed, every goal tried. Returns (mission, survey errors)."""
     d = copy.deepcopy(raw)
     d["laser"].update(change)
     d["estimator"]["seed"] = seed
@@ -152,7 +153,13 @@ def _seed_run(job: tuple) -> dict:
     err = survey_errors(len(d["pipes"]), SURVEY_ERROR, 1000 + seed)
     for p, e in zip(d["pipes"], err, strict=True):
         p["surveyed"] = [p["position"][0] + float(e[0]), p["position"][1] + float(e[1])]
-    m = parse_mission(d, f"landfill_survey ({label}, seed {seed}, goals {anchor})")
+    return parse_mission(d, f"landfill_survey ({label}, seed {seed}, goals {anchor})"), err
+
+
+def _seed_run(job: tuple) -> dict:
+    """One mission of the seeds study (a process-pool job): returns its summary."""
+    raw, label, change, seed, anchor = job
+    m, err = _seed_mission(raw, label, change, seed, anchor)
     t0 = time.perf_counter()
     r = run_mission(m, scan_record_every=0)
     s = mission_summary(m, r, time.perf_counter() - t0)
@@ -244,13 +251,7 @@ def _worse_laser_figure(raw: dict, groups: dict, fig_dir: Path) -> None:
     worst_label, change = LASERS[-1]
     ws = max(groups[(worst_label, "pipe")], key=lambda s: s["max_position_error_m"])
     seed = ws["study"]["seed"]
-    d = copy.deepcopy(raw)
-    d["laser"].update(change)
-    d["estimator"]["seed"] = seed
-    d["mission"]["on_failure"] = "continue"
-    for p, e in zip(d["pipes"], ws["study"]["survey_error_m"], strict=True):
-        p["surveyed"] = [p["position"][0] + e[0], p["position"][1] + e[1]]
-    mw = parse_mission(d, f"landfill_survey ({worst_label}, seed {seed})")
+    mw, _ = _seed_mission(raw, worst_label, change, seed, "pipe")
     rw = run_mission(mw, scan_record_every=0)
     sw = mission_summary(mw, rw)
     save(
