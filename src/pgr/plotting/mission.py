@@ -244,5 +244,5 @@ def mission_approaches(mission, result, summary: dict, title: str = ""):
         title or f"{mission.name}: the end of each approach ({ok}; dotted circle: accept_position {acc * 1e3:.0f} mm)",
         fontsize=11,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.975))  # room for the title above the top row
     return fig
