@@ -337,6 +337,7 @@ class Estimate:
     labels: list
     counts: dict
     online: np.ndarray | None = None
+    calibration: dict = field(default_factory=dict)  # the smoother's self-calibration: name -> (estimate, std)
 
 
 def estimate(
@@ -382,6 +383,7 @@ def estimate(
             r.labels,
             r.counts,
             r.online,
+            r.calibration,
         )
     ekf = EKFSlam(x0, P0, signature=False, association=association)
     if known_map is not None:
@@ -507,6 +509,8 @@ def run_victoria_park(
         "alignment_translation_m": [float(tv[0]), float(tv[1])],
     }
     metrics["improvement_over_dead_reckoning"] = metrics["dead_reckoning_rmse_m"] / metrics["position_rmse_m"]
+    if res.calibration:  # the smoother's self-calibration (SmootherConfig *_std > 0)
+        metrics["calibration"] = {k: {"estimate": v, "std": e} for k, (v, e) in res.calibration.items()}
     if res.online is not None:  # the smoother's estimate as the data arrived, aligned by its own fit
         onl = interp_xy(t, res.online, gt_t)
         Ro, to = rigid_align(onl, gps)
@@ -659,6 +663,8 @@ def run_mrclam(
     }
     if res.online is not None:
         metrics["position_rmse_online_m"] = rmse(interp_xy(t, res.online, gt_t), gxy)
+    if res.calibration:  # the smoother's self-calibration (SmootherConfig *_std > 0)
+        metrics["calibration"] = {k: {"estimate": v, "std": e} for k, (v, e) in res.calibration.items()}
     # what is left after the best rigid 2-D fit of the path onto the ground truth: the part of the error
     # that is not a rotation and shift of the whole map (which nothing after the start can observe)
     if len(gxy) >= 2:

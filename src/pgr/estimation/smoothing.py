@@ -12,6 +12,13 @@ The factor graph (Kaess et al., iSAM2, IJRR 2012; the GTSAM library, Dellaert et
   by default, ``rho(e) = k^2/2 log(1 + e^2/k^2)`` on the whitened residual ``e`` with ``k = robust_k``
   (2.5: weight 1/2 at 2.5 sigma, 1/17 at 10 sigma), or Huber (quadratic within ``k`` sigma, linear
   outside), or none. Bearings are measured from the heading, counter-clockwise, as in the EKF.
+* **Self-calibration** (off by default; ``speed_scale_std``, ``turn_scale_std``, ``turn_bias_std``
+  > 0): a vector ``C`` of corrections of the controls, ``u0 (1 + c_v)``, ``u1 (1 + c_w) + b_w``, with a
+  zero-mean prior of those standard deviations. The preintegrator carries ``J = d delta / d c``
+  (``J <- G J + V B``), and each pose-to-pose factor joins ``X_i``, ``X_i+1`` and ``C`` with the
+  odometry ``delta + J c`` (:func:`calibrated_between_error`, a ``gtsam.CustomFactor`` with analytic
+  Jacobians). Measured on the datasets (notes of issue 17): no gain on MRCLAM Dataset 6, 0.1 m on
+  Victoria Park at about 5x the time; hence off.
 * In **localisation** (a surveyed map given) each landmark has a prior of ``map_prior_std``
   (1e-4 m): the map is held, only the poses are estimated.
 
@@ -61,6 +68,7 @@ __all__ = [
     "smoother_loop",
     "require_gtsam",
     "ROBUST_KERNELS",
+    "calibrated_between_error",
 ]
 
 ROBUST_KERNELS = ("cauchy", "huber", "none")
@@ -182,6 +190,34 @@ class SmootherConfig:
         lo_inclusive=True,
         default=10.0,
     )
+    speed_scale_std: float = param(
+        "speed_scale_std",
+        "self-calibration: prior standard deviation of a relative correction of the first control "
+        "(the speed: u0 (1 + c_v)), estimated with the path (0: not estimated)",
+        lo=0.0,
+        hi=1.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+    turn_scale_std: float = param(
+        "turn_scale_std",
+        "self-calibration: prior standard deviation of a relative correction of the second control "
+        "(turn rate or steering angle: u1 (1 + c_w)) (0: not estimated)",
+        lo=0.0,
+        hi=1.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+    turn_bias_std: float = param(
+        "turn_bias_std",
+        "self-calibration: prior standard deviation of a bias added to the second control "
+        "(u1 + b_w, in its units: rad/s for a turn rate, rad for a steering angle) (0: not estimated)",
+        units="control units",
+        lo=0.0,
+        hi=10.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
     candidate_radius: float = param(
         "candidate_radius",
         "unknown association: landmarks this close to a feature's predicted position are tested against it",
@@ -193,6 +229,32 @@ class SmootherConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+
+    @property
+    def calibration_stds(self) -> tuple[float, ...]:
+        """The prior standard deviations of the estimated calibration (speed scale, turn scale, turn
+        bias), the ones not estimated left out; empty: no self-calibration."""
+        return tuple(v for v in (self.speed_scale_std, self.turn_scale_std, self.turn_bias_std) if v > 0)
+
+    def calibration_columns(self, u0: float, u1: float) -> np.ndarray:
+        """d (u0', u1') / d c for the estimated corrections: u0' = u0 (1 + c_v), u1' = u1 (1 + c_w) + b_w."""
+        cols = []
+        if self.speed_scale_std > 0:
+            cols.append((u0, 0.0))
+        if self.turn_scale_std > 0:
+            cols.append((0.0, u1))
+        if self.turn_bias_std > 0:
+            cols.append((0.0, 1.0))
+        return np.array(cols, dtype=float).T.reshape(2, len(cols))
+
+    @property
+    def calibration_names(self) -> tuple[str, ...]:
+        names = (
+            ("speed_scale", self.speed_scale_std),
+            ("turn_scale", self.turn_scale_std),
+            ("turn_bias", self.turn_bias_std),
+        )
+        return tuple(n for n, v in names if v > 0)
 
 
 @dataclass
@@ -210,6 +272,7 @@ class SmootherResult:
     labels: list
     node_t: np.ndarray
     counts: dict = field(default_factory=dict)
+    calibration: dict = field(default_factory=dict)  # name -> (estimate, standard deviation)
 
 
 # ---------------------------------------------------------------------------------------- SE(2) helpers
@@ -246,22 +309,73 @@ def _spd(C: np.ndarray, floor: float = 1e-12) -> np.ndarray:
 class _Preintegrator:
     """The odometry since the last node, in that node's frame, with its covariance."""
 
-    def __init__(self, motion, M, Q_rate) -> None:
+    def __init__(self, motion, M, Q_rate, calibration=None) -> None:
         self.motion, self.M, self.Q_rate = motion, M, Q_rate
+        # SmootherConfig with calibration columns (or None): the Jacobian of delta with respect to the
+        # calibration, carried as G J + V B (B = d controls / d calibration), so that a correction c moves
+        # the preintegrated odometry to delta + J c without integrating again
+        self.calibration = calibration
+        self.n_cal = len(calibration.calibration_stds) if calibration is not None else 0
         self.reset()
 
     def reset(self) -> None:
         self.delta = np.zeros(3)
         self.cov = np.zeros((3, 3))
+        self.J = np.zeros((3, self.n_cal))
         self.steps = 0
 
     def step(self, u0: float, u1: float, dt: float) -> None:
         new, G, V = self.motion(self.delta, u0, u1, dt)
         Mk = control_noise(self.M, u0, u1, dt)
         self.cov = G @ self.cov @ G.T + V @ Mk @ V.T + self.Q_rate * dt
+        if self.n_cal:
+            self.J = G @ self.J + V @ self.calibration.calibration_columns(u0, u1)
         new[2] = float(wrap(new[2]))
         self.delta = new
         self.steps += 1
+
+
+def calibrated_between_error(xi, xj, c, delta0, J, H=None):
+    """The error of a pose-to-pose factor whose odometry depends on a calibration ``c``.
+
+    The odometry is ``d = delta0 + J c`` (the preintegrated odometry, linear in the correction); the
+    error is GTSAM's BetweenFactorPose2 error at that measurement, ``Logmap(D^-1 Xi^-1 Xj)`` (GTSAM
+    4.3's Pose2 chart). ``xi``, ``xj``, ``d``: (x, y, theta). With ``H`` a list, it receives the
+    Jacobians with respect to Xi, Xj (right perturbations ``X Exp(dx)``, GTSAM's retraction) and c.
+    """
+    gtsam = require_gtsam()
+    d = delta0 + J @ c
+    ci, si = math.cos(xi[2]), math.sin(xi[2])
+    dx, dy = xj[0] - xi[0], xj[1] - xi[1]
+    bx, by = ci * dx + si * dy, -si * dx + ci * dy  # Xi^-1 Xj
+    bt = xj[2] - xi[2]
+    cd, sd = math.cos(d[2]), math.sin(d[2])
+    ex, ey = cd * (bx - d[0]) + sd * (by - d[1]), -sd * (bx - d[0]) + cd * (by - d[1])
+    et = float(wrap(bt - d[2]))
+    Hlog = np.zeros((3, 3), order="F") if H is not None else None
+    e = np.asarray(
+        gtsam.Pose2.Logmap(gtsam.Pose2(ex, ey, et), Hlog)
+        if H is not None
+        else gtsam.Pose2.Logmap(gtsam.Pose2(ex, ey, et)),
+        dtype=float,
+    ).reshape(3)
+    if H is not None:
+        ce, se = math.cos(et), math.sin(et)
+        Hj = np.array([[ce, -se, 0.0], [se, ce, 0.0], [0.0, 0.0, 1.0]])
+        # A left perturbation Pose2(a) E of E moves e by L a, L = [[I, J e_xy], [0, 1]]
+        L = np.array([[1.0, 0.0, -ey], [0.0, 1.0, ex], [0.0, 0.0, 1.0]])
+        # Xi Pose2(dx): E -> D^-1 Pose2(-dx) D E, a = -Ad(D^-1) dx; Ad(T) = [[R, (ty, -tx)], [0, 1]]
+        tx, ty = -(cd * d[0] + sd * d[1]), -(-sd * d[0] + cd * d[1])  # the translation of D^-1
+        AdDinv = np.array([[cd, sd, ty], [-sd, cd, -tx], [0.0, 0.0, 1.0]])
+        Hi = -L @ AdDinv
+        # d + dd = D Pose2(eta), eta = blockdiag(R(-d_theta), 1) dd: E -> Pose2(-eta) E
+        Rd = np.array([[cd, sd, 0.0], [-sd, cd, 0.0], [0.0, 0.0, 1.0]])
+        Hc = -L @ Rd @ J
+        # the Jacobians above are of E's (x, y, theta); a right perturbation of E is
+        # blockdiag(R(-theta_E), 1) of that, and Logmap's Jacobian is with respect to it
+        T = Hlog @ np.array([[ce, se, 0.0], [-se, ce, 0.0], [0.0, 0.0, 1.0]])
+        H[:] = [T @ Hi, T @ Hj, T @ Hc]
+    return e
 
 
 @dataclass
@@ -317,9 +431,13 @@ class ISAM2Slam:
         self.isam = gtsam.ISAM2(params)
         self._graph = gtsam.NonlinearFactorGraph()
         self._values = gtsam.Values()
-        self.pre = _Preintegrator(motion, M, Q_rate)  # the odometry since the newest node
+        # self-calibration: a correction c of the controls, estimated with the path (SmootherConfig)
+        self.n_cal = len(self.cfg.calibration_stds)
+        self.pre = _Preintegrator(motion, M, Q_rate, self.cfg if self.n_cal else None)  # odometry since the newest node
+        self._cal = np.zeros(self.n_cal)  # the latest estimate of c
         self.node_t: list[float] = [float(t0)]
         self.deltas: list[np.ndarray] = []  # the odometry from node i to node i + 1, in node i's frame
+        self.delta_J: list[np.ndarray] = []  # its Jacobian with respect to the calibration (3, n_cal)
         self.labels: list = []
         self._index: dict = {}
         self._lm_cache: list[np.ndarray] = []  # latest landmark estimates (refreshed when in reach)
@@ -349,6 +467,12 @@ class ISAM2Slam:
         prior = gtsam.noiseModel.Gaussian.Covariance(_spd(Rt @ P0 @ Rt.T))
         self._graph.add(gtsam.PriorFactorPose2(self._X(0), gtsam.Pose2(*p), prior))
         self._values.insert(self._X(0), gtsam.Pose2(*p))
+        if self.n_cal:
+            stds = np.array(self.cfg.calibration_stds)
+            self._graph.add(
+                gtsam.PriorFactorVector(self._C, np.zeros(self.n_cal), gtsam.noiseModel.Diagonal.Sigmas(stds))
+            )
+            self._values.insert(self._C, np.zeros(self.n_cal))
         if known_map:
             mp = gtsam.noiseModel.Isotropic.Sigma(2, max(self.cfg.map_prior_std, 1e-9))
             for lab, xy in known_map.items():
@@ -371,6 +495,40 @@ class ISAM2Slam:
 
     def _L(self, j: int) -> int:
         return self.gtsam.symbol("l", j)
+
+    @property
+    def _C(self) -> int:
+        return self.gtsam.symbol("c", 0)
+
+    def _pre_delta(self) -> np.ndarray:
+        """The odometry since the newest node, corrected by the latest calibration estimate."""
+        if not self.n_cal:
+            return self.pre.delta
+        d = self.pre.delta + self.pre.J @ self._cal
+        d[2] = float(wrap(d[2]))
+        return d
+
+    def calibrated_controls(self, u0: float, u1: float) -> tuple[float, float]:
+        """The controls corrected by the latest calibration estimate."""
+        if not self.n_cal:
+            return u0, u1
+        B = self.cfg.calibration_columns(u0, u1)
+        du = B @ self._cal
+        return u0 + float(du[0]), u1 + float(du[1])
+
+    def calibration_estimate(self) -> np.ndarray:
+        """The calibration c from all readings (empty without self-calibration)."""
+        if not self.n_cal:
+            return np.zeros(0)
+        return np.asarray(self.isam.calculateEstimateVector(self._C), dtype=float)
+
+    def calibration(self) -> dict:
+        """name -> (estimate, standard deviation) of the self-calibration (empty without)."""
+        if not self.n_cal:
+            return {}
+        c = self.calibration_estimate()
+        sd = np.sqrt(np.diag(np.asarray(self.isam.marginalCovariance(self._C))))
+        return {n: (float(v), float(e)) for n, v, e in zip(self.cfg.calibration_names, c, sd, strict=True)}
 
     @property
     def n_nodes(self) -> int:
@@ -401,6 +559,8 @@ class ISAM2Slam:
         self._graph = self.gtsam.NonlinearFactorGraph()
         self._values = self.gtsam.Values()
         newest = self.n_nodes - 1
+        if self.n_cal:
+            self._cal = np.asarray(self.isam.calculateEstimateVector(self._C), dtype=float)
         if self.front_end is None:
             e = self.isam.calculateEstimatePose2(self._X(newest))
             self._last = np.array([e.x(), e.y(), e.theta()])
@@ -448,14 +608,14 @@ class ISAM2Slam:
             fe = self.front_end
             if fe is not None:
                 motion, M, Q = self._fe_motion
-                new, G, V = motion(fe.pose, u0, u1, dt)
+                new, G, V = motion(fe.pose, *self.calibrated_controls(u0, u1), dt)
                 new[2] = float(wrap(new[2]))
                 fe.predict(new, G, V, control_noise(M, u0, u1, dt), Q * dt)
 
     def _since_sent(self) -> tuple[np.ndarray, np.ndarray]:
         """The odometry from the newest node in iSAM2 to now (its frame) and its covariance."""
         a, Ca = self._chain
-        b, Cb = self.pre.delta, self.pre.cov
+        b, Cb = self._pre_delta(), self.pre.cov
         c, s = math.cos(a[2]), math.sin(a[2])
         Ja = np.array([[1.0, 0.0, -s * b[0] - c * b[1]], [0.0, 1.0, c * b[0] - s * b[1]], [0.0, 0.0, 1.0]])
         Jb = _rot3(float(a[2]))
@@ -502,8 +662,12 @@ class ISAM2Slam:
         d = self.pre.delta
         A = _rot3(float(d[2])).T  # the covariance of delta, (x, y, phi) in node i's frame, into the tangent at delta
         noise = g.noiseModel.Gaussian.Covariance(_spd(A @ self.pre.cov @ A.T, self.cfg.odometry_floor**2))
-        self._graph.add(g.BetweenFactorPose2(self._X(i), self._X(i + 1), g.Pose2(*d), noise))
-        self.deltas.append(d.copy())
+        if self.n_cal:
+            self._graph.add(self._calibrated_factor(i, noise))
+        else:
+            self._graph.add(g.BetweenFactorPose2(self._X(i), self._X(i + 1), g.Pose2(*d), noise))
+        self.deltas.append(d.copy())  # uncorrected; with self-calibration d + delta_J[i] c
+        self.delta_J.append(self.pre.J.copy())
         self._chain = self._since_sent()
         guess = self.predicted_pose if self.front_end is not None else _compose(self._last, self._chain[0])
         self._values.insert(self._X(i + 1), g.Pose2(*guess))
@@ -513,6 +677,24 @@ class ISAM2Slam:
         self.counts["nodes"] += 1
         self._unsent_nodes += 1
         return i + 1
+
+    def _calibrated_factor(self, i: int, noise):
+        """The pose-to-pose factor X_i - X_(i+1) - C: the odometry delta0 + J c (:func:`calibrated_between_error`)."""
+        g = self.gtsam
+        delta0, J = self.pre.delta.copy(), self.pre.J.copy()
+        kc = self._C
+
+        def error(this, values, H):
+            pi, pj = values.atPose2(this.keys()[0]), values.atPose2(this.keys()[1])
+            xi = (pi.x(), pi.y(), pi.theta())
+            xj = (pj.x(), pj.y(), pj.theta())
+            out: list | None = [] if H is not None else None
+            e = calibrated_between_error(xi, xj, values.atVector(this.keys()[2]), delta0, J, out)
+            if H is not None:
+                H[0], H[1], H[2] = out
+            return e
+
+        return g.CustomFactor(noise, [self._X(i), self._X(i + 1), kc], error)
 
     def _maybe_flush(self) -> None:
         if self._unsent_nodes >= self.cfg.update_every:
@@ -791,7 +973,9 @@ def _smoother_loop(
             front_end.grow_map = False
     sm = ISAM2Slam(x0, P0, motion, M, Q_rate, cfg, association, known_map, t0=float(odo_t[0]), front_end=front_end)
     rec_node = np.zeros(K, dtype=np.int64)
-    rec_delta = np.zeros((K, 3))
+    rec_delta = np.zeros((K, 3))  # the odometry since the record's node (uncorrected)
+    rec_J = np.zeros((K, 3, sm.n_cal))  # its Jacobian with respect to the calibration
+    rec_online = np.zeros((K, 3))  # the same, corrected by the calibration estimated by then
     dr = np.empty((K, 3))
     dr[0] = np.asarray(x0, dtype=float)
     dr_pose = dr[0].copy()
@@ -824,14 +1008,25 @@ def _smoother_loop(
             sm.node(t_next)
         rec_node[k + 1] = sm.n_nodes - 1
         rec_delta[k + 1] = sm.pre.delta
+        if sm.n_cal:
+            rec_J[k + 1] = sm.pre.J
+            rec_online[k + 1] = sm._pre_delta()
         dr_pose = motion(dr_pose, u0, u1, t_next - float(odo_t[k]))[0]
         dr[k + 1] = dr_pose
     # the online estimate at each record: its node as estimated when it was added, with the odometry since
-    online = _compose(np.array(sm.node_est)[rec_node], rec_delta)
+    online = _compose(np.array(sm.node_est)[rec_node], rec_online if sm.n_cal else rec_delta)
     online[0] = np.asarray(x0, dtype=float)
     sm.finish(float(odo_t[-1]))
     nodes, lms = sm.estimate()
     node_t = np.asarray(sm.node_t)
+    total = np.zeros((len(nodes), 3))
+    total[: len(sm.deltas)] = np.array(sm.deltas).reshape(-1, 3)
+    if sm.n_cal:  # the odometry corrected by the final calibration
+        c = sm.calibration_estimate()
+        rec_delta = rec_delta + rec_J @ c
+        rec_delta[:, 2] = wrap(rec_delta[:, 2])
+        total[: len(sm.deltas)] += np.array(sm.delta_J).reshape(-1, 3, sm.n_cal) @ c
+        total[:, 2] = wrap(total[:, 2])
     # the path: each record from the node before it with the odometry since, blended towards the node
     # after it so that the path is continuous (the odometry between two nodes is not their estimate's)
     a = _compose(nodes[rec_node], rec_delta)
@@ -840,8 +1035,6 @@ def _smoother_loop(
     poses = a.copy()
     if np.any(has_next):
         # b: the same record reached backwards from node i+1, X_{i+1} (-) Delta_i,i+1^-1 (+) delta
-        total = np.zeros((len(nodes), 3))
-        total[: len(sm.deltas)] = np.array(sm.deltas).reshape(-1, 3)
         b = _compose(nodes[nxt], _compose(_inverse(total[rec_node]), rec_delta))
         span = np.maximum(node_t[nxt] - node_t[rec_node], 1e-12)
         w = np.clip((odo_t - node_t[rec_node]) / span, 0.0, 1.0)[:, None] * has_next[:, None]
@@ -854,5 +1047,16 @@ def _smoother_loop(
     covs = np.array([sm.pose_cov(i, nodes[i]) for i in cov_idx]).reshape(-1, 3, 3)
     lcovs = np.array([sm.landmark_cov(j) for j in range(sm.n_landmarks)]).reshape(-1, 2, 2)
     return SmootherResult(
-        poses, dr, online, node_t[cov_idx], covs, used, lms, lcovs, list(sm.labels), node_t, dict(sm.counts)
+        poses,
+        dr,
+        online,
+        node_t[cov_idx],
+        covs,
+        used,
+        lms,
+        lcovs,
+        list(sm.labels),
+        node_t,
+        dict(sm.counts),
+        sm.calibration(),
     )
