@@ -1,6 +1,7 @@
 """EKF against iSAM2 against dead reckoning on the real datasets: path RMS, landmark RMS, time.
 
     python benchmarks/bench_smoothing.py [--data DIR] [--robots 1,2,3,4,5] [--skip-victoria-park]
+                                         [--runs slam/unknown,...] [--backends ekf,isam2]
                                          [--json FILE] [--markdown FILE]
 
 Runs, with the settings ``pgr slam`` uses (``pgr.estimation.runs``):
@@ -122,9 +123,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robots", default=None, help="MRCLAM robots, e.g. 1,2,3 (default: all)")
     ap.add_argument("--skip-victoria-park", action="store_true")
     ap.add_argument("--skip-mrclam", action="store_true")
+    ap.add_argument(
+        "--runs",
+        default=None,
+        help="MRCLAM runs, mode/association, e.g. slam/unknown (default: "
+        + ",".join(f"{m}/{a}" for m, a in RUNS)
+        + ")",
+    )
+    ap.add_argument("--backends", default=None, help="back ends, e.g. ekf (default: " + ",".join(BACKENDS) + ")")
     ap.add_argument("--json", default=None, metavar="FILE")
     ap.add_argument("--markdown", default=None, metavar="FILE")
     args = ap.parse_args(argv)
+    runs = RUNS
+    if args.runs:
+        runs = tuple(tuple(r.split("/", 1)) for r in args.runs.split(","))
+        bad = [f"{m}/{a}" for m, a in runs if (m, a) not in RUNS]
+        if bad:
+            ap.error(f"--runs: {', '.join(bad)} (allowed: {', '.join(f'{m}/{a}' for m, a in RUNS)})")
+    backends = BACKENDS
+    if args.backends:
+        backends = tuple(args.backends.split(","))
+        bad = [b for b in backends if b not in BACKENDS]
+        if bad:
+            ap.error(f"--backends: {', '.join(bad)} (allowed: {', '.join(BACKENDS)})")
     data = find_data_dir(args.data)
     if data is None:
         print("no data folder (pass --data DIR with mrclam/ and victoria_park/)", file=sys.stderr)
@@ -137,8 +158,8 @@ def main(argv: list[str] | None = None) -> int:
                 robots = [r for r in robots if str(r) in args.robots.split(",")]
             for k in robots:
                 d = load_mrclam(ds, k)
-                for mode, assoc in RUNS:
-                    for b in BACKENDS:
+                for mode, assoc in runs:
+                    for b in backends:
                         run, cpu = _timed(lambda d=d, a=assoc, b=b, m=mode: run_mrclam(d, a, backend=b, mode=m))
                         rows.append(_row(ds.name, k, mode, assoc, b, run, cpu))
                         r = rows[-1]
@@ -151,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     vp = data / "victoria_park"
     if not args.skip_victoria_park and (vp / "aa3_dr.mat").is_file():
         d = load_victoria_park(vp)
-        for b in BACKENDS:
+        for b in backends:
             run, cpu = _timed(lambda b=b: run_victoria_park(d, backend=b))
             rows.append(_row("victoria-park", None, "slam", "unknown", b, run, cpu))
             print(f"victoria-park {b}: {rows[-1]['position_rmse_m']:.3f} m, {run.seconds:.1f} s", file=sys.stderr)

@@ -219,6 +219,37 @@ def test_new_landmark_only_after_confirmation_and_spurious_rejected():
     assert rep.rejected == [0] and ekf.n_landmarks == 1
 
 
+def test_new_landmark_separation_keeps_a_feature_near_a_mapped_landmark_out_of_the_map():
+    """A second landmark 0.6 m behind a mapped one (the reading far outside the gate and past the new-landmark
+    threshold): without the rule it enters the map after its sightings, with a 1 m separation it is rejected;
+    a feature 3 m from every mapped landmark still becomes one."""
+    R = MeasurementNoise(0.02, 0.01).matrix(False)
+    counts = {}
+    for sep in (0.0, 1.0):
+        cfg = AssociationConfig(confirm_count=2, confirm_window=1.0, new_landmark_separation=sep)
+        ekf = EKFSlam((0, 0, 0), np.eye(3) * 1e-6, association=cfg)
+        ekf.update(np.array([[2.0, 0.5]]), R, t=0.0)
+        ekf.update(np.array([[2.0, 0.5]]), R, t=0.1)
+        assert ekf.n_landmarks == 1
+        for i in range(3):
+            rep = ekf.update(np.array([[2.0, 0.5], [2.6, 0.5]]), R, t=0.2 + 0.1 * i)
+            if sep > 0:
+                assert rep.rejected == [1] and rep.associated == [(0, 0)]
+        counts[sep] = ekf.n_landmarks
+        for i in range(2):
+            ekf.update(np.array([[2.0, -1.0]]), R, t=1.0 + 0.1 * i)  # 2.9 m from the mapped landmark
+        assert ekf.n_landmarks == counts[sep] + 1
+    assert counts == {0.0: 2, 1.0: 1}
+
+
+def test_new_landmark_separation_is_validated():
+    assert AssociationConfig().new_landmark_separation == 0.0
+    with pytest.raises(ParameterError, match="new_landmark_separation"):
+        AssociationConfig(new_landmark_separation=-0.1)
+    with pytest.raises(ParameterError, match="new_landmark_separation"):
+        AssociationConfig(new_landmark_separation=math.inf)
+
+
 def test_known_association_gates_outliers():
     ekf = EKFSlam((0, 0, 0), np.eye(3) * 1e-6)
     R = MeasurementNoise(0.05, 0.01).matrix(False)

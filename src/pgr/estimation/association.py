@@ -13,7 +13,9 @@ Section 6.3.2 only says "associate, ignore fake features, add new ones". pgr mak
 3. **New or spurious.** An unpaired feature far from every landmark (all ``D2_ij`` above
    ``chi2(m, new_landmark_probability)``) is a new-landmark candidate: it enters the map after
    ``confirm_count`` sightings within ``confirm_window`` seconds (:class:`pgr.estimation.EKFSlam`).
-   An unpaired feature near a landmark is ambiguous and rejected (a fake feature).
+   An unpaired feature near a landmark is ambiguous and rejected (a fake feature): near in D2, or
+   (``new_landmark_separation`` > 0) with its position, from the current pose, within that many metres
+   of a mapped landmark's mean.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.pose import wrap
-from ..params import positive, real
+from ..params import param, positive, real, validate_fields
 from .measurement import stacked_jacobian
 
 __all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
@@ -56,8 +58,19 @@ class AssociationConfig:
     search_radius: float = 10.0  # m beyond the longest feature range: landmarks considered
     max_nodes: int = 2000
     known_gate: bool = True  # with known association, still reject readings outside the gate
+    new_landmark_separation: float = param(
+        "new_landmark_separation",
+        "an unpaired feature whose position lies this close to a mapped landmark's mean is rejected, not a "
+        "new-landmark candidate (0: no such rule)",
+        units="m",
+        lo=0.0,
+        hi=100.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
 
     def __post_init__(self) -> None:
+        validate_fields(self)
         if self.method not in METHODS:
             raise ParameterError("method", self.method, " / ".join(METHODS))
         for name in ("gate_probability", "new_landmark_probability"):
@@ -268,11 +281,24 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     paired = {i for i, _ in pairs_c}
     new_t = chi2_quantile(m, cfg.new_landmark_probability)
     nearest = np.min(d2, axis=1).tolist()
+    close = _near_mapped(ekf, z, lms, cfg.new_landmark_separation)
     for i in range(k):
         if i in paired:
             continue
-        if nearest[i] > new_t:
+        if nearest[i] > new_t and not close[i]:
             res.unmatched.append(i)
         else:
             res.rejected.append(i)
     return res
+
+
+def _near_mapped(ekf, z: np.ndarray, lms: np.ndarray, separation: float) -> list[bool]:
+    """Per feature: does its position (from the current pose) lie within ``separation`` of a mapped
+    landmark's mean? (All False when ``separation`` is 0.)"""
+    if separation <= 0.0 or lms.shape[0] == 0:
+        return [False] * z.shape[0]
+    x, y, h = ekf.pose.tolist()
+    fx = x + z[:, 0] * np.cos(h + z[:, 1])
+    fy = y + z[:, 0] * np.sin(h + z[:, 1])
+    dist = np.hypot(fx[:, None] - lms[None, :, 0], fy[:, None] - lms[None, :, 1])
+    return (np.min(dist, axis=1) < separation).tolist()

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -148,24 +148,30 @@ class MRCLAMConfig:
         validate_fields(self)
 
 
-#: Unknown association: the same process model; a range of 0.3 m and a 95 % gate, so that the gate
-#: still separates landmarks (the MRCLAM landmarks stand in clusters 0.15-0.25 m apart: with 0.7 m
-#: every landmark of a cluster is compatible with every feature and most readings are ambiguous).
+#: Unknown association: the same process model; a range of 0.5 m, a 95 % gate and no new landmark
+#: within 1 m of a mapped one. The MRCLAM landmarks stand in clusters of two or three 0.15-0.25 m apart
+#: (clusters 2 m and more apart), which a reading at 3-6 m cannot tell apart: the filter maps one
+#: landmark per cluster, and the 1 m separation keeps a cluster's other members (and a short reading
+#: of it) from entering the map as landmarks of their own. Chosen on Dataset 6 (robots 1-5, mean path
+#: RMS; BENCHMARKS.md): 0.712 m with 0.3 m and no separation, 0.620 m so.
 MRCLAM_UNKNOWN = MRCLAMConfig(
-    noise=MeasurementNoise(range_std=0.3, bearing_std=0.02),
+    noise=MeasurementNoise(range_std=0.5, bearing_std=0.02),
     association=AssociationConfig(
         gate_probability=0.95,
         new_landmark_probability=1 - 1e-6,
         confirm_count=3,
         confirm_window=10.0,
         search_radius=3.0,
+        new_landmark_separation=1.0,
     ),
 )
 
 #: Localisation on the surveyed map (``--mode localize``): the known-association settings.
 MRCLAM_LOCALIZE = MRCLAMConfig()
-#: Localisation with unknown association: the unknown-association settings.
-MRCLAM_LOCALIZE_UNKNOWN = MRCLAM_UNKNOWN
+#: Localisation with unknown association: the unknown-association settings with a range of 0.3 m (the
+#: surveyed map holds every landmark of a cluster, which the tighter gate tells apart better; a new
+#: landmark never enters that map, so the separation has no effect there).
+MRCLAM_LOCALIZE_UNKNOWN = replace(MRCLAM_UNKNOWN, noise=MeasurementNoise(range_std=0.3, bearing_std=0.02))
 
 
 @dataclass
