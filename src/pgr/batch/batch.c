@@ -104,7 +104,9 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
         /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
 #pragma omp simd
         for (long i = lo; i < hi; i++) {
-            const double active = (status[i] == 0.0) ? 1.0 : 0.0;
+            /* the rules' tests are int masks combined by & and | (gcc keeps them in AVX-512 mask registers);
+               a state array is written only where it changes (masked stores, no load-blend-store) */
+            const int active = status[i] == 0.0;
             const double xi = x[i], yi = y[i], ti = th[i], l1 = lam1[i], l2 = lam2[i];
             const double c = sin(ti + HALF_PI), s = sin(ti);
             double u1;
@@ -114,43 +116,43 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
             /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
             const double r2 = xi * xi + yi * yi;
             const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
-            const double at_goal = ((r2 <= pos_tol2) ? 1.0 : 0.0) * ((fabs(wrapped) <= head_tol) ? 1.0 : 0.0);
-            const double stalled = ((r2 <= capture2) ? 1.0 : 0.0) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) *
-                                   ((capture2 > 0.0) ? 1.0 : 0.0);
-            const double conv = fmax(at_goal, stalled); /* converged or captured */
+            const int near = r2 <= pos_tol2;
+            const int slow = fabs(u1) < stop_speed;
+            const int at_goal = near & (fabs(wrapped) <= head_tol);
+            const int stalled = (r2 <= capture2) & slow & (capture2 > 0.0);
+            const int conv = at_goal | stalled; /* converged or captured */
             const double g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
-            /* masks are 0.0 / 1.0 doubles combined by products: short-circuit logic, integer masks and
-               integer arrays all stop gcc from vectorising this loop */
             /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
-            const double away = ((r2 > pos_tol2) ? 1.0 : 0.0) * ((u1 * u1 < stop_ratio2 * g2) ? 1.0 : 0.0);
-            const double stall = (1.0 - conv) * ((fabs(u1) < stop_speed) ? 1.0 : 0.0) * ((fabs(omega) < stop_turn) ? 1.0 : 0.0) *
-                                 (complete ? away + stall_at_goal * ((r2 <= pos_tol2) ? 1.0 : 0.0) : away);
-            const double chatter = complete ? ((crossings[i] - cross_base[i] >= max_crossings) ? 1.0 : 0.0) : 0.0;
-            const double stop = complete ? fmax(stall, (1.0 - conv) * chatter) : stall;
-            const double tout = timing_out ? (1.0 - conv) * (1.0 - stop) * ((steps[i] >= n_steps) ? 1.0 : 0.0) : 0.0;
-            const double go = active * (1.0 - conv) * (1.0 - stop) * (1.0 - tout);
+            const int away = !near & (u1 * u1 < stop_ratio2 * g2);
+            const int stall = !conv & slow & (fabs(omega) < stop_turn) &
+                              (complete ? away | ((stall_at_goal != 0.0) & near) : away);
+            const int chatter = complete ? (crossings[i] - cross_base[i] >= max_crossings) : 0;
+            const int stop = complete ? stall | (!conv & chatter) : stall;
+            const int tout = timing_out ? !conv & !stop & (steps[i] >= n_steps) : 0;
+            const int go = active & !conv & !stop & !tout;
             double xn, yn, tn;
             pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
-            const double cross = (((xi < 0.0) ? 1.0 : 0.0) * ((xn > 0.0) ? 1.0 : 0.0) +
-                                  ((xi > 0.0) ? 1.0 : 0.0) * ((xn < 0.0) ? 1.0 : 0.0)) *
-                                 ((xn * xn + yn * yn > pos_tol2) ? 1.0 : 0.0);
-            const double sg = u1 > 0.0 ? 1.0 : (u1 < 0.0 ? -1.0 : 0.0);
-            /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed */
+            const int cross = (((xi < 0.0) & (xn > 0.0)) | ((xi > 0.0) & (xn < 0.0))) & (xn * xn + yn * yn > pos_tol2);
+            /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed; the sign is +-1 or 0, so
+               prev * u1 < 0 is exactly "both nonzero and opposite" */
             const double prev = u1_sign[i];
-            const double rev = ((prev != 0.0) ? 1.0 : 0.0) * ((sg != 0.0) ? 1.0 : 0.0) * ((sg != prev) ? 1.0 : 0.0);
+            const int rev = prev * u1 < 0.0;
             const double au1 = fabs(u1);
-            const double curv = fabs(omega) / ((au1 == 0.0) ? 1.0 : au1) * ((au1 == 0.0) ? 0.0 : 1.0);
-            x[i] = (go != 0.0) ? xn : xi;
-            y[i] = (go != 0.0) ? yn : yi;
-            th[i] = (go != 0.0) ? tn : ti;
-            status[i] = (active != 0.0) ? conv + 2.0 * stop + 3.0 * tout : status[i];
-            u1_at_stop[i] = (active * stop != 0.0) ? u1 : u1_at_stop[i];
-            u1_sign[i] = (go * sg != 0.0) ? sg : u1_sign[i];
-            steps[i] += go;
-            crossings[i] += go * cross;
-            reversals[i] += go * rev;
-            path[i] += go * au1 * h;
-            kappa[i] = fmax(kappa[i], go * curv);
+            const double curv = (au1 == 0.0) ? 0.0 : fabs(omega) / ((au1 == 0.0) ? 1.0 : au1);
+            /* the status changes at most once: conv, stop and tout exclude each other */
+            if (active & (conv | stop | tout)) status[i] = conv ? 1.0 : (stop ? 2.0 : 3.0);
+            if (active & stop) u1_at_stop[i] = u1;
+            if (go) {
+                x[i] = xn;
+                y[i] = yn;
+                th[i] = tn;
+                steps[i] += 1.0;
+                path[i] += au1 * h;
+                kappa[i] = fmax(kappa[i], curv);
+                if (u1 != 0.0) u1_sign[i] = copysign(1.0, u1);
+                if (cross) crossings[i] += 1.0;
+                if (rev) reversals[i] += 1.0;
+            }
         }
     }
 }
