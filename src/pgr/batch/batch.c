@@ -106,16 +106,20 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
         for (long i = lo; i < hi; i++) {
             /* the rules' tests are int masks combined by & and | (gcc keeps them in AVX-512 mask registers);
                a state array is written only where it changes (masked stores, no load-blend-store) */
-            const int active = status[i] == 0.0;
             const double xi = x[i], yi = y[i], ti = th[i], l1 = lam1[i], l2 = lam2[i];
             const double c = sin(ti + HALF_PI), s = sin(ti);
             double u1;
             const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
             const double lim = fabs(u1) * T / L;
             const double omega = car ? fmin(fmax(w, -lim), lim) : w;
+            /* the arc first: the rules below then run after the last vector call (sin), and their masks are not
+               spilled across it */
+            double xn, yn, tn;
+            pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
             /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
             const double r2 = xi * xi + yi * yi;
             const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
+            const int active = status[i] == 0.0;
             const int near = r2 <= pos_tol2;
             const int slow = fabs(u1) < stop_speed;
             const int at_goal = near & (fabs(wrapped) <= head_tol);
@@ -130,8 +134,6 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
             const int stop = complete ? stall | (!conv & chatter) : stall;
             const int tout = timing_out ? !conv & !stop & (steps[i] >= n_steps) : 0;
             const int go = active & !conv & !stop & !tout;
-            double xn, yn, tn;
-            pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
             const int cross = (((xi < 0.0) & (xn > 0.0)) | ((xi > 0.0) & (xn < 0.0))) & (xn * xn + yn * yn > pos_tol2);
             /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed; the sign is +-1 or 0, so
                prev * u1 < 0 is exactly "both nonzero and opposite" */
