@@ -1,6 +1,7 @@
 """The C kernel alone: the hybrid step (every lane active) against the bare step, per wall and CPU second.
 
-Run with ``python benchmarks/bench_kernel.py`` (``--runs N``; ``--build=FLAGS``, with the ``=`` since the flags start with a dash, to compare builds
+Run with ``python benchmarks/bench_kernel.py`` (``--runs N``; ``--build=FLAGS``, with the ``=``
+since the flags start with a dash, to compare builds
 of ``batch.c`` with other compiler flags, e.g. ``--build=-mprefer-vector-width=256``, each built in
 a temporary folder with the package's flags plus those). 100 000 random starts (seed 0), 200
 samples in one call, 1 and 2 threads, the configurations alternated; the load average is printed.
