@@ -215,3 +215,27 @@ def test_switches_cannot_compound_into_a_runaway():
         r = simulate(car, PGROrigin(g, car), tuple(s), duration=200.0, control_period=0.01, switching=sw)
         assert np.isfinite(r.final_pose).all() and r.final_gains["lambda2"] <= 100 * g.lam2 + 1e-12
         assert {"converged": 1, "stopped": 2, "timeout": 3}[r.outcome] == out
+
+
+@pytest.mark.skipif(not kernel_available(), reason="needs the C kernel")
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_robot_gives_the_same_bits_in_any_lane(threads):
+    """Copies of one start end bit for bit alike wherever they run: in a whole vector, in the robots past
+    the last whole vector, alone, on either worker (before the kernel ran those in gcc's scalar remainder
+    loop, with other sin and atan: 45 of 50 random starts differed in the last bits between lanes)."""
+    sw = SwitchingConfig("lambda2", 0.02)
+    for s in _starts(6, 11):
+        alone = simulate_batch(CAR, G, s[None, :], duration=3.0, control_period=0.01, switching=sw, engine="c")
+        many = simulate_batch(
+            CAR,
+            G,
+            np.tile(s, (2 * 1024 + 13, 1)),
+            duration=3.0,
+            control_period=0.01,
+            switching=sw,
+            engine="c",
+            threads=threads,
+        )
+        for name in ("final_pose", "path_length", "peak_steer", "time", "crossings", "switches"):
+            a, m = getattr(alone, name), getattr(many, name)
+            assert np.array_equal(m, np.broadcast_to(a, m.shape)), (name, s)

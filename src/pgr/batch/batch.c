@@ -190,6 +190,32 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
 #undef PGR_RUN
 }
 
+/* The robots past the last whole vector (count % PGR_VEC of them) run in a vector of their own: copied into
+ * PGR_VEC-lane buffers padded with inactive lanes (status 1), run by the same loop, copied back. Left in place
+ * they would run in gcc's scalar remainder loop, with glibc's scalar sin and atan instead of libmvec's, and a
+ * robot's last bits would depend on the lane it runs in (measured: 45 of 50 random starts, 13 copies of one
+ * robot, 640 samples). PGR_VEC = 8, the doubles of one 512-bit vector, a multiple of every narrower width. */
+#define PGR_VEC 8
+static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
+                     const double *lam1, const double *lam2, double *status, double *steps, double *crossings,
+                     double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
+                     const double *cross_base)
+{
+    const long n = count - lo;
+    double b[14][PGR_VEC];
+    double *arr[14] = {x, y, th, (double *)lam1, (double *)lam2, status, steps, crossings, u1_at_stop, u1_sign,
+                       reversals, path, kappa, (double *)cross_base};
+    for (int a = 0; a < 14; a++)
+        for (long j = 0; j < PGR_VEC; j++) b[a][j] = arr[a][lo + (j < n ? j : 0)];
+    for (long j = n; j < PGR_VEC; j++) b[5][j] = 1.0; /* padding: converged, never moves */
+    run_block(0, PGR_VEC, p, chunk, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10], b[11], b[12],
+              b[13]);
+    for (int a = 0; a < 14; a++) {
+        if (a == 3 || a == 4 || a == 13) continue; /* lam1, lam2, cross_base: read only */
+        for (long j = 0; j < n; j++) arr[a][lo + j] = b[a][j];
+    }
+}
+
 /* Seconds of this thread: wall (CLOCK_MONOTONIC) and CPU (CLOCK_THREAD_CPUTIME_ID, the time this thread
  * was actually running, whatever else the machine does). */
 static inline void pgr_clocks(double *wall, double *cpu)
@@ -209,9 +235,21 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
                      double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
                      double *reversals, double *path, double *kappa, const double *cross_base, double *busy)
 {
-    const long block = PGR_BLOCK;
-    const long nblocks = (count + block - 1) / block;
+    const long block = PGR_BLOCK; /* a multiple of PGR_VEC */
+    const long whole = count - count % PGR_VEC; /* robots in whole vectors; the rest: run_tail */
+    const long nblocks = (whole + block - 1) / block;
     const int32_t nt = (nblocks < nthreads) ? (int32_t)(nblocks > 0 ? nblocks : 1) : nthreads;
+    if (whole < count) {
+        double w0 = 0.0, c0 = 0.0, w1, c1;
+        if (busy) pgr_clocks(&w0, &c0);
+        run_tail(whole, count, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign,
+                 reversals, path, kappa, cross_base);
+        if (busy) {
+            pgr_clocks(&w1, &c1);
+            busy[0] += w1 - w0;
+            busy[1] += c1 - c0;
+        }
+    }
 #pragma omp parallel num_threads(nt) if (nt > 1)
     {
         double w0 = 0.0, c0 = 0.0, w1, c1;
@@ -219,7 +257,7 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
         if (busy) pgr_clocks(&w0, &c0);
 #pragma omp for schedule(dynamic, 1) nowait
         for (long b = 0; b < nblocks; b++) {
-            const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
+            const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
             run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign,
                       reversals, path, kappa, cross_base);
             mine++;
