@@ -16,6 +16,16 @@ _BACKEND_HELP = (
 )
 
 
+def _robot(text: str) -> int | str:
+    """An argparse type: a robot number, or ``all`` (every robot of the dataset, in one smoother)."""
+    if text == "all":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a robot number or 'all'") from None
+
+
 def _add_backend(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=("ekf", "isam2"), default="ekf", help=_BACKEND_HELP)
 
@@ -38,7 +48,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     vp.set_defaults(func=_cmd_slam)
     mr = ssub.add_parser("mrclam", help="one robot of an UTIAS MRCLAM dataset (unicycle, 15 landmarks)")
     mr.add_argument("data_dir", metavar="DATA_DIR", help="an MRCLAM_Dataset folder (Robot*_*.dat, Barcodes.dat)")
-    mr.add_argument("--robot", type=int, required=True, metavar="K", help="robot number (1-5 in Dataset 6)")
+    mr.add_argument(
+        "--robot",
+        type=_robot,
+        required=True,
+        metavar="K",
+        help="robot number (1-5 in Dataset 6), or 'all': every robot in one iSAM2 with the landmarks shared "
+        "(--backend isam2, known association, slam; one folder robotK/ per robot and a summary.json of the team)",
+    )
     mr.add_argument(
         "--association",
         choices=("known", "unknown"),
@@ -77,6 +94,8 @@ def _cmd_slam(args: argparse.Namespace) -> int:
         from ..estimation.smoothing import require_gtsam
 
         require_gtsam()  # before reading anything: one line if GTSAM is missing
+    if args.dataset == "mrclam" and args.robot == "all":
+        return _cmd_slam_team(args)
     with output_folder(args.out) as out:
         if args.dataset == "victoria-park":
             run = run_victoria_park(load_victoria_park(args.data_dir), backend=args.backend)
@@ -103,6 +122,49 @@ def _cmd_slam(args: argparse.Namespace) -> int:
         line += f"; landmark RMS error {s['landmark_rmse_m']:.3f} m"
     print(line)
     print(f"wrote {out / 'summary.json'}")
+    return 0
+
+
+def _cmd_slam_team(args: argparse.Namespace) -> int:
+    """``pgr slam mrclam DIR --robot all``: every robot of the dataset in one smoother."""
+    from ..errors import ParameterError
+    from ..estimation.datasets import load_mrclam, mrclam_robots
+    from ..estimation.runs import run_mrclam_team
+    from ..io.atomic import output_folder
+    from ..io.outputs import write_summary
+    from ..io.slam_outputs import write_slam_outputs
+
+    if args.backend != "isam2" or args.association != "known" or args.mode != "slam":
+        raise ParameterError(
+            "--robot",
+            "all",
+            "with --backend isam2 --association known --mode slam (the team is one iSAM2 with the landmarks shared)",
+        )
+    robots = mrclam_robots(args.data_dir)
+    data = [load_mrclam(args.data_dir, k) for k in (robots or [1])]  # no robot: load_mrclam's one line
+    with output_folder(args.out) as out:
+        team = run_mrclam_team(data)
+        per = []
+        for k, run in zip(team.robots, team.runs, strict=True):
+            sub = out / f"robot{k}"
+            sub.mkdir()
+            s = write_slam_outputs(run, sub)
+            if not args.no_figure:
+                from ..plotting.slam import slam_figure
+
+                slam_figure(run, sub / "slam.png", reference_label="Vicon ground truth")
+            per.append({"robot": k, "folder": sub.name, **s})
+        write_summary(
+            out / "summary.json", {"dataset": "mrclam-team-known", "backend": "isam2", **team.metrics, "per_robot": per}
+        )
+    m = team.metrics
+    print(
+        "mrclam team (isam2): position RMS error "
+        + ", ".join(f"robot {k} {v:.3f} m" for k, v in zip(m["robots"], m["position_rmse_m"], strict=True))
+        + f" (mean {m['position_rmse_mean_m']:.3f} m); landmark RMS error {m['landmark_rmse_m']:.3f} m"
+        + f"; {m['seconds']:.1f} s"
+    )
+    print(f"wrote {Path(args.out) / 'summary.json'}")
     return 0
 
 

@@ -43,6 +43,8 @@ __all__ = [
     "MRCLAMConfig",
     "run_victoria_park",
     "run_mrclam",
+    "run_mrclam_team",
+    "TeamRun",
     "rigid_align",
     "filter_loop",
     "estimate",
@@ -592,6 +594,49 @@ def run_mrclam(
             ("localize", "unknown"): MRCLAM_LOCALIZE_UNKNOWN,
         }[(mode, association)]
     start = _time.perf_counter()
+    inp = _mrclam_inputs(data, cfg, association)
+    res = estimate(
+        backend,
+        inp.x0,
+        inp.P0,
+        cfg.association,
+        inp.odo_t,
+        inp.controls,
+        unicycle_motion,
+        inp.M,
+        inp.Q_rate,
+        inp.scan_t,
+        inp.scans,
+        inp.R_of,
+        inp.labels,
+        inp.known_map if mode == "localize" else None,
+        smoother,
+        unicycle_step,
+    )
+    seconds = _time.perf_counter() - start
+    return _mrclam_run(data, cfg, association, backend, mode, inp, res, seconds)
+
+
+@dataclass(frozen=True)
+class _MRCLAMInputs:
+    """One MRCLAM robot's records as the back ends take them (the odometry conditioned by MRCLAMConfig)."""
+
+    odo_t: np.ndarray
+    controls: np.ndarray
+    x0: np.ndarray
+    P0: np.ndarray
+    M: object
+    Q_rate: np.ndarray
+    R_of: object
+    scan_t: np.ndarray
+    scans: list
+    labels: list | None
+    known_map: dict
+
+
+def _mrclam_inputs(data: MRCLAMRobot, cfg: MRCLAMConfig, association: str) -> _MRCLAMInputs:
+    """The conditioned odometry, the start pose (Vicon at the first odometry time: the only ground truth
+    the estimate sees), the noise and the scans (the readings of one time stamp) of one robot."""
     gt = data.groundtruth
     odo = data.odometry.copy()
     odo[:, 0] += cfg.odometry_lag
@@ -626,27 +671,27 @@ def run_mrclam(
     scans = [m[g][:, 2:4].copy() for g in groups]
     labels = [[int(s) for s in m[g, 1]] for g in groups] if association == "known" else None
     known_map = {int(k): np.asarray(v, dtype=float) for k, v in sorted(data.landmarks.items())}
-    res = estimate(
-        backend,
-        x0,
-        np.diag([1e-6, 1e-6, 1e-6]),
-        cfg.association,
+    return _MRCLAMInputs(
         odo[:, 0],
         odo[:, 1:3],
-        unicycle_motion,
+        x0,
+        np.diag([1e-6, 1e-6, 1e-6]),
         M,
         Q_rate,
+        lambda z: R,
         scan_t,
         scans,
-        lambda z: R,
         labels,
-        known_map if mode == "localize" else None,
-        smoother,
-        unicycle_step,
+        known_map,
     )
-    seconds = _time.perf_counter() - start
+
+
+def _mrclam_run(data, cfg, association, backend, mode, inp: _MRCLAMInputs, res: Estimate, seconds: float) -> SlamRun:
+    """The SlamRun of one robot: its estimate against its Vicon path and the surveyed landmarks."""
+    gt = data.groundtruth
+    scans = inp.scans
     poses, dr, lms = res.poses, res.dead_reckoning, res.landmarks
-    t = odo[:, 0]
+    t = inp.odo_t
     inside = (gt[:, 0] >= t[0]) & (gt[:, 0] <= t[-1])
     gt_t, gxy = gt[inside, 0], gt[inside, 1:3]
     est = interp_xy(t, poses, gt_t)
@@ -711,3 +756,98 @@ def run_mrclam(
         online=res.online,
         time_origin=data.t0,
     )
+
+
+@dataclass
+class TeamRun:
+    """What :func:`run_mrclam_team` produced: one :class:`SlamRun` per robot (each with the shared map)."""
+
+    robots: list[int]
+    runs: list[SlamRun]
+    metrics: dict = field(default_factory=dict)
+    seconds: float = 0.0
+    cpu_seconds: float = 0.0
+
+
+def run_mrclam_team(
+    data: list[MRCLAMRobot],
+    cfg: MRCLAMConfig | None = None,
+    smoother=None,
+) -> TeamRun:
+    """SLAM of several robots of one MRCLAM dataset in one iSAM2 (known association, the landmarks shared).
+
+    Each robot is conditioned, started (its Vicon pose at its first odometry time) and measured exactly
+    as by :func:`run_mrclam`; their records are fed in time order to one smoother
+    (:func:`pgr.estimation.smoothing.team_smoother_loop`). ``data``: the robots (distinct, of one dataset).
+    """
+    from .smoothing import RobotStream, team_smoother_loop
+
+    data = list(data)
+    if not data:
+        raise ParameterError("robots", "none", "at least one MRCLAM robot")
+    if any(not isinstance(d, MRCLAMRobot) for d in data):
+        raise ParameterError("data", "not MRCLAMRobot", "robots read by pgr.estimation.datasets.load_mrclam")
+    ids = [d.robot for d in data]
+    if len(set(ids)) != len(ids):
+        raise ParameterError("robots", ids, "distinct robots")
+    t0s = [d.t0 for d in data]  # each robot's times are seconds from its own first odometry record
+    if max(t0s) - min(t0s) > 3600.0:
+        raise ParameterError("robots", ids, "robots of one dataset (their start times differ by over an hour)")
+    cfg = cfg or MRCLAMConfig()
+    start, cpu = _time.perf_counter(), _time.process_time()
+    # one time axis: the dataset's (Unix) time less the earliest robot's origin
+    origin = min(d.t0 for d in data)
+    inps = [_mrclam_inputs(d, cfg, "known") for d in data]
+    streams = []
+    for d, inp in zip(data, inps, strict=True):
+        shift = d.t0 - origin
+        streams.append(
+            RobotStream(
+                inp.x0,
+                inp.P0,
+                inp.odo_t + shift,
+                inp.controls,
+                unicycle_motion,
+                inp.M,
+                inp.Q_rate,
+                inp.scan_t + shift,
+                inp.scans,
+                inp.R_of,
+                inp.labels,
+            )
+        )
+    results = team_smoother_loop(streams, smoother, cfg.association)
+    seconds = _time.perf_counter() - start
+    cpu_seconds = _time.process_time() - cpu
+    runs = []
+    for d, inp, r in zip(data, inps, results, strict=True):
+        res = Estimate(
+            r.poses,
+            r.dead_reckoning,
+            r.cov_t,
+            r.pose_covs,
+            r.scans_used,
+            r.landmarks,
+            r.landmark_covs,
+            r.labels,
+            r.counts,
+            r.online,
+            r.calibration,
+        )
+        run = _mrclam_run(d, cfg, "known", "isam2", "slam", inp, res, seconds)
+        run.dataset = f"mrclam-team-robot{d.robot}-known"
+        runs.append(run)
+    per = [run.metrics["position_rmse_m"] for run in runs]
+    metrics = {
+        "robots": ids,
+        "position_rmse_m": per,
+        "position_rmse_mean_m": float(np.mean(per)),
+        "position_rmse_online_m": [run.metrics["position_rmse_online_m"] for run in runs],
+        "position_rmse_rigid_fit_m": [run.metrics.get("position_rmse_rigid_fit_m", math.nan) for run in runs],
+        "heading_rmse_rad": [run.metrics["heading_rmse_rad"] for run in runs],
+        "landmark_rmse_m": runs[0].metrics["landmark_rmse_m"],
+        "landmarks_matched": runs[0].metrics["landmarks_matched"],
+        "seconds": seconds,
+        "cpu_seconds": cpu_seconds,
+    }
+    return TeamRun(ids, runs, metrics, seconds, cpu_seconds)

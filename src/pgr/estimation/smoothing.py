@@ -65,7 +65,10 @@ __all__ = [
     "SmoothingUnavailable",
     "SmootherResult",
     "ISAM2Slam",
+    "SharedGraph",
+    "RobotStream",
     "smoother_loop",
+    "team_smoother_loop",
     "require_gtsam",
     "ROBUST_KERNELS",
     "calibrated_between_error",
@@ -392,6 +395,48 @@ class _Candidate:
     sightings: list  # (node, z (2,), R (2, 2))
 
 
+class SharedGraph:
+    """One iSAM2 and one landmark table that several :class:`ISAM2Slam` robots feed (a team).
+
+    Each robot keeps its own pose chain (keys indexed by robot), preintegrator and start prior; the
+    landmarks (by label), the factors waiting to be sent and iSAM2 itself are held here, so that a
+    landmark one robot mapped is the same variable for every robot that reads it. An update sent by
+    any robot sends everyone's waiting factors, and every robot then reads back its newest node.
+    """
+
+    def __init__(self, cfg: SmootherConfig | None = None) -> None:
+        gtsam = require_gtsam()
+        self.gtsam = gtsam
+        self.cfg = cfg or SmootherConfig()
+        params = gtsam.ISAM2Params()
+        params.setRelinearizeThreshold(self.cfg.relinearize_threshold)
+        params.relinearizeSkip = self.cfg.relinearize_skip
+        params.setOptimizationParams(gtsam.ISAM2GaussNewtonParams(self.cfg.wildfire_threshold))
+        self.isam = gtsam.ISAM2(params)
+        self.graph = gtsam.NonlinearFactorGraph()
+        self.values = gtsam.Values()
+        self.labels: list = []
+        self.index: dict = {}
+        self.lm_cache: list[np.ndarray] = []  # latest landmark estimates (refreshed when in reach)
+        self.lm_sent = 0  # landmarks 0 .. lm_sent - 1 are in iSAM2
+        self.robots: list[ISAM2Slam] = []
+        self.updates = 0
+
+    def send(self) -> int:
+        """One incremental update with everything waiting; returns the number of factors sent."""
+        n = self.graph.size()
+        self.isam.update(self.graph, self.values)
+        self.updates += 1
+        self.graph = self.gtsam.NonlinearFactorGraph()
+        self.values = self.gtsam.Values()
+        self.lm_sent = len(self.labels)
+        return n
+
+
+#: robot r's pose keys are symbol("x", i + r * ROBOT_KEY_STRIDE) (robot 0: symbol("x", i), as for one robot)
+ROBOT_KEY_STRIDE = 1 << 40
+
+
 class ISAM2Slam:
     """Range-bearing SLAM (or localisation on a given map) smoothed incrementally by iSAM2.
 
@@ -413,10 +458,20 @@ class ISAM2Slam:
         known_map: dict | None = None,
         t0: float = 0.0,
         front_end=None,
+        shared: SharedGraph | None = None,
+        robot: int = 0,
     ) -> None:
         gtsam = require_gtsam()
         self.gtsam = gtsam
         self.cfg = cfg or SmootherConfig()
+        if shared is not None and (known_map is not None or front_end is not None):
+            raise ParameterError("shared", "a team", "known association in SLAM (no known map, no front end)")
+        if isinstance(robot, bool) or not isinstance(robot, int) or not 0 <= robot < 1 << 15:
+            raise ParameterError("robot", robot, "an integer in [0, 32767]")
+        if shared is not None and any(r.robot == robot for r in shared.robots):
+            raise ParameterError("robot", robot, "a robot index not yet in the team")
+        self.robot = robot
+        self._key0 = robot * ROBOT_KEY_STRIDE
         self.association = association or AssociationConfig()
         p = np.asarray(pose, dtype=float).reshape(-1)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
@@ -424,13 +479,8 @@ class ISAM2Slam:
         P0 = np.zeros((3, 3)) if pose_cov is None else np.asarray(pose_cov, dtype=float).reshape(3, 3)
         if not np.all(np.isfinite(P0)) or np.any(np.linalg.eigvalsh(0.5 * (P0 + P0.T)) < -1e-12):
             raise ParameterError("pose_cov", pose_cov, "a finite, symmetric positive semi-definite 3 x 3 matrix")
-        params = gtsam.ISAM2Params()
-        params.setRelinearizeThreshold(self.cfg.relinearize_threshold)
-        params.relinearizeSkip = self.cfg.relinearize_skip
-        params.setOptimizationParams(gtsam.ISAM2GaussNewtonParams(self.cfg.wildfire_threshold))
-        self.isam = gtsam.ISAM2(params)
-        self._graph = gtsam.NonlinearFactorGraph()
-        self._values = gtsam.Values()
+        self._sh = shared if shared is not None else SharedGraph(self.cfg)
+        self._sh.robots.append(self)
         # self-calibration: a correction c of the controls, estimated with the path (SmootherConfig)
         self.n_cal = len(self.cfg.calibration_stds)
         self.pre = _Preintegrator(motion, M, Q_rate, self.cfg if self.n_cal else None)  # odometry since the newest node
@@ -438,10 +488,6 @@ class ISAM2Slam:
         self.node_t: list[float] = [float(t0)]
         self.deltas: list[np.ndarray] = []  # the odometry from node i to node i + 1, in node i's frame
         self.delta_J: list[np.ndarray] = []  # its Jacobian with respect to the calibration (3, n_cal)
-        self.labels: list = []
-        self._index: dict = {}
-        self._lm_cache: list[np.ndarray] = []  # latest landmark estimates (refreshed when in reach)
-        self._lm_sent = 0  # landmarks 0 .. _lm_sent - 1 are in iSAM2
         self._candidates: list[_Candidate] = []
         self._models: dict = {}
         self.counts = {
@@ -490,15 +536,44 @@ class ISAM2Slam:
         self.flush()
 
     # ------------------------------------------------------------------ keys and bookkeeping
+    # the iSAM2, the waiting factors and the landmarks are the shared graph's (one robot: its own)
+    @property
+    def isam(self):
+        return self._sh.isam
+
+    @property
+    def _graph(self):
+        return self._sh.graph
+
+    @property
+    def _values(self):
+        return self._sh.values
+
+    @property
+    def labels(self) -> list:
+        return self._sh.labels
+
+    @property
+    def _index(self) -> dict:
+        return self._sh.index
+
+    @property
+    def _lm_cache(self) -> list:
+        return self._sh.lm_cache
+
+    @property
+    def _lm_sent(self) -> int:
+        return self._sh.lm_sent
+
     def _X(self, i: int) -> int:
-        return self.gtsam.symbol("x", i)
+        return self.gtsam.symbol("x", self._key0 + i)
 
     def _L(self, j: int) -> int:
         return self.gtsam.symbol("l", j)
 
     @property
     def _C(self) -> int:
-        return self.gtsam.symbol("c", 0)
+        return self.gtsam.symbol("c", self.robot)
 
     def _pre_delta(self) -> np.ndarray:
         """The odometry since the newest node, corrected by the latest calibration estimate."""
@@ -553,11 +628,13 @@ class ISAM2Slam:
         for the next node); with one, the front end's pose serves and the estimate is read back only
         when the front end is reset (reading it costs a back-substitution over the changed tree).
         """
-        self.isam.update(self._graph, self._values)
+        self.counts["factors"] += self._sh.send()
         self.counts["updates"] += 1
-        self.counts["factors"] += self._graph.size()
-        self._graph = self.gtsam.NonlinearFactorGraph()
-        self._values = self.gtsam.Values()
+        for r in self._sh.robots:
+            r._sent_newest()
+
+    def _sent_newest(self) -> None:
+        """After an update: the newest node is in iSAM2; its estimate (the online estimate) read back."""
         newest = self.n_nodes - 1
         if self.n_cal:
             self._cal = np.asarray(self.isam.calculateEstimateVector(self._C), dtype=float)
@@ -570,7 +647,6 @@ class ISAM2Slam:
         self._sent = newest
         self._chain = (np.zeros(3), np.zeros((3, 3)))
         self._unsent_nodes = 0
-        self._lm_sent = self.n_landmarks
 
     def _noise(self, R: np.ndarray):
         """The range-bearing noise model of one reading (pgr's R is (range, bearing); GTSAM's is (bearing, range))."""
@@ -906,11 +982,14 @@ class ISAM2Slam:
             self._candidates = [c for c in self._candidates if not any(c is d for d in confirmed)]
 
     # ------------------------------------------------------------------ the end
-    def finish(self, t: float) -> None:
-        """A node at ``t`` for the odometry after the newest node, the last update, the extra iterations."""
+    def finish(self, t: float, iterate: bool = True) -> None:
+        """A node at ``t`` for the odometry after the newest node, the last update, the extra iterations
+        (``iterate=False``: not yet; a team iterates once all its robots have finished)."""
         if self.pre.steps:
             self._new_node(max(float(t), self.node_t[-1] + 1e-9))
         self.flush()
+        if not iterate:
+            return
         for _ in range(self.cfg.final_iterations):
             self.isam.update()
             self.counts["updates"] += 1
@@ -965,98 +1044,201 @@ def _smoother_loop(
 ) -> SmootherResult:
     cfg = cfg or SmootherConfig()
     odo_t = np.asarray(odo_t, dtype=float)
-    K = odo_t.size
     front_end = None
     if labels is None and cfg.unknown_association == "ekf":
         front_end = EKFSlam(x0, P0, association=association)
         if known_map is not None:
             front_end.grow_map = False
     sm = ISAM2Slam(x0, P0, motion, M, Q_rate, cfg, association, known_map, t0=float(odo_t[0]), front_end=front_end)
-    rec_node = np.zeros(K, dtype=np.int64)
-    rec_delta = np.zeros((K, 3))  # the odometry since the record's node (uncorrected)
-    rec_J = np.zeros((K, 3, sm.n_cal))  # its Jacobian with respect to the calibration
-    rec_online = np.zeros((K, 3))  # the same, corrected by the calibration estimated by then
-    dr = np.empty((K, 3))
-    dr[0] = np.asarray(x0, dtype=float)
-    dr_pose = dr[0].copy()
-    t_last = float(odo_t[0])
-    s, S = 0, len(scan_t)
-    used = 0
-
-    def do_scan(si: int) -> int:
-        z = scans[si]
-        if len(z):
-            sm.scan(z, R_of(z), float(scan_t[si]), None if labels is None else labels[si])
-            return 1
-        return 0
-
-    while s < S and scan_t[s] < t_last:  # scans before the first control: at the initial pose
-        do_scan(s)
-        s += 1
-    for k in range(K - 1):
-        u0, u1 = float(controls[k, 0]), float(controls[k, 1])
-        t_next = float(odo_t[k + 1])
-        while s < S and scan_t[s] < t_next:
-            ts = float(scan_t[s])
-            sm.advance(u0, u1, ts - t_last)
-            t_last = max(t_last, ts)
-            used += do_scan(s)
-            s += 1
-        sm.advance(u0, u1, t_next - t_last)
-        t_last = max(t_last, t_next)
-        if t_next - sm.node_t[-1] >= cfg.node_interval:
-            sm.node(t_next)
-        rec_node[k + 1] = sm.n_nodes - 1
-        rec_delta[k + 1] = sm.pre.delta
-        if sm.n_cal:
-            rec_J[k + 1] = sm.pre.J
-            rec_online[k + 1] = sm._pre_delta()
-        dr_pose = motion(dr_pose, u0, u1, t_next - float(odo_t[k]))[0]
-        dr[k + 1] = dr_pose
-    # the online estimate at each record: its node as estimated when it was added, with the odometry since
-    online = _compose(np.array(sm.node_est)[rec_node], rec_online if sm.n_cal else rec_delta)
-    online[0] = np.asarray(x0, dtype=float)
+    run = _RobotRun(sm, x0, odo_t, controls, motion, scan_t, scans, R_of, labels, cfg)
+    for _ in run.events():
+        pass
     sm.finish(float(odo_t[-1]))
-    nodes, lms = sm.estimate()
-    node_t = np.asarray(sm.node_t)
-    total = np.zeros((len(nodes), 3))
-    total[: len(sm.deltas)] = np.array(sm.deltas).reshape(-1, 3)
-    if sm.n_cal:  # the odometry corrected by the final calibration
-        c = sm.calibration_estimate()
-        rec_delta = rec_delta + rec_J @ c
-        rec_delta[:, 2] = wrap(rec_delta[:, 2])
-        total[: len(sm.deltas)] += np.array(sm.delta_J).reshape(-1, 3, sm.n_cal) @ c
-        total[:, 2] = wrap(total[:, 2])
-    # the path: each record from the node before it with the odometry since, blended towards the node
-    # after it so that the path is continuous (the odometry between two nodes is not their estimate's)
-    a = _compose(nodes[rec_node], rec_delta)
-    nxt = np.minimum(rec_node + 1, len(nodes) - 1)
-    has_next = nxt > rec_node
-    poses = a.copy()
-    if np.any(has_next):
-        # b: the same record reached backwards from node i+1, X_{i+1} (-) Delta_i,i+1^-1 (+) delta
-        b = _compose(nodes[nxt], _compose(_inverse(total[rec_node]), rec_delta))
-        span = np.maximum(node_t[nxt] - node_t[rec_node], 1e-12)
-        w = np.clip((odo_t - node_t[rec_node]) / span, 0.0, 1.0)[:, None] * has_next[:, None]
-        diff = b - a
-        diff[:, 2] = wrap(diff[:, 2])
-        poses = a + w * diff
-        poses[:, 2] = wrap(poses[:, 2])
-    step = max(1, sm.n_nodes // max(n_covs, 1))
-    cov_idx = list(range(0, sm.n_nodes, step))
-    covs = np.array([sm.pose_cov(i, nodes[i]) for i in cov_idx]).reshape(-1, 3, 3)
-    lcovs = np.array([sm.landmark_cov(j) for j in range(sm.n_landmarks)]).reshape(-1, 2, 2)
-    return SmootherResult(
-        poses,
-        dr,
-        online,
-        node_t[cov_idx],
-        covs,
-        used,
-        lms,
-        lcovs,
-        list(sm.labels),
-        node_t,
-        dict(sm.counts),
-        sm.calibration(),
-    )
+    return run.result(n_covs)
+
+
+class _RobotRun:
+    """One robot's records through the smoother: :meth:`events` feeds its odometry and scans in time
+    order (a generator that yields the time of its next event before doing it, so that a team can
+    merge several robots' streams), :meth:`result` makes the path at the records at the end."""
+
+    def __init__(self, sm: ISAM2Slam, x0, odo_t, controls, motion, scan_t, scans, R_of, labels, cfg) -> None:
+        self.sm, self.odo_t, self.controls, self.motion = sm, odo_t, controls, motion
+        self.scan_t, self.scans, self.R_of, self.labels, self.cfg = scan_t, scans, R_of, labels, cfg
+        self.x0 = np.asarray(x0, dtype=float)
+        K = odo_t.size
+        self.rec_node = np.zeros(K, dtype=np.int64)
+        self.rec_delta = np.zeros((K, 3))  # the odometry since the record's node (uncorrected)
+        self.rec_J = np.zeros((K, 3, sm.n_cal))  # its Jacobian with respect to the calibration
+        self.rec_online = np.zeros((K, 3))  # the same, corrected by the calibration estimated by then
+        self.dr = np.empty((K, 3))
+        self.dr[0] = self.x0
+        self.used = 0
+
+    def _scan(self, si: int) -> None:
+        z = self.scans[si]
+        if len(z):
+            self.sm.scan(z, self.R_of(z), float(self.scan_t[si]), None if self.labels is None else self.labels[si])
+            self.used += 1
+
+    def events(self):
+        sm, odo_t, controls, motion, scan_t, cfg = (
+            self.sm,
+            self.odo_t,
+            self.controls,
+            self.motion,
+            self.scan_t,
+            self.cfg,
+        )
+        K = odo_t.size
+        dr_pose = self.dr[0].copy()
+        t_last = float(odo_t[0])
+        s, S = 0, len(scan_t)
+        while s < S and scan_t[s] < t_last:  # scans before the first control: at the initial pose
+            yield t_last
+            self._scan(s)
+            s += 1
+        for k in range(K - 1):
+            u0, u1 = float(controls[k, 0]), float(controls[k, 1])
+            t_next = float(odo_t[k + 1])
+            while s < S and scan_t[s] < t_next:
+                ts = float(scan_t[s])
+                yield ts
+                sm.advance(u0, u1, ts - t_last)
+                t_last = max(t_last, ts)
+                self._scan(s)
+                s += 1
+            sm.advance(u0, u1, t_next - t_last)
+            t_last = max(t_last, t_next)
+            if t_next - sm.node_t[-1] >= cfg.node_interval:
+                yield t_next  # a node: it enters the shared graph
+                sm.node(t_next)
+            self.rec_node[k + 1] = sm.n_nodes - 1
+            self.rec_delta[k + 1] = sm.pre.delta
+            if sm.n_cal:
+                self.rec_J[k + 1] = sm.pre.J
+                self.rec_online[k + 1] = sm._pre_delta()
+            dr_pose = motion(dr_pose, u0, u1, t_next - float(odo_t[k]))[0]
+            self.dr[k + 1] = dr_pose
+
+    def result(self, n_covs: int) -> SmootherResult:
+        """The smoothed path at every record (after :meth:`ISAM2Slam.finish`), the online estimate, the rest."""
+        sm, odo_t, rec_node, rec_delta = self.sm, self.odo_t, self.rec_node, self.rec_delta
+        # the online estimate at each record: its node as estimated when it was added, with the odometry since
+        online = _compose(np.array(sm.node_est)[rec_node], self.rec_online if sm.n_cal else rec_delta)
+        online[0] = self.x0
+        nodes, lms = sm.estimate()
+        node_t = np.asarray(sm.node_t)
+        total = np.zeros((len(nodes), 3))
+        total[: len(sm.deltas)] = np.array(sm.deltas).reshape(-1, 3)
+        if sm.n_cal:  # the odometry corrected by the final calibration
+            c = sm.calibration_estimate()
+            rec_delta = rec_delta + self.rec_J @ c
+            rec_delta[:, 2] = wrap(rec_delta[:, 2])
+            total[: len(sm.deltas)] += np.array(sm.delta_J).reshape(-1, 3, sm.n_cal) @ c
+            total[:, 2] = wrap(total[:, 2])
+        # the path: each record from the node before it with the odometry since, blended towards the node
+        # after it so that the path is continuous (the odometry between two nodes is not their estimate's)
+        a = _compose(nodes[rec_node], rec_delta)
+        nxt = np.minimum(rec_node + 1, len(nodes) - 1)
+        has_next = nxt > rec_node
+        poses = a.copy()
+        if np.any(has_next):
+            # b: the same record reached backwards from node i+1, X_{i+1} (-) Delta_i,i+1^-1 (+) delta
+            b = _compose(nodes[nxt], _compose(_inverse(total[rec_node]), rec_delta))
+            span = np.maximum(node_t[nxt] - node_t[rec_node], 1e-12)
+            w = np.clip((odo_t - node_t[rec_node]) / span, 0.0, 1.0)[:, None] * has_next[:, None]
+            diff = b - a
+            diff[:, 2] = wrap(diff[:, 2])
+            poses = a + w * diff
+            poses[:, 2] = wrap(poses[:, 2])
+        step = max(1, sm.n_nodes // max(n_covs, 1))
+        cov_idx = list(range(0, sm.n_nodes, step))
+        covs = np.array([sm.pose_cov(i, nodes[i]) for i in cov_idx]).reshape(-1, 3, 3)
+        lcovs = np.array([sm.landmark_cov(j) for j in range(sm.n_landmarks)]).reshape(-1, 2, 2)
+        return SmootherResult(
+            poses,
+            self.dr,
+            online,
+            node_t[cov_idx],
+            covs,
+            self.used,
+            lms,
+            lcovs,
+            list(sm.labels),
+            node_t,
+            dict(sm.counts),
+            sm.calibration(),
+        )
+
+
+@dataclass(frozen=True)
+class RobotStream:
+    """One robot's inputs to :func:`team_smoother_loop` (the arguments of :func:`smoother_loop` that
+    belong to one robot; the settings and the landmarks are the team's)."""
+
+    x0: np.ndarray
+    P0: np.ndarray
+    odo_t: np.ndarray
+    controls: np.ndarray
+    motion: object
+    M: object
+    Q_rate: np.ndarray
+    scan_t: np.ndarray
+    scans: list
+    R_of: object
+    labels: list
+
+
+def team_smoother_loop(
+    streams: list[RobotStream],
+    cfg: SmootherConfig | None = None,
+    association: AssociationConfig | None = None,
+    n_covs: int = 100,
+) -> list[SmootherResult]:
+    """:func:`smoother_loop` for a team: several robots, known association, in one iSAM2.
+
+    Each robot has its own pose chain, start prior and odometry; the landmarks (by label) are shared,
+    so a robot's readings of a landmark another robot mapped constrain both. The robots' records are
+    fed in time order (merged), online, as one robot's are. Returns one result per stream; each holds
+    the shared map (the same landmarks in every result) and its own robot's counts.
+    """
+    import scipy.linalg.blas  # noqa: F401  (loaded before the limit, so that the limit covers its BLAS too)
+    from threadpoolctl import threadpool_limits
+
+    if not streams:
+        raise ParameterError("streams", 0, "at least one robot")
+    for r, st in enumerate(streams):
+        if st.labels is None or len(st.labels) != len(st.scans):
+            raise ParameterError(f"streams[{r}].labels", "missing", "one list of labels per scan (known association)")
+    with threadpool_limits(limits=1, user_api="blas"):
+        import heapq
+
+        cfg = cfg or SmootherConfig()
+        shared = SharedGraph(cfg)
+        runs = []
+        for r, st in enumerate(streams):
+            odo_t = np.asarray(st.odo_t, dtype=float)
+            sm = ISAM2Slam(
+                st.x0, st.P0, st.motion, st.M, st.Q_rate, cfg, association, t0=float(odo_t[0]), shared=shared, robot=r
+            )
+            runs.append(
+                _RobotRun(sm, st.x0, odo_t, st.controls, st.motion, st.scan_t, st.scans, st.R_of, st.labels, cfg)
+            )
+        gens = [run.events() for run in runs]
+        heap = []
+        for r, g in enumerate(gens):
+            t = next(g, None)
+            if t is not None:
+                heap.append((t, r))
+        heapq.heapify(heap)
+        while heap:  # the earliest pending event of any robot next (ties: the lower robot index)
+            _, r = heapq.heappop(heap)
+            t = next(gens[r], None)
+            if t is not None:
+                heapq.heappush(heap, (t, r))
+        for run in runs:
+            run.sm.finish(float(run.odo_t[-1]), iterate=False)
+        for _ in range(cfg.final_iterations):
+            shared.isam.update()
+        return [run.result(n_covs) for run in runs]
