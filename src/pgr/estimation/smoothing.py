@@ -41,6 +41,13 @@ path is every node re-estimated at the end with all readings.
   ``confirm_window`` s becomes a landmark and **all** its sightings become factors (the EKF can use
   only the last one).
 
+**A team** (:func:`team_smoother_loop`, :class:`SharedGraph`): several robots in one iSAM2, known
+association. Each robot has its own pose chain (keys ``x(i + robot * 2^40)``), start prior, odometry
+factors and calibration; the landmarks are shared by label, so a landmark mapped by one robot is the
+same variable for every robot that reads it, and its readings constrain every robot's heading (a
+robot alone cannot observe a heading error made before its first reading: the map turns with it).
+The robots' scans and nodes are fed in time order, as one robot's.
+
 GTSAM is an optional dependency (``pip install 'pgr[smoothing]'``); without it the back end is one
 line of error (:class:`SmoothingUnavailable`). Marginal covariances from GTSAM are in the pose's
 tangent space (body frame); they are rotated into the map frame here before pgr's formulas see them.
