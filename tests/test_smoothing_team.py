@@ -118,6 +118,10 @@ def test_bad_team_input_is_one_clear_error(tmp_path):
         run_mrclam_team([])
     with pytest.raises(DatasetError, match="robot 7 does not exist"):
         load_mrclam(tmp_path, 7)
+    with pytest.raises(DatasetError, match="robot 7 does not exist"):  # an unknown robot of a folder
+        run_mrclam_team(tmp_path, [7])
+    with pytest.raises(DatasetError, match="does not exist"):  # a folder without robots
+        run_mrclam_team(tmp_path)
 
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mrclam" / "MRCLAM_Dataset6"

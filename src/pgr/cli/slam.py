@@ -140,8 +140,7 @@ def _cmd_slam_team(args: argparse.Namespace) -> int:
             "all",
             "with --backend isam2 --association known --mode slam (the team is one iSAM2 with the landmarks shared)",
         )
-    robots = mrclam_robots(args.data_dir)
-    data = [load_mrclam(args.data_dir, k) for k in (robots or [1])]  # no robot: load_mrclam's one line
+    data = [load_mrclam(args.data_dir, k) for k in (mrclam_robots(args.data_dir) or [1])]  # none: its one line
     with output_folder(args.out) as out:
         team = run_mrclam_team(data)
         per = []

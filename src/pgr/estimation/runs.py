@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -770,7 +771,8 @@ class TeamRun:
 
 
 def run_mrclam_team(
-    data: list[MRCLAMRobot],
+    data,
+    robots: list[int] | None = None,
     cfg: MRCLAMConfig | None = None,
     smoother=None,
 ) -> TeamRun:
@@ -778,10 +780,18 @@ def run_mrclam_team(
 
     Each robot is conditioned, started (its Vicon pose at its first odometry time) and measured exactly
     as by :func:`run_mrclam`; their records are fed in time order to one smoother
-    (:func:`pgr.estimation.smoothing.team_smoother_loop`). ``data``: the robots (distinct, of one dataset).
+    (:func:`pgr.estimation.smoothing.team_smoother_loop`). ``data``: the robots (a list of
+    :class:`MRCLAMRobot`, distinct, of one dataset), or an MRCLAM dataset folder, of which ``robots``
+    (default: all) are read.
     """
+    from .datasets import load_mrclam, mrclam_robots
     from .smoothing import RobotStream, team_smoother_loop
 
+    if isinstance(data, str | Path):
+        ks = mrclam_robots(data) if robots is None else list(robots)
+        data = [load_mrclam(data, k) for k in (ks or [1])]  # no robot there: load_mrclam's one line
+    elif robots is not None:
+        raise ParameterError("robots", robots, "None when the robots are given as data (MRCLAMRobot list)")
     data = list(data)
     if not data:
         raise ParameterError("robots", "none", "at least one MRCLAM robot")
