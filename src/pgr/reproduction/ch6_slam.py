@@ -363,7 +363,9 @@ def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
 
     if not (vp / "aa3_dr.mat").is_file() or quick:
         return None
-    run_vp = run_victoria_park(load_victoria_park(vp))
+    data_vp = load_victoria_park(vp)
+    run_vp = run_victoria_park(data_vp)
+    run_is = run_victoria_park(data_vp, backend="isam2") if _have_gtsam() else None
     d_vp = out / "slam-victoria-park"
     d_vp.mkdir(exist_ok=True)
     s = write_slam_outputs(run_vp, d_vp)
@@ -378,6 +380,16 @@ def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
             "new",
         )
     ]
+    if run_is is not None:
+        rows.append(
+            Row(
+                "Victoria Park, whole run, iSAM2: path RMS error against GPS",
+                "(not in the dissertation)",
+                f"{run_is.metrics['position_rmse_m']:.2f} m in {run_is.seconds:.0f} s",
+                f"EKF {mv['position_rmse_m']:.2f} m in {run_vp.seconds:.0f} s",
+                "new",
+            )
+        )
     body = [
         "### Victoria Park (ACFR): the whole run",
         "",
@@ -396,6 +408,17 @@ def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
         f" start frame without a fit {mv['position_rmse_anchored_m']:.2f} m;",
         f"- dead reckoning, same model and fit: {mv['dead_reckoning_rmse_m']:.1f} m:"
         f" **{mv['improvement_over_dead_reckoning']:.0f} times** better with SLAM.",
+        *(
+            []
+            if run_is is None
+            else [
+                f"- iSAM2 (`--backend isam2`, the same front end, every pose re-estimated with all readings):"
+                f" **{run_is.metrics['position_rmse_m']:.2f} m** under the same fit"
+                f" ({run_is.metrics['position_rmse_online_m']:.2f} m for the estimate as it was available"
+                f" online) in {run_is.seconds:.1f} s, against the EKF's {mv['position_rmse_m']:.2f} m in"
+                f" {run_vp.seconds:.1f} s."
+            ]
+        ),
         "",
         "![Victoria Park](figures/victoria-park.png)",
         "",
@@ -403,57 +426,137 @@ def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
     return Study.of(body, rows)
 
 
+def _have_gtsam() -> bool:
+    try:
+        import gtsam  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _cell(mode: str, r, key: str) -> str:
+    """A cell of the side-by-side table: the metric to 3 decimals, "-" where the run did not happen or the
+    metric has no meaning (the map of localisation, which holds the surveyed map)."""
+    if key == "landmark_rmse_m" and mode == "localize":
+        return "-"
+    v = None if r is None else r.metrics.get(key)
+    return "-" if v is None else f"{v:.3f}"
+
+
+#: the MRCLAM runs of the side-by-side table: (mode, association)
+MRCLAM_RUNS = (("slam", "known"), ("slam", "unknown"), ("localize", "known"))
+
+
 def mrclam_dataset6(fig_dir: Path, mr: Path, quick: bool) -> Study | None:
-    """MRCLAM Dataset 6 (UTIAS): five robots (robot 1 in quick mode), known and unknown association
-    against Vicon; ``None`` without the data."""
+    """MRCLAM Dataset 6 (UTIAS): five robots (robot 1 in quick mode); SLAM with known and unknown association
+    and localisation on the surveyed map, by the EKF and by iSAM2 side by side, beside dead reckoning, and the
+    five robots in one iSAM2 (not in quick mode); ``None`` without the data."""
+    from ..estimation.runs import run_mrclam_team
     from ..plotting.slam import slam_figure
 
     if not (mr / "Barcodes.dat").is_file():
         return None
+    smoother = _have_gtsam()
+    backends = ("ekf", "isam2") if smoother else ("ekf",)
     tab = [
-        "| robot | association | path RMS (m) | dead reckoning (m) | heading RMS (rad) | landmark RMS (m) |"
-        " landmarks (matched / spurious) | rejected readings | seconds |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| robot | run | dead reckoning (m) | EKF path (m) | iSAM2 path (m) | EKF map (m) | iSAM2 map (m) |"
+        " EKF heading (rad) | EKF s | iSAM2 s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     res = {}
-    for k in mrclam_robots(mr)[:1] if quick else mrclam_robots(mr):
+    robots = mrclam_robots(mr)[:1] if quick else mrclam_robots(mr)
+    for k in robots:
         d = load_mrclam(mr, k)
-        for assoc in ("known", "unknown"):
-            rk = run_mrclam(d, assoc)
-            res[(k, assoc)] = rk
-            mk = rk.metrics
+        for mode, assoc in MRCLAM_RUNS:
+            for backend in backends:
+                if quick and backend == "isam2" and (mode, assoc) != ("slam", "known"):
+                    continue
+                res[(k, mode, assoc, backend)] = run_mrclam(d, assoc, backend=backend, mode=mode)
+            e, i = res[(k, mode, assoc, "ekf")], res.get((k, mode, assoc, "isam2"))
+
+            cells = [_cell(mode, r, key) for key in ("position_rmse_m", "landmark_rmse_m") for r in (e, i)]
             tab.append(
-                f"| {k} | {assoc} | {mk['position_rmse_m']:.3f} | {mk['dead_reckoning_rmse_m']:.3f} |"
-                f" {mk['heading_rmse_rad']:.3f} | {mk['landmark_rmse_m']:.3f} |"
-                f" {mk['landmarks_matched']} / {mk['spurious_landmarks']} | {rk.counts['rejected']} |"
-                f" {rk.seconds:.1f} |"
+                f"| {k} | {mode}, {assoc} | {e.metrics['dead_reckoning_rmse_m']:.3f} | {' | '.join(cells)} |"
+                f" {_cell(mode, e, 'heading_rmse_rad')} | {e.seconds:.1f} |"
+                f" {'-' if i is None else f'{i.seconds:.1f}'} |"
             )
-    slam_figure(res[(1, "known")], fig_dir / "mrclam-robot1.png", reference_label="Vicon", aligned=False)
-    known = [v.metrics for (k, a), v in res.items() if a == "known"]
-    unk = [v.metrics for (k, a), v in res.items() if a == "unknown"]
+    slam_figure(res[(1, "slam", "known", "ekf")], fig_dir / "mrclam-robot1.png", reference_label="Vicon", aligned=False)
+
+    def mean(mode, assoc, backend, key="position_rmse_m"):
+        v = [r.metrics[key] for (k, m, a, b), r in res.items() if (m, a, b) == (mode, assoc, backend)]
+        return float(np.mean(v)) if v else None
+
+    means = [
+        "| run | EKF mean path (m) | iSAM2 mean path (m) |",
+        "|---|---|---|",
+    ]
+    for mode, assoc in MRCLAM_RUNS:
+        me, mi = mean(mode, assoc, "ekf"), mean(mode, assoc, "isam2")
+        means.append(f"| {mode}, {assoc} | {me:.3f} | {'-' if mi is None else f'{mi:.3f}'} |")
+    team_lines: list[str] = []
+    team = None
+    if smoother and not quick:
+        team = run_mrclam_team(mr, robots)
+        alone = {k: res[(k, "slam", "known", "isam2")].metrics["position_rmse_m"] for k in robots}
+        team_lines = [
+            "**The five robots in one smoother** (`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot all"
+            " --backend isam2 --out DIR`): one iSAM2, one pose chain per robot from its own start pose, the"
+            " landmarks shared, the readings fed in time order. A robot alone cannot observe the heading error"
+            " its odometry made before its first landmark reading (the whole map turns with it); in the team"
+            " the others' readings of the same landmarks observe it.",
+            "",
+            "| robot | iSAM2 alone (m) | iSAM2 team (m) |",
+            "|---|---|---|",
+            *[
+                f"| {k} | {alone[k]:.3f} | {r.metrics['position_rmse_m']:.3f} |"
+                for k, r in zip(team.robots, team.runs, strict=True)
+            ],
+            f"| mean | {np.mean(list(alone.values())):.3f} |"
+            f" {np.mean([r.metrics['position_rmse_m'] for r in team.runs]):.3f} |",
+            "",
+            f"The team's map: landmark RMS {team.metrics['landmark_rmse_m']:.3f} m; {team.seconds:.1f} s for the"
+            " five robots together.",
+            "",
+        ]
     body = [
-        "### MRCLAM Dataset 6 (UTIAS): five robots, known and unknown association",
+        "### MRCLAM Dataset 6 (UTIAS): EKF and iSAM2 side by side, beside dead reckoning",
         "",
-        "`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot K --association known|unknown --out DIR`: the"
-        " unicycle model on the logged (v, omega), range-bearing to the 15 landmarks (measurements of the"
-        " other robots are skipped and counted), filter started at the Vicon pose (so the map frame is the"
-        " ground-truth frame, no fit), errors against Vicon over the whole run.",
+        "`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot K --association known|unknown [--mode localize]"
+        " [--backend isam2] --out DIR`: the unicycle model on the logged (commanded) (v, omega), applied 0.2 s"
+        " later at 0.92 of the speed and 0.97 of the turn rate, range-bearing readings of the 15 landmarks"
+        " (readings of the other robots are skipped and counted), started at the Vicon pose (so the map frame"
+        " is the ground-truth frame, no fit), errors against Vicon over the whole run; localisation holds the"
+        " surveyed map. Settings chosen on Dataset 6 (`pgr.estimation.runs`, `BENCHMARKS.md`)."
+        + (
+            ""
+            if smoother
+            else " GTSAM is not installed here: the iSAM2 columns are empty (pip install '.[smoothing]')."
+        ),
         "",
         *tab,
         "",
-        "Known association: SLAM beats dead reckoning on every robot. The odometry is the *commanded*"
-        " velocity, which the robots follow with a lag of about 0.2 s (measured against Vicon), so the"
-        " filter needs a large process noise (a pose random walk of 0.1 m and 5 deg per sqrt(s)); even"
-        " localisation on the surveyed map gives 0.3-0.5 m. With unknown association that same noise makes"
-        " every landmark of a cluster (the landmarks stand 0.15-0.25 m apart, within two standard deviations"
-        " of a reading) compatible with every reading; the unknown-association setting trusts the odometry"
-        " more, and the result is mixed: a clear gain on some robots, merged or spurious landmarks and a"
-        " path worse than dead reckoning on others. JCBB cannot separate landmarks that the sensor cannot.",
+        *means,
         "",
+        *team_lines,
         "![MRCLAM robot 1](figures/mrclam-robot1.png)",
         "",
     ]
-    return Study.of(body, _mrclam_rows(known, unk))
+    known = [r.metrics for (k, m, a, b), r in res.items() if (m, a, b) == ("slam", "known", "ekf")]
+    unk = [r.metrics for (k, m, a, b), r in res.items() if (m, a, b) == ("slam", "unknown", "ekf")]
+    rows = _mrclam_rows(known, unk)
+    mi = mean("slam", "known", "isam2")
+    team_mean = None if team is None else float(np.mean([r.metrics["position_rmse_m"] for r in team.runs]))
+    if mi is not None:
+        rows.append(
+            Row(
+                "MRCLAM Dataset 6, known association, iSAM2: path RMS error",
+                "(not in the dissertation)",
+                f"{mi:.2f} m mean" + ("" if team is None else f"; the robots in one smoother {team_mean:.2f} m"),
+                f"EKF {mean('slam', 'known', 'ekf'):.2f} m",
+                "new",
+            )
+        )
+    return Study.of(body, rows)
 
 
 def _mrclam_rows(known: list[dict], unk: list[dict]) -> list[Row]:
