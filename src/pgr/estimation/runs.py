@@ -349,6 +349,23 @@ class Estimate:
     calibration: dict = field(default_factory=dict)  # the smoother's self-calibration: name -> (estimate, std)
 
 
+def _smoothed(r) -> Estimate:
+    """The :class:`Estimate` of a smoother's result (:class:`pgr.estimation.smoothing.SmootherResult`)."""
+    return Estimate(
+        r.poses,
+        r.dead_reckoning,
+        r.cov_t,
+        r.pose_covs,
+        r.scans_used,
+        r.landmarks,
+        r.landmark_covs,
+        r.labels,
+        r.counts,
+        r.online,
+        r.calibration,
+    )
+
+
 def estimate(
     backend: str,
     x0,
@@ -381,19 +398,7 @@ def estimate(
         r = smoother_loop(
             x0, P0, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, smoother, association, known_map
         )
-        return Estimate(
-            r.poses,
-            r.dead_reckoning,
-            r.cov_t,
-            r.pose_covs,
-            r.scans_used,
-            r.landmarks,
-            r.landmark_covs,
-            r.labels,
-            r.counts,
-            r.online,
-            r.calibration,
-        )
+        return _smoothed(r)
     ekf = EKFSlam(x0, P0, signature=False, association=association)
     if known_map is not None:
         for lab, xy in known_map.items():
@@ -831,20 +836,7 @@ def run_mrclam_team(
     cpu_seconds = _time.process_time() - cpu
     runs = []
     for d, inp, r in zip(data, inps, results, strict=True):
-        res = Estimate(
-            r.poses,
-            r.dead_reckoning,
-            r.cov_t,
-            r.pose_covs,
-            r.scans_used,
-            r.landmarks,
-            r.landmark_covs,
-            r.labels,
-            r.counts,
-            r.online,
-            r.calibration,
-        )
-        run = _mrclam_run(d, cfg, "known", "isam2", "slam", inp, res, seconds)
+        run = _mrclam_run(d, cfg, "known", "isam2", "slam", inp, _smoothed(r), seconds)
         run.dataset = f"mrclam-team-robot{d.robot}-known"
         runs.append(run)
     per = [run.metrics["position_rmse_m"] for run in runs]
