@@ -56,9 +56,19 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     for tc, C in zip(run.cov_t[::step], run.pose_covs[::step], strict=False):
         i = min(np.searchsorted(run.t, tc), len(run.t) - 1)
         covariance_ellipse(ax, poses[i], C[:2, :2], 3.0, color="#377eb8", lw=0.6)
-    # keep the view on the reference and the estimate, not on a dead reckoning that wandered off
-    both = np.vstack([ref, poses])
+    # keep the view on the reference, the estimate and the landmarks near them (surveyed, mapped), not on a
+    # dead reckoning that wandered off or a spurious landmark far away
+    both = np.vstack([ref[:, :2], poses[:, :2]])
     lo, hi = both.min(axis=0), both.max(axis=0)
+    near = 0.3 * (hi - lo).max()
+    marks = [np.asarray(lms, dtype=float).reshape(-1, 2)[:, :2]] if len(lms) else []
+    if run.reference_landmarks:
+        marks.append(np.array(list(run.reference_landmarks.values()), dtype=float)[:, :2])
+    if marks:
+        pts = np.vstack(marks)
+        pts = pts[np.all((pts >= lo - near) & (pts <= hi + near), axis=1)]
+        if len(pts):
+            lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
     pad = 0.08 * (hi - lo).max()
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
@@ -71,7 +81,8 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
         + ("; ellipses 3 sigma" if len(lms) else ""),
         fontsize=10,
     )
-    ax.legend(loc="best", fontsize=8)
+    # below the map, where it hides no landmark
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=8, frameon=False)
     est = np.column_stack(
         [np.interp(run.reference_t, run.t, poses[:, 0]), np.interp(run.reference_t, run.t, poses[:, 1])]
     )
