@@ -518,22 +518,22 @@ class ISAM2Slam:
         # the prior on the first pose: the map-frame covariance into the tangent (body) frame
         Rt = _rot3(float(p[2])).T
         prior = gtsam.noiseModel.Gaussian.Covariance(_spd(Rt @ P0 @ Rt.T))
-        self._graph.add(gtsam.PriorFactorPose2(self._X(0), gtsam.Pose2(*p), prior))
-        self._values.insert(self._X(0), gtsam.Pose2(*p))
+        self._sh.graph.add(gtsam.PriorFactorPose2(self._X(0), gtsam.Pose2(*p), prior))
+        self._sh.values.insert(self._X(0), gtsam.Pose2(*p))
         if self.n_cal:
             stds = np.array(self.cfg.calibration_stds)
-            self._graph.add(
+            self._sh.graph.add(
                 gtsam.PriorFactorVector(self._C, np.zeros(self.n_cal), gtsam.noiseModel.Diagonal.Sigmas(stds))
             )
-            self._values.insert(self._C, np.zeros(self.n_cal))
+            self._sh.values.insert(self._C, np.zeros(self.n_cal))
         if known_map:
             mp = gtsam.noiseModel.Isotropic.Sigma(2, max(self.cfg.map_prior_std, 1e-9))
             for lab, xy in known_map.items():
                 j = self._new_landmark_id(lab, np.asarray(xy, dtype=float)[:2])
                 if front_end is not None:
-                    self._fe_map[front_end.add_landmark(self._lm_cache[j], None, lab)] = j
-                self._graph.add(gtsam.PriorFactorPoint2(self._L(j), gtsam.Point2(*self._lm_cache[j]), mp))
-                self._values.insert(self._L(j), gtsam.Point2(*self._lm_cache[j]))
+                    self._fe_map[front_end.add_landmark(self._sh.lm_cache[j], None, lab)] = j
+                self._sh.graph.add(gtsam.PriorFactorPoint2(self._L(j), gtsam.Point2(*self._sh.lm_cache[j]), mp))
+                self._sh.values.insert(self._L(j), gtsam.Point2(*self._sh.lm_cache[j]))
         # the newest node in iSAM2, its estimate, and the odometry from it to the newest node
         self._sent = 0
         self._last = p.copy()
@@ -549,28 +549,8 @@ class ISAM2Slam:
         return self._sh.isam
 
     @property
-    def _graph(self):
-        return self._sh.graph
-
-    @property
-    def _values(self):
-        return self._sh.values
-
-    @property
     def labels(self) -> list:
         return self._sh.labels
-
-    @property
-    def _index(self) -> dict:
-        return self._sh.index
-
-    @property
-    def _lm_cache(self) -> list:
-        return self._sh.lm_cache
-
-    @property
-    def _lm_sent(self) -> int:
-        return self._sh.lm_sent
 
     def _X(self, i: int) -> int:
         return self.gtsam.symbol("x", self._key0 + i)
@@ -624,8 +604,8 @@ class ISAM2Slam:
         j = len(self.labels)
         self.labels.append(j if label is None else label)
         if label is not None:
-            self._index[label] = j
-        self._lm_cache.append(np.asarray(xy, dtype=float).copy())
+            self._sh.index[label] = j
+        self._sh.lm_cache.append(np.asarray(xy, dtype=float).copy())
         return j
 
     def flush(self) -> None:
@@ -680,7 +660,7 @@ class ISAM2Slam:
     def _factor(self, node: int, j: int, z: np.ndarray, R: np.ndarray) -> None:
         g = self.gtsam
         f = g.BearingRangeFactor2D(self._X(node), self._L(j), g.Rot2(float(z[1])), float(z[0]), self._noise(R))
-        self._graph.add(f)
+        self._sh.graph.add(f)
 
     # ------------------------------------------------------------------ odometry and nodes
     def advance(self, u0: float, u1: float, dt: float) -> None:
@@ -714,7 +694,7 @@ class ISAM2Slam:
 
     def _marginals(self, keys: list[int]) -> np.ndarray:
         """Joint marginal covariance of the newest node in iSAM2 and landmarks ``keys``, in the map frame."""
-        if keys and max(keys) >= self._lm_sent:
+        if keys and max(keys) >= self._sh.lm_sent:
             self.flush()
         qk = [self._X(self._sent)] + [self._L(j) for j in keys]
         C = np.array(self.isam.jointMarginalCovariance(qk).fullMatrix(), dtype=float)  # blocks in qk's order
@@ -746,14 +726,14 @@ class ISAM2Slam:
         A = _rot3(float(d[2])).T  # the covariance of delta, (x, y, phi) in node i's frame, into the tangent at delta
         noise = g.noiseModel.Gaussian.Covariance(_spd(A @ self.pre.cov @ A.T, self.cfg.odometry_floor**2))
         if self.n_cal:
-            self._graph.add(self._calibrated_factor(i, noise))
+            self._sh.graph.add(self._calibrated_factor(i, noise))
         else:
-            self._graph.add(g.BetweenFactorPose2(self._X(i), self._X(i + 1), g.Pose2(*d), noise))
+            self._sh.graph.add(g.BetweenFactorPose2(self._X(i), self._X(i + 1), g.Pose2(*d), noise))
         self.deltas.append(d.copy())  # uncorrected; with self-calibration d + delta_J[i] c
         self.delta_J.append(self.pre.J.copy())
         self._chain = self._since_sent()
         guess = self.predicted_pose if self.front_end is not None else _compose(self._last, self._chain[0])
-        self._values.insert(self._X(i + 1), g.Pose2(*guess))
+        self._sh.values.insert(self._X(i + 1), g.Pose2(*guess))
         self.node_t.append(float(t))
         self.node_est.append(guess)
         self.pre.reset()
@@ -793,8 +773,8 @@ class ISAM2Slam:
     # ------------------------------------------------------------------ readings
     def _refresh(self, js) -> None:
         for j in js:
-            if j < self._lm_sent:
-                self._lm_cache[j] = np.asarray(self.isam.calculateEstimatePoint2(self._L(j)), dtype=float)
+            if j < self._sh.lm_sent:
+                self._sh.lm_cache[j] = np.asarray(self.isam.calculateEstimatePoint2(self._L(j)), dtype=float)
 
     def scan(self, z: np.ndarray, R: np.ndarray, t: float, labels=None) -> None:
         """The features ``z`` (k, 2: range, bearing) of one scan at ``t`` with noise ``R`` ((2, 2) or (k, 2, 2))."""
@@ -838,7 +818,7 @@ class ISAM2Slam:
             j_fe = fresh_map.get(i)
             if j_fe is not None:
                 self._fe_map[j_fe] = j
-            self._values.insert(self._L(j), self.gtsam.Point2(*xy))
+            self._sh.values.insert(self._L(j), self.gtsam.Point2(*xy))
             self._factor(node, j, z[i], R[i])
             self.counts["new"] += 1
         if pending is not None:
@@ -847,9 +827,9 @@ class ISAM2Slam:
 
     def _known(self, z, R, labels):
         pairs, fresh, seen = [], [], set()
-        known = [(i, self._index[lab]) for i, lab in enumerate(labels) if lab in self._index]
+        known = [(i, self._sh.index[lab]) for i, lab in enumerate(labels) if lab in self._sh.index]
         for i, lab in enumerate(labels):
-            if lab in self._index:
+            if lab in self._sh.index:
                 continue
             if self.localize:  # not on the given map: the map is held
                 self.counts["unmapped"] = self.counts.get("unmapped", 0) + 1
@@ -865,7 +845,7 @@ class ISAM2Slam:
         if not self.localize:
             self._refresh(js)
         pose, C = self._predicted_joint(js)
-        view = EKFSlam.from_state(np.concatenate([pose, np.ravel([self._lm_cache[j] for j in js])]), C)
+        view = EKFSlam.from_state(np.concatenate([pose, np.ravel([self._sh.lm_cache[j] for j in js])]), C)
         local = {j: a for a, j in enumerate(js)}
         fi = np.array([i for i, _ in known])
         cand = np.array([local[j] for _, j in known])
@@ -907,10 +887,10 @@ class ISAM2Slam:
         x = fe.mean
         x[:3] = _compose(self._last, self.pre.delta)
         for j_fe, j in self._fe_map.items():
-            if j < self._lm_sent and not self.localize:
+            if j < self._sh.lm_sent and not self.localize:
                 xy = np.asarray(est.atPoint2(self._L(j)), dtype=float)
                 x[3 + fe.d * j_fe : 5 + fe.d * j_fe] = xy
-                self._lm_cache[j] = xy
+                self._sh.lm_cache[j] = xy
         self.counts["front_end_resets"] = self.counts.get("front_end_resets", 0) + 1
 
     def _unknown(self, z, R):
@@ -923,7 +903,7 @@ class ISAM2Slam:
             ang = pose[2] + z[:, 1]
             fx = pose[0] + z[:, 0] * np.cos(ang)
             fy = pose[1] + z[:, 0] * np.sin(ang)
-            lm = np.array(self._lm_cache)
+            lm = np.array(self._sh.lm_cache)
             d = np.hypot(lm[:, None, 0] - fx[None, :], lm[:, None, 1] - fy[None, :]).min(axis=1)
             js = [int(j) for j in np.flatnonzero(d <= self.cfg.candidate_radius)]
         self._refresh(js)
@@ -931,7 +911,7 @@ class ISAM2Slam:
         pairs: list = []
         unmatched = list(range(z.shape[0]))
         if js:
-            view = EKFSlam.from_state(np.concatenate([pose, np.ravel([self._lm_cache[j] for j in js])]), C)
+            view = EKFSlam.from_state(np.concatenate([pose, np.ravel([self._sh.lm_cache[j] for j in js])]), C)
             res = associate(view, z, R, cfg)
             pairs = [(i, js[c]) for i, c in res.pairs]
             unmatched = res.unmatched
@@ -980,7 +960,7 @@ class ISAM2Slam:
                     confirmed.append(self._candidates[-1])
         for c in confirmed:
             j = self._new_landmark_id(None, c.position)
-            self._values.insert(self._L(j), self.gtsam.Point2(*c.position))
+            self._sh.values.insert(self._L(j), self.gtsam.Point2(*c.position))
             for nd, zz, RR in c.sightings:
                 self._factor(nd, j, zz, RR)
             self.counts["new"] += 1
