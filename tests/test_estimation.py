@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from pgr.errors import ParameterError
 from pgr.estimation import AssociationConfig, EKFSlam, MeasurementNoise
-from pgr.estimation.association import associate, chi2_quantile
+from pgr.estimation.association import associate, chi2_quantile, individual_d2
 from pgr.estimation.measurement import inverse_measurement, predict_measurement
 from pgr.estimation.motion import car_motion, unicycle_motion, victoria_park_motion
 from pgr.estimation.reference import dense_predict, dense_update
@@ -248,6 +248,70 @@ def test_new_landmark_separation_is_validated():
         AssociationConfig(new_landmark_separation=-0.1)
     with pytest.raises(ParameterError, match="new_landmark_separation"):
         AssociationConfig(new_landmark_separation=math.inf)
+
+
+def _two_landmark_ekf(sep: float, second) -> EKFSlam:
+    """A pose whose heading is uncertain (0.15 rad) and two landmarks held fixed, (5, 0) and ``second``."""
+    ekf = EKFSlam((0, 0, 0), np.diag([1e-4, 1e-4, 0.15**2]), association=AssociationConfig(ambiguity_separation=sep))
+    ekf.add_landmark((5.0, 0.0))
+    ekf.add_landmark(second)
+    return ekf
+
+
+def test_ambiguity_separation_rejects_a_feature_whose_gate_holds_two_distant_landmarks():
+    """Landmarks at (5, 0) and (5, 2), 0.38 rad apart in bearing, and a heading known to 0.15 rad: a
+    reading half-way between is compatible with both. Without the rule it pairs with the nearer and turns
+    the heading; with a 1 m ambiguity separation it is rejected and the pose stays. A reading compatible
+    with one landmark only still pairs, and so does one whose gate holds two landmarks 0.2 m apart."""
+    R = MeasurementNoise(0.3, 0.02).matrix(False)
+    z_mid = np.array([[5.2, 0.17]])
+    ekf = _two_landmark_ekf(0.0, (5.0, 2.0))
+    rep = ekf.update(z_mid, R)
+    assert rep.associated == [(0, 0)] and abs(ekf.pose[2]) > 0.05
+    ekf = _two_landmark_ekf(1.0, (5.0, 2.0))
+    rep = ekf.update(z_mid, R)
+    assert rep.associated == [] and rep.rejected == [0] and rep.new == [] and rep.tentative == []
+    assert np.array_equal(ekf.pose, np.zeros(3))
+    rep = ekf.update(np.array([[5.45, 0.45]]), R)  # near (5, 2), outside the gate of (5, 0)
+    assert rep.associated == [(0, 1)]
+    ekf = _two_landmark_ekf(1.0, (5.0, 0.2))  # one cluster: both in the gate, 0.2 m apart
+    rep = ekf.update(np.array([[5.0, 0.02]]), R)
+    assert rep.associated == [(0, 0)] and rep.rejected == []
+
+
+def test_new_landmark_distance_admits_a_distant_feature_the_mahalanobis_test_would_reject():
+    """A pose known only to 0.3 m and 0.1 rad, one landmark at (5, 0) held fixed, a feature 2.4 m from it:
+    outside its gate but below the new-landmark threshold, so rejected; with a 2 m new-landmark distance it is
+    a candidate and enters the map after its two sightings. A feature outside the gate but 1.9 m from the
+    landmark is still rejected."""
+    R = MeasurementNoise(0.3, 0.02).matrix(False)
+    z_far = np.array([[5.546, 0.448]])  # at (5.0, 2.4)
+    z_near = np.array([[5.349, 0.363]])  # at (5.0, 1.9)
+    for dist in (0.0, 2.0):
+        cfg = AssociationConfig(confirm_count=2, confirm_window=1.0, new_landmark_distance=dist)
+        ekf = EKFSlam((0, 0, 0), np.diag([0.3**2, 0.3**2, 0.1**2]), association=cfg)
+        ekf.add_landmark((5.0, 0.0))
+        for z in (z_far, z_near):
+            d2 = float(individual_d2(ekf, z, R[None], np.array([0]))[0, 0])
+            assert chi2_quantile(2, cfg.gate_probability) < d2 < chi2_quantile(2, cfg.new_landmark_probability)
+        rep = ekf.update(z_near, R, t=0.0)
+        assert rep.rejected == [0]
+        ekf.update(z_far, R, t=0.1)
+        rep = ekf.update(z_far, R, t=0.2)
+        assert ekf.n_landmarks == (2 if dist > 0 else 1)
+        assert rep.new == ([0] if dist > 0 else []) and rep.rejected == ([] if dist > 0 else [0])
+    ekf.check()
+    assert np.all(np.linalg.eigvalsh(ekf.cov) > -1e-12)  # the fixed landmark: zero variance
+
+
+def test_ambiguity_separation_is_validated():
+    assert AssociationConfig().ambiguity_separation == 0.0
+    assert AssociationConfig().new_landmark_distance == 0.0
+    for name in ("ambiguity_separation", "new_landmark_distance"):
+        with pytest.raises(ParameterError, match=name):
+            AssociationConfig(**{name: -1.0})
+        with pytest.raises(ParameterError, match=name):
+            AssociationConfig(**{name: math.nan})
 
 
 def test_known_association_gates_outliers():

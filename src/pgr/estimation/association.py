@@ -10,12 +10,21 @@ Section 6.3.2 only says "associate, ignore fake features, add new ones". pgr mak
    *joint* innovation passes ``chi2(m p, gate_probability)``, ties broken by the smaller joint D2.
    JCBB rejects pairings that are each plausible but together inconsistent (two features on one
    landmark, a shifted scan); its search stops after ``max_nodes`` nodes and falls back to NN.
+   With ``ambiguity_separation`` > 0, a feature whose individual gate holds two landmarks whose means
+   lie more than that many metres apart is left out of the pairing and rejected: the pose is too
+   uncertain to tell which one it saw (after a long stretch without readings, a heading 0.3 rad off
+   turns a landmark 6 m away into one 2 m beside it). Landmarks closer together than that (duplicates,
+   a cluster's members) do not make a feature ambiguous.
 3. **New or spurious.** An unpaired feature far from every landmark (all ``D2_ij`` above
    ``chi2(m, new_landmark_probability)``) is a new-landmark candidate: it enters the map after
    ``confirm_count`` sightings within ``confirm_window`` seconds (:class:`pgr.estimation.EKFSlam`).
    An unpaired feature near a landmark is ambiguous and rejected (a fake feature): near in D2, or
    (``new_landmark_separation`` > 0) with its position, from the current pose, within that many metres
-   of a mapped landmark's mean.
+   of a mapped landmark's mean. With ``new_landmark_distance`` > 0, an unpaired feature outside every
+   gate whose position lies farther than that from every mapped landmark's mean is a candidate even
+   when its D2 is below the new-landmark threshold: once the pose is uncertain, no D2 is large, and
+   without the rule a landmark 2 m beside a mapped one is rejected for as long as the uncertainty
+   lasts, which, with no other landmark in view, is for ever.
 """
 
 from __future__ import annotations
@@ -62,6 +71,27 @@ class AssociationConfig:
         "new_landmark_separation",
         "an unpaired feature whose position lies this close to a mapped landmark's mean is rejected, not a "
         "new-landmark candidate (0: no such rule)",
+        units="m",
+        lo=0.0,
+        hi=100.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+    new_landmark_distance: float = param(
+        "new_landmark_distance",
+        "an unpaired feature outside every landmark's gate whose position lies farther than this from every "
+        "mapped landmark's mean is a new-landmark candidate, even when its Mahalanobis distance to one is "
+        "below the new-landmark threshold (0: no such rule)",
+        units="m",
+        lo=0.0,
+        hi=100.0,
+        lo_inclusive=True,
+        default=0.0,
+    )
+    ambiguity_separation: float = param(
+        "ambiguity_separation",
+        "a feature whose individual gate holds two landmarks whose means lie farther apart than this is "
+        "ambiguous: rejected, neither paired nor a new-landmark candidate (0: no such rule)",
         units="m",
         lo=0.0,
         hi=100.0,
@@ -264,6 +294,11 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     d2 = individual_d2(ekf, z, R, cand)
     res.d2, res.candidates = d2, cand
     gate = chi2_quantile(m, cfg.gate_probability)
+    nearest = np.min(d2, axis=1).tolist()
+    ambiguous = _ambiguous(d2 < gate, lms[cand], cfg.ambiguity_separation)
+    if any(ambiguous):
+        d2 = d2.copy()
+        d2[ambiguous] = math.inf  # neither paired nor new: rejected below
     pairs_c = None
     if cfg.method == "jcbb":
         compat = d2 < gate
@@ -280,25 +315,52 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     res.pairs = [(i, int(cand[c])) for i, c in pairs_c]
     paired = {i for i, _ in pairs_c}
     new_t = chi2_quantile(m, cfg.new_landmark_probability)
-    nearest = np.min(d2, axis=1).tolist()
     close = _near_mapped(ekf, z, lms, cfg.new_landmark_separation)
+    far = _far_from_mapped(ekf, z, lms, cfg.new_landmark_distance)
     for i in range(k):
         if i in paired:
             continue
-        if nearest[i] > new_t and not close[i]:
+        if (nearest[i] > new_t or (far[i] and nearest[i] >= gate)) and not close[i] and not ambiguous[i]:
             res.unmatched.append(i)
         else:
             res.rejected.append(i)
     return res
 
 
-def _near_mapped(ekf, z: np.ndarray, lms: np.ndarray, separation: float) -> list[bool]:
-    """Per feature: does its position (from the current pose) lie within ``separation`` of a mapped
-    landmark's mean? (All False when ``separation`` is 0.)"""
-    if separation <= 0.0 or lms.shape[0] == 0:
-        return [False] * z.shape[0]
+def _ambiguous(compat: np.ndarray, lms: np.ndarray, separation: float) -> np.ndarray:
+    """Per feature: do two of the landmarks in its individual gate (``compat`` (k, Nc), ``lms`` the
+    candidates' means) lie more than ``separation`` apart? (All False when ``separation`` is 0.)"""
+    k = compat.shape[0]
+    out = np.zeros(k, dtype=bool)
+    if separation <= 0.0:
+        return out
+    for i in np.flatnonzero(compat.sum(axis=1) >= 2).tolist():
+        p = lms[compat[i], :2]
+        gap = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+        out[i] = bool(np.max(gap) > separation)
+    return out
+
+
+def _mapped_distance(ekf, z: np.ndarray, lms: np.ndarray) -> np.ndarray:
+    """Per feature: the distance from its position (from the current pose) to the nearest mapped
+    landmark's mean."""
     x, y, h = ekf.pose.tolist()
     fx = x + z[:, 0] * np.cos(h + z[:, 1])
     fy = y + z[:, 0] * np.sin(h + z[:, 1])
-    dist = np.hypot(fx[:, None] - lms[None, :, 0], fy[:, None] - lms[None, :, 1])
-    return (np.min(dist, axis=1) < separation).tolist()
+    return np.min(np.hypot(fx[:, None] - lms[None, :, 0], fy[:, None] - lms[None, :, 1]), axis=1)
+
+
+def _near_mapped(ekf, z: np.ndarray, lms: np.ndarray, separation: float) -> list[bool]:
+    """Per feature: does its position lie within ``separation`` of a mapped landmark's mean? (All False
+    when ``separation`` is 0.)"""
+    if separation <= 0.0 or lms.shape[0] == 0:
+        return [False] * z.shape[0]
+    return (_mapped_distance(ekf, z, lms) < separation).tolist()
+
+
+def _far_from_mapped(ekf, z: np.ndarray, lms: np.ndarray, distance: float) -> list[bool]:
+    """Per feature: does its position lie farther than ``distance`` from every mapped landmark's mean?
+    (All False when ``distance`` is 0.)"""
+    if distance <= 0.0 or lms.shape[0] == 0:
+        return [False] * z.shape[0]
+    return (_mapped_distance(ekf, z, lms) > distance).tolist()

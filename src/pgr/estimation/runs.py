@@ -155,8 +155,12 @@ class MRCLAMConfig:
 #: within 1 m of a mapped one. The MRCLAM landmarks stand in clusters of two or three 0.15-0.25 m apart
 #: (clusters 2 m and more apart), which a reading at 3-6 m cannot tell apart: the filter maps one
 #: landmark per cluster, and the 1 m separation keeps a cluster's other members (and a short reading
-#: of it) from entering the map as landmarks of their own. Chosen on Dataset 6 (robots 1-5, mean path
-#: RMS; BENCHMARKS.md): 0.712 m with 0.3 m and no separation, 0.620 m so.
+#: of it) from entering the map as landmarks of their own. A reading whose gate holds two landmarks
+#: more than 1 m apart (two clusters: the heading is too uncertain, typically after a turn without
+#: readings) is rejected; one outside every gate and more than 2 m from every landmark is a candidate
+#: for a new one whatever its Mahalanobis distance (the pose can be too uncertain for any to be large).
+#: Chosen on Dataset 6 (robots 1-5, mean path RMS; BENCHMARKS.md): 0.712 m with 0.3 m and no
+#: separation, 0.620 m with the separation alone, 0.386 m so.
 MRCLAM_UNKNOWN = MRCLAMConfig(
     noise=MeasurementNoise(range_std=0.5, bearing_std=0.02),
     association=AssociationConfig(
@@ -166,6 +170,8 @@ MRCLAM_UNKNOWN = MRCLAMConfig(
         confirm_window=10.0,
         search_radius=3.0,
         new_landmark_separation=1.0,
+        new_landmark_distance=2.0,
+        ambiguity_separation=1.0,
     ),
 )
 
