@@ -166,3 +166,25 @@ def test_wrap_angle():
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
     assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
     assert wrap_angle(2 * math.pi + 0.1) == pytest.approx(0.1)
+
+
+_EDGES = [math.pi, -math.pi, 2 * math.pi, -2 * math.pi, 3 * math.pi, -3 * math.pi, np.nextafter(math.pi, 4.0)]
+
+
+@given(
+    st.lists(
+        st.one_of(st.floats(-12.0, 12.0), st.sampled_from(_EDGES), st.sampled_from([-1e300, 1e300, 50.0, -50.0])),
+        min_size=1,
+        max_size=20,
+    )
+)
+def test_wrap_of_an_array_has_the_bits_of_one_fmod(angles):
+    # the array paths (inside, one turn out, any) give the bits of fmod's reduction, element by element
+    a = np.array(angles)
+    r = np.fmod(a, 2 * math.pi)
+    ref = np.where(r > math.pi, r - 2 * math.pi, np.where(r <= -math.pi, r + 2 * math.pi, r))
+    out = wrap_angle(a)
+    assert np.array_equal(out, ref)
+    assert np.all((-math.pi < out) & (out <= math.pi))
+    assert out is not a and np.array_equal(a, np.array(angles))  # a copy; the input untouched
+    assert [wrap_angle(float(v)) for v in a] == out.tolist()

@@ -303,7 +303,9 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     if cfg.method == "jcbb":
         compat = d2 < gate
         nn = _nearest_neighbour(d2, gate)
-        unambiguous = bool(np.all(compat.sum(axis=0) <= 1) and np.all(compat.sum(axis=1) <= 1))
+        # at most one candidate per feature and one feature per candidate: then (and only then) the greedy
+        # nearest neighbour takes every compatible pair (its pairs have distinct rows and columns)
+        unambiguous = int(np.count_nonzero(compat)) == len(nn)
         trial = [(i, int(cand[c])) for i, c in nn]
         joint_gate = chi2_quantile(m * max(len(trial), 1), cfg.gate_probability)
         if unambiguous and joint_d2(ekf, trial, z, R, keep=True) < joint_gate:

@@ -205,7 +205,8 @@ class EKFSlam:
         if self._prr is not None:
             a, b, c, d, e, f = self._prr
             return np.array([[a, b, d], [b, c, e], [d, e, f]])
-        return self.block(0, 3)
+        (a, _, _), (b, c, _), (d, e, f) = self._P[:3, :3].tolist()  # the lower triangle
+        return np.array([[a, b, d], [b, c, e], [d, e, f]])
 
     @property
     def n_landmarks(self) -> int:

@@ -28,6 +28,7 @@ __all__ = ["Pose", "wrap", "as_pose", "to_frame", "from_frame", "TWO_PI"]
 Pose = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
 _PI = math.pi
+_THREE_PI = 3.0 * math.pi
 
 
 def wrap(a):
@@ -42,8 +43,19 @@ def wrap(a):
         r = math.fmod(a, TWO_PI)
         return r - TWO_PI if r > _PI else (r + TWO_PI if r <= -_PI else r)
     arr = np.asarray(a, dtype=float)
-    if arr.ndim and arr.size and -_PI < arr.min() and arr.max() <= _PI:  # every angle inside (NaN fails)
-        return arr.copy()  # 3-4 x cheaper on the filters' small arrays than the fmod and selects below
+    if arr.ndim and arr.size:
+        lo, hi = arr.min(), arr.max()
+        if -_PI < lo and hi <= _PI:  # every angle inside (NaN fails)
+            return arr.copy()  # 3-4 x cheaper on the filters' small arrays than the fmod and selects below
+        if -_THREE_PI < lo and hi <= _THREE_PI:  # at most one turn out (a difference of two angles): one
+            # step of 2 pi, exact there (Sterbenz), so the same bits as the fmod below, about twice as fast
+            # (no error-state context, no fmod; one select when the angles leave on one side only)
+            if lo > -_PI:
+                return np.where(arr > _PI, arr - TWO_PI, arr)
+            if hi <= _PI:
+                return np.where(arr <= -_PI, arr + TWO_PI, arr)
+            r = np.where(arr > _PI, arr - TWO_PI, arr)
+            return np.where(r <= -_PI, r + TWO_PI, r)
     with np.errstate(invalid="ignore"):
         r = np.fmod(arr, TWO_PI)
         r = np.where(r > _PI, r - TWO_PI, np.where(r <= -_PI, r + TWO_PI, r))
