@@ -170,3 +170,26 @@ def test_victoria_park_first_300_s_beats_dead_reckoning(tmp_path):
     s = write_slam_outputs(r, tmp_path)
     slam_figure(r, tmp_path / "slam.png", reference_label="GPS")
     assert s["steps"] > 10_000 and (tmp_path / "slam.png").stat().st_size > 20_000
+
+
+def _gps_jumps_one_by_one(gps, window=5, threshold=10.0):
+    n = gps.shape[0]
+    out = np.zeros(n, dtype=bool)
+    for i in range(n):
+        nb = np.concatenate([gps[max(0, i - window) : i], gps[i + 1 : min(n, i + window + 1)]])
+        if len(nb):
+            out[i] = float(np.hypot(*(gps[i] - np.median(nb, axis=0)))) > threshold
+    return out
+
+
+def test_gps_jumps_flags_isolated_fixes_as_the_definition_does():
+    from pgr.estimation.runs import gps_jumps
+
+    rng = np.random.default_rng(5)
+    path = np.cumsum(rng.normal(0.0, 1.0, (400, 2)), axis=0)
+    path[[17, 18, 200, 399]] += (40.0, -25.0)  # a pair, a single fix and the last fix jump
+    flags = gps_jumps(path)
+    assert set(np.flatnonzero(flags)) >= {17, 18, 200, 399}
+    for g in (path, path[:1], path[:7], path[:11], path[:12], rng.normal(0.0, 20.0, (300, 2))):
+        assert np.array_equal(gps_jumps(g), _gps_jumps_one_by_one(g))
+    assert np.array_equal(gps_jumps(path, window=2, threshold=3.0), _gps_jumps_one_by_one(path, 2, 3.0))

@@ -229,8 +229,17 @@ def gps_jumps(gps: np.ndarray, window: int = 5, threshold: float = 10.0) -> np.n
     """
     n = gps.shape[0]
     out = np.zeros(n, dtype=bool)
-    for i in range(n):
-        lo, hi = max(0, i - window), min(n, i + window + 1)
+    w = window
+    if n > 2 * w:  # the fixes with a whole window on each side at once: (n - 2w, 2w) neighbours per axis
+        win = np.lib.stride_tricks.sliding_window_view(gps, 2 * w + 1, axis=0)  # (n - 2w, 2, 2w + 1)
+        nb = np.concatenate([win[:, :, :w], win[:, :, w + 1 :]], axis=2)
+        med = np.median(nb, axis=2)
+        out[w : n - w] = np.hypot(*(gps[w : n - w] - med).T) > threshold
+        edge = [*range(w), *range(n - w, n)]
+    else:
+        edge = range(n)
+    for i in edge:
+        lo, hi = max(0, i - w), min(n, i + w + 1)
         nb = np.concatenate([gps[lo:i], gps[i + 1 : hi]])
         if len(nb):
             out[i] = float(np.hypot(*(gps[i] - np.median(nb, axis=0)))) > threshold
