@@ -4,6 +4,11 @@ Run with ``python benchmarks/bench_scaling.py`` (``--grid 100`` for the standard
 the default is a reduced grid of the same scenario, 40 x 40 x 24; ``--runs`` pairs, default 3).
 Every figure is a ratio measured in the same run, the configurations alternated (1, 2, 1, 2, ...).
 
+First the ceiling: the kernel's bare car step (``limit`` of ``pgr bench``: no hybrid logic, no driver,
+every lane busy, a static split of the lanes over the threads) on one thread against two. Whatever an
+engine does, it cannot scale better than that on this machine; if the bare step stays under 1.8 x, so
+must any atlas.
+
 For each run it prints the wall time and, load-independent, the CPU seconds of each worker thread
 (the time the thread actually ran, from the kernel's clocks and ``time.thread_time``): on a machine
 shared with other work the wall ratio says little, while ``cpu(1 thread) / cpu(busiest of 2)`` is the
@@ -27,7 +32,7 @@ import numpy as np
 
 import pgr.batch.engine as engine_module
 from pgr.batch.atlas import Grid, run_atlas
-from pgr.batch.bench import _machine
+from pgr.batch.bench import _limit, _machine
 from pgr.batch.engine import simulate_batch
 from pgr.hybrid.switching import SwitchingConfig
 from pgr.laws.pgr_origin import PGROriginGains
@@ -63,6 +68,30 @@ def _batch(starts: np.ndarray, duration: float, threads: int) -> tuple[float, li
     return time.perf_counter() - t0, [w["cpu_seconds"] for w in prof["workers"]]
 
 
+def _bare_scaling(rounds: int) -> None:
+    """The bare step on 200 000 starts x 200 steps, 1 and 2 threads alternated: the machine's ceiling."""
+    rng = np.random.default_rng(0)
+    n = 200_000
+    S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
+    print(f"\nthe bare step (pgr bench's limit), 200,000 starts x 200 steps, {rounds} rounds alternated:")
+    print("| round | load (1/5/15 min) | 1 thread: M steps/s (per CPU s) | 2 threads: the same | wall ratio |")
+    print("|---|---|---|---|---|")
+    ratio, cpu_cost = [], []
+    for r in range(rounds):
+        load = _load()
+        w1, c1 = _limit(CAR, G, S, 1)
+        w2, c2 = _limit(CAR, G, S, 2)
+        if w1 is None:
+            print("no C kernel: the bare step is not available")
+            return
+        ratio.append(w2 / w1)
+        cpu_cost.append(c1 / c2)  # CPU seconds per step with two threads over those with one
+        one, two = f"{w1 / 1e6:.1f} ({c1 / 1e6:.1f})", f"{w2 / 1e6:.1f} ({c2 / 1e6:.1f})"
+        print(f"| {r + 1} | {load} | {one} | {two} | {w2 / w1:.2f} |")
+    print(f"\nbare step, wall(1) / wall(2): {_spread(ratio)}")
+    print(f"CPU seconds a step costs, two threads busy over one: {_spread(cpu_cost)} (1.00 on independent cores)")
+
+
 def _spread(v: list[float]) -> str:
     return f"{statistics.median(v):.2f} ({min(v):.2f}-{max(v):.2f})"
 
@@ -73,9 +102,12 @@ def main() -> None:
     ap.add_argument("--headings", type=int, default=None, help="headings (default 72 for --grid 100, else 24)")
     ap.add_argument("--runs", type=int, default=3, help="pairs of runs (1 thread, 2 threads), alternated")
     ap.add_argument("--skip-atlas", action="store_true")
+    ap.add_argument("--bare-rounds", type=int, default=7, help="rounds of the bare step, 1 and 2 threads (0: skip)")
     args = ap.parse_args()
     n_th = args.headings or (72 if args.grid == 100 else 24)
     print(f"machine: {_machine()}")
+    if args.bare_rounds:
+        _bare_scaling(args.bare_rounds)
     if not args.skip_atlas:
         print(f"\natlas {args.grid} x {args.grid} x {n_th}, 200 s:")
         print("| run | load (1/5/15 min) | threads | wall s | CPU s per worker | robot-steps |")
