@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from pgr import Car, PGROrigin, PGROriginGains, Termination, Unicycle, simulate
@@ -168,9 +168,11 @@ def test_wrap_angle():
     assert wrap_angle(2 * math.pi + 0.1) == pytest.approx(0.1)
 
 
-_EDGES = [math.pi, -math.pi, 2 * math.pi, -2 * math.pi, 3 * math.pi, -3 * math.pi, np.nextafter(math.pi, 4.0)]
+_EDGES = [math.pi, -math.pi, 2 * math.pi, -2 * math.pi, 3 * math.pi, -3 * math.pi, np.nextafter(math.pi, 4.0), -0.0]
 
 
+@example([-2 * math.pi, 1.0])  # fmod's -0.0
+@example([3 * math.pi, -math.pi, -3 * math.pi + 1e-9])
 @given(
     st.lists(
         st.one_of(st.floats(-12.0, 12.0), st.sampled_from(_EDGES), st.sampled_from([-1e300, 1e300, 50.0, -50.0])),
@@ -184,7 +186,7 @@ def test_wrap_of_an_array_has_the_bits_of_one_fmod(angles):
     r = np.fmod(a, 2 * math.pi)
     ref = np.where(r > math.pi, r - 2 * math.pi, np.where(r <= -math.pi, r + 2 * math.pi, r))
     out = wrap_angle(a)
-    assert np.array_equal(out, ref)
+    assert np.array_equal(out.view(np.uint64), ref.view(np.uint64))  # the bits: -0.0 is not +0.0
     assert np.all((-math.pi < out) & (out <= math.pi))
     assert out is not a and np.array_equal(a, np.array(angles))  # a copy; the input untouched
     assert [wrap_angle(float(v)) for v in a] == out.tolist()

@@ -47,9 +47,10 @@ def wrap(a):
         lo, hi = arr.min(), arr.max()
         if -_PI < lo and hi <= _PI:  # every angle inside (NaN fails)
             return arr.copy()  # 3-4 x cheaper on the filters' small arrays than the fmod and selects below
-        if -_THREE_PI < lo and hi <= _THREE_PI:  # at most one turn out (a difference of two angles): one
+        if -TWO_PI < lo and hi <= _THREE_PI:  # at most one turn out (a difference of two angles): one
             # step of 2 pi, exact there (Sterbenz), so the same bits as the fmod below, about twice as fast
-            # (no error-state context, no fmod; one select when the angles leave on one side only)
+            # (no error-state context, no fmod; one select when the angles leave on one side only). Not
+            # from -2 pi itself: fmod gives -0.0 there, the step +0.0
             if lo > -_PI:
                 return np.where(arr > _PI, arr - TWO_PI, arr)
             if hi <= _PI:
