@@ -73,6 +73,9 @@ def _bare_scaling(rounds: int) -> None:
     rng = np.random.default_rng(0)
     n = 200_000
     S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
+    if _limit(CAR, G, S[:64], 1)[0] is None:
+        print("\nno C kernel here: the bare step is not available")
+        return
     print(f"\nthe bare step (pgr bench's limit), 200,000 starts x 200 steps, {rounds} rounds alternated:")
     print("| round | load (1/5/15 min) | 1 thread: M steps/s (per CPU s) | 2 threads: the same | wall ratio |")
     print("|---|---|---|---|---|")
@@ -81,9 +84,6 @@ def _bare_scaling(rounds: int) -> None:
         load = _load()
         w1, c1 = _limit(CAR, G, S, 1)
         w2, c2 = _limit(CAR, G, S, 2)
-        if w1 is None:
-            print("no C kernel: the bare step is not available")
-            return
         ratio.append(w2 / w1)
         cpu_cost.append(c1 / c2)  # CPU seconds per step with two threads over those with one
         one, two = f"{w1 / 1e6:.1f} ({c1 / 1e6:.1f})", f"{w2 / 1e6:.1f} ({c2 / 1e6:.1f})"
@@ -104,6 +104,8 @@ def main() -> None:
     ap.add_argument("--skip-atlas", action="store_true")
     ap.add_argument("--bare-rounds", type=int, default=7, help="rounds of the bare step, 1 and 2 threads (0: skip)")
     args = ap.parse_args()
+    if args.bare_rounds < 0 or args.runs < 1:
+        ap.error("--bare-rounds must be >= 0 and --runs >= 1")
     n_th = args.headings or (72 if args.grid == 100 else 24)
     print(f"machine: {_machine()}")
     if args.bare_rounds:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from pgr.cli import main
+from pgr.errors import ParameterError
 from pgr.estimation.datasets import DatasetError, load_mrclam, load_victoria_park
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -128,6 +129,21 @@ def test_mrclam_known_association_beats_dead_reckoning():
 
 
 @need_mr
+def test_mrclam_unknown_association_keeps_robot_3_on_its_map():
+    """Robot 3 of Dataset 6 with unknown association: after a 24 s turn without readings a reading fits its
+    own cluster and one 2.1 m away; without the ambiguity rule the filter took the wrong one and ended at
+    1.01 m path RMS (BENCHMARKS.md), with it 0.31 m."""
+    from dataclasses import replace
+
+    from pgr.estimation.runs import MRCLAM_UNKNOWN, run_mrclam
+
+    data = load_mrclam(MR, 3)
+    assert run_mrclam(data, "unknown").metrics["position_rmse_m"] < 0.5
+    off = replace(MRCLAM_UNKNOWN, association=replace(MRCLAM_UNKNOWN.association, ambiguity_separation=0.0))
+    assert run_mrclam(data, "unknown", cfg=off).metrics["position_rmse_m"] > 0.8
+
+
+@need_mr
 def test_cli_slam_mrclam(tmp_path, capsys):
     import json
 
@@ -193,3 +209,6 @@ def test_gps_jumps_flags_isolated_fixes_as_the_definition_does():
     for g in (path, path[:1], path[:7], path[:11], path[:12], rng.normal(0.0, 20.0, (300, 2))):
         assert np.array_equal(gps_jumps(g), _gps_jumps_one_by_one(g))
     assert np.array_equal(gps_jumps(path, window=2, threshold=3.0), _gps_jumps_one_by_one(path, 2, 3.0))
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ParameterError, match="window"):
+            gps_jumps(path, window=bad)

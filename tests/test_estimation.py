@@ -304,14 +304,30 @@ def test_new_landmark_distance_admits_a_distant_feature_the_mahalanobis_test_wou
     assert np.all(np.linalg.eigvalsh(ekf.cov) > -1e-12)  # the fixed landmark: zero variance
 
 
+def test_new_landmark_distance_leaves_a_feature_inside_a_gate_rejected():
+    """Two features inside the gate of one uncertain landmark (3 m sd), both more than 2 m from its mean: one
+    pairs with it, the other (one-to-one) is left unpaired. Inside a gate it stays rejected, distance rule or
+    not: the rule admits only features outside every gate."""
+    R = MeasurementNoise(0.3, 0.02).matrix(False)
+    z = np.array([[7.5, 0.0], [7.7, 0.05]])  # at (7.5, 0) and about (7.69, 0.38): 2.5-2.7 m from (5, 0)
+    for dist in (0.0, 2.0):
+        cfg = AssociationConfig(new_landmark_distance=dist, method="nn")
+        ekf = EKFSlam((0, 0, 0), np.diag([1e-4, 1e-4, 1e-6]), association=cfg)
+        ekf.add_landmark((5.0, 0.0), cov=np.eye(2) * 9.0)
+        d2 = individual_d2(ekf, z, np.repeat(R[None], 2, axis=0), np.array([0]))[:, 0]
+        assert np.all(d2 < chi2_quantile(2, cfg.gate_probability))
+        rep = ekf.update(z, R, t=0.0)
+        assert len(rep.associated) == 1 and len(rep.rejected) == 1 and not rep.tentative and not rep.new
+
+
 def test_ambiguity_separation_is_validated():
     assert AssociationConfig().ambiguity_separation == 0.0
     assert AssociationConfig().new_landmark_distance == 0.0
     for name in ("ambiguity_separation", "new_landmark_distance"):
-        with pytest.raises(ParameterError, match=name):
-            AssociationConfig(**{name: -1.0})
-        with pytest.raises(ParameterError, match=name):
-            AssociationConfig(**{name: math.nan})
+        for bad in (-1.0, math.nan, math.inf, 101.0, "1", True, None):
+            with pytest.raises(ParameterError, match=name):
+                AssociationConfig(**{name: bad})
+        assert getattr(AssociationConfig(**{name: 100.0}), name) == 100.0
 
 
 def test_known_association_gates_outliers():

@@ -305,10 +305,10 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
         nn = _nearest_neighbour(d2, gate)
         # at most one candidate per feature and one feature per candidate: then (and only then) the greedy
         # nearest neighbour takes every compatible pair (its pairs have distinct rows and columns)
-        unambiguous = int(np.count_nonzero(compat)) == len(nn)
+        one_to_one = int(np.count_nonzero(compat)) == len(nn)
         trial = [(i, int(cand[c])) for i, c in nn]
         joint_gate = chi2_quantile(m * max(len(trial), 1), cfg.gate_probability)
-        if unambiguous and joint_d2(ekf, trial, z, R, keep=True) < joint_gate:
+        if one_to_one and joint_d2(ekf, trial, z, R, keep=True) < joint_gate:
             pairs_c = nn  # every feature has at most one candidate and together they agree: JCBB's answer
         else:
             pairs_c, res.nodes = _jcbb(ekf, z, R, d2, cand, cfg.gate_probability, cfg.max_nodes)
@@ -317,8 +317,10 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     res.pairs = [(i, int(cand[c])) for i, c in pairs_c]
     paired = {i for i, _ in pairs_c}
     new_t = chi2_quantile(m, cfg.new_landmark_probability)
-    close = _near_mapped(ekf, z, lms, cfg.new_landmark_separation)
-    far = _far_from_mapped(ekf, z, lms, cfg.new_landmark_distance)
+    sep, far_d = cfg.new_landmark_separation, cfg.new_landmark_distance
+    mapped = _mapped_distance(ekf, z, lms) if sep > 0.0 or far_d > 0.0 else None
+    close = [False] * k if sep <= 0.0 else (mapped < sep).tolist()
+    far = [False] * k if far_d <= 0.0 else (mapped > far_d).tolist()
     for i in range(k):
         if i in paired:
             continue
@@ -350,19 +352,3 @@ def _mapped_distance(ekf, z: np.ndarray, lms: np.ndarray) -> np.ndarray:
     fx = x + z[:, 0] * np.cos(h + z[:, 1])
     fy = y + z[:, 0] * np.sin(h + z[:, 1])
     return np.min(np.hypot(fx[:, None] - lms[None, :, 0], fy[:, None] - lms[None, :, 1]), axis=1)
-
-
-def _near_mapped(ekf, z: np.ndarray, lms: np.ndarray, separation: float) -> list[bool]:
-    """Per feature: does its position lie within ``separation`` of a mapped landmark's mean? (All False
-    when ``separation`` is 0.)"""
-    if separation <= 0.0 or lms.shape[0] == 0:
-        return [False] * z.shape[0]
-    return (_mapped_distance(ekf, z, lms) < separation).tolist()
-
-
-def _far_from_mapped(ekf, z: np.ndarray, lms: np.ndarray, distance: float) -> list[bool]:
-    """Per feature: does its position lie farther than ``distance`` from every mapped landmark's mean?
-    (All False when ``distance`` is 0.)"""
-    if distance <= 0.0 or lms.shape[0] == 0:
-        return [False] * z.shape[0]
-    return (_mapped_distance(ekf, z, lms) > distance).tolist()

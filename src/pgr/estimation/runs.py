@@ -158,7 +158,8 @@ class MRCLAMConfig:
 #: of it) from entering the map as landmarks of their own. A reading whose gate holds two landmarks
 #: more than 1 m apart (two clusters: the heading is too uncertain, typically after a turn without
 #: readings) is rejected; one outside every gate and more than 2 m from every landmark is a candidate
-#: for a new one whatever its Mahalanobis distance (the pose can be too uncertain for any to be large).
+#: for a new one even when its Mahalanobis distance is below the new-landmark threshold (the pose can be
+#: too uncertain for any distance to be large).
 #: Chosen on Dataset 6 (robots 1-5, mean path RMS; BENCHMARKS.md): 0.712 m with 0.3 m and no
 #: separation, 0.620 m with the separation alone, 0.386 m so.
 MRCLAM_UNKNOWN = MRCLAMConfig(
@@ -178,8 +179,11 @@ MRCLAM_UNKNOWN = MRCLAMConfig(
 #: Localisation on the surveyed map (``--mode localize``): the known-association settings.
 MRCLAM_LOCALIZE = MRCLAMConfig()
 #: Localisation with unknown association: the unknown-association settings with a range of 0.3 m (the
-#: surveyed map holds every landmark of a cluster, which the tighter gate tells apart better; a new
-#: landmark never enters that map, so the separation has no effect there).
+#: surveyed map holds every landmark of a cluster, which the tighter gate tells apart better). A new
+#: landmark never enters that map, so the separation and the new-landmark distance have no effect there;
+#: the ambiguity rule does (a reading whose gate holds two clusters is rejected), and it is kept: robots
+#: 1-5 of Dataset 6, 0.828 m mean without it, 0.319 m with it (robots 3 and 5 no longer lose the map,
+#: robot 4 0.26 -> 0.69 m: BENCHMARKS.md).
 MRCLAM_LOCALIZE_UNKNOWN = replace(MRCLAM_UNKNOWN, noise=MeasurementNoise(range_std=0.3, bearing_std=0.02))
 
 
@@ -227,6 +231,8 @@ def gps_jumps(gps: np.ndarray, window: int = 5, threshold: float = 10.0) -> np.n
     vehicle's speed (< 10 m/s) and the GPS rate (about 3 fixes per second) the true path cannot
     leave the median of its neighbours by 10 m.
     """
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ParameterError("window", window, "an integer >= 1 (fixes on each side)")
     n = gps.shape[0]
     out = np.zeros(n, dtype=bool)
     w = window
