@@ -161,44 +161,72 @@ class _Lanes:
     #: the arrays written back into the results (the rest is working state)
     RESULTS = 12
 
-    def __init__(self, ids: np.ndarray, starts: np.ndarray, gains: PGROriginGains, out: dict) -> None:
-        N = len(ids)
+    #: the kernel's arrays, in the order of pgr_batch_chunk's arguments
+    KERNEL = (
+        "x",
+        "y",
+        "th",
+        "lam1",
+        "lam2",
+        "status",
+        "steps",
+        "crossings",
+        "u1_at_stop",
+        "u1_sign",
+        "reversals",
+        "path",
+        "kappa",
+        "cross_base",
+    )
+
+    def __init__(self, ids: np.ndarray, starts: np.ndarray, gains: PGROriginGains, out: np.ndarray) -> None:
         self.ids = ids
-        self.gains = gains
-        self.x = np.ascontiguousarray(starts[ids, 0])
-        self.y = np.ascontiguousarray(starts[ids, 1])
-        self.th = np.ascontiguousarray(starts[ids, 2])
-        self.lam1 = np.full(N, gains.lam1)
-        self.lam2 = np.full(N, gains.lam2)
-        # every per-robot array is float64 (the kernel vectorises only then; counts are exact to 2^53)
-        for name in self.ARRAYS[5:]:
-            setattr(self, name, np.zeros(N))
-        self.out = out  # the results of all robots (shared by the workers; each writes its own robots)
+        # a new robot's state: its start pose, the first gains and zeros (every per-robot array is float64: the
+        # kernel vectorises only then; counts are exact to 2^53)
+        self.fresh = np.zeros((len(self.ARRAYS), 1))
+        self.fresh[3], self.fresh[4] = gains.lam1, gains.lam2
+        # the state as the rows of one array: a refill, a write-back or a compaction is one NumPy operation on
+        # all of them, not one per array (the driver's cost between chunks is mostly per operation)
+        a = np.repeat(self.fresh, len(ids), axis=1)
+        a[:3] = starts[ids].T
+        self._use(a)
+        self.out = out  # the results of all robots (shared by the workers; each writes its own robots' rows)
+
+    def _use(self, a: np.ndarray) -> None:
+        """Take ``a`` (C-contiguous, one row an array) as the state: the rows' names and the kernel's addresses."""
+        self.a = a
+        for k, name in enumerate(self.ARRAYS):
+            setattr(self, name, a[k])
+        # the addresses the kernel takes, kept until the state moves (a compaction): NumPy's ctypes checks of
+        # 14 arrays cost about 0.1 ms a call (measured)
+        self.addresses = tuple(getattr(self, name).ctypes.data for name in self.KERNEL)
 
     def write_back(self, sel) -> None:
-        for k in self.ARRAYS[: self.RESULTS]:
-            self.out[k][self.ids[sel]] = getattr(self, k)[sel]
+        self.out[self.ids[sel]] = self.a[: self.RESULTS, sel].T
 
     def compact(self, keep) -> None:
         self.write_back(~keep)
         self.ids = self.ids[keep]
-        for k in self.ARRAYS:
-            setattr(self, k, np.ascontiguousarray(getattr(self, k)[keep]))
+        self._use(np.ascontiguousarray(self.a[:, keep]))
 
     def refill(self, slots: np.ndarray, ids: np.ndarray, starts: np.ndarray) -> None:
-        """Robots ``ids`` (new starts) take the lanes ``slots`` of finished robots (written back first)."""
+        """Robots ``ids`` (new starts, places in the queue) take the lanes ``slots`` of finished robots (written
+        back first)."""
         self.write_back(slots)
         self.ids[slots] = ids
-        self.x[slots], self.y[slots], self.th[slots] = starts[ids, 0], starts[ids, 1], starts[ids, 2]
-        self.lam1[slots], self.lam2[slots] = self.gains.lam1, self.gains.lam2
-        for name in self.ARRAYS[5:]:
-            getattr(self, name)[slots] = 0.0
+        self.a[:, slots] = self.fresh
+        self.a[:3, slots] = starts[ids].T
 
 
 class _Queue:
     """The starts not yet given to a worker, handed out under a lock in a fixed shuffled order: neighbours
     in a grid of starts end alike (a region of slow robots), so each worker gets a sample of the whole
-    batch, not a region of it (measured: BENCHMARKS.md)."""
+    batch, not a region of it (measured: BENCHMARKS.md).
+
+    A robot is known by its place in that order (``order[place]`` is its start): the run keeps its starts and
+    every per-robot result in the queue's order, so the robots that end in the same chunk, taken from the queue
+    at about the same time, write their results next to each other instead of all over the arrays (cache
+    misses were most of a refill's cost, measured), and puts them back in the starts' order at the end."""
 
     def __init__(self, n: int, workers: int = 1) -> None:
         self.n, self.next, self.workers = n, 0, workers
@@ -206,14 +234,14 @@ class _Queue:
         self.lock = threading.Lock()
 
     def take(self, k: int) -> np.ndarray:
-        """Up to ``k`` starts, and at most a fair share of what is left: the first worker whose lanes
-        empty must not take all the rest while the others' lanes empty too (measured: BENCHMARKS.md)."""
+        """The places of up to ``k`` starts, and at most a fair share of what is left: the first worker whose
+        lanes empty must not take all the rest while the others' lanes empty too (measured: BENCHMARKS.md)."""
         with self.lock:
             a = self.next
             share = -(-(self.n - a) // self.workers)
             self.next = min(self.n, a + max(0, min(k, share)))
             b = self.next
-        return self.order[a:b].copy()
+        return np.arange(a, b)
 
     def empty(self) -> bool:
         return self.next >= self.n
@@ -276,7 +304,7 @@ class _Manoeuvres:
     def __init__(self, model, config: SwitchingConfig, p: Params, duration: float, term: Termination, lib) -> None:
         self.model, self.config, self.p, self.duration, self.term, self.lib = model, config, p, duration, term, lib
         self.h = p.h
-        self.ids = np.zeros(0, dtype=np.int64)  # robot ids (positions in the starts)
+        self.ids = np.zeros(0, dtype=np.int64)  # the robots (their places in the queue, _Queue)
         self.k0 = np.zeros(0)  # the sample at which each manoeuvre started
         self.ends = np.zeros((0, 5))  # arc length at the end of each piece, padded with inf
         self.u1 = np.zeros((0, 5))  # each piece's u1 and theta'
@@ -439,10 +467,11 @@ def simulate_batch(
     starts = starts.copy()
     starts[:, 2] -= turns
     workers = max(1, min(threads, N // MIN_STARTS_PER_THREAD))
+    queue = _Queue(N, workers)
     ctx = _Run(
         model=model,
         gains=gains,
-        starts=starts,
+        starts=starts[queue.order],  # in the queue's order, as every per-robot array of the run
         term=term,
         sw=sw,
         h=h,
@@ -450,8 +479,8 @@ def simulate_batch(
         chunk=chunk,
         lib=lib,
         p=kernel_params(model, gains, h, n_steps, term, sw),
-        queue=_Queue(N, workers),
-        out={k: np.zeros(N) for k in _Lanes.ARRAYS[: _Lanes.RESULTS]},
+        queue=queue,
+        out=np.zeros((N, _Lanes.RESULTS)),
         stops=np.zeros(N, dtype=np.int32),
         switches=np.zeros(N, dtype=np.int32),
         manoeuvres=np.zeros(N, dtype=np.int32),
@@ -469,33 +498,36 @@ def simulate_batch(
     if profile is not None:
         profile["workers"] = records
         profile["lanes"] = width
-    out = ctx.out
+    # from the queue's order back to the starts' order
+    back = np.empty(N, dtype=np.int64)
+    back[queue.order] = np.arange(N)
+    out = dict(zip(_Lanes.ARRAYS, np.ascontiguousarray(ctx.out[back].T)))
     status = out["status"]
     steps = out["steps"]
     return BatchResult(
         outcome=np.where(status == _FINAL_STOP, StatusCode.STOPPED, status).astype(np.uint8),
         time=steps * h,
-        stops=ctx.stops,
-        switches=ctx.switches,
+        stops=ctx.stops[back],
+        switches=ctx.switches[back],
         crossings=out["crossings"].astype(np.int64),
         final_pose=from_frame(np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]), goal),
         final_lambda1=out["lam1"],
         final_lambda2=out["lam2"],
-        first_stop=from_frame(ctx.first_stop, goal),
+        first_stop=from_frame(ctx.first_stop[back], goal),
         steps=int(steps.sum()),
         seconds=seconds,
         engine=used,
         reversals=out["reversals"].astype(np.int64),
         path_length=out["path"],
         peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"],
-        manoeuvres=ctx.manoeuvres,
+        manoeuvres=ctx.manoeuvres[back],
     )
 
 
 @dataclass
 class _Run:
     """What the workers of one batch share: the run's settings, the queue of starts and the results
-    (each worker writes only its own robots)."""
+    (each worker writes only its own robots); every per-robot array is in the queue's order."""
 
     model: Unicycle | Car
     gains: PGROriginGains
@@ -508,7 +540,7 @@ class _Run:
     lib: object
     p: Params
     queue: _Queue
-    out: dict
+    out: np.ndarray  # the results: a row a robot, a column for each of _Lanes.ARRAYS[: _Lanes.RESULTS]
     stops: np.ndarray
     switches: np.ndarray
     manoeuvres: np.ndarray
@@ -526,31 +558,13 @@ def _drive(c: _Run, width: int) -> dict:
     complete = sw.manoeuvres
     playing = _Manoeuvres(c.model, sw, p, c.duration, c.term, lib) if complete else None
     busy = np.zeros(3)  # the kernel's own clocks: wall s, CPU s, blocks
+    if lib is not None:
+        chunk_at, params, clocks = lib.pgr_batch_chunk_at, ctypes.addressof(p), busy.ctypes.data
     kernel_wall = 0.0
     while len(s.ids):
         if lib is not None:
             k0 = time.perf_counter()
-            lib.pgr_batch_chunk(
-                len(s.ids),
-                ctypes.byref(p),
-                chunk,
-                1,
-                s.x,
-                s.y,
-                s.th,
-                s.lam1,
-                s.lam2,
-                s.status,
-                s.steps,
-                s.crossings,
-                s.u1_at_stop,
-                s.u1_sign,
-                s.reversals,
-                s.path,
-                s.kappa,
-                s.cross_base,
-                busy.ctypes.data,
-            )
+            chunk_at(len(s.ids), params, chunk, 1, *s.addresses, clocks)
             kernel_wall += time.perf_counter() - k0
         else:
             numpy_chunk(c.model, c.gains, c.term, c.h, c.duration, chunk, s, sw)

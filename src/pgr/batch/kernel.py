@@ -261,6 +261,13 @@ def load_kernel():
         ctypes.c_void_p,  # busy: NULL, or 3 doubles a thread (wall s, CPU s, blocks)
     ]
     lib.pgr_batch_chunk.restype = None
+    # the same function with the parameter block and the arrays as addresses (ints), for the engine's driver,
+    # which keeps its arrays' addresses: the checks of the 14 ndpointer arguments cost about 0.1 ms a call
+    # (measured), a tenth of the driver's work between chunks
+    at = lib["pgr_batch_chunk"]
+    at.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, *([ctypes.c_void_p] * 15)]
+    at.restype = None
+    lib.pgr_batch_chunk_at = at
     lib.pgr_manoeuvre_chunk.argtypes = [
         ctypes.c_long,
         ctypes.POINTER(Params),
