@@ -210,8 +210,7 @@ class _Lanes:
         self._use(np.ascontiguousarray(self.a[:, keep]))
 
     def refill(self, slots: np.ndarray, ids: np.ndarray, starts: np.ndarray) -> None:
-        """Robots ``ids`` (new starts, places in the queue) take the lanes ``slots`` of finished robots (written
-        back first)."""
+        """Robots ``ids`` (new starts) take the lanes ``slots`` of finished robots (written back first)."""
         self.write_back(slots)
         self.ids[slots] = ids
         self.a[:, slots] = self.fresh
@@ -221,12 +220,7 @@ class _Lanes:
 class _Queue:
     """The starts not yet given to a worker, handed out under a lock in a fixed shuffled order: neighbours
     in a grid of starts end alike (a region of slow robots), so each worker gets a sample of the whole
-    batch, not a region of it (measured: BENCHMARKS.md).
-
-    A robot is known by its place in that order (``order[place]`` is its start): the run keeps its starts and
-    every per-robot result in the queue's order, so the robots that end in the same chunk, taken from the queue
-    at about the same time, write their results next to each other instead of all over the arrays (cache
-    misses were most of a refill's cost, measured), and puts them back in the starts' order at the end."""
+    batch, not a region of it (measured: BENCHMARKS.md)."""
 
     def __init__(self, n: int, workers: int = 1) -> None:
         self.n, self.next, self.workers = n, 0, workers
@@ -234,14 +228,14 @@ class _Queue:
         self.lock = threading.Lock()
 
     def take(self, k: int) -> np.ndarray:
-        """The places of up to ``k`` starts, and at most a fair share of what is left: the first worker whose
-        lanes empty must not take all the rest while the others' lanes empty too (measured: BENCHMARKS.md)."""
+        """Up to ``k`` starts, and at most a fair share of what is left: the first worker whose lanes
+        empty must not take all the rest while the others' lanes empty too (measured: BENCHMARKS.md)."""
         with self.lock:
             a = self.next
             share = -(-(self.n - a) // self.workers)
             self.next = min(self.n, a + max(0, min(k, share)))
             b = self.next
-        return np.arange(a, b)
+        return self.order[a:b].copy()
 
     def empty(self) -> bool:
         return self.next >= self.n
@@ -304,7 +298,7 @@ class _Manoeuvres:
     def __init__(self, model, config: SwitchingConfig, p: Params, duration: float, term: Termination, lib) -> None:
         self.model, self.config, self.p, self.duration, self.term, self.lib = model, config, p, duration, term, lib
         self.h = p.h
-        self.ids = np.zeros(0, dtype=np.int64)  # the robots (their places in the queue, _Queue)
+        self.ids = np.zeros(0, dtype=np.int64)  # robot ids (positions in the starts)
         self.k0 = np.zeros(0)  # the sample at which each manoeuvre started
         self.ends = np.zeros((0, 5))  # arc length at the end of each piece, padded with inf
         self.u1 = np.zeros((0, 5))  # each piece's u1 and theta'
@@ -467,11 +461,10 @@ def simulate_batch(
     starts = starts.copy()
     starts[:, 2] -= turns
     workers = max(1, min(threads, N // MIN_STARTS_PER_THREAD))
-    queue = _Queue(N, workers)
     ctx = _Run(
         model=model,
         gains=gains,
-        starts=starts[queue.order],  # in the queue's order, as every per-robot array of the run
+        starts=starts,
         term=term,
         sw=sw,
         h=h,
@@ -479,7 +472,7 @@ def simulate_batch(
         chunk=chunk,
         lib=lib,
         p=kernel_params(model, gains, h, n_steps, term, sw),
-        queue=queue,
+        queue=_Queue(N, workers),
         out=np.zeros((N, _Lanes.RESULTS)),
         stops=np.zeros(N, dtype=np.int32),
         switches=np.zeros(N, dtype=np.int32),
@@ -498,36 +491,33 @@ def simulate_batch(
     if profile is not None:
         profile["workers"] = records
         profile["lanes"] = width
-    # from the queue's order back to the starts' order
-    back = np.empty(N, dtype=np.int64)
-    back[queue.order] = np.arange(N)
-    out = dict(zip(_Lanes.ARRAYS, np.ascontiguousarray(ctx.out[back].T)))
+    out = dict(zip(_Lanes.ARRAYS[: _Lanes.RESULTS], ctx.out.T, strict=True))  # the columns (strided views)
     status = out["status"]
     steps = out["steps"]
     return BatchResult(
         outcome=np.where(status == _FINAL_STOP, StatusCode.STOPPED, status).astype(np.uint8),
         time=steps * h,
-        stops=ctx.stops[back],
-        switches=ctx.switches[back],
+        stops=ctx.stops,
+        switches=ctx.switches,
         crossings=out["crossings"].astype(np.int64),
         final_pose=from_frame(np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]), goal),
-        final_lambda1=out["lam1"],
-        final_lambda2=out["lam2"],
-        first_stop=from_frame(ctx.first_stop[back], goal),
+        final_lambda1=out["lam1"].copy(),
+        final_lambda2=out["lam2"].copy(),
+        first_stop=from_frame(ctx.first_stop, goal),
         steps=int(steps.sum()),
         seconds=seconds,
         engine=used,
         reversals=out["reversals"].astype(np.int64),
-        path_length=out["path"],
-        peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"],
-        manoeuvres=ctx.manoeuvres[back],
+        path_length=out["path"].copy(),
+        peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"].copy(),
+        manoeuvres=ctx.manoeuvres,
     )
 
 
 @dataclass
 class _Run:
     """What the workers of one batch share: the run's settings, the queue of starts and the results
-    (each worker writes only its own robots); every per-robot array is in the queue's order."""
+    (each worker writes only its own robots)."""
 
     model: Unicycle | Car
     gains: PGROriginGains
@@ -540,7 +530,8 @@ class _Run:
     lib: object
     p: Params
     queue: _Queue
-    out: np.ndarray  # the results: a row a robot, a column for each of _Lanes.ARRAYS[: _Lanes.RESULTS]
+    out: np.ndarray  # the results: a row a robot (its 12 numbers side by side: one robot's write-back touches two
+    # cache lines, not twelve), a column for each of _Lanes.ARRAYS[: _Lanes.RESULTS]
     stops: np.ndarray
     switches: np.ndarray
     manoeuvres: np.ndarray
