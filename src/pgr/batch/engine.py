@@ -72,6 +72,8 @@ ENGINES = ("auto", "c", "numpy")
 OUTCOME_CODES = {int(StatusCode[o.name]): str(o) for o in Outcome}
 #: a stopped robot that will not restart (no strategy, no switch left, or the switch failed)
 _FINAL_STOP = 4.0
+#: StatusCode.STOPPED as a float (an IntEnum in a NumPy comparison costs twice a float's time)
+_STOPPED = float(StatusCode.STOPPED)
 #: a robot in a manoeuvre of the complete strategy (played by :class:`_Manoeuvres`, not the kernel)
 _MANOEUVRE = 5.0
 #: the working set is compacted when fewer than this share of its robots is still running
@@ -559,11 +561,11 @@ def _drive(c: _Run, width: int) -> dict:
             kernel_wall += time.perf_counter() - k0
         else:
             numpy_chunk(c.model, c.gains, c.term, c.h, c.duration, chunk, s, sw)
-        st = np.flatnonzero(s.status == StatusCode.STOPPED)
+        st = np.flatnonzero(s.status == _STOPPED)
         if len(st):
             rid = s.ids[st]
             new = st[c.stops[rid] == 0]
-            c.first_stop[s.ids[new]] = np.column_stack([s.x[new], s.y[new], s.th[new]])
+            c.first_stop[s.ids[new]] = s.a[:3, new].T
             c.stops[rid] += 1
         if len(st) and complete:
             can = c.manoeuvres[rid] < sw.max_manoeuvres
