@@ -189,13 +189,25 @@ class _Lanes:
         self.fresh[3], self.fresh[4] = gains.lam1, gains.lam2
         # the state as the rows of one array: a refill, a write-back or a compaction is one NumPy operation on
         # all of them, not one per array (the driver's cost between chunks is mostly per operation)
-        a = np.repeat(self.fresh, len(ids), axis=1)
+        a = self._alloc(len(ids))
+        a[:] = self.fresh
         a[:3] = starts[ids].T
         self._use(a)
         self.out = out  # the results of all robots (shared by the workers; each writes its own robots' rows)
 
+    def _alloc(self, n: int) -> np.ndarray:
+        """Room for the state of ``n`` robots: a row an array, each row contiguous and starting on a cache line
+        (a vector load then reads one line, not two), the rows 5 cache lines apart modulo 4 KiB. Rows a multiple
+        of 4 KiB apart (8 192 robots) put a lane's 14 numbers in one L1 set and alias the kernel's loads with its
+        stores."""
+        stride = -(-n // 512) * 512 + 40  # doubles: 320 bytes more than a multiple of 4 KiB
+        rows = len(self.ARRAYS)
+        buf = np.zeros(rows * stride + 8)
+        first = (-buf.ctypes.data % 64) // 8
+        return buf[first : first + rows * stride].reshape(rows, stride)[:, :n]
+
     def _use(self, a: np.ndarray) -> None:
-        """Take ``a`` (C-contiguous, one row an array) as the state: the rows' names and the kernel's addresses."""
+        """Take ``a`` (contiguous rows, one an array) as the state: the rows' names and the kernel's addresses."""
         self.a = a
         for k, name in enumerate(self.ARRAYS):
             setattr(self, name, a[k])
@@ -209,7 +221,9 @@ class _Lanes:
     def compact(self, keep) -> None:
         self.write_back(~keep)
         self.ids = self.ids[keep]
-        self._use(np.ascontiguousarray(self.a[:, keep]))
+        a = self._alloc(int(np.count_nonzero(keep)))
+        a[:] = self.a[:, keep]
+        self._use(a)
 
     def refill(self, slots: np.ndarray, ids: np.ndarray, starts: np.ndarray) -> None:
         """Robots ``ids`` (new starts) take the lanes ``slots`` of finished robots (written back first)."""
