@@ -80,7 +80,7 @@ _MANOEUVRE = 5.0
 _COMPACT_BELOW = 0.85
 #: robots a worker drives at once (its lanes): the kernel runs them in blocks that stay in cache, and the
 #: driver's work between chunks is spread over this many robots
-LANES = 8192
+LANES = 16384
 #: starts a worker needs at least: a smaller batch runs on fewer threads (measured with
 #: benchmarks/bench_scaling.py, BENCHMARKS.md: two workers were slower up to 1 024 starts, faster at 4 096)
 MIN_STARTS_PER_THREAD = 1024
