@@ -1,5 +1,6 @@
 """Breakdown of pgr bench's engine workload: kernel CPU, driver CPU, useful lane-samples."""
 
+import ctypes
 import math
 import os
 import sys
@@ -16,7 +17,7 @@ from pgr.models import Car
 starts = int(sys.argv[1]) if len(sys.argv) > 1 else 200_000
 count = "--count" in sys.argv
 CH = int(os.environ.get("CH", 64))
-LN = int(os.environ.get("LN", 8192))
+LN = int(os.environ.get("LN", E.LANES))
 car = Car(0.256, math.pi / 6)
 g = PGROriginGains(2, 0.5, 0.1, 0.1)
 rng = np.random.default_rng(0)
@@ -26,17 +27,24 @@ lib = load_kernel()
 stats = {"calls": 0, "lane_samples": 0, "running_at_call": 0, "kernel_steps": 0}
 if count:
 
+    def _array(address, n):
+        return np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(ctypes.c_double)), shape=(n,))
+
     class Proxy:
+        """The kernel, counting the lane-samples of each call (the driver calls pgr_batch_chunk_at with
+        its arrays' addresses: x, y, th, lam1, lam2, status, steps, ...)."""
+
         def __init__(self, lib):
             self.lib = lib
 
         def __getattr__(self, k):
             return getattr(self.lib, k)
 
-        def pgr_batch_chunk(self, n, p, chunk, nt, x, y, th, l1, l2, status, steps, *rest):
+        def pgr_batch_chunk_at(self, n, p, chunk, nt, *addresses):
+            status, steps = _array(addresses[5], n), _array(addresses[6], n)
             s0 = steps.sum()
             r0 = int((status == 0).sum())
-            self.lib.pgr_batch_chunk(n, p, chunk, nt, x, y, th, l1, l2, status, steps, *rest)
+            self.lib.pgr_batch_chunk_at(n, p, chunk, nt, *addresses)
             stats["calls"] += 1
             stats["lane_samples"] += n * chunk
             stats["running_at_call"] += r0
@@ -62,5 +70,5 @@ kc = sum(w["kernel_cpu_seconds"] for w in prof["workers"])
 print(f"  kernel cpu total {kc:.2f} = {kc / cpu:.1%} of process cpu; kernel-only rate {b.steps / kc / 1e6:.2f} M/CPU s")
 if count:
     print(
-        f"  calls {stats['calls']} lane-samples {stats['lane_samples'] / 1e6:.1f} M useful {stats['kernel_steps'] / stats['lane_samples']:.1%}; running lanes at call {stats['running_at_call'] / (stats['lane_samples'] / 64):.1%}"
+        f"  calls {stats['calls']} lane-samples {stats['lane_samples'] / 1e6:.1f} M useful {stats['kernel_steps'] / stats['lane_samples']:.1%}; running lanes at call {stats['running_at_call'] / (stats['lane_samples'] / CH):.1%}"
     )
