@@ -7,8 +7,8 @@
 * ``single``: :func:`pgr.simulate` on one of the starts for 300 s;
 * ``limit``: the bare car step of the C kernel (``pgr_bare_steps`` in ``batch.c``: the same law,
   saturation and exact arc, the same compiler flags and blocks, every lane active, no hybrid logic),
-  on the same starts for 200 steps with the same threads: what the hardware allows the engine.
-  ``None`` where the C kernel is not available.
+  on the same starts for 200 steps with the same threads, the median of five runs: what the hardware
+  allows the engine. ``None`` where the C kernel is not available.
 
 ``engine_per_cpu_second`` and ``limit_per_cpu_second`` divide by the CPU seconds of the process
 instead of the wall time: on a machine shared with other work they stay put while the wall rates
@@ -49,20 +49,26 @@ def _machine() -> str:
     )
 
 
-def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int = 200) -> tuple:
-    """Robot-steps per second and per CPU second of the kernel's bare car step on the starts ``S``
-    (None, None without the kernel)."""
+def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int = 200, repeats: int = 5) -> tuple:
+    """Robot-steps per second and per CPU second of the kernel's bare car step on the starts ``S``, the
+    medians of ``repeats`` runs from the same starts (None, None without the kernel). One run is about a
+    CPU second: alone its rate moved 38-45 M per CPU second between bench runs (BENCHMARKS.md), more than
+    the engine's, whose run is ten times longer."""
     lib = load_kernel()
     if lib is None:
         return None, None
     p = kernel_params(car, g, 0.01, steps, Termination())
     x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
     lib.pgr_bare_steps(min(len(x), 4096), ctypes.byref(p), 2, threads, x, y, th, g.lam1, g.lam2)  # warm
-    x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
-    t0, c0 = time.perf_counter(), time.process_time()
-    lib.pgr_bare_steps(len(x), ctypes.byref(p), steps, threads, x, y, th, g.lam1, g.lam2)
-    n = len(x) * steps
-    return n / (time.perf_counter() - t0), n / max(time.process_time() - c0, 1e-9)
+    n = len(S) * steps
+    wall, cpu = [], []
+    for _ in range(repeats):
+        x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
+        t0, c0 = time.perf_counter(), time.process_time()
+        lib.pgr_bare_steps(len(x), ctypes.byref(p), steps, threads, x, y, th, g.lam1, g.lam2)
+        wall.append(n / (time.perf_counter() - t0))
+        cpu.append(n / max(time.process_time() - c0, 1e-9))
+    return float(np.median(wall)), float(np.median(cpu))
 
 
 def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None) -> dict:
