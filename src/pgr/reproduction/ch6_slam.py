@@ -565,7 +565,7 @@ def _mrclam_rows(known: list[dict], unk: list[dict]) -> list[Row]:
     better_unk = sum(m_["position_rmse_m"] < m_["dead_reckoning_rmse_m"] for m_ in unk)
     return [
         Row(
-            "MRCLAM Dataset 6, known association: path RMS error (5 robots)",
+            f"MRCLAM Dataset 6, known association: path RMS error ({len(known)} robot{'s' if len(known) != 1 else ''})",
             "(not in the dissertation)",
             f"{np.mean([m_['position_rmse_m'] for m_ in known]):.2f} m mean; landmarks"
             f" {np.mean([m_['landmark_rmse_m'] for m_ in known]):.2f} m",
@@ -573,7 +573,7 @@ def _mrclam_rows(known: list[dict], unk: list[dict]) -> list[Row]:
             f"better than dead reckoning for {better_known} of {len(known)}",
         ),
         Row(
-            "MRCLAM Dataset 6, unknown association",
+            f"MRCLAM Dataset 6, unknown association: path RMS error ({len(unk)} robot{'s' if len(unk) != 1 else ''})",
             "(not in the dissertation)",
             f"{np.mean([m_['position_rmse_m'] for m_ in unk]):.2f} m mean",
             "",
