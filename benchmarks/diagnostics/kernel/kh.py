@@ -29,21 +29,7 @@ def build(spec, i):
     subprocess.run(["cc", *K._FLAGS, *extra.split(), "-c", src, "-o", str(so) + ".o"], check=True)
     subprocess.run(["cc", *K._LINK, str(so) + ".o", "-o", str(so), "-lmvec", "-lm"], check=True)
     lib = ctypes.CDLL(str(so))
-    dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    lib.pgr_batch_chunk.argtypes = (
-        [ctypes.c_long, ctypes.POINTER(K.Params), ctypes.c_int32, ctypes.c_int32] + [dp] * 14 + [ctypes.c_void_p]
-    )
-    lib.pgr_bare_steps.argtypes = [
-        ctypes.c_long,
-        ctypes.POINTER(K.Params),
-        ctypes.c_int32,
-        ctypes.c_int32,
-        dp,
-        dp,
-        dp,
-        ctypes.c_double,
-        ctypes.c_double,
-    ]
+    K.declare_prototypes(lib)
     return lib
 
 

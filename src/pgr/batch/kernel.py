@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Params", "load_kernel", "kernel_available", "kernel_error"]
+__all__ = ["Params", "declare_prototypes", "load_kernel", "kernel_available", "kernel_error"]
 
 _FLAGS = [
     "-O3",
@@ -187,6 +187,50 @@ def _warn(message: str) -> None:
         sys.stderr.write(f"pgr: warning: {message}; using the NumPy engine\n")
 
 
+def declare_prototypes(lib) -> None:
+    """The C signatures of ``batch.c``'s functions on a loaded ``lib`` (the one declaration: the
+    diagnostics that load other builds of the source call it too)."""
+    dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+    lib.pgr_batch_chunk.argtypes = [
+        ctypes.c_long,
+        ctypes.POINTER(Params),
+        ctypes.c_int32,
+        ctypes.c_int32,
+        *([dp] * 14),
+        ctypes.c_void_p,  # busy: NULL, or 3 doubles a thread (wall s, CPU s, blocks)
+    ]
+    lib.pgr_batch_chunk.restype = None
+    # the same function with the parameter block and the arrays as addresses (ints), for the engine's driver,
+    # which keeps its arrays' addresses: the checks of the 14 ndpointer arguments cost about 0.1 ms a call
+    # (measured), a tenth of the driver's work between chunks
+    at = lib["pgr_batch_chunk"]
+    at.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, *([ctypes.c_void_p] * 15)]
+    at.restype = None
+    lib.pgr_batch_chunk_at = at
+    lib.pgr_manoeuvre_chunk.argtypes = [
+        ctypes.c_long,
+        ctypes.POINTER(Params),
+        ctypes.c_int32,
+        ctypes.c_int32,
+        ctypes.c_double,
+        *([dp] * 16),
+        ctypes.c_int32,
+    ]
+    lib.pgr_manoeuvre_chunk.restype = None
+    lib.pgr_bare_steps.argtypes = [
+        ctypes.c_long,
+        ctypes.POINTER(Params),
+        ctypes.c_int32,
+        ctypes.c_int32,
+        dp,
+        dp,
+        dp,
+        ctypes.c_double,
+        ctypes.c_double,
+    ]
+    lib.pgr_bare_steps.restype = None
+
+
 def load_kernel():
     """Compile (once per machine) and load the C kernel; None and a reason if that is impossible.
 
@@ -251,45 +295,7 @@ def load_kernel():
         return None
     finally:
         os.close(fd)
-    dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    lib.pgr_batch_chunk.argtypes = [
-        ctypes.c_long,
-        ctypes.POINTER(Params),
-        ctypes.c_int32,
-        ctypes.c_int32,
-        *([dp] * 14),
-        ctypes.c_void_p,  # busy: NULL, or 3 doubles a thread (wall s, CPU s, blocks)
-    ]
-    lib.pgr_batch_chunk.restype = None
-    # the same function with the parameter block and the arrays as addresses (ints), for the engine's driver,
-    # which keeps its arrays' addresses: the checks of the 14 ndpointer arguments cost about 0.1 ms a call
-    # (measured), a tenth of the driver's work between chunks
-    at = lib["pgr_batch_chunk"]
-    at.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, *([ctypes.c_void_p] * 15)]
-    at.restype = None
-    lib.pgr_batch_chunk_at = at
-    lib.pgr_manoeuvre_chunk.argtypes = [
-        ctypes.c_long,
-        ctypes.POINTER(Params),
-        ctypes.c_int32,
-        ctypes.c_int32,
-        ctypes.c_double,
-        *([dp] * 16),
-        ctypes.c_int32,
-    ]
-    lib.pgr_manoeuvre_chunk.restype = None
-    lib.pgr_bare_steps.argtypes = [
-        ctypes.c_long,
-        ctypes.POINTER(Params),
-        ctypes.c_int32,
-        ctypes.c_int32,
-        dp,
-        dp,
-        dp,
-        ctypes.c_double,
-        ctypes.c_double,
-    ]
-    lib.pgr_bare_steps.restype = None
+    declare_prototypes(lib)
     _LIB = lib
     return lib
 
