@@ -6,7 +6,8 @@
   on one thread, on the first 20 000 of the same starts for 200 steps;
 * ``single``: :func:`pgr.simulate` on one of the starts for 300 s;
 * ``limit``: the bare car step of the C kernel (``pgr_bare_steps`` in ``batch.c``: the same law,
-  saturation and exact arc, the same compiler flags and blocks, every lane active, no hybrid logic),
+  saturation and exact arc, the same compiler flags, blocks and array layout as the engine's lanes,
+  every lane active, no hybrid logic),
   on the same starts for 200 steps with the same threads, the median of five runs: what the hardware
   allows the engine. ``None`` where the C kernel is not available.
 
@@ -31,7 +32,7 @@ from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
 from ..limits import BENCH_HORIZON, BENCH_STARTS, check_threads
 from ..models import Car
-from .engine import bare_numpy_steps, kernel_params, simulate_batch
+from .engine import bare_numpy_steps, kernel_params, lane_rows, simulate_batch
 from .kernel import load_kernel
 
 __all__ = ["run_bench"]
@@ -58,12 +59,18 @@ def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int 
     if lib is None:
         return None, None
     p = kernel_params(car, g, 0.01, steps, Termination())
-    x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
+
+    def state() -> np.ndarray:  # the poses laid out as the engine lays out its lanes
+        a = lane_rows(3, len(S))
+        a[:] = S.T
+        return a
+
+    x, y, th = state()
     lib.pgr_bare_steps(min(len(x), 4096), ctypes.byref(p), 2, threads, x, y, th, g.lam1, g.lam2)  # warm
     n = len(S) * steps
     wall, cpu = [], []
     for _ in range(repeats):
-        x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
+        x, y, th = state()
         t0, c0 = time.perf_counter(), time.process_time()
         lib.pgr_bare_steps(len(x), ctypes.byref(p), steps, threads, x, y, th, g.lam1, g.lam2)
         wall.append(n / (time.perf_counter() - t0))

@@ -139,6 +139,18 @@ def kernel_params(
     )
 
 
+def lane_rows(rows: int, n: int) -> np.ndarray:
+    """Room for ``rows`` per-robot arrays of ``n`` robots, as the kernel reads them best: a row an array,
+    each row contiguous and starting on a cache line (a vector load then reads one line, not two), the rows
+    5 cache lines apart modulo 4 KiB. Rows a multiple of 4 KiB apart (8 192 robots) put a lane's numbers in
+    one L1 set and alias the kernel's loads with its stores. The engine's lanes and the bench's bare step
+    (its ``limit``) both use it."""
+    stride = -(-n // 512) * 512 + 40  # doubles: 320 bytes more than a multiple of 4 KiB
+    buf = np.zeros(rows * stride + 8)
+    first = (-buf.ctypes.data % 64) // 8
+    return buf[first : first + rows * stride].reshape(rows, stride)[:, :n]
+
+
 class _Lanes:
     """A worker's working set: the state of the robots in its lanes. Finished robots leave their lanes to
     new starts while there are any (``refill``); after that the set is compacted as robots finish."""
@@ -196,15 +208,7 @@ class _Lanes:
         self.out = out  # the results of all robots (shared by the workers; each writes its own robots' rows)
 
     def _alloc(self, n: int) -> np.ndarray:
-        """Room for the state of ``n`` robots: a row an array, each row contiguous and starting on a cache line
-        (a vector load then reads one line, not two), the rows 5 cache lines apart modulo 4 KiB. Rows a multiple
-        of 4 KiB apart (8 192 robots) put a lane's 14 numbers in one L1 set and alias the kernel's loads with its
-        stores."""
-        stride = -(-n // 512) * 512 + 40  # doubles: 320 bytes more than a multiple of 4 KiB
-        rows = len(self.ARRAYS)
-        buf = np.zeros(rows * stride + 8)
-        first = (-buf.ctypes.data % 64) // 8
-        return buf[first : first + rows * stride].reshape(rows, stride)[:, :n]
+        return lane_rows(len(self.ARRAYS), n)
 
     def _use(self, a: np.ndarray) -> None:
         """Take ``a`` (contiguous rows, one an array) as the state: the rows' names and the kernel's addresses."""
