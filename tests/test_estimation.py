@@ -3,6 +3,7 @@ reference, consistency (NEES), data association, and never a NaN."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -277,6 +278,32 @@ def test_ambiguity_separation_rejects_a_feature_whose_gate_holds_two_distant_lan
     ekf = _two_landmark_ekf(1.0, (5.0, 0.2))  # one cluster: both in the gate, 0.2 m apart
     rep = ekf.update(np.array([[5.0, 0.02]]), R)
     assert rep.associated == [(0, 0)] and rep.rejected == []
+
+
+def test_ambiguity_joint_features_leaves_an_ambiguous_feature_to_jcbb_in_a_scan_that_pins_the_pose():
+    """Landmarks at (5, 0), (5, 2) and (0, 5) held fixed, a heading known to 0.15 rad. A reading of (5, 0)
+    is compatible with (5, 2) too: alone, the ambiguity rule rejects it. With a reading of (0, 5) in the
+    same scan, which pins the heading, JCBB pairs it with (5, 0) when ``ambiguity_joint_features`` is 2;
+    when it is 0 it stays rejected, and a scan of one feature is rejected either way."""
+    R = MeasurementNoise(0.3, 0.02).matrix(False)
+    z_a = np.array([5.0, 0.02])  # (5, 0) seen 0.02 rad to the left
+    z_b = np.array([5.0, math.pi / 2])  # (0, 5)
+    for n in (0, 2):
+        cfg = AssociationConfig(ambiguity_separation=1.0, ambiguity_joint_features=n)
+        ekf = EKFSlam((0, 0, 0), np.diag([1e-4, 1e-4, 0.15**2]), association=cfg)
+        for lm in ((5.0, 0.0), (5.0, 2.0), (0.0, 5.0)):
+            ekf.add_landmark(lm)
+        d2 = individual_d2(ekf, z_a[None], R[None], np.array([0, 1]))[0]
+        assert np.all(d2 < chi2_quantile(2, cfg.gate_probability))  # both in its gate: ambiguous
+        alone = copy.deepcopy(ekf).update(z_a[None], R)
+        assert alone.associated == [] and alone.rejected == [0]
+        rep = ekf.update(np.array([z_a, z_b]), R)
+        assert sorted(rep.associated) == ([(0, 0), (1, 2)] if n == 2 else [(1, 2)])
+        assert rep.rejected == ([] if n == 2 else [0])
+    assert AssociationConfig().ambiguity_joint_features == 0
+    for bad in (-1, 1.5, True, "2", None, 10**5):
+        with pytest.raises(ParameterError, match="ambiguity_joint_features"):
+            AssociationConfig(ambiguity_joint_features=bad)
 
 
 def test_new_landmark_distance_admits_a_distant_feature_the_mahalanobis_test_would_reject():

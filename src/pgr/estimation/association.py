@@ -14,7 +14,10 @@ Section 6.3.2 only says "associate, ignore fake features, add new ones". pgr mak
    lie more than that many metres apart is left out of the pairing and rejected: the pose is too
    uncertain to tell which one it saw (after a long stretch without readings, a heading 0.3 rad off
    turns a landmark 6 m away into one 2 m beside it). Landmarks closer together than that (duplicates,
-   a cluster's members) do not make a feature ambiguous.
+   a cluster's members) do not make a feature ambiguous. With ``ambiguity_joint_features`` = n > 0
+   and JCBB, a scan of n or more features keeps its ambiguous features in the joint search instead: the
+   other features of the scan pin the pose, and JCBB pairs an ambiguous feature only with a landmark
+   that agrees with them (on a surveyed map, where the landmarks are certain, that test is sharp).
 3. **New or spurious.** An unpaired feature far from every landmark (all ``D2_ij`` above
    ``chi2(m, new_landmark_probability)``) is a new-landmark candidate: it enters the map after
    ``confirm_count`` sightings within ``confirm_window`` seconds (:class:`pgr.estimation.EKFSlam`).
@@ -97,6 +100,17 @@ class AssociationConfig:
         hi=100.0,
         lo_inclusive=True,
         default=0.0,
+    )
+    ambiguity_joint_features: int = param(
+        "ambiguity_joint_features",
+        "with JCBB, in a scan of at least this many features an ambiguous feature is not rejected but left to "
+        "the joint test, which pairs it only with a landmark that agrees with the scan's other features "
+        "(0: ambiguous features are always rejected)",
+        kind="integer",
+        lo=0,
+        hi=10_000,
+        lo_inclusive=True,
+        default=0,
     )
 
     def __post_init__(self) -> None:
@@ -295,7 +309,9 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     res.d2, res.candidates = d2, cand
     gate = chi2_quantile(m, cfg.gate_probability)
     nearest = np.min(d2, axis=1).tolist()
-    ambiguous = _ambiguous(d2 < gate, lms[cand], cfg.ambiguity_separation)
+    # a scan with enough other features can tell which landmark an ambiguous one saw: JCBB decides
+    joint = cfg.method == "jcbb" and 0 < cfg.ambiguity_joint_features <= k
+    ambiguous = _ambiguous(d2 < gate, lms[cand], 0.0 if joint else cfg.ambiguity_separation)
     if any(ambiguous):
         d2 = d2.copy()
         d2[ambiguous] = math.inf  # neither paired nor new: rejected below

@@ -180,11 +180,19 @@ MRCLAM_UNKNOWN = MRCLAMConfig(
 MRCLAM_LOCALIZE = MRCLAMConfig()
 #: Localisation with unknown association: the unknown-association settings with a range of 0.3 m (the
 #: surveyed map holds every landmark of a cluster, which the tighter gate tells apart better). A new
-#: landmark never enters that map, so the separation and the new-landmark distance have no effect there;
-#: the ambiguity rule does (a reading whose gate holds two clusters is rejected), and it is kept: robots
-#: 1-5 of Dataset 6, 0.828 m mean without it, 0.319 m with it (robots 3 and 5 no longer lose the map,
-#: robot 4 0.26 -> 0.69 m: BENCHMARKS.md).
-MRCLAM_LOCALIZE_UNKNOWN = replace(MRCLAM_UNKNOWN, noise=MeasurementNoise(range_std=0.3, bearing_std=0.02))
+#: landmark never enters that map, so the separation and the new-landmark distance have no effect there.
+#: The ambiguity rule does (a reading whose gate holds two clusters is rejected), for scans of one
+#: feature only: in a scan of two or more, the ambiguous readings are left to JCBB, which on the surveyed
+#: map pairs them only with the landmark the scan's other readings agree with. Robots 1-5 of Dataset 6,
+#: mean path RMS: 0.828 m without the rule (robots 3 and 5 lose the map), 0.319 m with it in every scan
+#: (robot 4 0.26 -> 0.69 m: 23 readings of one 4 s stretch rejected while its heading was 0.4 rad off,
+#: then wrong pairings), 0.229 m so (BENCHMARKS.md). In SLAM the joint test is weaker (the landmarks are
+#: uncertain too) and the same change costs 0.386 -> 0.642 m, so MRCLAM_UNKNOWN keeps the rule everywhere.
+MRCLAM_LOCALIZE_UNKNOWN = replace(
+    MRCLAM_UNKNOWN,
+    noise=MeasurementNoise(range_std=0.3, bearing_std=0.02),
+    association=replace(MRCLAM_UNKNOWN.association, ambiguity_joint_features=2),
+)
 
 
 @dataclass
