@@ -41,6 +41,7 @@ from .motion import unicycle_motion, unicycle_step, victoria_park_motion, victor
 __all__ = [
     "SlamRun",
     "VictoriaParkConfig",
+    "VICTORIA_PARK_SMOOTHER",
     "MRCLAMConfig",
     "run_victoria_park",
     "run_mrclam",
@@ -61,9 +62,32 @@ BACKENDS = ("ekf", "isam2")
 MODES = ("slam", "localize")
 
 
+#: The iSAM2 settings of :func:`run_victoria_park` (``SmootherConfig`` fields): an update every 20
+#: scans (about 4 s of driving; for time), and the smoother's factors weighted by the noise the robot's
+#: own residuals show (2026-12-17, variance-component estimation: BENCHMARKS.md, "Victoria Park: the
+#: smoother's noise from its residuals"). VictoriaParkConfig's noise, which the EKF and the association
+#: use, is 1.6-13 times the scatter of the smoothed residuals and weights them unevenly. Iterated from
+#: it (each component's standard deviation times the robust scale of its whitened residuals, 1.4826
+#: MAD, over the root of its mean redundancy number) to its fixed point (the last step within 1 % of 1), the
+#: factors' standard deviations are these multiples of the model's: range x 0.117 (0.059 m), bearing x 0.079
+#: (0.16 deg; the association keeps 0.5 m and 2 deg), and per axis of each pose-to-pose factor (its
+#: frame) x 0.21 along track, x 0.61 across, x 0.23 in heading. No GPS is used to choose them; read
+#: afterwards by the metric: path RMS 1.967 -> 1.508 m, iSAM2's online estimate 2.248 -> 1.543 m.
+VICTORIA_PARK_SMOOTHER = {
+    "update_every": 20,
+    "range_scale": 0.1171,
+    "bearing_scale": 0.0792,
+    "odometry_scale_x": 0.2089,
+    "odometry_scale_y": 0.6136,
+    "odometry_scale_heading": 0.2255,
+}
+
+
 @dataclass(frozen=True)
 class VictoriaParkConfig:
-    """Filter settings for Victoria Park (tuned once, documented in the README)."""
+    """Filter settings for Victoria Park (tuned once, documented in the README). The smoother (the
+    ``isam2`` back end) weights its factors by the noise its residuals show, not by these numbers
+    alone: :data:`VICTORIA_PARK_SMOOTHER`."""
 
     speed_std: float = 0.5  # m/s
     steer_std: float = math.radians(3.0)
@@ -452,7 +476,7 @@ def run_victoria_park(
     if backend == "isam2" and smoother is None:
         from .smoothing import SmootherConfig
 
-        smoother = SmootherConfig(update_every=20)  # an update every 20 scans (about 4 s of driving): for time
+        smoother = SmootherConfig(**VICTORIA_PARK_SMOOTHER)
     if until is not None:
         from dataclasses import replace as _replace
 

@@ -19,6 +19,13 @@ The factor graph (Kaess et al., iSAM2, IJRR 2012; the GTSAM library, Dellaert et
   odometry ``delta + J c`` (:func:`calibrated_between_error`, a ``gtsam.CustomFactor`` with analytic
   Jacobians). Measured on the datasets (notes of issue 17): no gain on MRCLAM Dataset 6, 0.1 m on
   Victoria Park at about 5x the time; hence off.
+* **Noise against the residuals** (:func:`factor_residuals`, :func:`robust_scale`, :func:`redundancy`):
+  each component's whitened residuals at the estimate, their robust scale (1.4826 MAD) and the
+  components' redundancy numbers ``1 - (J C J^T)_kk / Sigma_kk`` (C from iSAM2's joint marginals), for
+  variance-component estimation: ``sigma <- sigma * scale / sqrt(mean redundancy)``, iterated. The
+  factors' noise can then differ from the association's (``range_scale``, ``bearing_scale``,
+  ``odometry_scale_x``, ``_y``, ``_heading``; 1 by default; Victoria Park's are
+  :data:`pgr.estimation.runs.VICTORIA_PARK_SMOOTHER`).
 * In **localisation** (a surveyed map given) each landmark has a prior of ``map_prior_std``
   (1e-4 m): the map is held, only the poses are estimated.
 
@@ -79,6 +86,10 @@ __all__ = [
     "require_gtsam",
     "ROBUST_KERNELS",
     "calibrated_between_error",
+    "FactorResiduals",
+    "factor_residuals",
+    "robust_scale",
+    "redundancy",
 ]
 
 ROBUST_KERNELS = ("cauchy", "huber", "none")
@@ -102,7 +113,9 @@ def require_gtsam():
 
 @dataclass(frozen=True)
 class SmootherConfig:
-    """Settings of the iSAM2 back end (the process and measurement noise are the EKF's)."""
+    """Settings of the iSAM2 back end (the process and measurement noise are the EKF's; ``range_scale``,
+    ``bearing_scale`` and ``odometry_scale_*`` scale them in the factors only, e.g. to the scatter of the
+    residuals: :func:`factor_residuals`, :func:`robust_scale`, :func:`redundancy`)."""
 
     robust: str = param(
         "robust", "robust kernel of the range-bearing factors", kind="string", choices=ROBUST_KERNELS, default="cauchy"
@@ -148,6 +161,43 @@ class SmootherConfig:
         hi=1.0,
         lo_inclusive=True,
         default=1e-3,
+    )
+    odometry_scale_x: float = param(
+        "odometry_scale_x",
+        "factor on the standard deviation of each pose-to-pose factor along its x axis (along track; the "
+        "factor's frame), the odometry noise of the vehicle model otherwise (1: the model's)",
+        lo=0.0,
+        hi=1e3,
+        default=1.0,
+    )
+    odometry_scale_y: float = param(
+        "odometry_scale_y",
+        "the same across track (the factor's y axis)",
+        lo=0.0,
+        hi=1e3,
+        default=1.0,
+    )
+    odometry_scale_heading: float = param(
+        "odometry_scale_heading",
+        "the same for the heading change",
+        lo=0.0,
+        hi=1e3,
+        default=1.0,
+    )
+    range_scale: float = param(
+        "range_scale",
+        "factor on the range standard deviation in the range-bearing factors (the association keeps the "
+        "readings' own noise; 1: the readings' noise everywhere)",
+        lo=0.0,
+        hi=1e3,
+        default=1.0,
+    )
+    bearing_scale: float = param(
+        "bearing_scale",
+        "the same for the bearing standard deviation",
+        lo=0.0,
+        hi=1e3,
+        default=1.0,
     )
     final_iterations: int = param(
         "final_iterations",
@@ -497,6 +547,8 @@ class ISAM2Slam:
         self.delta_J: list[np.ndarray] = []  # its Jacobian with respect to the calibration (3, n_cal)
         self._candidates: list[_Candidate] = []
         self._models: dict = {}
+        sc = (self.cfg.odometry_scale_x, self.cfg.odometry_scale_y, self.cfg.odometry_scale_heading)
+        self._odo_scale = None if sc == (1.0, 1.0, 1.0) else np.array(sc)
         self.counts = {
             "predictions": 0,
             "updates": 0,
@@ -642,6 +694,9 @@ class ISAM2Slam:
         if model is None:
             g = self.gtsam
             Rg = np.array([[R[1, 1], R[1, 0]], [R[0, 1], R[0, 0]]])
+            sc = (self.cfg.bearing_scale, self.cfg.range_scale)
+            if sc != (1.0, 1.0):  # SmootherConfig.range_scale, bearing_scale: the factors' noise only
+                Rg = np.array(sc)[:, None] * Rg * np.array(sc)[None, :]
             if Rg[0, 1] == 0.0:
                 base = g.noiseModel.Diagonal.Sigmas(np.sqrt(np.diag(Rg)))
             else:
@@ -724,7 +779,10 @@ class ISAM2Slam:
         i = self.n_nodes - 1
         d = self.pre.delta
         A = _rot3(float(d[2])).T  # the covariance of delta, (x, y, phi) in node i's frame, into the tangent at delta
-        noise = g.noiseModel.Gaussian.Covariance(_spd(A @ self.pre.cov @ A.T, self.cfg.odometry_floor**2))
+        C = A @ self.pre.cov @ A.T
+        if self._odo_scale is not None:  # SmootherConfig.odometry_scale_*: per axis of the factor's frame
+            C = self._odo_scale[:, None] * C * self._odo_scale[None, :]
+        noise = g.noiseModel.Gaussian.Covariance(_spd(C, self.cfg.odometry_floor**2))
         if self.n_cal:
             self._sh.graph.add(self._calibrated_factor(i, noise))
         else:
@@ -1229,3 +1287,119 @@ def team_smoother_loop(
         for _ in range(cfg.final_iterations):
             shared.isam.update()
         return [run.result(n_covs) for run in runs]
+
+
+# ---------------------------------------------------------------------------------------- noise against residuals
+@dataclass
+class FactorResiduals:
+    """The residuals of one factor type at an estimate, per component: ``error`` (n, k) unwhitened (the
+    factor's own ``unwhitenedError``: estimate minus measurement), ``sigma`` (n, k) the standard deviation
+    of each component in its noise model (the square root of the covariance's diagonal; the base model of
+    a robust one), ``index`` (n,) the factor's position in the graph. ``components`` names the columns."""
+
+    components: tuple[str, ...]
+    error: np.ndarray
+    sigma: np.ndarray
+    index: np.ndarray
+
+    @property
+    def whitened(self) -> np.ndarray:
+        return self.error / self.sigma
+
+
+def factor_residuals(graph, values) -> dict[str, FactorResiduals]:
+    """The residuals of the range-bearing (``range_bearing``: range, bearing) and pose-to-pose
+    (``odometry``: dx, dy, dtheta in the factor's frame, GTSAM's ``Local(measured, X_i^-1 X_j)``)
+    factors of ``graph`` at ``values``; other factors are left out."""
+    gtsam = require_gtsam()
+    rows: dict[str, tuple[list, list, list]] = {"range_bearing": ([], [], []), "odometry": ([], [], [])}
+    for i in range(graph.size()):
+        f = graph.at(i)
+        if isinstance(f, gtsam.BearingRangeFactor2D):
+            e = np.asarray(f.unwhitenedError(values), dtype=float)[::-1]  # GTSAM's (bearing, range)
+            nm = f.noiseModel()
+            base = nm.noise() if isinstance(nm, gtsam.noiseModel.Robust) else nm
+            sig = np.sqrt(np.diag(np.asarray(base.covariance(), dtype=float)))[::-1]
+            kind = "range_bearing"
+        elif isinstance(f, gtsam.BetweenFactorPose2):
+            e = np.asarray(f.unwhitenedError(values), dtype=float)
+            sig = np.sqrt(np.diag(np.asarray(f.noiseModel().covariance(), dtype=float)))
+            kind = "odometry"
+        else:
+            continue
+        rows[kind][0].append(e)
+        rows[kind][1].append(sig)
+        rows[kind][2].append(i)
+    names = {"range_bearing": ("range", "bearing"), "odometry": ("dx", "dy", "dtheta")}
+    out = {}
+    for kind, (e, sig, idx) in rows.items():
+        k = len(names[kind])
+        out[kind] = FactorResiduals(
+            names[kind],
+            np.array(e, dtype=float).reshape(-1, k),
+            np.array(sig, dtype=float).reshape(-1, k),
+            np.array(idx, dtype=np.int64),
+        )
+    return out
+
+
+def robust_scale(whitened: np.ndarray, redundancy=None) -> np.ndarray:
+    """Per column, the robust standard deviation of ``whitened`` residuals (1.4826 times the median
+    absolute deviation about the median), divided by the square root of the column's mean
+    ``redundancy`` (the share of a residual's variance that is left after the fit; 1 if not given): the
+    factor by which each component's standard deviation must be multiplied for the noise model to match
+    the residuals (one step of variance-component estimation, robust to outliers)."""
+    w = np.asarray(whitened, dtype=float)
+    if w.ndim != 2 or w.shape[0] == 0 or not np.all(np.isfinite(w)):
+        raise ParameterError("whitened", w.shape, "an (n, k) array of finite residuals, n >= 1")
+    med = np.median(w, axis=0)
+    s = 1.4826 * np.median(np.abs(w - med), axis=0)
+    if redundancy is not None:
+        r = np.asarray(redundancy, dtype=float).reshape(-1)
+        if r.shape != s.shape or not np.all((r > 0) & (r <= 1 + 1e-9)):
+            raise ParameterError("redundancy", redundancy, f"{s.size} numbers in (0, 1]")
+        s = s / np.sqrt(r)
+    return s
+
+
+def redundancy(isam, graph, values, indices, eps: float = 1e-6) -> np.ndarray:
+    """Each component's redundancy number of the factors ``indices`` of ``graph`` at ``values`` (iSAM2's
+    estimate): ``1 - (J C J^T)_kk / Sigma_kk``, with J the Jacobian of the unwhitened error (numerical,
+    in GTSAM's tangent spaces), C the joint marginal covariance of the factor's variables from ``isam``
+    and Sigma the component's variance in the noise model (the base model of a robust one, the weight
+    of the kernel left out), in the components' order of :func:`factor_residuals`. The factors must be
+    of one type; returns (len(indices), k). Its sum over all of a graph's components (diagonal noise
+    models) is the number of readings less the number of unknowns."""
+    gtsam = require_gtsam()
+    out = []
+    for i in indices:
+        f = graph.at(int(i))
+        keys = list(f.keys())
+        point = [chr(gtsam.Symbol(k).chr()) == "l" for k in keys]  # landmarks l(j); poses x(i)
+        local = gtsam.Values()
+        for key, pt in zip(keys, point, strict=True):
+            if pt:
+                local.insert(key, gtsam.Point2(*np.asarray(values.atPoint2(key), dtype=float)))
+            else:
+                local.insert(key, values.atPose2(key))
+        e0 = np.asarray(f.unwhitenedError(local), dtype=float)
+        cols = []
+        for key, pt in zip(keys, point, strict=True):
+            for d in range(2 if pt else 3):
+                v2 = gtsam.Values(local)
+                if pt:
+                    v2.update(key, np.asarray(local.atPoint2(key), dtype=float) + eps * np.eye(2)[d])
+                else:
+                    v2.update(key, local.atPose2(key).retract(eps * np.eye(3)[d]))
+                de = np.asarray(f.unwhitenedError(v2), dtype=float) - e0
+                if de.size == 2:  # bearing: an angle
+                    de[0] = float(wrap(de[0]))
+                cols.append(de / eps)
+        J = np.column_stack(cols)
+        C = np.asarray(isam.jointMarginalCovariance(keys).fullMatrix(), dtype=float)
+        nm = f.noiseModel()
+        base = nm.noise() if isinstance(nm, gtsam.noiseModel.Robust) else nm
+        S = np.diag(np.asarray(base.covariance(), dtype=float))
+        r = 1.0 - np.diag(J @ C @ J.T) / S
+        out.append(r[::-1] if isinstance(f, gtsam.BearingRangeFactor2D) else r)
+    return np.array(out, dtype=float)

@@ -1,0 +1,114 @@
+"""The smoother's residuals against its noise models (pgr.estimation.smoothing.factor_residuals,
+robust_scale, redundancy) on a synthetic graph, and the factor-only noise scales of SmootherConfig."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pgr.errors import ParameterError
+
+gtsam = pytest.importorskip("gtsam")
+
+from pgr.estimation.smoothing import (  # noqa: E402
+    SmootherConfig,
+    factor_residuals,
+    redundancy,
+    robust_scale,
+)
+
+
+def _graph(seed: int, n: int, so, sr, lms, model=1.0):
+    """A pose chain of ``n`` steps with odometry noise ``so`` (dx, dy, dtheta) and range-bearing readings
+    of ``lms`` from every pose with noise ``sr`` (range, bearing), smoothed by iSAM2; the noise models
+    are ``model`` (odometry, readings) times the noise that made the data."""
+    mo, mr = (model, model) if np.isscalar(model) else (np.asarray(model[0]), np.asarray(model[1]))
+    rng = np.random.default_rng(seed)
+    X = lambda i: gtsam.symbol("x", i)  # noqa: E731
+    L = lambda j: gtsam.symbol("l", j)  # noqa: E731
+    g = gtsam.NonlinearFactorGraph()
+    v = gtsam.Values()
+    g.add(gtsam.PriorFactorPose2(X(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-4)))
+    truth = [gtsam.Pose2(0, 0, 0)]
+    for i in range(n):
+        step = gtsam.Pose2(0.5, 0.0, 0.1)
+        truth.append(truth[-1].compose(step))
+        meas = step.retract(rng.normal(0, so))
+        g.add(gtsam.BetweenFactorPose2(X(i), X(i + 1), meas, gtsam.noiseModel.Diagonal.Sigmas(mo * np.asarray(so))))
+    for i, p in enumerate(truth):
+        v.insert(X(i), p)
+        for j, lm in enumerate(lms):
+            q = gtsam.Point2(*lm)
+            b = p.bearing(q).theta() + rng.normal(0, sr[1])
+            r = p.range(q) + rng.normal(0, sr[0])
+            noise = gtsam.noiseModel.Diagonal.Sigmas((mr * np.asarray(sr))[::-1])  # GTSAM's (bearing, range)
+            g.add(gtsam.BearingRangeFactor2D(X(i), L(j), gtsam.Rot2(b), r, noise))
+    for j, lm in enumerate(lms):
+        v.insert(L(j), gtsam.Point2(*lm))
+    isam = gtsam.ISAM2()
+    isam.update(g, v)
+    isam.update()
+    return isam, g, isam.calculateEstimate()
+
+
+LMS = [np.array([3.0, 4.0]), np.array([6.0, -2.0]), np.array([1.0, -5.0])]
+
+
+def test_redundancy_sums_to_the_degrees_of_freedom():
+    isam, g, est = _graph(3, 30, (0.05, 0.02, 0.01), (0.1, 0.01), LMS)
+    res = factor_residuals(g, est)
+    assert res["odometry"].error.shape == (30, 3) and res["range_bearing"].error.shape == (93, 2)
+    assert res["range_bearing"].components == ("range", "bearing")
+    np.testing.assert_allclose(res["range_bearing"].sigma, np.tile([0.1, 0.01], (93, 1)))
+    r_o = redundancy(isam, g, est, res["odometry"].index)
+    r_b = redundancy(isam, g, est, res["range_bearing"].index)
+    assert np.all((r_o > 0) & (r_o <= 1)) and np.all((r_b > 0) & (r_b <= 1))
+    # readings (the tight prior has no redundancy) less unknowns: 90 + 186 - (93 + 6)
+    assert r_o.sum() + r_b.sum() == pytest.approx(90 + 186 - 93 - 6 + 3, abs=1e-3)
+
+
+def test_variance_components_recover_the_noise_that_made_the_data():
+    # the models 3x too loose on the odometry, 2x too tight on the readings: iterated, the corrected
+    # step finds the noise that made the data; the residuals alone (no redundancy) do not
+    so, sr = np.array([0.05, 0.02, 0.01]), np.array([0.1, 0.01])
+    lms = LMS + [np.array([70.0, 30.0]), np.array([120.0, -20.0])]
+    mo, mr = np.full(3, 3.0), np.full(2, 0.5)
+    for _ in range(8):
+        isam, g, est = _graph(7, 300, so, sr, lms, (mo, mr))
+        res = factor_residuals(g, est)
+        step = []
+        for kind in ("odometry", "range_bearing"):
+            r = redundancy(isam, g, est, res[kind].index).mean(axis=0)
+            naive = robust_scale(res[kind].whitened)
+            corrected = robust_scale(res[kind].whitened, r)
+            assert np.all(naive <= corrected)
+            step.append(corrected)
+            if kind == "odometry":
+                naive_o = naive * mo  # the odometry's noise by its residuals alone, in units of the truth
+        mo, mr = mo * step[0], mr * step[1]
+    np.testing.assert_allclose(step[0], 1.0, atol=0.05)
+    np.testing.assert_allclose(step[1], 1.0, atol=0.05)
+    np.testing.assert_allclose(mo, 1.0, atol=0.2)
+    np.testing.assert_allclose(mr, 1.0, atol=0.15)
+    assert np.all(naive_o[:2] < 0.7)  # along and across track: the residuals alone are far too small
+
+
+def test_robust_scale_checks_its_input():
+    with pytest.raises(ParameterError):
+        robust_scale(np.zeros((0, 2)))
+    with pytest.raises(ParameterError):
+        robust_scale(np.array([[1.0, math.nan]]))
+    with pytest.raises(ParameterError):
+        robust_scale(np.ones((3, 2)), [0.5, 0.0])
+    assert robust_scale(np.array([[1.0], [-1.0], [3.0]]))[0] == pytest.approx(2 * 1.4826)
+
+
+def test_factor_noise_scales_are_validated_and_default_to_the_readings_noise():
+    cfg = SmootherConfig()
+    assert (cfg.range_scale, cfg.bearing_scale) == (1.0, 1.0)
+    assert (cfg.odometry_scale_x, cfg.odometry_scale_y, cfg.odometry_scale_heading) == (1.0, 1.0, 1.0)
+    for name in ("range_scale", "bearing_scale", "odometry_scale_x", "odometry_scale_y", "odometry_scale_heading"):
+        with pytest.raises(ParameterError):
+            SmootherConfig(**{name: 0.0})
