@@ -162,6 +162,39 @@ def test_isam2_matches_an_independent_least_squares_solution():
     assert np.max(np.abs(r.online[node_k[1:-1]] - r.poses[node_k[1:-1]])) > 1e-4
 
 
+def test_final_batch_solves_the_graph_that_a_lazy_isam2_left_unconverged():
+    """An iSAM2 that never relinearises (threshold 10) and gets no extra updates stops short of the
+    least-squares solution; with ``final_batch`` the smoothed path and map are that solution (the same
+    independent solution as above), and the covariances come from the batch solution's marginals."""
+    x0, odo_t, controls, scan_t, scans, labels, scan_k, lms, truth = _problem()
+    X, L, node_k, names = _least_squares(x0, odo_t, controls, scan_t, scans, labels)
+    kw = dict(robust="none", relinearize_threshold=10.0, final_iterations=0, node_interval=1e3, odometry_floor=0.0)
+    lazy = smoother_loop(
+        x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels, SmootherConfig(**kw)
+    )
+    batch = smoother_loop(
+        x0,
+        P0,
+        odo_t,
+        controls,
+        unicycle_motion,
+        M,
+        Q,
+        scan_t,
+        scans,
+        lambda z: R,
+        labels,
+        SmootherConfig(**kw, final_batch=True),
+    )
+    assert np.max(np.abs(lazy.landmarks - L)) > 3e-4  # left unconverged (7e-4)
+    assert np.max(np.abs(batch.landmarks - L)) < 5e-5  # 1.4e-5
+    got = batch.poses[node_k]
+    assert np.max(np.abs(got[:, :2] - X[:, :2])) < 1e-4 and np.max(np.abs(wrap(got[:, 2] - X[:, 2]))) < 1e-4
+    np.testing.assert_array_equal(batch.online, lazy.online)  # the online estimate is iSAM2's, as it ran
+    for C in list(batch.landmark_covs) + list(batch.pose_covs):
+        assert np.all(np.isfinite(C)) and np.allclose(C, np.asarray(C).T) and np.all(np.linalg.eigvalsh(C) > 0)
+
+
 def test_a_misread_is_gated_and_a_robust_kernel_bounds_an_ungated_one():
     x0, odo_t, controls, scan_t, scans, labels, scan_k, lms, truth = _problem(seed=2)
     bad = [z.copy() for z in scans]

@@ -73,8 +73,13 @@ MODES = ("slam", "localize")
 #: (0.16 deg; the association keeps 0.5 m and 2 deg), and per axis of each pose-to-pose factor (its
 #: frame) x 0.21 along track, x 0.61 across, x 0.23 in heading. No GPS is used to choose them; read
 #: afterwards by the metric: path RMS 1.967 -> 1.508 m, iSAM2's online estimate 2.248 -> 1.543 m.
+#: With these tighter factors iSAM2's partial relinearisation leaves the graph short of its optimum (the
+#: whole graph by Levenberg-Marquardt from iSAM2's estimate: cost 47,986 -> 46,769, 15 iterations), so the
+#: final estimate is that batch solution (``final_batch``, about 5 s): path RMS 1.508 -> 1.485 m against
+#: GPS, read afterwards. With the model's noise the same pass changed nothing (2,414.2 -> 2,414.0).
 VICTORIA_PARK_SMOOTHER = {
     "update_every": 20,
+    "final_batch": True,
     "range_scale": 0.1171,
     "bearing_scale": 0.0792,
     "odometry_scale_x": 0.2089,

@@ -208,6 +208,14 @@ class SmootherConfig:
         lo_inclusive=True,
         default=3,
     )
+    final_batch: bool = param(
+        "final_batch",
+        "after the last reading, the whole graph solved once more by Levenberg-Marquardt from iSAM2's "
+        "estimate, to convergence: the smoothed path, the map and their covariances are that solution's "
+        "(iSAM2 relinearises only the variables that moved more than the threshold at each update)",
+        kind="bool",
+        default=False,
+    )
     map_prior_std: float = param(
         "map_prior_std",
         "standard deviation of the prior on a surveyed landmark (localisation)",
@@ -478,6 +486,8 @@ class SharedGraph:
         self.lm_sent = 0  # landmarks 0 .. lm_sent - 1 are in iSAM2
         self.robots: list[ISAM2Slam] = []
         self.updates = 0
+        self.final = None  # SmootherConfig.final_batch: the batch solution (gtsam.Values) and its marginals
+        self.marginals = None
 
     def send(self) -> int:
         """One incremental update with everything waiting; returns the number of factors sent."""
@@ -488,6 +498,24 @@ class SharedGraph:
         self.values = self.gtsam.Values()
         self.lm_sent = len(self.labels)
         return n
+
+    def solve_batch(self, max_iterations: int = 100) -> None:
+        """The whole graph by Levenberg-Marquardt from iSAM2's estimate (``SmootherConfig.final_batch``):
+        ``final`` and ``marginals`` then stand for iSAM2's estimate and marginals in every result."""
+        g = self.gtsam
+        graph = self.isam.getFactorsUnsafe()
+        p = g.LevenbergMarquardtParams()
+        p.setMaxIterations(max_iterations)
+        self.final = g.LevenbergMarquardtOptimizer(graph, self.isam.calculateEstimate(), p).optimize()
+        self.marginals = g.Marginals(graph, self.final)
+
+    def estimate(self):
+        """The estimate of every variable: the batch solution after :meth:`solve_batch`, else iSAM2's."""
+        return self.final if self.final is not None else self.isam.calculateEstimate()
+
+    def marginal_covariance(self, key: int) -> np.ndarray:
+        src = self.marginals if self.marginals is not None else self.isam
+        return np.asarray(src.marginalCovariance(key))
 
 
 #: robot r's pose keys are symbol("x", i + r * ROBOT_KEY_STRIDE) (robot 0: symbol("x", i), as for one robot)
@@ -634,6 +662,8 @@ class ISAM2Slam:
         """The calibration c from all readings (empty without self-calibration)."""
         if not self.n_cal:
             return np.zeros(0)
+        if self._sh.final is not None:
+            return np.asarray(self._sh.final.atVector(self._C), dtype=float)
         return np.asarray(self.isam.calculateEstimateVector(self._C), dtype=float)
 
     def calibration(self) -> dict:
@@ -641,7 +671,7 @@ class ISAM2Slam:
         if not self.n_cal:
             return {}
         c = self.calibration_estimate()
-        sd = np.sqrt(np.diag(np.asarray(self.isam.marginalCovariance(self._C))))
+        sd = np.sqrt(np.diag(self._sh.marginal_covariance(self._C)))
         return {n: (float(v), float(e)) for n, v, e in zip(self.cfg.calibration_names, c, sd, strict=True)}
 
     @property
@@ -1038,10 +1068,12 @@ class ISAM2Slam:
         for _ in range(self.cfg.final_iterations):
             self.isam.update()
             self.counts["updates"] += 1
+        if self.cfg.final_batch:
+            self._sh.solve_batch()
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """(node poses (n, 3), landmarks (N, 2)) from all readings."""
-        est = self.isam.calculateEstimate()
+        est = self._sh.estimate()
         nodes = np.array([[p.x(), p.y(), p.theta()] for p in (est.atPose2(self._X(i)) for i in range(self.n_nodes))])
         lms = np.array([est.atPoint2(self._L(j)) for j in range(self.n_landmarks)]).reshape(-1, 2)
         return nodes, lms
@@ -1049,10 +1081,10 @@ class ISAM2Slam:
     def pose_cov(self, i: int, pose: np.ndarray) -> np.ndarray:
         """The map-frame marginal covariance of node ``i`` (at its estimate ``pose``)."""
         T = _rot3(float(pose[2]))
-        return T @ np.asarray(self.isam.marginalCovariance(self._X(i))) @ T.T
+        return T @ self._sh.marginal_covariance(self._X(i)) @ T.T
 
     def landmark_cov(self, j: int) -> np.ndarray:
-        return np.asarray(self.isam.marginalCovariance(self._L(j)))
+        return self._sh.marginal_covariance(self._L(j))
 
 
 def smoother_loop(
@@ -1286,6 +1318,8 @@ def team_smoother_loop(
             run.sm.finish(float(run.odo_t[-1]), iterate=False)
         for _ in range(cfg.final_iterations):
             shared.isam.update()
+        if cfg.final_batch:
+            shared.solve_batch()
         return [run.result(n_covs) for run in runs]
 
 
