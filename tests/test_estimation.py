@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -297,13 +298,19 @@ def test_ambiguity_joint_features_leaves_an_ambiguous_feature_to_jcbb_in_a_scan_
         assert np.all(d2 < chi2_quantile(2, cfg.gate_probability))  # both in its gate: ambiguous
         alone = copy.deepcopy(ekf).update(z_a[None], R)
         assert alone.associated == [] and alone.rejected == [0]
+        starved = copy.deepcopy(ekf)  # JCBB out of nodes: the nearest-neighbour fallback leaves it out
+        starved.association = replace(cfg, max_nodes=1)
         rep = ekf.update(np.array([z_a, z_b]), R)
         assert sorted(rep.associated) == ([(0, 0), (1, 2)] if n == 2 else [(1, 2)])
         assert rep.rejected == ([] if n == 2 else [0])
+        rep = starved.update(np.array([z_a, z_b]), R)
+        assert rep.associated == [(1, 2)] and rep.rejected == [0]
     assert AssociationConfig().ambiguity_joint_features == 0
     for bad in (-1, 1.5, True, "2", None, 10**5):
         with pytest.raises(ParameterError, match="ambiguity_joint_features"):
             AssociationConfig(ambiguity_joint_features=bad)
+    with pytest.raises(ParameterError, match="ambiguity_joint_features"):
+        AssociationConfig(method="nn", ambiguity_joint_features=2)  # no joint test to leave them to
 
 
 def test_new_landmark_distance_admits_a_distant_feature_the_mahalanobis_test_would_reject():

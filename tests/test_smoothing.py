@@ -191,6 +191,9 @@ def test_final_batch_solves_the_graph_that_a_lazy_isam2_left_unconverged():
     got = batch.poses[node_k]
     assert np.max(np.abs(got[:, :2] - X[:, :2])) < 1e-4 and np.max(np.abs(wrap(got[:, 2] - X[:, 2]))) < 1e-4
     np.testing.assert_array_equal(batch.online, lazy.online)  # the online estimate is iSAM2's, as it ran
+    # the covariances are the batch solution's marginals: the same iSAM2 ran in both, so its own differ
+    assert not np.allclose(batch.landmark_covs, lazy.landmark_covs, rtol=1e-6, atol=0.0)
+    assert batch.counts["final_batch_iterations"] >= 1 and "final_batch_iterations" not in lazy.counts
     for C in list(batch.landmark_covs) + list(batch.pose_covs):
         assert np.all(np.isfinite(C)) and np.allclose(C, np.asarray(C).T) and np.all(np.linalg.eigvalsh(C) > 0)
 

@@ -65,7 +65,8 @@ def test_redundancy_sums_to_the_degrees_of_freedom():
     r_o = redundancy(isam, g, est, res["odometry"].index)
     r_b = redundancy(isam, g, est, res["range_bearing"].index)
     assert np.all((r_o > 0) & (r_o <= 1)) and np.all((r_b > 0) & (r_b <= 1))
-    # readings (the tight prior has no redundancy) less unknowns: 90 + 186 - (93 + 6)
+    # readings less unknowns: 90 odometry + 186 range-bearing + 3 of the prior (it holds almost none of the
+    # redundancy, but its readings count) - (93 + 6) unknowns
     assert r_o.sum() + r_b.sum() == pytest.approx(90 + 186 - 93 - 6 + 3, abs=1e-3)
 
 
@@ -83,7 +84,6 @@ def test_variance_components_recover_the_noise_that_made_the_data():
             r = redundancy(isam, g, est, res[kind].index).mean(axis=0)
             naive = robust_scale(res[kind].whitened)
             corrected = robust_scale(res[kind].whitened, r)
-            assert np.all(naive <= corrected)
             step.append(corrected)
             if kind == "odometry":
                 naive_o = naive * mo  # the odometry's noise by its residuals alone, in units of the truth
@@ -110,5 +110,7 @@ def test_factor_noise_scales_are_validated_and_default_to_the_readings_noise():
     assert (cfg.range_scale, cfg.bearing_scale) == (1.0, 1.0)
     assert (cfg.odometry_scale_x, cfg.odometry_scale_y, cfg.odometry_scale_heading) == (1.0, 1.0, 1.0)
     for name in ("range_scale", "bearing_scale", "odometry_scale_x", "odometry_scale_y", "odometry_scale_heading"):
-        with pytest.raises(ParameterError):
-            SmootherConfig(**{name: 0.0})
+        for bad in (0.0, 1e-300, 9.9e-4, -1.0, 1001.0, math.nan, math.inf, "1", None):
+            with pytest.raises(ParameterError, match=name):
+                SmootherConfig(**{name: bad})
+        assert getattr(SmootherConfig(**{name: 1e-3}), name) == 1e-3

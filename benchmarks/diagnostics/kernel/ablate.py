@@ -59,6 +59,7 @@ def _with_body(body: str) -> str:
 
 def _scratch(text: str) -> str:
     head = "    for (int32_t k = 0; k < chunk; k++) {\n        if ((k & 15) == 0)"
+    assert head in text, "batch.c's sample loop changed: update ablate.py"
     return text.replace(head, SCRATCH + head, 1)
 
 
@@ -83,7 +84,7 @@ def variants() -> dict[str, str]:
     assert div in SRC
     out["nodiv"] = SRC.replace(div, "fabs(omega)")
     # the rules of one lane j, reading the dynamics from the scratch rows
-    body = "\n".join(line for line in rules.replace("[i]", "[j]").split("\n"))
+    body = rules.replace("[i]", "[j]")
     head = (
         "            const double xi = x[j], yi = y[j], ti = th[j], l1 = lam1[j], l2 = lam2[j];\n"
         "            const double u1 = U1[j - lo], omega = OM[j - lo], xn = XN[j - lo], yn = YN[j - lo],"

@@ -3,7 +3,7 @@
     python benchmarks/diagnostics/smoothing/vpnoise.py OUT.json [SPEC ...]
 
 SPEC (one run each; ``default``: the smoother's noise = the model's, as before 2026-12-17; ``vp``:
-``VICTORIA_PARK_SMOOTHER``, what ``run_victoria_park`` runs; then items on top): comma-separated ``key=value`` items among
+``VICTORIA_PARK_SMOOTHER``, what ``run_victoria_park`` runs, without its final batch pass; then items on top): comma-separated ``key=value`` items among
 ``range`` (m), ``bearing`` (deg): the smoother's range-bearing noise; ``speed`` (m/s per step),
 ``steer`` (deg per step), ``rw`` (m per sqrt(s), both axes), ``rwh`` (deg per sqrt(s)): the odometry
 noise (the vehicle model's, as ``VictoriaParkConfig``); ``ox``, ``oy``, ``oh``: factors on the standard
@@ -300,6 +300,9 @@ def run(d, spec: str) -> dict:
     cfg = RUNS.VictoriaParkConfig(**cfg_kw)
     # "vp": run_victoria_park's own smoother settings (VICTORIA_PARK_SMOOTHER), the items on top
     sm_kw = dict(RUNS.VICTORIA_PARK_SMOOTHER) if "vp" in spec.split(",") else {"update_every": 20}
+    # iSAM2's own estimate throughout (residuals, costs, headings, the path): without the final batch pass,
+    # as the figures of BENCHMARKS.md were measured; vpbatch.py measures that pass
+    sm_kw["final_batch"] = False
     for k_, name in (
         ("ox", "odometry_scale_x"),
         ("oy", "odometry_scale_y"),

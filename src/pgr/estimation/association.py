@@ -15,9 +15,11 @@ Section 6.3.2 only says "associate, ignore fake features, add new ones". pgr mak
    uncertain to tell which one it saw (after a long stretch without readings, a heading 0.3 rad off
    turns a landmark 6 m away into one 2 m beside it). Landmarks closer together than that (duplicates,
    a cluster's members) do not make a feature ambiguous. With ``ambiguity_joint_features`` = n > 0
-   and JCBB, a scan of n or more features keeps its ambiguous features in the joint search instead: the
-   other features of the scan pin the pose, and JCBB pairs an ambiguous feature only with a landmark
-   that agrees with them (on a surveyed map, where the landmarks are certain, that test is sharp).
+   and JCBB, a scan with n or more features inside some landmark's gate keeps its ambiguous features in
+   the joint search instead: the other features of the scan pin the pose, and JCBB pairs an ambiguous
+   feature only with a landmark that agrees with them (on a surveyed map, where the landmarks are
+   certain, that test is sharp). If the search runs out of nodes, the nearest-neighbour fallback leaves
+   the ambiguous features out as before.
 3. **New or spurious.** An unpaired feature far from every landmark (all ``D2_ij`` above
    ``chi2(m, new_landmark_probability)``) is a new-landmark candidate: it enters the map after
    ``confirm_count`` sightings within ``confirm_window`` seconds (:class:`pgr.estimation.EKFSlam`).
@@ -103,9 +105,10 @@ class AssociationConfig:
     )
     ambiguity_joint_features: int = param(
         "ambiguity_joint_features",
-        "with JCBB, in a scan of at least this many features an ambiguous feature is not rejected but left to "
-        "the joint test, which pairs it only with a landmark that agrees with the scan's other features "
-        "(0: ambiguous features are always rejected)",
+        "with JCBB, in a scan with at least this many features inside some landmark's gate an ambiguous "
+        "feature is not rejected but left to the joint test, which pairs it only with a landmark that agrees "
+        "with the scan's other features (0: ambiguous features are always rejected; 1: never, the same as no "
+        "ambiguity rule with JCBB; only with method jcbb)",
         kind="integer",
         lo=0,
         hi=10_000,
@@ -136,6 +139,10 @@ class AssociationConfig:
         n = self.max_nodes
         if isinstance(n, bool) or not isinstance(n, int) or not (1 <= n <= 10_000_000):
             raise ParameterError("max_nodes", n, "an integer 1 <= max_nodes <= 1e7")
+        if self.ambiguity_joint_features > 0 and self.method != "jcbb":
+            raise ParameterError(
+                "ambiguity_joint_features", self.ambiguity_joint_features, '0 unless method is "jcbb" (the joint test)'
+            )
 
 
 @dataclass
@@ -309,12 +316,15 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
     res.d2, res.candidates = d2, cand
     gate = chi2_quantile(m, cfg.gate_probability)
     nearest = np.min(d2, axis=1).tolist()
-    # a scan with enough other features can tell which landmark an ambiguous one saw: JCBB decides
-    joint = cfg.method == "jcbb" and 0 < cfg.ambiguity_joint_features <= k
-    ambiguous = _ambiguous(d2 < gate, lms[cand], 0.0 if joint else cfg.ambiguity_separation)
+    ambiguous = _ambiguous(d2 < gate, lms[cand], cfg.ambiguity_separation)
+    masked = d2
     if any(ambiguous):
-        d2 = d2.copy()
-        d2[ambiguous] = math.inf  # neither paired nor new: rejected below
+        masked = d2.copy()
+        masked[ambiguous] = math.inf  # neither paired nor new: rejected below
+    # with enough gated features in the scan the others pin the pose and JCBB may pair an ambiguous one
+    # (ambiguity_joint_features); the nearest-neighbour fallback never does
+    gated = int(np.count_nonzero(np.any(d2 < gate, axis=1)))
+    d2 = d2 if cfg.method == "jcbb" and 0 < cfg.ambiguity_joint_features <= gated else masked
     pairs_c = None
     if cfg.method == "jcbb":
         compat = d2 < gate
@@ -329,7 +339,7 @@ def associate(ekf, z: np.ndarray, R: np.ndarray, cfg: AssociationConfig) -> Asso
         else:
             pairs_c, res.nodes = _jcbb(ekf, z, R, d2, cand, cfg.gate_probability, cfg.max_nodes)
     if pairs_c is None:
-        pairs_c = _nearest_neighbour(d2, gate)
+        pairs_c = _nearest_neighbour(masked, gate)
     res.pairs = [(i, int(cand[c])) for i, c in pairs_c]
     paired = {i for i, _ in pairs_c}
     new_t = chi2_quantile(m, cfg.new_landmark_probability)

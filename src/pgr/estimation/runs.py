@@ -26,6 +26,7 @@ import math
 import time as _time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -66,7 +67,8 @@ MODES = ("slam", "localize")
 #: scans (about 4 s of driving; for time), and the smoother's factors weighted by the noise the robot's
 #: own residuals show (2026-12-17, variance-component estimation: BENCHMARKS.md, "Victoria Park: the
 #: smoother's noise from its residuals"). VictoriaParkConfig's noise, which the EKF and the association
-#: use, is 1.6-13 times the scatter of the smoothed residuals and weights them unevenly. Iterated from
+#: use, is 1.6-13 times the noise its residuals show (their robust whitened scatter is 0.09-0.19), unevenly
+#: between the components. Iterated from
 #: it (each component's standard deviation times the robust scale of its whitened residuals, 1.4826
 #: MAD, over the root of its mean redundancy number) to its fixed point (the last step within 1 % of 1), the
 #: factors' standard deviations are these multiples of the model's: range x 0.117 (0.059 m), bearing x 0.079
@@ -74,18 +76,21 @@ MODES = ("slam", "localize")
 #: frame) x 0.21 along track, x 0.61 across, x 0.23 in heading. No GPS is used to choose them; read
 #: afterwards by the metric: path RMS 1.967 -> 1.508 m, iSAM2's online estimate 2.248 -> 1.543 m.
 #: With these tighter factors iSAM2's partial relinearisation leaves the graph short of its optimum (the
-#: whole graph by Levenberg-Marquardt from iSAM2's estimate: cost 47,986 -> 46,769, 15 iterations), so the
-#: final estimate is that batch solution (``final_batch``, about 5 s): path RMS 1.508 -> 1.485 m against
-#: GPS, read afterwards. With the model's noise the same pass changed nothing (2,414.2 -> 2,414.0).
-VICTORIA_PARK_SMOOTHER = {
-    "update_every": 20,
-    "final_batch": True,
-    "range_scale": 0.1171,
-    "bearing_scale": 0.0792,
-    "odometry_scale_x": 0.2089,
-    "odometry_scale_y": 0.6136,
-    "odometry_scale_heading": 0.2255,
-}
+#: whole graph by Levenberg-Marquardt from iSAM2's estimate: cost 47,986 -> 46,769 in 15 iterations), so the
+#: final estimate is that batch solution (``final_batch``, about 6 s of CPU and 1-2 s for its marginals):
+#: path RMS 1.508 -> 1.485 m against GPS, read afterwards. With the model's noise the same pass changed
+#: nothing (2,414.2 -> 2,414.0).
+VICTORIA_PARK_SMOOTHER = MappingProxyType(
+    {
+        "update_every": 20,
+        "final_batch": True,
+        "range_scale": 0.1171,
+        "bearing_scale": 0.0792,
+        "odometry_scale_x": 0.2089,
+        "odometry_scale_y": 0.6136,
+        "odometry_scale_heading": 0.2255,
+    }
+)  # read-only: SmootherConfig(**VICTORIA_PARK_SMOOTHER, ...) validates it
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,10 @@ The factor graph (Kaess et al., iSAM2, IJRR 2012; the GTSAM library, Dellaert et
   factors' noise can then differ from the association's (``range_scale``, ``bearing_scale``,
   ``odometry_scale_x``, ``_y``, ``_heading``; 1 by default; Victoria Park's are
   :data:`pgr.estimation.runs.VICTORIA_PARK_SMOOTHER`).
+* **The final estimate** (``final_batch``, off by default): after the last reading the whole graph is
+  solved once more by Levenberg-Marquardt from iSAM2's estimate, to convergence, and the smoothed path,
+  the map and their covariances are that solution's (iSAM2 relinearises only the variables that moved
+  more than its threshold); the online estimate stays iSAM2's as it ran.
 * In **localisation** (a surveyed map given) each landmark has a prior of ``map_prior_std``
   (1e-4 m): the map is held, only the poses are estimated.
 
@@ -166,37 +170,42 @@ class SmootherConfig:
         "odometry_scale_x",
         "factor on the standard deviation of each pose-to-pose factor along its x axis (along track; the "
         "factor's frame), the odometry noise of the vehicle model otherwise (1: the model's)",
-        lo=0.0,
+        lo=1e-3,
         hi=1e3,
+        lo_inclusive=True,
         default=1.0,
     )
     odometry_scale_y: float = param(
         "odometry_scale_y",
         "the same across track (the factor's y axis)",
-        lo=0.0,
+        lo=1e-3,
         hi=1e3,
+        lo_inclusive=True,
         default=1.0,
     )
     odometry_scale_heading: float = param(
         "odometry_scale_heading",
         "the same for the heading change",
-        lo=0.0,
+        lo=1e-3,
         hi=1e3,
+        lo_inclusive=True,
         default=1.0,
     )
     range_scale: float = param(
         "range_scale",
         "factor on the range standard deviation in the range-bearing factors (the association keeps the "
         "readings' own noise; 1: the readings' noise everywhere)",
-        lo=0.0,
+        lo=1e-3,
         hi=1e3,
+        lo_inclusive=True,
         default=1.0,
     )
     bearing_scale: float = param(
         "bearing_scale",
         "the same for the bearing standard deviation",
-        lo=0.0,
+        lo=1e-3,
         hi=1e3,
+        lo_inclusive=True,
         default=1.0,
     )
     final_iterations: int = param(
@@ -488,6 +497,7 @@ class SharedGraph:
         self.updates = 0
         self.final = None  # SmootherConfig.final_batch: the batch solution (gtsam.Values) and its marginals
         self.marginals = None
+        self.batch_iterations = 0
 
     def send(self) -> int:
         """One incremental update with everything waiting; returns the number of factors sent."""
@@ -497,6 +507,7 @@ class SharedGraph:
         self.graph = self.gtsam.NonlinearFactorGraph()
         self.values = self.gtsam.Values()
         self.lm_sent = len(self.labels)
+        self.final = self.marginals = None  # a batch solution stands only for the graph it solved
         return n
 
     def solve_batch(self, max_iterations: int = 100) -> None:
@@ -506,7 +517,9 @@ class SharedGraph:
         graph = self.isam.getFactorsUnsafe()
         p = g.LevenbergMarquardtParams()
         p.setMaxIterations(max_iterations)
-        self.final = g.LevenbergMarquardtOptimizer(graph, self.isam.calculateEstimate(), p).optimize()
+        opt = g.LevenbergMarquardtOptimizer(graph, self.isam.calculateEstimate(), p)
+        self.final = opt.optimize()
+        self.batch_iterations = int(opt.iterations())
         self.marginals = g.Marginals(graph, self.final)
 
     def estimate(self):
@@ -514,6 +527,8 @@ class SharedGraph:
         return self.final if self.final is not None else self.isam.calculateEstimate()
 
     def marginal_covariance(self, key: int) -> np.ndarray:
+        """The marginal covariance of one variable: of the batch solution after :meth:`solve_batch`, else
+        iSAM2's."""
         src = self.marginals if self.marginals is not None else self.isam
         return np.asarray(src.marginalCovariance(key))
 
@@ -1070,6 +1085,7 @@ class ISAM2Slam:
             self.counts["updates"] += 1
         if self.cfg.final_batch:
             self._sh.solve_batch()
+            self.counts["final_batch_iterations"] = self._sh.batch_iterations
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """(node poses (n, 3), landmarks (N, 2)) from all readings."""
@@ -1320,6 +1336,8 @@ def team_smoother_loop(
             shared.isam.update()
         if cfg.final_batch:
             shared.solve_batch()
+            for run in runs:
+                run.sm.counts["final_batch_iterations"] = shared.batch_iterations
         return [run.result(n_covs) for run in runs]
 
 
@@ -1344,7 +1362,8 @@ class FactorResiduals:
 def factor_residuals(graph, values) -> dict[str, FactorResiduals]:
     """The residuals of the range-bearing (``range_bearing``: range, bearing) and pose-to-pose
     (``odometry``: dx, dy, dtheta in the factor's frame, GTSAM's ``Local(measured, X_i^-1 X_j)``)
-    factors of ``graph`` at ``values``; other factors are left out."""
+    factors of ``graph`` at ``values``; other factors are left out, among them the self-calibrated
+    pose-to-pose factors (``gtsam.CustomFactor``), so with self-calibration ``odometry`` is empty."""
     gtsam = require_gtsam()
     rows: dict[str, tuple[list, list, list]] = {"range_bearing": ([], [], []), "odometry": ([], [], [])}
     for i in range(graph.size()):
@@ -1403,7 +1422,10 @@ def redundancy(isam, graph, values, indices, eps: float = 1e-6) -> np.ndarray:
     and Sigma the component's variance in the noise model (the base model of a robust one, the weight
     of the kernel left out), in the components' order of :func:`factor_residuals`. The factors must be
     of one type; returns (len(indices), k). Its sum over all of a graph's components (diagonal noise
-    models) is the number of readings less the number of unknowns."""
+    models) is the number of readings less the number of unknowns. ``isam`` may be anything with
+    ``jointMarginalCovariance(keys)``: an ISAM2, or the ``gtsam.Marginals`` of a batch solution."""
+    if not (isinstance(eps, float) and 0.0 < eps < 1e-2):
+        raise ParameterError("eps", eps, "a step 0 < eps < 0.01")
     gtsam = require_gtsam()
     out = []
     for i in indices:
