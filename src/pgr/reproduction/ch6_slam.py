@@ -412,7 +412,9 @@ def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
             []
             if run_is is None
             else [
-                f"- iSAM2 (`--backend isam2`, the same front end, every pose re-estimated with all readings):"
+                f"- iSAM2 (`--backend isam2`, the same front end, every pose re-estimated with all readings; its"
+                f" factors weighted by the noise their residuals show and the graph solved to its optimum after"
+                f" the last reading, `VICTORIA_PARK_SMOOTHER`):"
                 f" **{run_is.metrics['position_rmse_m']:.2f} m** under the same fit"
                 f" ({run_is.metrics['position_rmse_online_m']:.2f} m for the estimate as it was available"
                 f" online) in {run_is.seconds:.1f} s, against the EKF's {mv['position_rmse_m']:.2f} m in"
