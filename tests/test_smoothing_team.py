@@ -175,3 +175,27 @@ def test_cli_team_writes_a_folder_per_robot_and_a_team_summary(tmp_path):
     assert all(math.isfinite(v) and v < 1.0 for v in s["position_rmse_m"])
     for k in s["robots"]:
         assert (out / f"robot{k}" / "path.csv").is_file() and (out / f"robot{k}" / "summary.json").is_file()
+
+
+def test_the_team_takes_the_final_batch_solution_for_every_robot():
+    """With ``final_batch`` the team's graph is solved once more after every robot has finished: the two
+    robots' results share that solution (one map, the same iteration count), not iSAM2's lazy estimate,
+    both paths stay within 5 cm of the truth, and a robot alone through the team loop still equals the
+    single-robot loop."""
+    a, truth_a = _robot(1, (0.0, 0.0, 0.1), 0.8, 0.3, t0=0.0)
+    b, truth_b = _robot(2, (3.0, 0.5, 2.0), 0.8, -0.2, t0=0.45, bias_until=12, bias=0.15)
+    lazy = SmootherConfig(relinearize_threshold=10.0, final_iterations=0)
+    batch = SmootherConfig(relinearize_threshold=10.0, final_iterations=0, final_batch=True)
+    la, lb = team_smoother_loop([a, b], lazy)
+    ba, bb = team_smoother_loop([a, b], batch)
+    assert ba.counts["final_batch_iterations"] == bb.counts["final_batch_iterations"] >= 1
+    np.testing.assert_array_equal(ba.landmarks, bb.landmarks)
+    assert not np.allclose(ba.landmarks, la.landmarks, rtol=0.0, atol=1e-9)  # the solution, not iSAM2's
+    for got, truth in ((ba, truth_a), (bb, truth_b)):
+        assert _rms(got.poses, truth) < 0.05
+    np.testing.assert_array_equal(bb.online, lb.online)  # the online estimate is iSAM2's, as it ran
+    alone = smoother_loop(
+        b.x0, b.P0, b.odo_t, b.controls, b.motion, b.M, b.Q_rate, b.scan_t, b.scans, b.R_of, b.labels, batch
+    )
+    (solo,) = team_smoother_loop([b], batch)
+    np.testing.assert_allclose(solo.poses, alone.poses, atol=1e-9)
