@@ -115,6 +115,12 @@ def require_gtsam():
     return gtsam
 
 
+def _noise_scale(key: str, doc: str) -> float:
+    """A factor-noise scale of SmootherConfig, its range written once: three orders of magnitude either
+    way, never so small that a factor's noise underflows to an exact constraint."""
+    return param(key, doc, lo=1e-3, hi=1e3, lo_inclusive=True, default=1.0)
+
+
 @dataclass(frozen=True)
 class SmootherConfig:
     """Settings of the iSAM2 back end (the process and measurement noise are the EKF's; ``range_scale``,
@@ -166,47 +172,27 @@ class SmootherConfig:
         lo_inclusive=True,
         default=1e-3,
     )
-    odometry_scale_x: float = param(
+    odometry_scale_x: float = _noise_scale(
         "odometry_scale_x",
         "factor on the standard deviation of each pose-to-pose factor along its x axis (along track; the "
         "factor's frame), the odometry noise of the vehicle model otherwise (1: the model's)",
-        lo=1e-3,
-        hi=1e3,
-        lo_inclusive=True,
-        default=1.0,
     )
-    odometry_scale_y: float = param(
+    odometry_scale_y: float = _noise_scale(
         "odometry_scale_y",
         "the same across track (the factor's y axis)",
-        lo=1e-3,
-        hi=1e3,
-        lo_inclusive=True,
-        default=1.0,
     )
-    odometry_scale_heading: float = param(
+    odometry_scale_heading: float = _noise_scale(
         "odometry_scale_heading",
         "the same for the heading change",
-        lo=1e-3,
-        hi=1e3,
-        lo_inclusive=True,
-        default=1.0,
     )
-    range_scale: float = param(
+    range_scale: float = _noise_scale(
         "range_scale",
         "factor on the range standard deviation in the range-bearing factors (the association keeps the "
         "readings' own noise; 1: the readings' noise everywhere)",
-        lo=1e-3,
-        hi=1e3,
-        lo_inclusive=True,
-        default=1.0,
     )
-    bearing_scale: float = param(
+    bearing_scale: float = _noise_scale(
         "bearing_scale",
         "the same for the bearing standard deviation",
-        lo=1e-3,
-        hi=1e3,
-        lo_inclusive=True,
-        default=1.0,
     )
     final_iterations: int = param(
         "final_iterations",
