@@ -114,3 +114,44 @@ def test_factor_noise_scales_are_validated_and_default_to_the_readings_noise():
             with pytest.raises(ParameterError, match=name):
                 SmootherConfig(**{name: bad})
         assert getattr(SmootherConfig(**{name: 1e-3}), name) == 1e-3
+
+
+def _drive(cfg):
+    """A unicycle on a circle among three landmarks for 60 odometry intervals, a scan every 5 with known
+    labels, smoothed by ISAM2Slam with ``cfg``; returns its graph and estimate."""
+    from pgr.estimation.motion import unicycle_motion
+    from pgr.estimation.smoothing import ISAM2Slam
+
+    lms = np.array([[3.0, 4.0], [6.0, -2.0], [1.0, -5.0]])
+    M = np.diag([0.05**2, 0.02**2])
+    Q = np.diag([1e-4, 4e-4, 9e-4])  # unequal on every axis, so that a scale on the wrong one shows
+    R = np.array([[0.1**2, 0.0], [0.0, 0.02**2]])
+    slam = ISAM2Slam(np.zeros(3), np.diag([1e-6] * 3), unicycle_motion, M, Q, cfg=cfg)
+    pose, dt = np.zeros(3), 0.1
+    for k in range(60):
+        slam.advance(1.0, 0.3, dt)
+        pose = unicycle_motion(pose, 1.0, 0.3, dt)[0]
+        if k % 5 == 4:
+            d = lms - pose[:2]
+            z = np.column_stack([np.hypot(d[:, 0], d[:, 1]), np.arctan2(d[:, 1], d[:, 0]) - pose[2]])
+            slam.scan(z, R, (k + 1) * dt, labels=[0, 1, 2])
+    slam.finish(6.0)
+    return slam.isam.getFactorsUnsafe(), slam.isam.calculateEstimate()
+
+
+def test_factor_noise_scales_reach_the_factors_axis_by_axis():
+    scales = {
+        "range_scale": 0.5,
+        "bearing_scale": 0.25,
+        "odometry_scale_x": 2.0,
+        "odometry_scale_y": 3.0,
+        "odometry_scale_heading": 0.125,
+    }
+    plain = factor_residuals(*_drive(SmootherConfig()))
+    scaled = factor_residuals(*_drive(SmootherConfig(**scales)))
+    f2 = SmootherConfig().odometry_floor ** 2  # added to each axis after the scale
+    for kind, want, floor in (("range_bearing", [0.5, 0.25], 0.0), ("odometry", [2.0, 3.0, 0.125], f2)):
+        a, b = plain[kind], scaled[kind]
+        assert len(a.sigma) == len(b.sigma) > 5, kind
+        ratio = np.sqrt((b.sigma**2 - floor) / (a.sigma**2 - floor))
+        np.testing.assert_allclose(ratio, np.broadcast_to(want, a.sigma.shape), rtol=1e-9, err_msg=kind)
