@@ -5,14 +5,17 @@
  * is atan(L kappa)). This file is the one hand copy of those rules and of the law
  * (pgr.laws.pgr_origin.origin_evaluate); tests pin it to the NumPy engine, which calls them.
  *
- * The inner loop runs across robots and is branch-free (selects), so gcc vectorises it with
- * glibc's vector math (libmvec: sin, atan in AVX-512 / AVX2). cos(x) is written sin(x + pi/2):
- * gcc would otherwise fuse sin and cos into sincos, which has no vector variant. Gain switching
- * at a stop is done by the Python driver between chunks (pgr.batch). Compiled by pgr.batch on
- * first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math
+ * One source, two builds (the vocabulary V, M below): on x86-64 with AVX-512 and glibc >= 2.35 the loops
+ * run on explicit 8-lane vectors with glibc's vector sin and atan (libmvec) called directly, and a vector
+ * branches as a whole (a vector of ended robots is skipped; where no lane can meet a rule the rules are left
+ * out); everywhere else (or with -DPGR_NO_EXPLICIT) the same lines run per robot in branch-free `omp simd`
+ * loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr 0.2. The
+ * two builds give the same events and counts, the poses agree to rounding (tests/test_kernel_builds.py).
+ * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
+ * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch). Compiled by
+ * pgr.batch on first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math
  * -fopenmp; every division is guarded, every special value (x = 0, the origin) is a select, so
- * finite-math-only is safe for finite inputs.
- */
+ * finite-math-only is safe for finite inputs. */
 #include <math.h>
 #include <omp.h>
 #include <stdint.h>
@@ -25,6 +28,78 @@
 #define HALF_PI 1.57079632679489661923
 #define TWO_PI 6.28318530717958647692
 
+/* The loop's vocabulary: V a value of one robot or of a vector of robots, M a test of them. With AVX-512
+ * (F and DQ) the loops below run on explicit 8-lane vectors: the law, the arc and the rules are these same
+ * lines on __m512d, libmvec's vector sin and atan are called directly, a test is a mask register, and a
+ * vector can branch as a whole (skip a vector whose robots have all ended, take the plain step where no lane
+ * can meet a rule). Elsewhere (or with -DPGR_NO_EXPLICIT) V is a double and M an int, the lines run per robot
+ * inside `omp simd` loops and gcc vectorises them with libmvec as before; the branches of a whole vector then
+ * are per-lane selects (PGR_WHOLE 0: every lane takes the full rules, as the loop of pgr 0.2). */
+#if defined(__GLIBC__) && defined(__GLIBC_PREREQ)
+#if __GLIBC_PREREQ(2, 35) /* libmvec's 8-lane atan, called by name below, came with glibc 2.35 */
+#define PGR_LIBMVEC_ATAN 1
+#endif
+#endif
+#if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(PGR_LIBMVEC_ATAN) && !defined(PGR_NO_EXPLICIT)
+#include <immintrin.h>
+#define PGR_EXPLICIT 1
+#define PGR_LANES 8
+typedef __m512d V;
+typedef __mmask8 M;
+extern __m512d _ZGVeN8v_sin(__m512d);
+extern __m512d _ZGVeN8v_atan(__m512d);
+#define VB(a) _mm512_set1_pd(a)
+#define VLD(p) _mm512_loadu_pd(p)
+#define VST(p, m, v) _mm512_mask_storeu_pd((p), (m), (v)) /* only where m is set */
+#define VLT(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_LT_OQ)
+#define VLE(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_LE_OQ)
+#define VGT(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_GT_OQ)
+#define VGE(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_GE_OQ)
+#define VEQ(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_EQ_OQ)
+#define VNE(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_NEQ_UQ)
+#define MNOT(m) ((M)~(m))
+#define MALL(b) ((b) ? (M)0xFF : (M)0) /* a test of one value (a setting) for every lane */
+#define VSEL(m, a, b) _mm512_mask_blend_pd((m), (b), (a)) /* m ? a : b */
+#define VABS(a) _mm512_abs_pd(a)
+#define VMAX(a, b) _mm512_max_pd((a), (b))
+#define VMIN(a, b) _mm512_min_pd((a), (b))
+#define VSQRT(a) _mm512_sqrt_pd(a)
+#define VRINT(a) _mm512_roundscale_pd((a), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)
+#define VDIVZ(m, a, b) _mm512_maskz_div_pd((m), (a), (b)) /* m ? a / b : 0, divided only where m is set */
+#define VSIN(a) _ZGVeN8v_sin(a)
+#define VATAN(a) _ZGVeN8v_atan(a)
+#define PGR_WHOLE 1 /* a test of a whole vector is a branch */
+#else
+#define PGR_EXPLICIT 0
+#define PGR_LANES 1
+typedef double V;
+typedef int M;
+#define VB(a) ((double)(a))
+#define VLD(p) (*(p))
+#define VST(p, m, v)                                                                                                   \
+    do {                                                                                                               \
+        if (m) *(p) = (v);                                                                                             \
+    } while (0)
+#define VLT(a, b) ((a) < (b))
+#define VLE(a, b) ((a) <= (b))
+#define VGT(a, b) ((a) > (b))
+#define VGE(a, b) ((a) >= (b))
+#define VEQ(a, b) ((a) == (b))
+#define VNE(a, b) ((a) != (b))
+#define MNOT(m) (!(m))
+#define MALL(b) (b)
+#define VSEL(m, a, b) ((m) ? (a) : (b))
+#define VABS(a) fabs(a)
+#define VMAX(a, b) fmax((a), (b))
+#define VMIN(a, b) fmin((a), (b))
+#define VSQRT(a) sqrt(a)
+#define VRINT(a) rint(a)
+#define VDIVZ(m, a, b) ((m) ? (a) / ((m) ? (b) : 1.0) : 0.0)
+#define VSIN(a) sin(a)
+#define VATAN(a) atan(a)
+#define PGR_WHOLE 0
+#endif
+
 typedef struct {
     double n, lam, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
     int32_t is_car;
@@ -36,43 +111,71 @@ typedef struct {
                              inf: off */
 } pgr_params;
 
-/* u1 (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19), overflow-safe: the gradient
- * term on positions scaled by max(|x|, n|y|); theta_r = atan(n y / x), on the y-axis the limit from
- * the right, 0 at the origin (pgr.laws.pgr_origin). c, s: cos and sin of the heading. */
-static inline double pgr_turn_demand(double xi, double yi, double ti, double c, double s, double l1, double l2,
-                                     double n, double lam, double *u1_out)
+/* The argument of theta_r = atan(n y / x), guarded at x = 0 (where pgr_turn_demand takes the axis limit). */
+static inline __attribute__((always_inline)) V pgr_theta_r_arg(V xi, V yi, double n)
 {
-    const double u1 = -(l1 * xi * c + l2 * yi * s);
-    const double sc = fmax(fabs(xi), n * fabs(yi));
-    const double inv = 1.0 / ((sc == 0.0) ? 1.0 : sc); /* one division instead of two */
-    const double xs = xi * inv, ys = yi * inv;
-    const double den = xs * xs + (n * ys) * (n * ys);
-    const double u1s = -(l1 * xs * c + l2 * ys * s);
-    const double ff = (sc == 0.0) ? 0.0 : n * (xs * s - ys * c) * u1s / ((sc == 0.0) ? 1.0 : den);
-    const double q = n * yi / ((xi == 0.0) ? 1.0 : xi);
-    const double axis = yi > 0.0 ? HALF_PI : (yi < 0.0 ? -HALF_PI : 0.0);
-    const double thr = (xi == 0.0) ? axis : atan(q);
+    return n * yi / VSEL(VEQ(xi, VB(0.0)), VB(1.0), xi);
+}
+
+/* u1 (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19), overflow-safe: the gradient
+ * term on positions scaled by max(|x|, n|y|); theta_r = atan(n y / x) (at: its atan, from pgr_theta_r_arg), on
+ * the y-axis the limit from the right, 0 at the origin (pgr.laws.pgr_origin). c, s: cos and sin of the heading. */
+static inline __attribute__((always_inline)) V pgr_turn_demand(V xi, V yi, V ti, V c, V s, V at, V l1, V l2, double n,
+                                                               double lam, V *u1_out)
+{
+    const V zero = VB(0.0), one = VB(1.0);
+    const V u1 = -(l1 * xi * c + l2 * yi * s);
+    const V sc = VMAX(VABS(xi), n * VABS(yi));
+    const M sc0 = VEQ(sc, zero);
+    const V inv = one / VSEL(sc0, one, sc); /* one division instead of two */
+    const V xs = xi * inv, ys = yi * inv;
+    const V den = xs * xs + (n * ys) * (n * ys);
+    const V u1s = -(l1 * xs * c + l2 * ys * s);
+    const V ff = VSEL(sc0, zero, n * (xs * s - ys * c) * u1s / VSEL(sc0, one, den));
+    const V axis = VSEL(VGT(yi, zero), VB(HALF_PI), VSEL(VLT(yi, zero), VB(-HALF_PI), zero));
+    const V thr = VSEL(VEQ(xi, zero), axis, at);
     *u1_out = u1;
     return -lam * (ti - thr) + ff; /* unicycle: u2; car: N / L (tan(u2) = N / u1) */
 }
 
 /* The exact arc over h (pgr.models.arc_step) from (x, y, theta) with c, s = cos, sin(theta) (already
- * known from the law): the cos and sin of the mid heading theta + half by the angle sum from c, s and
- * sin(half), two vector sin calls fewer; cos(half) = +-sqrt(1 - sin(half)^2), negative only for
+ * known from the law) and sh = sin(half), half = omega h / 2: the cos and sin of the mid heading theta + half
+ * by the angle sum, two vector sin calls fewer; cos(half) = +-sqrt(1 - sin(half)^2), negative only for
  * pi/2 < |half| < 3 pi/2 (mod 2 pi). */
-static inline void pgr_arc(double xi, double yi, double ti, double c, double s, double u1, double omega, double h,
-                           double *xn, double *yn, double *tn)
+static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c, V s, V u1, V half, V sh, double h,
+                                                          V *xn, V *yn, V *tn)
 {
-    const double half = 0.5 * omega * h;
-    const double hs = half * half;
-    const double sh = sin(half);
-    const double sinc = fabs(half) < 1e-4 ? 1.0 - hs / 6.0 + hs * hs / 120.0 : sh / (half == 0.0 ? 1.0 : half);
-    const double ds = u1 * h * sinc;
-    const double hw = half - TWO_PI * rint(half * (1.0 / TWO_PI));
-    const double ch = copysign(sqrt(fmax(1.0 - sh * sh, 0.0)), HALF_PI - fabs(hw));
+    const V hs = half * half;
+    const V sinc = VSEL(VLT(VABS(half), VB(1e-4)), 1.0 - hs / 6.0 + hs * hs / 120.0,
+                        sh / VSEL(VEQ(half, VB(0.0)), VB(1.0), half));
+    const V ds = u1 * h * sinc;
+    const V hw = half - TWO_PI * VRINT(half * (1.0 / TWO_PI));
+    const V chm = VSQRT(VMAX(1.0 - sh * sh, VB(0.0)));
+    const V ch = VSEL(VLT(HALF_PI - VABS(hw), VB(0.0)), -chm, chm); /* copysign(chm, pi/2 - |hw|) */
     *xn = xi + ds * (c * ch - s * sh);
     *yn = yi + ds * (s * ch + c * sh);
     *tn = ti + 2.0 * half;
+}
+
+/* One sample of the car-like (or two-wheeled) step of the robots at g (PGR_LANES of them): the law, the
+ * saturation and the arc; the gains per robot (lam1[g], lam2[g]) or the same for all (*lam1, *lam2). */
+static inline __attribute__((always_inline)) void pgr_dynamics(long g, const double *x, const double *y,
+                                                               const double *th, const double *lam1,
+                                                               const double *lam2, int per_robot, double n,
+                                                               double lam, double T, double L, double h, int car,
+                                                               V *u1, V *omega, V *xn, V *yn, V *tn)
+{
+    const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g);
+    const V l1 = per_robot ? VLD(lam1 + g) : VB(*lam1), l2 = per_robot ? VLD(lam2 + g) : VB(*lam2);
+    const V c = VSIN(ti + HALF_PI), s = VSIN(ti);
+    V u;
+    const V w = pgr_turn_demand(xi, yi, ti, c, s, VATAN(pgr_theta_r_arg(xi, yi, n)), l1, l2, n, lam, &u);
+    const V lim = VABS(u) * T / L;
+    const V om = car ? VMIN(VMAX(w, -lim), lim) : w;
+    const V half = 0.5 * om * h;
+    pgr_arc(xi, yi, ti, c, s, u, half, VSIN(half), h, xn, yn, tn);
+    *u1 = u;
+    *omega = om;
 }
 
 /* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
@@ -102,59 +205,74 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
             if (running == 0.0) break;
         }
         /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
+#if !PGR_EXPLICIT
 #pragma omp simd
-        for (long i = lo; i < hi; i++) {
-            /* the rules' tests are int masks combined by & and | (gcc keeps them in AVX-512 mask registers);
-               a state array is written only where it changes (masked stores, no load-blend-store) */
-            const double xi = x[i], yi = y[i], ti = th[i], l1 = lam1[i], l2 = lam2[i];
-            const double c = sin(ti + HALF_PI), s = sin(ti);
-            double u1;
-            const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
-            const double lim = fabs(u1) * T / L;
-            const double omega = car ? fmin(fmax(w, -lim), lim) : w;
-            /* the arc first: the rules below then run after the last vector call (sin), and their masks are not
-               spilled across it */
-            double xn, yn, tn;
-            pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
-            /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
-            const double r2 = xi * xi + yi * yi;
-            const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
-            const int active = status[i] == 0.0;
-            const int near = r2 <= pos_tol2;
-            const int slow = fabs(u1) < stop_speed;
-            const int at_goal = near & (fabs(wrapped) <= head_tol);
-            const int stalled = (r2 <= capture2) & slow & (capture2 > 0.0);
-            const int conv = at_goal | stalled; /* converged or captured */
-            const double g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
+#endif
+        for (long g = lo; g < hi; g += PGR_LANES) {
+            /* the rules' tests are masks combined by & and |; a state array is written only where it changes */
+            const V zero = VB(0.0), one = VB(1.0);
+            if (PGR_WHOLE && !VEQ(VLD(status + g), zero)) continue; /* every robot of the vector has ended */
+            V u1, omega, xn, yn, tn;
+            pgr_dynamics(g, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+            /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate. The state is read again: with
+               explicit vectors a load costs less than a value kept alive across the vector calls, which is
+               spilled (gcc's vectoriser merges the loads) */
+            const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g), prev = VLD(u1_sign + g), stp = VLD(steps + g);
+            const M active = VEQ(VLD(status + g), zero);
+            const V r2 = xi * xi + yi * yi;
+            const V au1 = VABS(u1);
+            const M near = VLE(r2, VB(pos_tol2));
+            const M slow = VLT(au1, VB(stop_speed));
+            if (PGR_WHOLE) {
+                /* a rule can fire or a count change only near the goal, slow (a capture too), across x = 0, with
+                   u1 off its last sign, at the time-out or at the chatter limit: where no lane of the vector is
+                   any of these, every running lane takes the plain step (what the rules below do there) */
+                M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
+                if (timing_out) maybe |= VGE(stp, VB(n_steps));
+                if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
+                if (!(active & maybe)) {
+                    VST(x + g, active, xn);
+                    VST(y + g, active, yn);
+                    VST(th + g, active, tn);
+                    VST(steps + g, active, stp + 1.0);
+                    VST(path + g, active, VLD(path + g) + au1 * h);
+                    VST(kappa + g, active, VMAX(VLD(kappa + g), VDIVZ(active, VABS(omega), au1)));
+                    continue;
+                }
+            }
+            const V wrapped = ti - TWO_PI * VRINT(ti * (1.0 / TWO_PI));
+            const M at_goal = near & VLE(VABS(wrapped), VB(head_tol));
+            const M stalled = VLE(r2, VB(capture2)) & slow & MALL(capture2 > 0.0);
+            const M conv = at_goal | stalled; /* converged or captured */
+            const V l1 = VLD(lam1 + g), l2 = VLD(lam2 + g);
+            const V g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
             /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
-            const int away = !near & (u1 * u1 < stop_ratio2 * g2);
-            const int stall = !conv & slow & (fabs(omega) < stop_turn) &
-                              (complete ? away | ((stall_at_goal != 0.0) & near) : away);
-            const int chatter = complete ? (crossings[i] - cross_base[i] >= max_crossings) : 0;
-            const int stop = complete ? stall | (!conv & chatter) : stall;
-            const int tout = timing_out ? !conv & !stop & (steps[i] >= n_steps) : 0;
-            const int go = active & !conv & !stop & !tout;
-            const int cross = (((xi < 0.0) & (xn > 0.0)) | ((xi > 0.0) & (xn < 0.0))) & (xn * xn + yn * yn > pos_tol2);
+            const M away = MNOT(near) & VLT(u1 * u1, stop_ratio2 * g2);
+            const M stall = MNOT(conv) & slow & VLT(VABS(omega), VB(stop_turn)) &
+                            (complete ? away | (MALL(stall_at_goal != 0.0) & near) : away);
+            const V cr = VLD(crossings + g);
+            const M chatter = complete ? VGE(cr - VLD(cross_base + g), VB(max_crossings)) : 0;
+            const M stop = complete ? stall | (MNOT(conv) & chatter) : stall;
+            const M tout = timing_out ? MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps)) : 0;
+            const M go = active & MNOT(conv) & MNOT(stop) & MNOT(tout);
+            const M cross = ((VLT(xi, zero) & VGT(xn, zero)) | (VGT(xi, zero) & VLT(xn, zero))) &
+                            VGT(xn * xn + yn * yn, VB(pos_tol2));
             /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed; the sign is +-1 or 0, so
                prev * u1 < 0 is exactly "both nonzero and opposite" */
-            const double prev = u1_sign[i];
-            const int rev = prev * u1 < 0.0;
-            const double au1 = fabs(u1);
-            const double curv = (au1 == 0.0) ? 0.0 : fabs(omega) / ((au1 == 0.0) ? 1.0 : au1);
+            const M rev = VLT(prev * u1, zero);
+            const M moving = VNE(au1, zero);
             /* the status changes at most once: conv, stop and tout exclude each other */
-            if (active & (conv | stop | tout)) status[i] = conv ? 1.0 : (stop ? 2.0 : 3.0);
-            if (active & stop) u1_at_stop[i] = u1;
-            if (go) {
-                x[i] = xn;
-                y[i] = yn;
-                th[i] = tn;
-                steps[i] += 1.0;
-                path[i] += au1 * h;
-                kappa[i] = fmax(kappa[i], curv);
-                if (u1 != 0.0) u1_sign[i] = copysign(1.0, u1);
-                if (cross) crossings[i] += 1.0;
-                if (rev) reversals[i] += 1.0;
-            }
+            VST(status + g, active & (conv | stop | tout), VSEL(conv, one, VSEL(stop, VB(2.0), VB(3.0))));
+            VST(u1_at_stop + g, active & stop, u1);
+            VST(x + g, go, xn);
+            VST(y + g, go, yn);
+            VST(th + g, go, tn);
+            VST(steps + g, go, stp + 1.0);
+            VST(path + g, go, VLD(path + g) + au1 * h);
+            VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
+            VST(u1_sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
+            VST(crossings + g, go & cross, cr + 1.0);
+            VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
         }
     }
 }
@@ -328,27 +446,39 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
                     double *x, double *y, double *th, double l1, double l2)
 {
     const long block = PGR_BLOCK;
-    const long nblocks = (count + block - 1) / block;
+    const long whole = count - count % PGR_LANES; /* with explicit vectors the rest runs in a vector of its own */
+    const long nblocks = (whole + block - 1) / block;
     const int32_t nt = (nblocks < nthreads) ? (int32_t)(nblocks > 0 ? nblocks : 1) : nthreads;
     const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (nt > 1)
     for (long b = 0; b < nblocks; b++) {
-        const long lo = b * block, hi = (lo + block < count) ? lo + block : count;
+        const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
         for (int32_t k = 0; k < n_steps; k++) {
+#if !PGR_EXPLICIT
 #pragma omp simd
-            for (long i = lo; i < hi; i++) {
-                const double xi = x[i], yi = y[i], ti = th[i];
-                const double c = sin(ti + HALF_PI), s = sin(ti);
-                double u1;
-                const double w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u1);
-                const double lim = fabs(u1) * T / L;
-                const double omega = fmin(fmax(w, -lim), lim);
-                double xn, yn, tn;
-                pgr_arc(xi, yi, ti, c, s, u1, omega, h, &xn, &yn, &tn);
-                x[i] = xn;
-                y[i] = yn;
-                th[i] = tn;
+#endif
+            for (long g = lo; g < hi; g += PGR_LANES) {
+                V u1, omega, xn, yn, tn;
+                pgr_dynamics(g, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+                VST(x + g, (M)~0, xn);
+                VST(y + g, (M)~0, yn);
+                VST(th + g, (M)~0, tn);
             }
         }
+    }
+    if (whole < count) {
+        double b[3][PGR_LANES];
+        double *arr[3] = {x, y, th};
+        for (int a = 0; a < 3; a++)
+            for (long j = 0; j < PGR_LANES; j++) b[a][j] = arr[a][whole + (whole + j < count ? j : 0)];
+        for (int32_t k = 0; k < n_steps; k++) {
+            V u1, omega, xn, yn, tn;
+            pgr_dynamics(0, b[0], b[1], b[2], &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+            VST(b[0], (M)~0, xn);
+            VST(b[1], (M)~0, yn);
+            VST(b[2], (M)~0, tn);
+        }
+        for (int a = 0; a < 3; a++)
+            for (long j = 0; whole + j < count; j++) arr[a][whole + j] = b[a][j];
     }
 }

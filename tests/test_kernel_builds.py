@@ -1,0 +1,117 @@
+"""The kernel's two builds of its one source (src/pgr/batch/batch.c): explicit 8-lane AVX-512 vectors, where
+the machine has them, and the per-robot lines in gcc-vectorised loops (-DPGR_NO_EXPLICIT, every other
+machine). For every robot they must give the same events and counts (status, steps, crossings, reversals,
+sign of u1) and the same poses, u1 at a stop, path lengths and peak curvatures up to rounding, in each copy
+of the loop (car or two-wheeled, complete strategy, time-out, capture radius); and the same bare step on a
+count of robots that is not a whole number of vectors."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from pgr.batch import kernel as K
+from pgr.batch.engine import kernel_params
+from pgr.hybrid.rules import Termination
+from pgr.hybrid.switching import SwitchingConfig
+from pgr.laws.pgr_origin import PGROriginGains
+from pgr.models import Car, Unicycle
+
+CC = shutil.which("cc") or shutil.which("gcc")
+pytestmark = pytest.mark.skipif(CC is None or K.load_kernel() is None, reason="needs the C kernel")
+G = PGROriginGains(2, 0.5, 0.1, 0.1)
+EVENTS = (5, 6, 7, 9, 10)  # status, steps, crossings, sign of u1, reversals
+ROUNDED = (0, 1, 2, 8, 11, 12)  # x, y, theta, u1 at a stop, path, peak curvature
+
+
+@pytest.fixture(scope="module")
+def builds(tmp_path_factory):
+    """The default build and the portable one, compiled with the kernel's own flags."""
+    td = tmp_path_factory.mktemp("kernel-builds")
+    src = K.__file__.replace("kernel.py", "batch.c")
+    out = {}
+    for name, extra in (("default", []), ("portable", ["-DPGR_NO_EXPLICIT"])):
+        obj, so = td / f"{name}.o", td / f"{name}.so"
+        subprocess.run([CC, *K._FLAGS, *extra, "-c", src, "-o", str(obj)], check=True, capture_output=True)
+        for libs in (["-lmvec", "-lm"], ["-lm"]):
+            r = subprocess.run([CC, *K._LINK, str(obj), "-o", str(so), *libs], capture_output=True)
+            if r.returncode == 0:
+                break
+        lib = ctypes.CDLL(str(so))
+        K.declare_prototypes(lib)
+        out[name] = lib
+    return out
+
+
+def _run(lib, p, starts, gains, chunks, cross_base=None):
+    n = len(starts)
+    A = [np.zeros(n) for _ in range(14)]
+    for k in range(3):
+        A[k][:] = starts[:, k]
+    A[3][:], A[4][:] = gains
+    if cross_base is not None:
+        A[13][:] = cross_base
+    for _ in range(chunks):
+        lib.pgr_batch_chunk(n, ctypes.byref(p), 64, 1, *A, None)
+        A[5][A[5] == 2.0] = 0.0  # a stopped robot goes on, as after a gain switch
+    return A
+
+
+def _starts(seed, n, span):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-3, 3, n)])
+
+
+CASES = {
+    "car": (Car(0.256, math.pi / 6), Termination(), None, 10**9),
+    "two-wheeled": (Unicycle(), Termination(), None, 10**9),
+    "complete": (Car(0.256, math.pi / 6), Termination(), SwitchingConfig("complete", 0.02, max_crossings=1), 10**9),
+    "time-out": (Car(0.256, math.pi / 6), Termination(), None, 700),
+    "capture": (Car(0.256, math.pi / 6), Termination(capture_radius=0.05), None, 10**9),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_both_builds_give_the_same_events_and_counts(builds, case):
+    model, term, sw, n_steps = CASES[case]
+    p = kernel_params(model, G, 0.01, n_steps, term, sw)
+    starts = _starts(3, 8 * 64 + 5, 2.0)  # 64 whole vectors and a tail of 5
+    rng = np.random.default_rng(4)
+    gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
+    base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
+    a = _run(builds["default"], p, starts, gains, 20, base)
+    b = _run(builds["portable"], p, starts, gains, 20, base)
+    for k in EVENTS:
+        assert np.array_equal(a[k], b[k]), (case, k, int(np.sum(a[k] != b[k])))
+    for k in ROUNDED:
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-9, atol=1e-9, err_msg=f"{case} array {k}")
+    # the case exercises what it names: its events happen
+    assert a[6].max() > 100 and np.isin(a[5], [0.0, 1.0]).any()
+    assert a[7].sum() > 0, case  # crossings
+    if case == "two-wheeled":
+        assert a[10].sum() > 100  # reversals (a car on these starts never reverses)
+    else:
+        assert (a[8] != 0).sum() > 100  # stops (u1 at the stop), each restarted by the next chunk
+    if case == "time-out":
+        assert (a[5] == 3.0).sum() > 10
+    if case == "capture":
+        assert (a[5] == 1.0).sum() > 10
+    if case == "complete":  # the chatter rule: a stop at the first crossing past cross_base
+        assert ((a[7] - base >= 1) & (a[8] != 0)).sum() > 10
+
+
+def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
+    p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 10**9, Termination())
+    s = _starts(5, 13, 5.0)
+    out = {}
+    for name, lib in builds.items():
+        x, y, th = (np.ascontiguousarray(s[:, k]) for k in range(3))
+        lib.pgr_bare_steps(len(s), ctypes.byref(p), 300, 1, x, y, th, G.lam1, G.lam2)
+        out[name] = np.column_stack([x, y, th])
+    assert np.all(np.isfinite(out["default"])) and not np.allclose(out["default"], s)
+    np.testing.assert_allclose(out["default"], out["portable"], rtol=1e-9, atol=1e-9)
