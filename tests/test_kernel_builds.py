@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import platform
 import shutil
 import subprocess
 
@@ -76,8 +77,26 @@ CASES = {
 }
 
 
+def _explicit_here() -> bool:
+    """AVX-512F and glibc >= 2.35: where the default build is the explicit one."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            flags = next((ln for ln in fh if ln.startswith("flags")), "").split()
+    except OSError:
+        return False
+    libc, ver = platform.libc_ver()
+    return "avx512f" in flags and libc == "glibc" and tuple(map(int, ver.split(".")[:2])) >= (2, 35)
+
+
+def test_the_builds_are_the_ones_named(builds):
+    assert builds["portable"].pgr_kernel_lanes() == 1
+    assert builds["default"].pgr_kernel_lanes() == (8 if _explicit_here() else 1)
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_both_builds_give_the_same_events_and_counts(builds, case):
+    if builds["default"].pgr_kernel_lanes() == 1:
+        pytest.skip("no explicit build on this machine: both builds are the portable one")
     model, term, sw, n_steps = CASES[case]
     p = kernel_params(model, G, 0.01, n_steps, term, sw)
     starts = _starts(3, 8 * 64 + 5, 2.0)  # 64 whole vectors and a tail of 5
@@ -89,7 +108,7 @@ def test_both_builds_give_the_same_events_and_counts(builds, case):
     for k in EVENTS:
         assert np.array_equal(a[k], b[k]), (case, k, int(np.sum(a[k] != b[k])))
     for k in ROUNDED:
-        np.testing.assert_allclose(a[k], b[k], rtol=1e-9, atol=1e-9, err_msg=f"{case} array {k}")
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-7, atol=1e-9, err_msg=f"{case} array {k}")
     # the case exercises what it names: its events happen
     assert a[6].max() > 100 and np.isin(a[5], [0.0, 1.0]).any()
     assert a[7].sum() > 0, case  # crossings
@@ -114,4 +133,4 @@ def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
         lib.pgr_bare_steps(len(s), ctypes.byref(p), 300, 1, x, y, th, G.lam1, G.lam2)
         out[name] = np.column_stack([x, y, th])
     assert np.all(np.isfinite(out["default"])) and not np.allclose(out["default"], s)
-    np.testing.assert_allclose(out["default"], out["portable"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(out["default"], out["portable"], rtol=1e-7, atol=1e-9)

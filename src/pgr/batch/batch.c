@@ -10,7 +10,8 @@
  * branches as a whole (a vector of ended robots is skipped; where no lane can meet a rule the rules are left
  * out); everywhere else (or with -DPGR_NO_EXPLICIT) the same lines run per robot in branch-free `omp simd`
  * loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr 0.2. The
- * two builds give the same events and counts, the poses agree to rounding (tests/test_kernel_builds.py).
+ * two builds gave the same events and counts on every start tested, the poses agree to rounding
+ * (tests/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
  * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch). Compiled by
  * pgr.batch on first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math
@@ -29,7 +30,7 @@
 #define TWO_PI 6.28318530717958647692
 
 /* The loop's vocabulary: V a value of one robot or of a vector of robots, M a test of them. With AVX-512
- * (F and DQ) the loops below run on explicit 8-lane vectors: the law, the arc and the rules are these same
+ * (AVX-512F) the loops below run on explicit 8-lane vectors: the law, the arc and the rules are these same
  * lines on __m512d, libmvec's vector sin and atan are called directly, a test is a mask register, and a
  * vector can branch as a whole (skip a vector whose robots have all ended, take the plain step where no lane
  * can meet a rule). Elsewhere (or with -DPGR_NO_EXPLICIT) V is a double and M an int, the lines run per robot
@@ -40,7 +41,7 @@
 #define PGR_LIBMVEC_ATAN 1
 #endif
 #endif
-#if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(PGR_LIBMVEC_ATAN) && !defined(PGR_NO_EXPLICIT)
+#if defined(__AVX512F__) && defined(PGR_LIBMVEC_ATAN) && !defined(PGR_NO_EXPLICIT)
 #include <immintrin.h>
 #define PGR_EXPLICIT 1
 #define PGR_LANES 8
@@ -99,6 +100,11 @@ typedef int M;
 #define VATAN(a) atan(a)
 #define PGR_WHOLE 0
 #endif
+
+_Static_assert(PGR_BLOCK % PGR_LANES == 0, "a block is a whole number of vectors");
+
+/* The lanes of the build's vectors: 8 with explicit AVX-512 vectors, 1 where gcc vectorises per-robot lines. */
+int32_t pgr_kernel_lanes(void) { return PGR_LANES; }
 
 typedef struct {
     double n, lam, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
@@ -236,6 +242,7 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
                     VST(th + g, active, tn);
                     VST(steps + g, active, stp + 1.0);
                     VST(path + g, active, VLD(path + g) + au1 * h);
+                    /* u1 != 0 in every running lane here (prev * u1 > 0): the division is the rules' own */
                     VST(kappa + g, active, VMAX(VLD(kappa + g), VDIVZ(active, VABS(omega), au1)));
                     continue;
                 }
@@ -314,6 +321,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
  * robot's last bits would depend on the lane it runs in (measured: 45 of 50 random starts, 13 copies of one
  * robot, 640 samples). PGR_VEC = 8, the doubles of one 512-bit vector, a multiple of every narrower width. */
 #define PGR_VEC 8
+_Static_assert(PGR_VEC % PGR_LANES == 0, "the tail's vector is a whole number of the build's");
 static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
                      const double *lam1, const double *lam2, double *status, double *steps, double *crossings,
                      double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,

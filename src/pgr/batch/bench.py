@@ -10,6 +10,8 @@
   every lane active, no hybrid logic),
   on the same starts for 200 steps with the same threads, the median of five runs: what the hardware
   allows the engine. ``None`` where the C kernel is not available.
+* ``kernel_lanes``: the lanes of the kernel's vectors, 8 where it runs on explicit AVX-512 vectors, 1
+  where gcc vectorises its per-robot lines (``batch.c``); ``None`` without the kernel.
 
 ``engine_per_cpu_second`` and ``limit_per_cpu_second`` divide by the CPU seconds of the process
 instead of the wall time: on a machine shared with other work they stay put while the wall rates
@@ -78,6 +80,11 @@ def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int 
     return float(np.median(wall)), float(np.median(cpu))
 
 
+def _kernel_lanes() -> int | None:
+    lib = load_kernel()
+    return int(lib.pgr_kernel_lanes()) if lib is not None else None
+
+
 def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None) -> dict:
     starts, horizon, threads = BENCH_STARTS.check(starts), BENCH_HORIZON.check(horizon), check_threads(threads)
     car = Car(0.256, math.pi / 6)
@@ -115,6 +122,7 @@ def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None 
         "limit_per_cpu_second": limit_cpu,
         "ratio_engine_limit_cpu": engine_cpu / limit_cpu if limit_cpu else None,
         "engine_kind": b.engine,
+        "kernel_lanes": _kernel_lanes(),
         "starts": starts,
         "horizon_s": horizon,
         "robot_steps": b.steps,

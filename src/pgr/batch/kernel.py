@@ -229,6 +229,8 @@ def declare_prototypes(lib) -> None:
         ctypes.c_double,
     ]
     lib.pgr_bare_steps.restype = None
+    lib.pgr_kernel_lanes.argtypes = []
+    lib.pgr_kernel_lanes.restype = ctypes.c_int32  # 8: explicit AVX-512 vectors; 1: per-robot lines gcc vectorises
 
 
 def load_kernel():
