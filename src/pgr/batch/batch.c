@@ -117,16 +117,11 @@ typedef struct {
                              inf: off */
 } pgr_params;
 
-/* The argument of theta_r = atan(n y / x), guarded at x = 0 (where pgr_turn_demand takes the axis limit). */
-static inline __attribute__((always_inline)) V pgr_theta_r_arg(V xi, V yi, double n)
-{
-    return n * yi / VSEL(VEQ(xi, VB(0.0)), VB(1.0), xi);
-}
-
 /* u1 (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19), overflow-safe: the gradient
- * term on positions scaled by max(|x|, n|y|); theta_r = atan(n y / x) (at: its atan, from pgr_theta_r_arg), on
- * the y-axis the limit from the right, 0 at the origin (pgr.laws.pgr_origin). c, s: cos and sin of the heading. */
-static inline __attribute__((always_inline)) V pgr_turn_demand(V xi, V yi, V ti, V c, V s, V at, V l1, V l2, double n,
+ * term on positions scaled by max(|x|, n|y|); theta_r = atan(n y / x), on the y-axis the limit from
+ * the right, 0 at the origin (pgr.laws.pgr_origin). c, s: cos and sin of the heading. The vector atan is
+ * called after the divisions, which then run while it does. */
+static inline __attribute__((always_inline)) V pgr_turn_demand(V xi, V yi, V ti, V c, V s, V l1, V l2, double n,
                                                                double lam, V *u1_out)
 {
     const V zero = VB(0.0), one = VB(1.0);
@@ -138,8 +133,10 @@ static inline __attribute__((always_inline)) V pgr_turn_demand(V xi, V yi, V ti,
     const V den = xs * xs + (n * ys) * (n * ys);
     const V u1s = -(l1 * xs * c + l2 * ys * s);
     const V ff = VSEL(sc0, zero, n * (xs * s - ys * c) * u1s / VSEL(sc0, one, den));
+    const M x0 = VEQ(xi, zero);
+    const V q = n * yi / VSEL(x0, one, xi);
     const V axis = VSEL(VGT(yi, zero), VB(HALF_PI), VSEL(VLT(yi, zero), VB(-HALF_PI), zero));
-    const V thr = VSEL(VEQ(xi, zero), axis, at);
+    const V thr = VSEL(x0, axis, VATAN(q));
     *u1_out = u1;
     return -lam * (ti - thr) + ff; /* unicycle: u2; car: N / L (tan(u2) = N / u1) */
 }
@@ -175,7 +172,7 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, const dou
     const V l1 = per_robot ? VLD(lam1 + g) : VB(*lam1), l2 = per_robot ? VLD(lam2 + g) : VB(*lam2);
     const V c = VSIN(ti + HALF_PI), s = VSIN(ti);
     V u;
-    const V w = pgr_turn_demand(xi, yi, ti, c, s, VATAN(pgr_theta_r_arg(xi, yi, n)), l1, l2, n, lam, &u);
+    const V w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u);
     const V lim = VABS(u) * T / L;
     const V om = car ? VMIN(VMAX(w, -lim), lim) : w;
     const V half = 0.5 * om * h;
