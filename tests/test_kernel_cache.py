@@ -134,3 +134,16 @@ def test_a_link_in_place_of_the_folder_is_refused(cache, tmp_path):
     r = probe(cache)
     assert r.returncode == 0 and r.stdout.split()[:2] == ["False", "numpy"]
     assert "not a folder" in r.stderr
+
+
+def test_the_portable_build_is_chosen_by_the_environment(tmp_path):
+    """PGR_KERNEL_PORTABLE=1 builds the per-robot lines gcc vectorises (1 lane) under a key of its own."""
+    lanes = "from pgr.batch.kernel import load_kernel\nprint(load_kernel().pgr_kernel_lanes())\n"
+    out = {}
+    for value in ("", "1"):
+        env = {**os.environ, "PGR_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(SRC), "PGR_KERNEL_PORTABLE": value}
+        r = subprocess.run([sys.executable, "-c", lanes], capture_output=True, text=True, env=env, timeout=300)
+        assert r.returncode == 0, r.stderr
+        out[value] = int(r.stdout)
+    assert out["1"] == 1 and out[""] in (1, 8)
+    assert len(list(folder(tmp_path).glob("pgr_batch_*.so"))) == (2 if out[""] == 8 else 1)

@@ -8,10 +8,10 @@
  * One source, two builds (the vocabulary V, M below): on x86-64 with AVX-512 and glibc >= 2.35 the loops
  * run on explicit 8-lane vectors with glibc's vector sin and atan (libmvec) called directly, and a vector
  * branches as a whole (a vector of ended robots is skipped; where no lane can meet a rule the rules are left
- * out); everywhere else (or with -DPGR_NO_EXPLICIT) the same lines run per robot in branch-free `omp simd`
- * loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr 0.2. The
- * two builds gave the same events and counts on every start tested, the poses agree to rounding
- * (tests/test_kernel_builds.py).
+ * out); everywhere else (or with -DPGR_NO_EXPLICIT, which PGR_KERNEL_PORTABLE=1 sets) the same lines run
+ * per robot in branch-free `omp simd` loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the
+ * same bits as the loop of pgr 0.2. The two builds gave the same events and counts on every start tested,
+ * the poses agree to rounding (tests/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
  * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch). Compiled by
  * pgr.batch on first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math

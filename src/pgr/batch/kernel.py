@@ -2,7 +2,8 @@
 
 ``batch.c`` (beside this module) is compiled on first use with the machine's C compiler (``cc``, or
 ``$CC``) with ``-O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math -fopenmp``
-(and ``-mprefer-vector-width=512`` on x86-64) and cached in a per-user folder,
+(and ``-mprefer-vector-width=512`` on x86-64; ``-DPGR_NO_EXPLICIT`` with ``PGR_KERNEL_PORTABLE=1``, the
+portable build of ``batch.c`` on any machine) and cached in a per-user folder,
 ``$PGR_CACHE_DIR/kernels-UID`` (default ``~/.cache/pgr``), created 0700 and checked to be the
 user's, keyed by the source, the flags, the compiler and the CPU. The library is written atomically
 (built beside its name, renamed in) with its SHA-256 recorded, and the hash is checked on the very
@@ -50,6 +51,13 @@ if platform.machine().lower() in ("x86_64", "amd64"):
     _FLAGS.insert(2, "-mprefer-vector-width=512")
 #: linked WITHOUT -ffast-math (see the module docstring)
 _LINK = ["-shared", "-fopenmp"]
+
+
+def _flags() -> list[str]:
+    """The compile flags: ``_FLAGS``, and ``-DPGR_NO_EXPLICIT`` with ``PGR_KERNEL_PORTABLE=1`` in the
+    environment: the build that runs the per-robot lines in gcc-vectorised loops (the 0.2 kernel's bits)
+    even where the explicit AVX-512 build would be chosen."""
+    return _FLAGS + (["-DPGR_NO_EXPLICIT"] if os.environ.get("PGR_KERNEL_PORTABLE") == "1" else [])
 
 
 class Params(ctypes.Structure):
@@ -161,7 +169,7 @@ def _build(cc: str, src: bytes, so: Path) -> str:
         tmp_so = Path(td) / "batch.so"
         obj = Path(td) / "batch.o"
         r = subprocess.run(
-            [cc, *_FLAGS, "-c", str(c_file), "-o", str(obj)], capture_output=True, text=True, timeout=120
+            [cc, *_flags(), "-c", str(c_file), "-o", str(obj)], capture_output=True, text=True, timeout=120
         )
         if r.returncode == 0:
             for libs in (["-lmvec", "-lm"], ["-lm"]):  # libmvec is glibc's; elsewhere plain libm
@@ -264,7 +272,7 @@ def load_kernel():
         cpu += hashlib.sha1(flags.encode()).hexdigest()[:8]
     except OSError:
         pass
-    key = hashlib.sha256(src + " ".join(_FLAGS + _LINK).encode() + "".join(ver).encode() + cpu.encode()).hexdigest()
+    key = hashlib.sha256(src + " ".join(_flags() + _LINK).encode() + "".join(ver).encode() + cpu.encode()).hexdigest()
     try:
         so = _private_dir() / f"pgr_batch_{key[:32]}.so"
     except OSError as exc:
