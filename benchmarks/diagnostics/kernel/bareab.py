@@ -26,22 +26,15 @@ td = tempfile.mkdtemp()
 
 
 def build(src, extra, name):
+    text = Path(src).read_text()
+    if "pgr_kernel_lanes" not in text:  # a build from before it: the stub declare_prototypes needs
+        src = f"{td}/{name}.c"
+        Path(src).write_text(text + "\nint32_t pgr_kernel_lanes(void) { return 1; }\n")
     so = f"{td}/{name}.so"
     subprocess.run(["cc", *K._FLAGS, *extra, "-c", src, "-o", so + ".o"], check=True)
     subprocess.run(["cc", *K._LINK, so + ".o", "-o", so, "-lmvec", "-lm"], check=True)
     lib = ctypes.CDLL(so)
-    dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    lib.pgr_bare_steps.argtypes = [
-        ctypes.c_long,
-        ctypes.POINTER(K.Params),
-        ctypes.c_int32,
-        ctypes.c_int32,
-        dp,
-        dp,
-        dp,
-        ctypes.c_double,
-        ctypes.c_double,
-    ]
+    K.declare_prototypes(lib)
     return lib
 
 

@@ -181,6 +181,20 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, const dou
     *omega = om;
 }
 
+/* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
+ * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). */
+static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M moving, V xn, V yn, V tn, V stp, V au1,
+                                                             V omega, double h, double *x, double *y, double *th,
+                                                             double *steps, double *path, double *kappa)
+{
+    VST(x + g, go, xn);
+    VST(y + g, go, yn);
+    VST(th + g, go, tn);
+    VST(steps + g, go, stp + 1.0);
+    VST(path + g, go, VLD(path + g) + au1 * h);
+    VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
+}
+
 /* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
 /* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
@@ -233,14 +247,8 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
                 M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
                 if (timing_out) maybe |= VGE(stp, VB(n_steps));
                 if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
-                if (!(active & maybe)) {
-                    VST(x + g, active, xn);
-                    VST(y + g, active, yn);
-                    VST(th + g, active, tn);
-                    VST(steps + g, active, stp + 1.0);
-                    VST(path + g, active, VLD(path + g) + au1 * h);
-                    /* u1 != 0 in every running lane here (prev * u1 > 0): the division is the rules' own */
-                    VST(kappa + g, active, VMAX(VLD(kappa + g), VDIVZ(active, VABS(omega), au1)));
+                if (!(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
+                    pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
                     continue;
                 }
             }
@@ -268,12 +276,7 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
             /* the status changes at most once: conv, stop and tout exclude each other */
             VST(status + g, active & (conv | stop | tout), VSEL(conv, one, VSEL(stop, VB(2.0), VB(3.0))));
             VST(u1_at_stop + g, active & stop, u1);
-            VST(x + g, go, xn);
-            VST(y + g, go, yn);
-            VST(th + g, go, tn);
-            VST(steps + g, go, stp + 1.0);
-            VST(path + g, go, VLD(path + g) + au1 * h);
-            VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
+            pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
             VST(u1_sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
             VST(crossings + g, go & cross, cr + 1.0);
             VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
