@@ -113,6 +113,22 @@ def test_a_library_that_does_not_load_falls_back_to_numpy_with_a_warning(cache):
     assert probe(cache).stdout.split() == ["True", "c", "stopped"]
 
 
+def test_a_library_without_the_kernels_functions_falls_back_to_numpy_with_a_warning(cache, tmp_path):
+    """A valid shared library that is not a build of batch.c (a function missing) is never used: one warning
+    line, the NumPy engine, and the file removed so that the next run rebuilds it."""
+    so = library(cache)
+    c = tmp_path / "other.c"
+    c.write_text("int pgr_batch_chunk(void) { return 0; }\n")
+    subprocess.run([CC, "-shared", "-fPIC", str(c), "-o", str(so)], check=True, capture_output=True)
+    so.with_name(so.name + ".sha256").write_text(hashlib.sha256(so.read_bytes()).hexdigest() + "\n")
+    r = probe(cache)
+    assert r.returncode == 0 and r.stdout.split() == ["False", "numpy", "stopped"], r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pgr: warning: the C kernel lacks a function"), r.stderr
+    assert not so.exists()
+    assert probe(cache).stdout.split() == ["True", "c", "stopped"]
+
+
 def test_a_loose_folder_is_tightened_and_a_foreign_one_refused(cache):
     d = folder(cache)
     d.chmod(0o777)

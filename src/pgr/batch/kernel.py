@@ -305,7 +305,15 @@ def load_kernel():
         return None
     finally:
         os.close(fd)
-    declare_prototypes(lib)
+    try:
+        declare_prototypes(lib)
+    except AttributeError as exc:  # a library without one of batch.c's functions is not a build of it
+        _LIB_ERROR = f"the C kernel lacks a function of batch.c ({exc})"
+        _warn(_LIB_ERROR + " (it will be rebuilt next time)")
+        for f in (so, so.with_name(so.name + ".sha256")):
+            with contextlib.suppress(OSError):
+                f.unlink()
+        return None
     _LIB = lib
     return lib
 
