@@ -296,8 +296,11 @@ def load_kernel():
     try:
         proc_fd = f"/proc/self/fd/{fd}"
         lib = ctypes.CDLL(proc_fd if os.path.exists(proc_fd) else str(so))
-    except OSError as exc:
-        _LIB_ERROR = f"cannot load the C kernel: {exc}"
+        declare_prototypes(lib)
+    except (OSError, AttributeError) as exc:
+        # OSError: not loadable; AttributeError: a library without one of batch.c's functions is not a build of it
+        what = "cannot load the C kernel" if isinstance(exc, OSError) else "the C kernel lacks a function of batch.c"
+        _LIB_ERROR = f"{what}: {exc}"
         _warn(_LIB_ERROR + " (it will be rebuilt next time)")
         for f in (so, so.with_name(so.name + ".sha256")):
             with contextlib.suppress(OSError):
@@ -305,15 +308,6 @@ def load_kernel():
         return None
     finally:
         os.close(fd)
-    try:
-        declare_prototypes(lib)
-    except AttributeError as exc:  # a library without one of batch.c's functions is not a build of it
-        _LIB_ERROR = f"the C kernel lacks a function of batch.c ({exc})"
-        _warn(_LIB_ERROR + " (it will be rebuilt next time)")
-        for f in (so, so.with_name(so.name + ".sha256")):
-            with contextlib.suppress(OSError):
-                f.unlink()
-        return None
     _LIB = lib
     return lib
 
