@@ -169,23 +169,9 @@ def test_final_batch_solves_the_graph_that_a_lazy_isam2_left_unconverged():
     x0, odo_t, controls, scan_t, scans, labels, scan_k, lms, truth = _problem()
     X, L, node_k, names = _least_squares(x0, odo_t, controls, scan_t, scans, labels)
     kw = dict(robust="none", relinearize_threshold=10.0, final_iterations=0, node_interval=1e3, odometry_floor=0.0)
-    lazy = smoother_loop(
-        x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels, SmootherConfig(**kw)
-    )
-    batch = smoother_loop(
-        x0,
-        P0,
-        odo_t,
-        controls,
-        unicycle_motion,
-        M,
-        Q,
-        scan_t,
-        scans,
-        lambda z: R,
-        labels,
-        SmootherConfig(**kw, final_batch=True),
-    )
+    run = (x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels)
+    lazy = smoother_loop(*run, SmootherConfig(**kw))
+    batch = smoother_loop(*run, SmootherConfig(**kw, final_batch=True))
     assert np.max(np.abs(lazy.landmarks - L)) > 3e-4  # left unconverged (7e-4)
     assert np.max(np.abs(batch.landmarks - L)) < 5e-5  # 1.4e-5
     got = batch.poses[node_k]
