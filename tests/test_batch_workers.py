@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pgr import Car, PGROriginGains
+from pgr import Car, PGROriginGains, Unicycle
 from pgr.batch import simulate_batch
 from pgr.batch.engine import MIN_STARTS_PER_THREAD
 from pgr.hybrid.switching import SwitchingConfig
@@ -52,3 +52,35 @@ def test_a_small_batch_runs_on_one_thread():
     assert len(prof["workers"]) == 1 and len(b.outcome) == 5
     empty = simulate_batch(CAR, G, np.zeros((0, 3)), duration=5.0, control_period=0.01, threads=2)
     assert len(empty.outcome) == 0 and empty.steps == 0
+
+
+@pytest.mark.parametrize("strategy, model", [("lambda2", "car"), ("complete", "car"), ("lambda2", "two-wheeled")])
+def test_the_reserve_changes_no_result(monkeypatch, strategy, model):
+    """Robots that take a lane inside the kernel (from the worker's reserve: new starts, robots restarted after a
+    stop, robots back from a manoeuvre) give, to the bit, the results of a run without a reserve."""
+    import pgr.batch.engine as E
+
+    if not E.kernel_available():
+        pytest.skip("needs the C kernel")
+    S = _starts(900, 5)
+    kw = dict(
+        duration=8.0,
+        control_period=0.01,
+        switching=SwitchingConfig(strategy, 0.02),
+        engine="c",
+        threads=1,
+        lanes=64,
+        chunk=96,
+    )
+    robot, gains = (CAR, G) if model == "car" else (Unicycle(), PGROriginGains(2, 1.0, 1.0, 0.5))
+    with_reserve = simulate_batch(robot, gains, S, **kw)
+    monkeypatch.setattr(E, "RESERVE", 0.0)
+    without = simulate_batch(robot, gains, S, **kw)
+    # robots end at different clocks (many lanes refilled), or take different manoeuvres; the car stops
+    assert len(set(without.outcome.tolist())) >= 2 or len(set(without.manoeuvres.tolist())) >= 2
+    assert model != "car" or without.stops.sum() > 20
+    for k in ("outcome", "stops", "switches", "crossings", "reversals", "manoeuvres", "time", "final_pose",
+              "path_length", "peak_steer", "final_lambda1", "final_lambda2"):  # fmt: skip
+        assert np.array_equal(getattr(with_reserve, k), getattr(without, k)), k
+    assert with_reserve.steps == without.steps
+    assert np.array_equal(with_reserve.first_stop, without.first_stop, equal_nan=True)

@@ -134,3 +134,58 @@ def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
         out[name] = np.column_stack([x, y, th])
     assert np.all(np.isfinite(out["default"])) and not np.allclose(out["default"], s)
     np.testing.assert_allclose(out["default"], out["portable"], rtol=1e-7, atol=1e-9)
+
+
+#: the engine's state rows (pgr.batch.engine._Lanes.ARRAYS) that the kernel takes, in its arguments' order
+KERNEL_ROWS = (0, 1, 2, 3, 4, 5, 6, 7, 12, 13, 8, 9, 10, 14)
+
+
+def _reserve_state(p_rows=16):
+    """Two vectors of lanes (16 robots, young) and a reserve of 4 columns, laid out as the engine's state."""
+    from pgr.batch.engine import lane_rows
+
+    s = _starts(8, 20, 3.0)
+    a = lane_rows(p_rows, 20)
+    a[:] = 0.0
+    a[:3] = s.T
+    a[3], a[4] = G.lam1, G.lam2
+    a[15] = np.arange(20.0)  # the robot's id: a row the kernel does not read, moved with the robot
+    a[6, :16] = np.arange(16.0)  # young clocks
+    a[5, 3], a[6, 3] = 1.0, 40.0  # lane 3: converged (its robot leaves the lane)
+    a[5, 10], a[6, 10] = 5.0, 30.0  # lane 10: in a manoeuvre (the driver plays it outside the kernel)
+    a[6, 16] = 90.0  # a robot restarted after a stop, 10 samples before its time-out
+    a[5, 18] = 6.0  # no robot
+    return a
+
+
+@pytest.mark.parametrize("name", ["default", "portable"])
+def test_a_lane_takes_a_ready_robot_of_the_reserve_with_its_own_clock(builds, name):
+    """A lane whose robot no longer runs takes the reserve's next ready robot: every row of the two columns is
+    swapped (the robot that left keeps its numbers, the id goes with each robot), and a robot that comes in 10
+    samples before its time-out times out there, in a block of young robots, to the same bits as a run of it
+    alone."""
+    lib = builds[name]
+    p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 100, Termination())
+    a = _reserve_state()
+    before = a.copy()
+    ready = np.array([17, 19, 16], dtype=np.int64)  # taken from the end: 16 first
+    nready = np.array([3], dtype=np.int64)
+    rows = [a[k].ctypes.data for k in KERNEL_ROWS]
+    lib.pgr_batch_chunk_refill_at(16, ctypes.addressof(p), 32, 1, *rows, None, a.ctypes.data, a.strides[0] // 8,
+                                  16, ready.ctypes.data, nready.ctypes.data)  # fmt: skip
+    # segment 1 (samples 0-15): lanes 3 and 10 take robots 16 and 19; robot 16 times out at sample 10; segment 2:
+    # lane 3 takes robot 17 (PGR_SEGMENT = 16)
+    assert nready[0] == 0
+    assert a[15, 3] == 17.0 and a[15, 10] == 19.0  # the ids moved with the robots
+    assert np.array_equal(a[:, 16], before[:, 3]) and np.array_equal(a[:, 19], before[:, 10])  # waiting, untouched
+    assert np.array_equal(a[:, 18], before[:, 18])
+    assert a[15, 17] == 16.0 and a[5, 17] == 3.0 and a[6, 17] == 100.0  # timed out at its own clock
+    assert a[5, 3] == 0.0 and a[6, 3] == 16.0  # robot 17 ran the second segment
+    others = [i for i in range(16) if i not in (3, 10)]
+    assert (a[5, :16] == 0.0).all() and np.array_equal(a[6, others], before[6, others] + 32.0)
+    assert a[6, 10] == 32.0  # robot 19 from its clock 0
+    # robot 16 alone (in every lane of a vector, no reserve) from the same state: the same numbers
+    alone = [np.full(8, before[k, 16]) for k in KERNEL_ROWS]
+    lib.pgr_batch_chunk(8, ctypes.byref(p), 32, 1, *alone, None)
+    for j, k in enumerate(KERNEL_ROWS):
+        assert alone[j][0] == a[k, 17], k

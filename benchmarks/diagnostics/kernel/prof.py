@@ -16,8 +16,9 @@ from pgr.models import Car
 
 starts = int(sys.argv[1]) if len(sys.argv) > 1 else 200_000
 count = "--count" in sys.argv
-CH = int(os.environ.get("CH", 64))
+CH = int(os.environ.get("CH", 256))
 LN = int(os.environ.get("LN", E.LANES))
+E.RESERVE = float(os.environ.get("RS", E.RESERVE))
 car = Car(0.256, math.pi / 6)
 g = PGROriginGains(2, 0.5, 0.1, 0.1)
 rng = np.random.default_rng(0)
@@ -40,15 +41,13 @@ if count:
         def __getattr__(self, k):
             return getattr(self.lib, k)
 
-        def pgr_batch_chunk_at(self, n, p, chunk, nt, *addresses):
-            status, steps = _array(addresses[5], n), _array(addresses[6], n)
-            s0 = steps.sum()
+        def pgr_batch_chunk_refill_at(self, n, p, chunk, nt, *addresses):
+            status = _array(addresses[5], n)
             r0 = int((status == 0).sum())
-            self.lib.pgr_batch_chunk_at(n, p, chunk, nt, *addresses)
+            self.lib.pgr_batch_chunk_refill_at(n, p, chunk, nt, *addresses)
             stats["calls"] += 1
             stats["lane_samples"] += n * chunk
             stats["running_at_call"] += r0
-            stats["kernel_steps"] += steps.sum() - s0
 
     px = Proxy(lib)
     E.load_kernel = lambda: px
@@ -70,5 +69,5 @@ kc = sum(w["kernel_cpu_seconds"] for w in prof["workers"])
 print(f"  kernel cpu total {kc:.2f} = {kc / cpu:.1%} of process cpu; kernel-only rate {b.steps / kc / 1e6:.2f} M/CPU s")
 if count:
     print(
-        f"  calls {stats['calls']} lane-samples {stats['lane_samples'] / 1e6:.1f} M useful {stats['kernel_steps'] / stats['lane_samples']:.1%}; running lanes at call {stats['running_at_call'] / (stats['lane_samples'] / CH):.1%}"
+        f"  calls {stats['calls']} lane-samples {stats['lane_samples'] / 1e6:.1f} M useful {b.steps / stats['lane_samples']:.1%}; running lanes at call {stats['running_at_call'] / (stats['lane_samples'] / CH):.1%}"
     )

@@ -13,7 +13,8 @@
  * same bits as the loop of pgr 0.2. The two builds gave the same events and counts on every start tested,
  * the poses agree to rounding (tests/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
- * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch). Compiled by
+ * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch); inside a chunk a
+ * lane whose robot ended or stopped takes a ready robot of the driver's reserve (pgr_batch_chunk_refill). Compiled by
  * pgr.batch on first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math
  * -fopenmp; every division is guarded, every special value (x = 0, the origin) is a select, so
  * finite-math-only is safe for finite inputs. */
@@ -216,11 +217,6 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
                  stop_turn = p->stop_turn, stop_ratio2 = p->stop_ratio2, capture2 = p->capture2,
                  stall_at_goal = p->stall_at_goal, max_crossings = p->max_crossings;
     for (int32_t k = 0; k < chunk; k++) {
-        if ((k & 15) == 0) { /* stop early when the whole block is done (a sum vectorises; an OR reduction does not) */
-            double running = 0.0;
-            for (long i = lo; i < hi; i++) running += (status[i] == 0.0) ? 1.0 : 0.0;
-            if (running == 0.0) break;
-        }
         /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
 #if !PGR_EXPLICIT
 #pragma omp simd
@@ -284,35 +280,88 @@ run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car
     }
 }
 
-/* A block of robots for up to `chunk` samples, in the copy of the loop for this model, strategy and clock. */
+/* The robots ready to run that wait outside the kernel's lanes (pgr.batch.engine: the worker's reserve): the
+ * state is `rows` rows of doubles `stride` apart from `state` (the kernel's arrays are some of them, the
+ * driver's own, such as the robot's id, the others), and ready[0 .. *nready) are the columns, past the lanes, of
+ * robots ready to run (status 0), taken from the end. NULL: no reserve. */
+typedef struct {
+    double *state;
+    long stride;
+    int32_t rows;
+    const int64_t *ready;
+    int64_t *nready;
+} pgr_reserve;
+
+/* A lane whose robot is not running (it ended, stopped or is in a manoeuvre) takes the next robot of the reserve:
+ * the two columns of every row are swapped, so the robot that left (its status says why) waits in the reserve's
+ * column for the driver, and no robot's numbers change. Atomic: the threads of one call share the reserve. 0 when
+ * the reserve is empty (*nready then ends below 0: the caller sets it back to 0). */
+static int pgr_take_ready(long lane, const pgr_reserve *r)
+{
+    const int64_t j = __atomic_sub_fetch(r->nready, 1, __ATOMIC_RELAXED);
+    if (j < 0) return 0;
+    const long col = (long)r->ready[j];
+    double *base = r->state;
+    for (int32_t k = 0; k < r->rows; k++, base += r->stride) {
+        const double t = base[lane];
+        base[lane] = base[col];
+        base[col] = t;
+    }
+    return 1;
+}
+
+/* A block of robots for up to `chunk` samples, in segments of PGR_SEGMENT samples. Before each segment the lanes
+ * whose robots no longer run take ready robots of the reserve (if any), the block stops when none of its robots
+ * runs, and the segment runs in the copy of the loop for this model, strategy and clock. */
+#ifndef PGR_SEGMENT
+#define PGR_SEGMENT 16
+#endif
 static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
                       const double *lam1, const double *lam2, double *status, double *steps, double *crossings,
                       double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
-                      const double *cross_base)
+                      const double *cross_base, const pgr_reserve *reserve)
 {
-    double latest = 0.0; /* a robot's clock grows by at most one a sample */
-    for (long i = lo; i < hi; i++) latest = fmax(latest, steps[i]);
-    const int timing_out = latest + (double)chunk - 1.0 >= p->n_steps;
     /* not isfinite(): finite-math-only folds it to 1. A count never exceeds 2^53, so a larger max_crossings (inf:
        off) never fires */
     const int complete = p->stall_at_goal != 0.0 || p->max_crossings <= 9007199254740992.0;
+    for (int32_t k = 0; k < chunk; k += PGR_SEGMENT) {
+        const int32_t seg = (chunk - k < PGR_SEGMENT) ? chunk - k : PGR_SEGMENT;
+        /* the running robots and the latest clock among them (a sum and a max vectorise; an OR reduction does not) */
+        double running = 0.0, latest = 0.0;
+        for (long i = lo; i < hi; i++) {
+            const int on = status[i] == 0.0;
+            running += on ? 1.0 : 0.0;
+            latest = fmax(latest, on ? steps[i] : 0.0);
+        }
+        if (reserve && running < (double)(hi - lo) && __atomic_load_n(reserve->nready, __ATOMIC_RELAXED) > 0) {
+            for (long i = lo; i < hi; i++) {
+                if (status[i] == 0.0) continue;
+                if (!pgr_take_ready(i, reserve)) break;
+                running += 1.0;
+                latest = fmax(latest, steps[i]); /* a restarted robot comes in with its own clock */
+            }
+        }
+        if (running == 0.0) break;
+        /* a robot's clock grows by at most one a sample */
+        const int timing_out = latest + (double)seg - 1.0 >= p->n_steps;
 #define PGR_RUN(CAR, COMPLETE, TIMING_OUT)                                                                            \
-    run_block_as(lo, hi, p, chunk, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings,      \
+    run_block_as(lo, hi, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings,        \
                  u1_at_stop, u1_sign, reversals, path, kappa, cross_base)
-    if (p->is_car) {
-        if (complete) {
-            if (timing_out) PGR_RUN(1, 1, 1); else PGR_RUN(1, 1, 0);
+        if (p->is_car) {
+            if (complete) {
+                if (timing_out) PGR_RUN(1, 1, 1); else PGR_RUN(1, 1, 0);
+            } else {
+                if (timing_out) PGR_RUN(1, 0, 1); else PGR_RUN(1, 0, 0);
+            }
         } else {
-            if (timing_out) PGR_RUN(1, 0, 1); else PGR_RUN(1, 0, 0);
+            if (complete) {
+                if (timing_out) PGR_RUN(0, 1, 1); else PGR_RUN(0, 1, 0);
+            } else {
+                if (timing_out) PGR_RUN(0, 0, 1); else PGR_RUN(0, 0, 0);
+            }
         }
-    } else {
-        if (complete) {
-            if (timing_out) PGR_RUN(0, 1, 1); else PGR_RUN(0, 1, 0);
-        } else {
-            if (timing_out) PGR_RUN(0, 0, 1); else PGR_RUN(0, 0, 0);
-        }
-    }
 #undef PGR_RUN
+    }
 }
 
 /* The robots past the last whole vector (count % PGR_VEC of them) run in a vector of their own: copied into
@@ -335,7 +384,7 @@ static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, do
         for (long j = 0; j < PGR_VEC; j++) b[a][j] = arr[a][lo + (j < n ? j : 0)];
     for (long j = n; j < PGR_VEC; j++) b[5][j] = 1.0; /* padding: converged, never moves */
     run_block(0, PGR_VEC, p, chunk, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10], b[11], b[12],
-              b[13]);
+              b[13], NULL); /* no reserve: its columns are in the arrays, not in these buffers */
     for (int a = 0; a < 14; a++) {
         if (a == 3 || a == 4 || a == 13) continue; /* lam1, lam2, cross_base: read only */
         for (long j = 0; j < n; j++) arr[a][lo + j] = b[a][j];
@@ -353,14 +402,20 @@ static inline void pgr_clocks(double *wall, double *cpu)
     *cpu = b.tv_sec + 1e-9 * b.tv_nsec;
 }
 
-/* Run every robot for up to `chunk` samples; OpenMP threads over blocks of robots, never more threads than
- * blocks (an idle thread would only cost a wake-up). busy (NULL, or 3 doubles a thread): each thread adds its
- * wall and CPU seconds inside blocks and the number of blocks it ran, the load balance of the call. */
-void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
-                     double *x, double *y, double *th, const double *lam1, const double *lam2,
-                     double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
-                     double *reversals, double *path, double *kappa, const double *cross_base, double *busy)
+/* Run every robot of the lanes 0 .. count for up to `chunk` samples; OpenMP threads over blocks of robots, never
+ * more threads than blocks (an idle thread would only cost a wake-up). busy (NULL, or 3 doubles a thread): each
+ * thread adds its wall and CPU seconds inside blocks and the number of blocks it ran, the load balance of the call.
+ * The reserve (state, stride, rows, ready, nready; ready NULL: none, see pgr_reserve): a lane whose robot ends,
+ * stops or starts a manoeuvre takes a ready robot of the reserve at the next segment, the robot that left waits
+ * in the reserve's column for the driver. The robots past the last whole vector take none. */
+void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
+                            double *x, double *y, double *th, const double *lam1, const double *lam2,
+                            double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
+                            double *reversals, double *path, double *kappa, const double *cross_base, double *busy,
+                            double *state, long stride, int32_t rows, const int64_t *ready, int64_t *nready)
 {
+    const pgr_reserve reserve = {state, stride, rows, ready, nready};
+    const pgr_reserve *r = (ready && nready && state) ? &reserve : NULL;
     const long block = PGR_BLOCK; /* a multiple of PGR_VEC */
     const long whole = count - count % PGR_VEC; /* robots in whole vectors; the rest: run_tail */
     const long nblocks = (whole + block - 1) / block;
@@ -385,7 +440,7 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
         for (long b = 0; b < nblocks; b++) {
             const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
             run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign,
-                      reversals, path, kappa, cross_base);
+                      reversals, path, kappa, cross_base, r);
             mine++;
         }
         if (busy) {
@@ -396,6 +451,17 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
             busy[3 * t + 2] += (double)mine;
         }
     }
+    if (r && *nready < 0) *nready = 0; /* taken from an empty reserve */
+}
+
+/* pgr_batch_chunk_refill without a reserve. */
+void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
+                     double *x, double *y, double *th, const double *lam1, const double *lam2,
+                     double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
+                     double *reversals, double *path, double *kappa, const double *cross_base, double *busy)
+{
+    pgr_batch_chunk_refill(count, p, chunk, nthreads, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop,
+                           u1_sign, reversals, path, kappa, cross_base, busy, NULL, 0, 0, NULL, NULL);
 }
 
 /* The complete strategy's manoeuvres (pgr.hybrid.manoeuvre): robot i (lane[i] in the kernel's arrays) plays

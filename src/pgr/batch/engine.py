@@ -24,7 +24,12 @@ time, as the Regulator does.
 
 Threads: ``threads`` workers (Python threads; the kernel releases the GIL), each driving its own
 lanes (:data:`LANES` robots) with the one-threaded kernel and taking the next starts of a shared
-queue into the lanes of its finished robots. No barrier joins the workers between chunks: the
+queue into the lanes of its finished robots. Each worker also holds a reserve (:data:`RESERVE` of
+its lanes) of robots ready to run: inside a chunk, a lane whose robot ends, stops or starts a
+manoeuvre takes the next of them at the kernel's next segment (16 samples), and the robot that left
+waits in the reserve for the driver, so a stop no longer leaves its lane idle until the chunk ends
+and chunks can be long (256 samples: the driver's work between chunks is a quarter of what it was
+at 64). No barrier joins the workers between chunks: the
 driver's work between chunks (switches, manoeuvre plans) runs in parallel, a worker that the
 machine deschedules does not hold the others up, and the lanes stay full until the queue is empty.
 A batch of fewer than :data:`MIN_STARTS_PER_THREAD` starts a thread runs on fewer threads. A robot's
@@ -76,11 +81,16 @@ _FINAL_STOP = 4.0
 _STOPPED = float(StatusCode.STOPPED)
 #: a robot in a manoeuvre of the complete strategy (played by :class:`_Manoeuvres`, not the kernel)
 _MANOEUVRE = 5.0
+#: a column of a worker's state without a robot (its robot's result is written back)
+_EMPTY = 6.0
 #: the working set is compacted when fewer than this share of its robots is still running
 _COMPACT_BELOW = 0.85
 #: robots a worker drives at once (its lanes): the kernel runs them in blocks that stay in cache, and the
 #: driver's work between chunks is spread over this many robots
 LANES = 16384
+#: a worker's reserve (robots ready to take a lane inside the kernel), as a share of its lanes: a generation of
+#: lanes ends within a few chunks (most robots of pgr bench time out at the same clock), measured in BENCHMARKS.md
+RESERVE = 0.5
 #: starts a worker needs at least: a smaller batch runs on fewer threads (measured with
 #: benchmarks/bench_scaling.py, BENCHMARKS.md: two workers were slower up to 1 024 starts, faster at 4 096)
 MIN_STARTS_PER_THREAD = 1024
@@ -152,8 +162,14 @@ def lane_rows(rows: int, n: int) -> np.ndarray:
 
 
 class _Lanes:
-    """A worker's working set: the state of the robots in its lanes. Finished robots leave their lanes to
-    new starts while there are any (``refill``); after that the set is compacted as robots finish."""
+    """A worker's working set: the state of its robots, a column a robot. The first ``width`` columns are the
+    kernel's lanes; the ``reserve`` columns after them hold robots ready to run (status 0: new starts, or robots
+    restarted after a stop) and robots that left a lane and wait for the driver. A lane whose robot ends, stops or
+    starts a manoeuvre takes a ready robot inside the kernel (``pgr_batch_chunk_refill``, which swaps the two
+    columns of every row, the robot's id with them), so the lanes stay full between the driver's visits; the driver
+    writes back the robots that ended, fills their columns with new starts, and moves ready robots into the lanes
+    left idle. A column without a robot has status ``_EMPTY``. When the queue is empty the set is compacted as
+    robots finish."""
 
     ARRAYS = (
         "x",
@@ -171,6 +187,7 @@ class _Lanes:
         "u1_at_stop",
         "u1_sign",
         "cross_base",
+        "id",
     )
     #: the arrays written back into the results (the rest is working state)
     RESULTS = 12
@@ -193,48 +210,60 @@ class _Lanes:
         "cross_base",
     )
 
-    def __init__(self, ids: np.ndarray, starts: np.ndarray, gains: PGROriginGains, out: np.ndarray) -> None:
-        self.ids = ids
+    def __init__(self, width: int, reserve: int, gains: PGROriginGains, out: np.ndarray) -> None:
         # a new robot's state: its start pose, the first gains and zeros (every per-robot array is float64: the
-        # kernel vectorises only then; counts are exact to 2^53)
+        # kernel vectorises only then; counts and ids are exact to 2^53)
         self.fresh = np.zeros((len(self.ARRAYS), 1))
         self.fresh[3], self.fresh[4] = gains.lam1, gains.lam2
         # the state as the rows of one array: a refill, a write-back or a compaction is one NumPy operation on
         # all of them, not one per array (the driver's cost between chunks is mostly per operation)
-        a = self._alloc(len(ids))
+        a = self._alloc(width + reserve)
         a[:] = self.fresh
-        a[:3] = starts[ids].T
-        self._use(a)
+        a[5] = _EMPTY
+        self._use(a, width)
         self.out = out  # the results of all robots (shared by the workers; each writes its own robots' rows)
 
     def _alloc(self, n: int) -> np.ndarray:
         return lane_rows(len(self.ARRAYS), n)
 
-    def _use(self, a: np.ndarray) -> None:
-        """Take ``a`` (contiguous rows, one an array) as the state: the rows' names and the kernel's addresses."""
-        self.a = a
+    def _use(self, a: np.ndarray, width: int) -> None:
+        """Take ``a`` (contiguous rows, one an array) as the state, its first ``width`` columns the lanes: the
+        rows' names and the kernel's addresses."""
+        self.a, self.width, self.reserve = a, width, a.shape[1] - width
         for k, name in enumerate(self.ARRAYS):
             setattr(self, name, a[k])
         # the addresses the kernel takes, kept until the state moves (a compaction): NumPy's ctypes checks of
         # 14 arrays cost about 0.1 ms a call (measured)
         self.addresses = tuple(getattr(self, name).ctypes.data for name in self.KERNEL)
+        self.stride = a.strides[0] // a.itemsize  # doubles from one row to the next (the reserve's swaps)
+
+    def ids_of(self, sel) -> np.ndarray:
+        """The robots (positions in the starts) in the columns ``sel``."""
+        return self.id[sel].astype(np.int64)
 
     def write_back(self, sel) -> None:
-        self.out[self.ids[sel]] = self.a[: self.RESULTS, sel].T
+        self.out[self.ids_of(sel)] = self.a[: self.RESULTS, sel].T
 
     def compact(self, keep) -> None:
-        self.write_back(~keep)
-        self.ids = self.ids[keep]
+        """Only the columns ``keep`` (robots still running or in a manoeuvre), all of them lanes, no reserve."""
         a = self._alloc(int(np.count_nonzero(keep)))
         a[:] = self.a[:, keep]
-        self._use(a)
+        self._use(a, a.shape[1])
 
-    def refill(self, slots: np.ndarray, ids: np.ndarray, starts: np.ndarray) -> None:
-        """Robots ``ids`` (new starts) take the lanes ``slots`` of finished robots (written back first)."""
-        self.write_back(slots)
-        self.ids[slots] = ids
-        self.a[:, slots] = self.fresh
-        self.a[:3, slots] = starts[ids].T
+    def fill(self, cols: np.ndarray, ids: np.ndarray, starts: np.ndarray) -> None:
+        """Robots ``ids`` (new starts) into the columns ``cols`` (without a robot)."""
+        self.a[:, cols] = self.fresh
+        self.a[:3, cols] = starts[ids].T
+        self.id[cols] = ids
+
+    def lanes_from_reserve(self) -> None:
+        """The lanes without a running robot take the reserve's ready robots (the columns swapped)."""
+        idle = np.flatnonzero(self.status[: self.width] != 0.0)
+        if len(idle) == 0:
+            return
+        ready = np.flatnonzero(self.status[self.width :] == 0.0)[: len(idle)] + self.width
+        idle = idle[: len(ready)]
+        self.a[:, idle], self.a[:, ready] = self.a[:, ready], self.a[:, idle]
 
 
 class _Queue:
@@ -345,7 +374,7 @@ class _Manoeuvres:
             self.ends = np.pad(self.ends, ((0, 0), (0, pad)), constant_values=np.inf)
             self.u1 = np.pad(self.u1, ((0, 0), (0, pad)))
             self.omega = np.pad(self.omega, ((0, 0), (0, pad)))
-        self.ids = np.concatenate([self.ids, s.ids[lanes]])
+        self.ids = np.concatenate([self.ids, s.ids_of(lanes)])
         self.k0 = np.concatenate([self.k0, s.steps[lanes]])
         self.n = np.concatenate([self.n, n.astype(float)])
         self.ends = np.ascontiguousarray(np.vstack([self.ends, ends]))
@@ -433,7 +462,7 @@ def simulate_batch(
     switching: SwitchingConfig | None = None,
     engine: str = "auto",
     threads: int | None = None,
-    chunk: int = 64,
+    chunk: int = 256,
     lanes: int = LANES,
     profile: dict | None = None,
     goal=(0.0, 0.0, 0.0),
@@ -560,30 +589,44 @@ class _Run:
 
 
 def _drive(c: _Run, width: int) -> dict:
-    """One worker: ``width`` lanes, filled from the queue, run chunk by chunk until every robot it took
-    has ended; the gain switches and manoeuvres between chunks. Returns its timings."""
+    """One worker: ``width`` lanes and a reserve, filled from the queue, run chunk by chunk until every robot it
+    took has ended; the gain switches, manoeuvres and refills between chunks. Returns its timings."""
     t_start, cpu_start = time.perf_counter(), time.thread_time()
-    s = _Lanes(c.queue.take(width), c.starts, c.gains, c.out)
-    c.pos_of_id[s.ids] = np.arange(len(s.ids))
     sw, lib, p, chunk = c.sw, c.lib, c.p, c.chunk
+    # the NumPy engine runs every running robot of the state: no reserve
+    s = _Lanes(width, int(width * RESERVE) if lib is not None else 0, c.gains, c.out)
+    first = c.queue.take(s.a.shape[1])
+    s.fill(np.arange(len(first)), first, c.starts)
     complete = sw.manoeuvres
     playing = _Manoeuvres(c.model, sw, p, c.duration, c.term, lib) if complete else None
     busy = np.zeros(3)  # the kernel's own clocks: wall s, CPU s, blocks
+    ready = np.zeros(s.reserve, dtype=np.int64)  # the reserve's ready columns, and their number, for the kernel
+    nready = np.zeros(1, dtype=np.int64)
     if lib is not None:
-        chunk_at, params, clocks = lib.pgr_batch_chunk_at, ctypes.addressof(p), busy.ctypes.data
+        refill_at, params, clocks = lib.pgr_batch_chunk_refill_at, ctypes.addressof(p), busy.ctypes.data
+        rows = len(_Lanes.ARRAYS)
     kernel_wall = 0.0
-    while len(s.ids):
+    while True:
         if lib is not None:
             k0 = time.perf_counter()
-            chunk_at(len(s.ids), params, chunk, 1, *s.addresses, clocks)
+            if s.reserve:
+                r = np.flatnonzero(s.status[s.width :] == 0.0)
+                ready[: len(r)] = r + s.width
+                nready[0] = len(r)
+                refill_at(
+                    s.width, params, chunk, 1, *s.addresses, clocks, s.a.ctypes.data, s.stride, rows,
+                    ready.ctypes.data, nready.ctypes.data,
+                )  # fmt: skip
+            else:
+                refill_at(s.width, params, chunk, 1, *s.addresses, clocks, None, 0, 0, None, None)
             kernel_wall += time.perf_counter() - k0
         else:
             numpy_chunk(c.model, c.gains, c.term, c.h, c.duration, chunk, s, sw)
-        st = np.flatnonzero(s.status == _STOPPED)
+        st = np.flatnonzero(s.status == _STOPPED)  # in the lanes or, having left them, in the reserve
         if len(st):
-            rid = s.ids[st]
+            rid = s.ids_of(st)
             new = st[c.stops[rid] == 0]
-            c.first_stop[s.ids[new]] = s.a[:3, new].T
+            c.first_stop[s.ids_of(new)] = s.a[:3, new].T
             c.stops[rid] += 1
         if len(st) and complete:
             can = c.manoeuvres[rid] < sw.max_manoeuvres
@@ -611,23 +654,27 @@ def _drive(c: _Run, width: int) -> dict:
             c.switches[rid] = count
             s.status[st] = np.where(restart, 0.0, _FINAL_STOP)
         if playing is not None:
+            held = np.flatnonzero(s.status != _EMPTY)  # the robots' columns, after the kernel's swaps
+            c.pos_of_id[s.ids_of(held)] = held
             playing.play(s, c.pos_of_id, chunk, 1)
-        running = (s.status == 0) | (s.status == _MANOEUVRE)
-        if running.all():
-            continue
-        if not c.queue.empty():  # new starts into the lanes of the finished robots
-            slots = np.flatnonzero(~running)
-            ids = c.queue.take(len(slots))
-            slots = slots[: len(ids)]
-            s.refill(slots, ids, c.starts)
-            c.pos_of_id[ids] = slots
-            running[slots] = True
-        if not running.any():
-            s.write_back(np.ones(len(s.ids), dtype=bool))
+        status = s.status
+        ended = np.flatnonzero((status != 0.0) & (status != _MANOEUVRE) & (status != _EMPTY))
+        if len(ended):
+            s.write_back(ended)
+            status[ended] = _EMPTY
+        if not c.queue.empty():  # new starts into the columns without a robot (lanes first)
+            cols = np.flatnonzero(status == _EMPTY)
+            if len(cols):
+                ids = c.queue.take(len(cols))
+                s.fill(cols[: len(ids)], ids, c.starts)
+        if s.reserve:
+            s.lanes_from_reserve()
+        live = (s.status == 0.0) | (s.status == _MANOEUVRE)
+        if not live.any():
             break
-        if running.mean() < _COMPACT_BELOW:  # compacting costs a copy: only when enough lanes are idle
-            s.compact(running)
-            c.pos_of_id[s.ids] = np.arange(len(s.ids))
+        # compacting costs a copy: only when the queue is empty and enough lanes are idle
+        if c.queue.empty() and live[: s.width].mean() < _COMPACT_BELOW:
+            s.compact(live)
     return {
         "seconds": time.perf_counter() - t_start,
         "cpu_seconds": time.thread_time() - cpu_start,

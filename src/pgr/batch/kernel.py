@@ -215,6 +215,23 @@ def declare_prototypes(lib) -> None:
     at.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, *([ctypes.c_void_p] * 15)]
     at.restype = None
     lib.pgr_batch_chunk_at = at
+    # with the worker's reserve (batch.c, pgr_reserve): after busy, the state's address, its row stride (doubles)
+    # and rows, the ready columns (int64) and their number (one int64, updated)
+    refill = lib["pgr_batch_chunk_refill"]
+    refill.argtypes = [
+        ctypes.c_long,
+        ctypes.c_void_p,
+        ctypes.c_int32,
+        ctypes.c_int32,
+        *([ctypes.c_void_p] * 15),
+        ctypes.c_void_p,
+        ctypes.c_long,
+        ctypes.c_int32,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+    ]
+    refill.restype = None
+    lib.pgr_batch_chunk_refill_at = refill
     lib.pgr_manoeuvre_chunk.argtypes = [
         ctypes.c_long,
         ctypes.POINTER(Params),
