@@ -7,15 +7,14 @@ usage: abcalls.py SRC.c[:EXTRA FLAGS] ...   CALLS= calls of each (300)"""
 import ctypes
 import math
 import os
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _builds import compile_kernel
 
-from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params, lane_rows
 from pgr.hybrid.rules import Termination
 from pgr.hybrid.switching import SwitchingConfig
@@ -29,10 +28,7 @@ td = Path(tempfile.mkdtemp())
 
 def build(i, spec):
     src, _, extra = spec.partition(":")
-    so = td / f"v{i}.so"
-    subprocess.run(["cc", *K._FLAGS, *extra.split(), "-c", src, "-o", str(so) + ".o"], check=True)
-    subprocess.run(["cc", *K._LINK, str(so) + ".o", "-o", str(so), "-lmvec", "-lm"], check=True)
-    return ctypes.CDLL(str(so))
+    return compile_kernel(src, extra.split(), td, f"v{i}")
 
 
 N, chunk, calls = 8192, 64, int(os.environ.get("CALLS", 300))

@@ -8,15 +8,14 @@ usage: python benchmarks/diagnostics/kernel/bareab.py OLD.c [THREADS [ROUNDS]]
 
 import ctypes
 import math
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _builds import compile_kernel
 
-from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params, lane_rows
 from pgr.hybrid.rules import Termination
 from pgr.laws.pgr_origin import PGROriginGains
@@ -30,12 +29,7 @@ def build(src, extra, name):
     if "pgr_kernel_lanes" not in text:  # a build from before it: the stub declare_prototypes needs
         src = f"{td}/{name}.c"
         Path(src).write_text(text + "\nint32_t pgr_kernel_lanes(void) { return 1; }\n")
-    so = f"{td}/{name}.so"
-    subprocess.run(["cc", *K._FLAGS, *extra, "-c", src, "-o", so + ".o"], check=True)
-    subprocess.run(["cc", *K._LINK, so + ".o", "-o", so, "-lmvec", "-lm"], check=True)
-    lib = ctypes.CDLL(so)
-    K.declare_prototypes(lib)
-    return lib
+    return compile_kernel(src, extra, td, name, declare=True)
 
 
 CUR = str(Path(__file__).resolve().parents[3] / "src/pgr/batch/batch.c")

@@ -7,15 +7,14 @@ P: the rows of one buffer, each on a cache line, N + P doubles apart. R= rounds 
 import ctypes
 import math
 import os
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _builds import compile_kernel
 
-from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params
 from pgr.hybrid.rules import Termination
 from pgr.hybrid.switching import SwitchingConfig
@@ -32,10 +31,7 @@ def build(spec):
     if spec in cache:
         return cache[spec]
     src, _, extra = spec.partition(":")
-    so = td / f"v{len(cache)}.so"
-    subprocess.run(["cc", *K._FLAGS, *extra.split(), "-c", src, "-o", str(so) + ".o"], check=True)
-    subprocess.run(["cc", *K._LINK, str(so) + ".o", "-o", str(so), "-lmvec", "-lm"], check=True)
-    lib = ctypes.CDLL(str(so))
+    lib = compile_kernel(src, extra.split(), td, f"v{len(cache)}")
     cache[spec] = lib
     return lib
 

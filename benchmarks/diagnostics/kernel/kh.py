@@ -3,15 +3,14 @@ usage: kh.py SRC.c[:EXTRA FLAGS] ...  (each build: package flags + extra)"""
 
 import ctypes
 import math
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _builds import compile_kernel
 
-from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params
 from pgr.hybrid.rules import Termination
 from pgr.hybrid.switching import SwitchingConfig
@@ -25,12 +24,7 @@ td = Path(tempfile.mkdtemp())
 
 def build(spec, i):
     src, _, extra = spec.partition(":")
-    so = td / f"v{i}.so"
-    subprocess.run(["cc", *K._FLAGS, *extra.split(), "-c", src, "-o", str(so) + ".o"], check=True)
-    subprocess.run(["cc", *K._LINK, str(so) + ".o", "-o", str(so), "-lmvec", "-lm"], check=True)
-    lib = ctypes.CDLL(str(so))
-    K.declare_prototypes(lib)
-    return lib
+    return compile_kernel(src, extra.split(), td, f"v{i}", declare=True)
 
 
 specs = sys.argv[1:]

@@ -1,0 +1,23 @@
+"""A copy of ``batch.c`` compiled for the diagnostics beside this file: the kernel's own flags
+(:func:`pgr.batch.kernel._flags` less the environment's, plus ``extra``), linked as
+:mod:`pgr.batch.kernel` links it (without ``-ffast-math``), with libmvec."""
+
+from __future__ import annotations
+
+import ctypes
+import subprocess
+from pathlib import Path
+
+from pgr.batch import kernel as K
+
+
+def compile_kernel(src: str, extra: list[str], out_dir: Path, name: str, declare: bool = False) -> ctypes.CDLL:
+    """``src`` built with ``extra`` flags into ``out_dir/name.so`` and loaded; with ``declare`` the
+    prototypes of :func:`pgr.batch.kernel.declare_prototypes` set on it."""
+    so = Path(out_dir) / f"{name}.so"
+    subprocess.run(["cc", *K._FLAGS, *extra, "-c", str(src), "-o", f"{so}.o"], check=True)
+    subprocess.run(["cc", *K._LINK, f"{so}.o", "-o", str(so), "-lmvec", "-lm"], check=True)
+    lib = ctypes.CDLL(str(so))
+    if declare:
+        K.declare_prototypes(lib)
+    return lib
