@@ -22,16 +22,15 @@ T = defaultdict(float)
 LAP = "_t = time.thread_time(); T[{!r}] += _t - _l; _l = _t\n"
 src = inspect.getsource(E._drive)
 laps = [  # (a line of _drive, the lap put before it, with its indentation)
-    ("        st = np.flatnonzero(s.status == _STOPPED)\n", "        _l = time.thread_time()\n"),
+    ("        st = np.flatnonzero(s.status == _STOPPED)", "        _l = time.thread_time()\n"),
     ("        if len(st):\n            rid", "        " + LAP.format("scan")),
     ("        if len(st) and complete:\n", "        " + LAP.format("stops")),
     ("        if playing is not None:\n", "        " + LAP.format("switch")),
-    ("        running = (s.status == 0)", "        " + LAP.format("manoeuvres")),
-    ("        if running.all():\n", "        " + LAP.format("running")),
-    ("            s.refill(slots, ids, c.starts)\n", "            " + LAP.format("take")),
-    ("            c.pos_of_id[ids] = slots\n", "            " + LAP.format("refill")),
-    ("        if not running.any():\n", "        " + LAP.format("refill")),
-    ("        if running.mean() < _COMPACT_BELOW:", "        " + LAP.format("end")),
+    ("        status = s.status\n", "        " + LAP.format("manoeuvres")),
+    ("        if not c.queue.empty():", "        " + LAP.format("write back")),
+    ("        if s.reserve:\n            s.lanes_from_reserve()", "        " + LAP.format("take")),
+    ("        live = (s.status == 0.0)", "        " + LAP.format("reserve")),
+    ("        # compacting costs a copy", "        " + LAP.format("end")),
     ("    return {\n", "        " + LAP.format("compact")),
 ]
 for line, lap in laps:
