@@ -84,3 +84,15 @@ def test_the_reserve_changes_no_result(monkeypatch, strategy, model):
         assert np.array_equal(getattr(with_reserve, k), getattr(without, k)), k
     assert with_reserve.steps == without.steps
     assert np.array_equal(with_reserve.first_stop, without.first_stop, equal_nan=True)
+
+
+@pytest.mark.parametrize(
+    "key, value, why",
+    [("chunk", 0, "allowed: 1 <= chunk"), ("chunk", 2.5, "expected an integer"), ("lanes", 0, "allowed: 1 <= lanes")],
+)
+def test_a_bad_chunk_or_lane_count_is_a_clear_error(key, value, why):
+    """chunk = 0 ran forever before; now a bad value names the key and what is allowed."""
+    from pgr.errors import PgrError
+
+    with pytest.raises(PgrError, match=rf"{key} = {value}: .*{why}"):
+        simulate_batch(CAR, G, _starts(3, 1), duration=1.0, control_period=0.01, **{key: value})

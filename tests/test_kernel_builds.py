@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from pgr.batch import kernel as K
-from pgr.batch.engine import kernel_params
+from pgr.batch.engine import _Lanes, kernel_params, lane_rows
 from pgr.hybrid.rules import Termination
 from pgr.hybrid.switching import SwitchingConfig
 from pgr.laws.pgr_origin import PGROriginGains
@@ -136,20 +136,19 @@ def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
     np.testing.assert_allclose(out["default"], out["portable"], rtol=1e-7, atol=1e-9)
 
 
-#: the engine's state rows (pgr.batch.engine._Lanes.ARRAYS) that the kernel takes, in its arguments' order
-KERNEL_ROWS = (0, 1, 2, 3, 4, 5, 6, 7, 12, 13, 8, 9, 10, 14)
+#: the engine's state rows that the kernel takes, in its arguments' order
+KERNEL_ROWS = tuple(_Lanes.ARRAYS.index(k) for k in _Lanes.KERNEL)
+ID_ROW = _Lanes.ARRAYS.index("id")
 
 
-def _reserve_state(p_rows=16):
+def _reserve_state():
     """Two vectors of lanes (16 robots, young) and a reserve of 4 columns, laid out as the engine's state."""
-    from pgr.batch.engine import lane_rows
-
     s = _starts(8, 20, 3.0)
-    a = lane_rows(p_rows, 20)
+    a = lane_rows(len(_Lanes.ARRAYS), 20)
     a[:] = 0.0
     a[:3] = s.T
     a[3], a[4] = G.lam1, G.lam2
-    a[15] = np.arange(20.0)  # the robot's id: a row the kernel does not read, moved with the robot
+    a[ID_ROW] = np.arange(20.0)  # the robot's id: a row the kernel does not read, moved with the robot
     a[6, :16] = np.arange(16.0)  # young clocks
     a[5, 3], a[6, 3] = 1.0, 40.0  # lane 3: converged (its robot leaves the lane)
     a[5, 10], a[6, 10] = 5.0, 30.0  # lane 10: in a manoeuvre (the driver plays it outside the kernel)
@@ -172,14 +171,14 @@ def test_a_lane_takes_a_ready_robot_of_the_reserve_with_its_own_clock(builds, na
     nready = np.array([3], dtype=np.int64)
     rows = [a[k].ctypes.data for k in KERNEL_ROWS]
     lib.pgr_batch_chunk_refill_at(16, ctypes.addressof(p), 32, 1, *rows, None, a.ctypes.data, a.strides[0] // 8,
-                                  16, ready.ctypes.data, nready.ctypes.data)  # fmt: skip
+                                  len(a), ready.ctypes.data, nready.ctypes.data)  # fmt: skip
     # segment 1 (samples 0-15): lanes 3 and 10 take robots 16 and 19; robot 16 times out at sample 10; segment 2:
     # lane 3 takes robot 17 (PGR_SEGMENT = 16)
     assert nready[0] == 0
-    assert a[15, 3] == 17.0 and a[15, 10] == 19.0  # the ids moved with the robots
+    assert a[ID_ROW, 3] == 17.0 and a[ID_ROW, 10] == 19.0  # the ids moved with the robots
     assert np.array_equal(a[:, 16], before[:, 3]) and np.array_equal(a[:, 19], before[:, 10])  # waiting, untouched
     assert np.array_equal(a[:, 18], before[:, 18])
-    assert a[15, 17] == 16.0 and a[5, 17] == 3.0 and a[6, 17] == 100.0  # timed out at its own clock
+    assert a[ID_ROW, 17] == 16.0 and a[5, 17] == 3.0 and a[6, 17] == 100.0  # timed out at its own clock
     assert a[5, 3] == 0.0 and a[6, 3] == 16.0  # robot 17 ran the second segment
     others = [i for i in range(16) if i not in (3, 10)]
     assert (a[5, :16] == 0.0).all() and np.array_equal(a[6, others], before[6, others] + 32.0)

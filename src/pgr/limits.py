@@ -38,6 +38,8 @@ __all__ = [
     "check_memory",
     "check_recording",
     "check_threads",
+    "BATCH_CHUNK",
+    "BATCH_LANES",
 ]
 
 #: samples of one run: 2**31 - 1 keeps every counter exact in 32-bit integers and float32 times
@@ -63,6 +65,13 @@ CHUNK_STARTS = Param(
     lo=1,
     lo_inclusive=True,
     hi=10**6,
+)
+BATCH_CHUNK = Param(
+    "chunk", "samples the batch kernel runs between the driver's visits", kind="integer", lo=1, lo_inclusive=True,
+    hi=10**6,
+)  # fmt: skip
+BATCH_LANES = Param(
+    "lanes", "robots a worker of the batch engine drives at once", kind="integer", lo=1, lo_inclusive=True, hi=10**7
 )
 CONNECT_TIMEOUT = Param("connect_timeout", "seconds to wait for the Dask scheduler", units="s", lo=0.0, hi=3600.0)
 BENCH_STARTS = Param("starts", "random starts of the batch engine", kind="integer", lo=1, lo_inclusive=True, hi=10**7)

@@ -65,7 +65,7 @@ from ..hybrid.rules import (
 )
 from ..hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
 from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
-from ..limits import check_threads
+from ..limits import BATCH_CHUNK, BATCH_LANES, check_threads
 from ..models import Car, Unicycle, arc_step
 from ..params import POSE_RANGE, pose_problem
 from .kernel import Params, kernel_available, kernel_error, load_kernel
@@ -289,6 +289,10 @@ class _Queue:
     def empty(self) -> bool:
         return self.next >= self.n
 
+    def left(self) -> int:
+        """Starts not yet handed out (read without the lock: a hint, not a promise)."""
+        return self.n - self.next
+
 
 def numpy_chunk(
     model,
@@ -504,6 +508,7 @@ def simulate_batch(
             raise PgrError(f"the C engine is not available here: {kernel_error()}")
     used = "c" if lib is not None else "numpy"
     threads = check_threads(threads)  # 1 .. limits.MAX_THREADS
+    chunk, lanes = int(BATCH_CHUNK.check(chunk)), int(BATCH_LANES.check(lanes))
     N = len(starts)
     # the Regulator's rule for the first heading; the final heading is reported on the start's branch
     turns = starts[:, 2] - start_heading(starts[:, 2])
@@ -595,8 +600,19 @@ def _drive(c: _Run, width: int) -> dict:
     sw, lib, p, chunk = c.sw, c.lib, c.p, c.chunk
     # the NumPy engine runs every running robot of the state: no reserve
     s = _Lanes(width, int(width * RESERVE) if lib is not None else 0, c.gains, c.out)
-    first = c.queue.take(s.a.shape[1])
-    s.fill(np.arange(len(first)), first, c.starts)
+
+    def take_new() -> None:
+        """New starts into the columns without a robot: the lanes first, then the reserve while the queue holds
+        more than every worker's reserve (near its end the starts go to lanes, so the workers' shares stay
+        even: a reserve's robots are its worker's)."""
+        cols = np.flatnonzero(s.status == _EMPTY)
+        if c.queue.left() <= c.queue.workers * s.reserve:
+            cols = cols[cols < s.width]
+        if len(cols):
+            ids = c.queue.take(len(cols))
+            s.fill(cols[: len(ids)], ids, c.starts)
+
+    take_new()
     complete = sw.manoeuvres
     playing = _Manoeuvres(c.model, sw, p, c.duration, c.term, lib) if complete else None
     busy = np.zeros(3)  # the kernel's own clocks: wall s, CPU s, blocks
@@ -662,11 +678,8 @@ def _drive(c: _Run, width: int) -> dict:
         if len(ended):
             s.write_back(ended)
             status[ended] = _EMPTY
-        if not c.queue.empty():  # new starts into the columns without a robot (lanes first)
-            cols = np.flatnonzero(status == _EMPTY)
-            if len(cols):
-                ids = c.queue.take(len(cols))
-                s.fill(cols[: len(ids)], ids, c.starts)
+        if not c.queue.empty():
+            take_new()
         if s.reserve:
             s.lanes_from_reserve()
         live = (s.status == 0.0) | (s.status == _MANOEUVRE)
