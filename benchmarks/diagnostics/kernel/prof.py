@@ -32,7 +32,7 @@ if count:
         return np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(ctypes.c_double)), shape=(n,))
 
     class Proxy:
-        """The kernel, counting the lane-samples of each call (the driver calls pgr_batch_chunk_at with
+        """The kernel, counting the lane-samples of each call (the driver calls pgr_batch_chunk_refill_at with
         its arrays' addresses: x, y, th, lam1, lam2, status, steps, ...)."""
 
         def __init__(self, lib):

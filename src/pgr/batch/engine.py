@@ -88,8 +88,9 @@ _COMPACT_BELOW = 0.85
 #: robots a worker drives at once (its lanes): the kernel runs them in blocks that stay in cache, and the
 #: driver's work between chunks is spread over this many robots
 LANES = 16384
-#: a worker's reserve (robots ready to take a lane inside the kernel), as a share of its lanes: a generation of
-#: lanes ends within a few chunks (most robots of pgr bench time out at the same clock), measured in BENCHMARKS.md
+#: a worker's reserve (robots ready to take a lane inside the kernel), as a share of its lanes: the robots that
+#: started together tend to end together (most of pgr bench's time out at the same clock), so the reserve must
+#: cover many lanes at once (BENCHMARKS.md, "A reserve of ready robots")
 RESERVE = 0.5
 #: starts a worker needs at least: a smaller batch runs on fewer threads (measured with
 #: benchmarks/bench_scaling.py, BENCHMARKS.md: two workers were slower up to 1 024 starts, faster at 4 096)
@@ -624,11 +625,12 @@ def _drive(c: _Run, width: int) -> dict:
     kernel_wall = 0.0
     while True:
         if lib is not None:
-            k0 = time.perf_counter()
             if s.reserve:
                 r = np.flatnonzero(s.status[s.width :] == 0.0)
                 ready[: len(r)] = r + s.width
                 nready[0] = len(r)
+            k0 = time.perf_counter()
+            if s.reserve:
                 refill_at(
                     s.width, params, chunk, 1, *s.addresses, clocks, s.a.ctypes.data, s.stride, rows,
                     ready.ctypes.data, nready.ctypes.data,

@@ -208,15 +208,11 @@ def declare_prototypes(lib) -> None:
         ctypes.c_void_p,  # busy: NULL, or 3 doubles a thread (wall s, CPU s, blocks)
     ]
     lib.pgr_batch_chunk.restype = None
-    # the same function with the parameter block and the arrays as addresses (ints), for the engine's driver,
-    # which keeps its arrays' addresses: the checks of the 14 ndpointer arguments cost about 0.1 ms a call
-    # (measured), a tenth of the driver's work between chunks
-    at = lib["pgr_batch_chunk"]
-    at.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, *([ctypes.c_void_p] * 15)]
-    at.restype = None
-    lib.pgr_batch_chunk_at = at
-    # with the worker's reserve (batch.c, pgr_reserve): after busy, the state's address, its row stride (doubles)
-    # and rows, the ready columns (int64) and their number (one int64, updated)
+    # the engine's driver calls pgr_batch_chunk_refill with the parameter block and the arrays as addresses
+    # (ints): it keeps its arrays' addresses, and the checks of 14 ndpointer arguments cost about 0.1 ms a call
+    # (measured), a tenth of the driver's work between chunks. After busy: the worker's reserve (batch.c,
+    # pgr_reserve): the state's address, its row stride (doubles) and rows, the ready columns (int64) and their
+    # number (one int64, updated)
     refill = lib["pgr_batch_chunk_refill"]
     refill.argtypes = [
         ctypes.c_long,
