@@ -10,11 +10,24 @@ from pathlib import Path
 
 from pgr.batch import kernel as K
 
+#: functions declare_prototypes needs that an older batch.c lacks: stubs (never called by the diagnostics)
+_STUBS = {
+    "pgr_kernel_lanes": "int32_t pgr_kernel_lanes(void) { return 1; }",
+    "pgr_batch_chunk_refill": "void pgr_batch_chunk_refill(void) {}",
+}
+
 
 def compile_kernel(src: str, extra: list[str], out_dir: Path, name: str, declare: bool = False) -> ctypes.CDLL:
     """``src`` built with ``extra`` flags into ``out_dir/name.so`` and loaded; with ``declare`` the
-    prototypes of :func:`pgr.batch.kernel.declare_prototypes` set on it."""
+    prototypes of :func:`pgr.batch.kernel.declare_prototypes` set on it (a source from before one of its
+    functions gets a stub of it)."""
     so = Path(out_dir) / f"{name}.so"
+    if declare:
+        text = Path(src).read_text()
+        missing = [code for fn, code in _STUBS.items() if fn not in text]
+        if missing:
+            src = str(Path(out_dir) / f"{name}.c")
+            Path(src).write_text(text + "\n" + "\n".join(missing) + "\n")
     subprocess.run(["cc", *K._FLAGS, *extra, "-c", str(src), "-o", f"{so}.o"], check=True)
     subprocess.run(["cc", *K._LINK, f"{so}.o", "-o", str(so), "-lmvec", "-lm"], check=True)
     lib = ctypes.CDLL(str(so))

@@ -25,16 +25,6 @@ td = tempfile.mkdtemp()
 
 
 def build(src, extra, name):
-    text = Path(src).read_text()
-    # a build from before these functions: the stubs declare_prototypes needs (neither is called here)
-    stubs = {
-        "pgr_kernel_lanes": "int32_t pgr_kernel_lanes(void) { return 1; }",
-        "pgr_batch_chunk_refill": "void pgr_batch_chunk_refill(void) {}",
-    }
-    missing = [code for fn, code in stubs.items() if fn not in text]
-    if missing:
-        src = f"{td}/{name}.c"
-        Path(src).write_text(text + "\n" + "\n".join(missing) + "\n")
     return compile_kernel(src, extra, td, name, declare=True)
 
 
