@@ -4,7 +4,7 @@ designs, each timed against the bare step by kb.py (one thread, 8 192 lanes, per
 usage: python benchmarks/diagnostics/kernel/ablate.py [VARIANT ...]   (default: all; R= and REPS= as kb.py;
 LAYOUT=40: the arrays as the rows of one buffer, as the engine lays out its lanes, kb.py's @40)
 
-Variants, written to a temporary folder from src/pgr/batch/batch.c. A, B, C, nodiv and skipfast are not
+Variants, written to a temporary folder from src/pgr/batch/batch.c as of commit 17083cb (BASE_REV; needs git). A, B, C, nodiv and skipfast are not
 correct kernels (parts left out); split, pipe, skip, sink, ownmath, skipown and vext are: the same events
 and counts as base for every robot, the poses within a few units in the last place (gcc contracts other
 products into fused multiply-adds; ownmath and skipown: their own sin, cos and atan, within 2 ulp of mpmath
@@ -42,7 +42,12 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[3]
-SRC = (ROOT / "src/pgr/batch/batch.c").read_text()
+#: the batch.c these variants patch: the gcc-vectorised loop of 17083cb, which they were written for and measured
+#: against (the current batch.c runs on explicit vectors and in segments; its text no longer matches)
+BASE_REV = "17083cb"
+SRC = subprocess.run(
+    ["git", "-C", str(ROOT), "show", f"{BASE_REV}:src/pgr/batch/batch.c"], check=True, capture_output=True, text=True
+).stdout
 RULES_HEAD = "            /* the rules at this sample, in the order"
 LOOP_HEAD = "        /* independent robots: tell gcc so"
 SCRATCH = """    double XN[PGR_BLOCK] __attribute__((aligned(64))), YN[PGR_BLOCK] __attribute__((aligned(64))),
@@ -132,7 +137,17 @@ static inline __attribute__((always_inline)) double pgr_atan(double x)
     return copysign(base + (t + fma(t * z, p, lo)), x);
 }
 """
-MAYBE = """            const double r2 = xi * xi + yi * yi;
+#: the plain step of one robot (the state, its clock, the path length and the peak curvature), in MAYBE and SINK
+PLAIN_STEP = """                x[i] = xn;
+                y[i] = yn;
+                th[i] = tn;
+                steps[i] += 1.0;
+                path[i] += au1 * h;
+                kappa[i] = fmax(kappa[i], fabs(omega) / au1);
+"""
+
+MAYBE = (
+    """            const double r2 = xi * xi + yi * yi;
             const int active = status[i] == 0.0;
             const int maybe = (r2 <= pos_tol2) | (fabs(u1) < stop_speed) | (xi * xn <= 0.0) |
                               (u1_sign[i] * u1 <= 0.0) |
@@ -143,18 +158,16 @@ MAYBE = """            const double r2 = xi * xi + yi * yi;
             nev += ev ? 1.0 : 0.0;
             if (active & !maybe) {
                 const double au1 = fabs(u1);
-                x[i] = xn;
-                y[i] = yn;
-                th[i] = tn;
-                steps[i] += 1.0;
-                path[i] += au1 * h;
-                kappa[i] = fmax(kappa[i], fabs(omega) / au1);
-            }
+"""
+    + PLAIN_STEP
+    + """            }
         }
 """
+)
 
 
-SINK = """            /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
+SINK = (
+    """            /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate */
             const double r2 = xi * xi + yi * yi;
             const int active = status[i] == 0.0;
             const double au1 = fabs(u1);
@@ -164,13 +177,9 @@ SINK = """            /* the rules at this sample, in the order of pgr.hybrid.ru
                               (complete ? (crossings[i] - cross_base[i] >= max_crossings) : 0) |
                               (timing_out ? (steps[i] >= n_steps) : 0) | ((capture2 > 0.0) & (r2 <= capture2));
             if (active & !maybe) {
-                x[i] = xn;
-                y[i] = yn;
-                th[i] = tn;
-                steps[i] += 1.0;
-                path[i] += au1 * h;
-                kappa[i] = fmax(kappa[i], fabs(omega) / au1);
-            }
+"""
+    + PLAIN_STEP
+    + """            }
             if (active & maybe) { /* every store under this one mask: gcc sinks them and the rules into one block */
                 const double wrapped = ti - TWO_PI * rint(ti * (1.0 / TWO_PI));
                 const int near = r2 <= pos_tol2;
@@ -203,6 +212,7 @@ SINK = """            /* the rules at this sample, in the order of pgr.hybrid.ru
                 reversals[i] += (go & rev) ? 1.0 : 0.0;
             }
 """
+)
 
 
 VEXT_HELPERS = """
