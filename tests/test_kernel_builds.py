@@ -49,7 +49,7 @@ def builds(tmp_path_factory):
     return out
 
 
-def _run(lib, p, starts, gains, chunks, cross_base=None):
+def _run(lib, p, starts, gains, chunks, cross_base=None, not_running=None):
     n = len(starts)
     A = [np.zeros(n) for _ in range(14)]
     for k in range(3):
@@ -57,6 +57,8 @@ def _run(lib, p, starts, gains, chunks, cross_base=None):
     A[3][:], A[4][:] = gains
     if cross_base is not None:
         A[13][:] = cross_base
+    if not_running is not None:
+        A[5][not_running] = 7.0  # a status the kernel never sets: these robots never run
     for _ in range(chunks):
         lib.pgr_batch_chunk(n, ctypes.byref(p), 64, 1, *A, None)
         A[5][A[5] == 2.0] = 0.0  # a stopped robot goes on, as after a gain switch
@@ -122,6 +124,26 @@ def test_both_builds_give_the_same_events_and_counts(builds, case):
         assert (a[5] == 1.0).sum() > 10
     if case == "complete":  # the chatter rule: a stop at the first crossing past cross_base
         assert ((a[7] - base >= 1) & (a[8] != 0)).sum() > 10
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case):
+    """The explicit build steps two vectors side by side where both have a running robot and one alone where its
+    neighbour's robots have all ended: a robot's numbers are the same to the bit either way (a product that gcc fused
+    into a multiply-add in one copy of the loop and not in the other once changed the path length by an ulp)."""
+    model, term, sw, n_steps = CASES[case]
+    p = kernel_params(model, G, 0.01, n_steps, term, sw)
+    starts = _starts(3, 8 * 32, 2.0)
+    rng = np.random.default_rng(4)
+    gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
+    base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
+    off = (np.arange(len(starts)) // 8) % 4 == 1  # vectors 1, 5, ...: vectors 0, 4, ... then run alone
+    lib = builds["default"]
+    a = _run(lib, p, starts, gains, 12, base)
+    b = _run(lib, p, starts, gains, 12, base, not_running=off)
+    for k in range(14):
+        assert np.array_equal(a[k][~off], b[k][~off]), (case, k, int(np.sum(a[k][~off] != b[k][~off])))
+    assert (b[5][off] == 7.0).all() and a[6].max() > 100
 
 
 def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):

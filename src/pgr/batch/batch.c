@@ -8,10 +8,10 @@
  * One source, two builds (the vocabulary V, M below): on x86-64 with AVX-512 and glibc >= 2.35 the loops
  * run on explicit 8-lane vectors with glibc's vector sin and atan (libmvec) called directly, and a vector
  * branches as a whole (a vector of ended robots is skipped; where no lane can meet a rule the rules are left
- * out); everywhere else (or with -DPGR_NO_EXPLICIT, which PGR_KERNEL_PORTABLE=1 sets) the same lines run
- * per robot in branch-free `omp simd` loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the
- * same bits as the loop of pgr 0.2. The two builds gave the same events and counts on every start tested,
- * the poses agree to rounding (tests/test_kernel_builds.py).
+ * out; two vectors are stepped side by side, see pgr_dynamics); everywhere else (or with -DPGR_NO_EXPLICIT,
+ * which PGR_KERNEL_PORTABLE=1 sets) the same lines run per robot in branch-free `omp simd` loops that gcc
+ * vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr 0.2. The two builds gave
+ * the same events and counts on every start tested, the poses agree to rounding (tests/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
  * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch); inside a chunk a
  * lane whose robot ended or stopped takes a ready robot of the driver's reserve (pgr_batch_chunk_refill). Compiled by
@@ -46,6 +46,7 @@
 #include <immintrin.h>
 #define PGR_EXPLICIT 1
 #define PGR_LANES 8
+#define PGR_PAIR 2 /* vectors stepped side by side (pgr_dynamics) */
 typedef __m512d V;
 typedef __mmask8 M;
 extern __m512d _ZGVeN8v_sin(__m512d);
@@ -66,6 +67,7 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #define VMAX(a, b) _mm512_max_pd((a), (b))
 #define VMIN(a, b) _mm512_min_pd((a), (b))
 #define VSQRT(a) _mm512_sqrt_pd(a)
+#define VFMA(a, b, c) _mm512_fmadd_pd((a), (b), (c)) /* a * b + c, rounded once */
 #define VRINT(a) _mm512_roundscale_pd((a), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)
 #define VDIVZ(m, a, b) _mm512_maskz_div_pd((m), (a), (b)) /* m ? a / b : 0, divided only where m is set */
 #define VSIN(a) _ZGVeN8v_sin(a)
@@ -74,6 +76,7 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #else
 #define PGR_EXPLICIT 0
 #define PGR_LANES 1
+#define PGR_PAIR 1 /* gcc's vectoriser lays out the per-robot loop itself */
 typedef double V;
 typedef int M;
 #define VB(a) ((double)(a))
@@ -95,6 +98,7 @@ typedef int M;
 #define VMAX(a, b) fmax((a), (b))
 #define VMIN(a, b) fmin((a), (b))
 #define VSQRT(a) sqrt(a)
+#define VFMA(a, b, c) fma((a), (b), (c))
 #define VRINT(a) rint(a)
 #define VDIVZ(m, a, b) ((m) ? (a) / ((m) ? (b) : 1.0) : 0.0)
 #define VSIN(a) sin(a)
@@ -161,25 +165,39 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
     *tn = ti + 2.0 * half;
 }
 
-/* One sample of the car-like (or two-wheeled) step of the robots at g (PGR_LANES of them): the law, the
- * saturation and the arc; the gains per robot (lam1[g], lam2[g]) or the same for all (*lam1, *lam2). */
-static inline __attribute__((always_inline)) void pgr_dynamics(long g, const double *x, const double *y,
+/* One sample of the car-like (or two-wheeled) step of the robots at g, g + PGR_LANES, ... (nv vectors of
+ * PGR_LANES robots; nv a constant at each call): the law, the saturation and the arc; the gains per robot
+ * (lam1[g], lam2[g]) or the same for all (*lam1, *lam2). The nv vectors go through each stage side by side:
+ * one vector's step is a chain of dependent operations (sin, the law, atan, the clamp, sin, the arc) that the
+ * processor cannot overlap with the next vector's (it is longer than the reorder window), two chains side by
+ * side keep its units busy (measured: the bare step 1.2 times faster with two vectors than with one, no faster
+ * with four; BENCHMARKS.md). Each lane's operations are the same, so are its bits. */
+static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
                                                                const double *th, const double *lam1,
                                                                const double *lam2, int per_robot, double n,
                                                                double lam, double T, double L, double h, int car,
                                                                V *u1, V *omega, V *xn, V *yn, V *tn)
 {
-    const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g);
-    const V l1 = per_robot ? VLD(lam1 + g) : VB(*lam1), l2 = per_robot ? VLD(lam2 + g) : VB(*lam2);
-    const V c = VSIN(ti + HALF_PI), s = VSIN(ti);
-    V u;
-    const V w = pgr_turn_demand(xi, yi, ti, c, s, l1, l2, n, lam, &u);
-    const V lim = VABS(u) * T / L;
-    const V om = car ? VMIN(VMAX(w, -lim), lim) : w;
-    const V half = 0.5 * om * h;
-    pgr_arc(xi, yi, ti, c, s, u, half, VSIN(half), h, xn, yn, tn);
-    *u1 = u;
-    *omega = om;
+    V xi[PGR_PAIR], yi[PGR_PAIR], ti[PGR_PAIR], c[PGR_PAIR], s[PGR_PAIR], half[PGR_PAIR], sh[PGR_PAIR];
+    for (int j = 0; j < nv; j++) {
+        const long gj = g + (long)j * PGR_LANES;
+        xi[j] = VLD(x + gj);
+        yi[j] = VLD(y + gj);
+        ti[j] = VLD(th + gj);
+        c[j] = VSIN(ti[j] + HALF_PI);
+    }
+    for (int j = 0; j < nv; j++) s[j] = VSIN(ti[j]);
+    for (int j = 0; j < nv; j++) {
+        const long gj = g + (long)j * PGR_LANES;
+        const V l1 = per_robot ? VLD(lam1 + gj) : VB(*lam1), l2 = per_robot ? VLD(lam2 + gj) : VB(*lam2);
+        const V w = pgr_turn_demand(xi[j], yi[j], ti[j], c[j], s[j], l1, l2, n, lam, &u1[j]);
+        const V lim = VABS(u1[j]) * T / L;
+        omega[j] = car ? VMIN(VMAX(w, -lim), lim) : w;
+        half[j] = 0.5 * omega[j] * h;
+    }
+    for (int j = 0; j < nv; j++) sh[j] = VSIN(half[j]);
+    for (int j = 0; j < nv; j++)
+        pgr_arc(xi[j], yi[j], ti[j], c[j], s[j], u1[j], half[j], sh[j], h, &xn[j], &yn[j], &tn[j]);
 }
 
 /* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
@@ -192,91 +210,126 @@ static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M mov
     VST(y + g, go, yn);
     VST(th + g, go, tn);
     VST(steps + g, go, stp + 1.0);
-    VST(path + g, go, VLD(path + g) + au1 * h);
+    /* fused by hand: gcc's contraction of a * b + c depends on the code around it (a product shared by two
+       branches is not fused), and a robot's bits must not depend on the copy of the loop it runs in */
+    VST(path + g, go, VFMA(au1, VB(h), VLD(path + g)));
     VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
 }
 
 /* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
-/* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
- * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
- * no robot of the block can reach in this chunk), with the same results to the last bit. */
+/* The state arrays and the settings of a block's loop, in one place for the two functions below. */
+#define PGR_STATE_ARGS                                                                                                 \
+    double *restrict x, double *restrict y, double *restrict th, const double *restrict lam1,                         \
+        const double *restrict lam2, double *restrict status, double *restrict steps, double *restrict crossings,     \
+        double *restrict u1_at_stop, double *restrict u1_sign, double *restrict reversals, double *restrict path,      \
+        double *restrict kappa, const double *restrict cross_base
+#define PGR_STATE                                                                                                      \
+    x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base
+
+/* The rules at one sample for the vector at g (PGR_LANES robots) whose step (u1, omega) to (xn, yn, tn) is
+ * known, in the order of pgr.hybrid.rules.evaluate, and the step taken where no rule ends the robot. */
 static inline __attribute__((always_inline)) void
-run_block_as(long lo, long hi, const pgr_params *p, int32_t chunk, const int car, const int complete,
-             const int timing_out, double *restrict x, double *restrict y, double *restrict th,
-             const double *restrict lam1, const double *restrict lam2, double *restrict status,
-             double *restrict steps, double *restrict crossings, double *restrict u1_at_stop,
-             double *restrict u1_sign, double *restrict reversals, double *restrict path, double *restrict kappa,
-             const double *restrict cross_base)
+pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out, M active, V u1, V omega, V xn,
+          V yn, V tn, PGR_STATE_ARGS)
 {
-    const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
-    const double n_steps = p->n_steps;
-    /* parameters as locals: loads through p inside the loop could alias the stores and block
-       vectorisation */
+    const double h = p->h, n_steps = p->n_steps;
     const double pos_tol2 = p->pos_tol2, head_tol = p->head_tol, stop_speed = p->stop_speed,
                  stop_turn = p->stop_turn, stop_ratio2 = p->stop_ratio2, capture2 = p->capture2,
                  stall_at_goal = p->stall_at_goal, max_crossings = p->max_crossings;
-    for (int32_t k = 0; k < chunk; k++) {
-        /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
-#if !PGR_EXPLICIT
-#pragma omp simd
-#endif
-        for (long g = lo; g < hi; g += PGR_LANES) {
-            /* the rules' tests are masks combined by & and |; a state array is written only where it changes */
-            const V zero = VB(0.0), one = VB(1.0);
-            if (PGR_WHOLE && !VEQ(VLD(status + g), zero)) continue; /* every robot of the vector has ended */
-            V u1, omega, xn, yn, tn;
-            pgr_dynamics(g, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
-            /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate. The state is read again: with
-               explicit vectors a load costs less than a value kept alive across the vector calls, which is
-               spilled (gcc's vectoriser merges the loads) */
-            const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g), prev = VLD(u1_sign + g), stp = VLD(steps + g);
-            const M active = VEQ(VLD(status + g), zero);
-            const V r2 = xi * xi + yi * yi;
-            const V au1 = VABS(u1);
-            const M near = VLE(r2, VB(pos_tol2));
-            const M slow = VLT(au1, VB(stop_speed));
-            if (PGR_WHOLE) {
-                /* a rule can fire or a count change only near the goal, slow (a capture too), across x = 0, with
-                   u1 off its last sign, at the time-out or at the chatter limit: where no lane of the vector is
-                   any of these, every running lane takes the plain step (what the rules below do there) */
-                M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
-                if (timing_out) maybe |= VGE(stp, VB(n_steps));
-                if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
-                if (!(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
-                    pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
-                    continue;
-                }
-            }
-            const V wrapped = ti - TWO_PI * VRINT(ti * (1.0 / TWO_PI));
-            const M at_goal = near & VLE(VABS(wrapped), VB(head_tol));
-            const M stalled = VLE(r2, VB(capture2)) & slow & MALL(capture2 > 0.0);
-            const M conv = at_goal | stalled; /* converged or captured */
-            const V l1 = VLD(lam1 + g), l2 = VLD(lam2 + g);
-            const V g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
-            /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
-            const M away = MNOT(near) & VLT(u1 * u1, stop_ratio2 * g2);
-            const M stall = MNOT(conv) & slow & VLT(VABS(omega), VB(stop_turn)) &
-                            (complete ? away | (MALL(stall_at_goal != 0.0) & near) : away);
-            const V cr = VLD(crossings + g);
-            const M chatter = complete ? VGE(cr - VLD(cross_base + g), VB(max_crossings)) : 0;
-            const M stop = complete ? stall | (MNOT(conv) & chatter) : stall;
-            const M tout = timing_out ? MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps)) : 0;
-            const M go = active & MNOT(conv) & MNOT(stop) & MNOT(tout);
-            const M cross = ((VLT(xi, zero) & VGT(xn, zero)) | (VGT(xi, zero) & VLT(xn, zero))) &
-                            VGT(xn * xn + yn * yn, VB(pos_tol2));
-            /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed; the sign is +-1 or 0, so
-               prev * u1 < 0 is exactly "both nonzero and opposite" */
-            const M rev = VLT(prev * u1, zero);
-            const M moving = VNE(au1, zero);
-            /* the status changes at most once: conv, stop and tout exclude each other */
-            VST(status + g, active & (conv | stop | tout), VSEL(conv, one, VSEL(stop, VB(2.0), VB(3.0))));
-            VST(u1_at_stop + g, active & stop, u1);
-            pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
-            VST(u1_sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
-            VST(crossings + g, go & cross, cr + 1.0);
-            VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
+    /* the rules' tests are masks combined by & and |; a state array is written only where it changes */
+    const V zero = VB(0.0), one = VB(1.0);
+    /* the rules at this sample, in the order of pgr.hybrid.rules.evaluate. The state is read again: with
+       explicit vectors a load costs less than a value kept alive across the vector calls, which is
+       spilled (gcc's vectoriser merges the loads) */
+    const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g), prev = VLD(u1_sign + g), stp = VLD(steps + g);
+    const V r2 = xi * xi + yi * yi;
+    const V au1 = VABS(u1);
+    const M near = VLE(r2, VB(pos_tol2));
+    const M slow = VLT(au1, VB(stop_speed));
+    if (PGR_WHOLE) {
+        /* a rule can fire or a count change only near the goal, slow (a capture too), across x = 0, with
+           u1 off its last sign, at the time-out or at the chatter limit: where no running lane of the vector is
+           any of these, each takes the plain step (what the rules below do there). (One test on the least of
+           r2 - pos_tol2, |u1| - stop_speed, xi xn and prev u1 was 1 % slower.) */
+        M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
+        if (timing_out) maybe |= VGE(stp, VB(n_steps));
+        if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
+        if (!(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
+            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
+            return;
         }
+    }
+    const V wrapped = ti - TWO_PI * VRINT(ti * (1.0 / TWO_PI));
+    const M at_goal = near & VLE(VABS(wrapped), VB(head_tol));
+    const M stalled = VLE(r2, VB(capture2)) & slow & MALL(capture2 > 0.0);
+    const M conv = at_goal | stalled; /* converged or captured */
+    const V l1 = VLD(lam1 + g), l2 = VLD(lam2 + g);
+    const V g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
+    /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
+    const M away = MNOT(near) & VLT(u1 * u1, stop_ratio2 * g2);
+    const M stall = MNOT(conv) & slow & VLT(VABS(omega), VB(stop_turn)) &
+                    (complete ? away | (MALL(stall_at_goal != 0.0) & near) : away);
+    const V cr = VLD(crossings + g);
+    const M chatter = complete ? VGE(cr - VLD(cross_base + g), VB(max_crossings)) : 0;
+    const M stop = complete ? stall | (MNOT(conv) & chatter) : stall;
+    const M tout = timing_out ? MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps)) : 0;
+    const M go = active & MNOT(conv) & MNOT(stop) & MNOT(tout);
+    const M cross = ((VLT(xi, zero) & VGT(xn, zero)) | (VGT(xi, zero) & VLT(xn, zero))) &
+                    VGT(xn * xn + yn * yn, VB(pos_tol2));
+    /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed; the sign is +-1 or 0, so
+       prev * u1 < 0 is exactly "both nonzero and opposite" */
+    const M rev = VLT(prev * u1, zero);
+    const M moving = VNE(au1, zero);
+    /* the status changes at most once: conv, stop and tout exclude each other */
+    VST(status + g, active & (conv | stop | tout), VSEL(conv, one, VSEL(stop, VB(2.0), VB(3.0))));
+    VST(u1_at_stop + g, active & stop, u1);
+    pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
+    VST(u1_sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
+    VST(crossings + g, go & cross, cr + 1.0);
+    VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
+}
+
+/* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
+ * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
+ * no robot of the block can reach in this chunk), with the same results to the last bit. With explicit vectors
+ * two vectors whose robots run are stepped side by side (pgr_dynamics), a vector whose robots have all ended is
+ * skipped. */
+static inline __attribute__((always_inline)) void run_block_as(long lo, long hi, const pgr_params *p,
+                                                               int32_t chunk, const int car, const int complete,
+                                                               const int timing_out, PGR_STATE_ARGS)
+{
+    /* the parameters as a local copy: loads through p inside the loop could alias the stores and block
+       vectorisation */
+    const pgr_params q = *p;
+    const double n = q.n, lam = q.lam, L = q.wheelbase, T = q.tan_max, h = q.h;
+    for (int32_t k = 0; k < chunk; k++) {
+#if PGR_EXPLICIT
+        for (long g = lo; g < hi; g += 2 * PGR_LANES) {
+            const M on0 = VEQ(VLD(status + g), VB(0.0)); /* a robot of the vector runs */
+            const M on1 = g + PGR_LANES < hi ? VEQ(VLD(status + g + PGR_LANES), VB(0.0)) : 0;
+            V u1[2], omega[2], xn[2], yn[2], tn[2];
+            if (on0 && on1) {
+                pgr_dynamics(g, 2, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
+                pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
+                pgr_rules(g + PGR_LANES, &q, complete, timing_out, on1, u1[1], omega[1], xn[1], yn[1], tn[1],
+                          PGR_STATE);
+            } else if (on0 || on1) {
+                const long gi = on0 ? g : g + PGR_LANES;
+                pgr_dynamics(gi, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
+                pgr_rules(gi, &q, complete, timing_out, on0 ? on0 : on1, u1[0], omega[0], xn[0], yn[0], tn[0],
+                          PGR_STATE);
+            }
+        }
+#else
+        /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
+#pragma omp simd
+        for (long g = lo; g < hi; g++) {
+            V u1, omega, xn, yn, tn;
+            pgr_dynamics(g, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+            pgr_rules(g, &q, complete, timing_out, status[g] == 0.0, u1, omega, xn, yn, tn, PGR_STATE);
+        }
+#endif
     }
 }
 
@@ -528,16 +581,30 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
     for (long b = 0; b < nblocks; b++) {
         const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
         for (int32_t k = 0; k < n_steps; k++) {
-#if !PGR_EXPLICIT
+#if PGR_EXPLICIT
+            for (long g = lo; g < hi; g += 2 * PGR_LANES) { /* two vectors side by side, as the engine's */
+                V u1[2], omega[2], xn[2], yn[2], tn[2];
+                const int nv = g + PGR_LANES < hi ? 2 : 1;
+                if (nv == 2)
+                    pgr_dynamics(g, 2, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
+                else
+                    pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
+                for (int j = 0; j < nv; j++) {
+                    VST(x + g + j * PGR_LANES, (M)~0, xn[j]);
+                    VST(y + g + j * PGR_LANES, (M)~0, yn[j]);
+                    VST(th + g + j * PGR_LANES, (M)~0, tn[j]);
+                }
+            }
+#else
 #pragma omp simd
-#endif
-            for (long g = lo; g < hi; g += PGR_LANES) {
+            for (long g = lo; g < hi; g++) {
                 V u1, omega, xn, yn, tn;
-                pgr_dynamics(g, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+                pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
                 VST(x + g, (M)~0, xn);
                 VST(y + g, (M)~0, yn);
                 VST(th + g, (M)~0, tn);
             }
+#endif
         }
     }
     if (whole < count) {
@@ -547,7 +614,7 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
             for (long j = 0; j < PGR_LANES; j++) b[a][j] = arr[a][whole + (whole + j < count ? j : 0)];
         for (int32_t k = 0; k < n_steps; k++) {
             V u1, omega, xn, yn, tn;
-            pgr_dynamics(0, b[0], b[1], b[2], &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+            pgr_dynamics(0, 1, b[0], b[1], b[2], &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
             VST(b[0], (M)~0, xn);
             VST(b[1], (M)~0, yn);
             VST(b[2], (M)~0, tn);
