@@ -251,9 +251,14 @@ def test_atlas_unreachable_scheduler_writes_nothing(tmp_path):
 
 
 def test_bench_json_contract():
-    r = run_cli("bench", "--json", "--starts", "4000", "--horizon", "2")
+    r = run_cli("bench", "--json", "--starts", "4000", "--horizon", "2", "--repeats", "2")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
+    # each engine run between two measurements of the limit: one ratio a run, the reported one their median
+    assert d["repeats"] == 2
+    if d["engine_kind"] == "c":
+        rs = d["ratios_engine_limit_cpu"]
+        assert len(rs) == 2 and all(r > 0 for r in rs) and d["ratio_engine_limit_cpu"] == pytest.approx(sum(rs) / 2)
     assert {"engine", "numpy", "single"} <= set(d) and all(d[k] > 0 for k in ("engine", "numpy", "single"))
     # the limit (the bare vectorised step) beside them, timed in the same run (None without the C kernel)
     assert "limit" in d and (d["limit"] is None if d["engine_kind"] == "numpy" else d["limit"] > 0)

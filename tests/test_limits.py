@@ -122,6 +122,7 @@ def test_atlas_options_are_checked(tmp_path, capsys, argv, expected):
         (["bench", "--starts", "-4"], "starts = -4"),
         (["bench", "--horizon", "0"], "horizon = 0.0: out of range"),
         (["bench", "--threads", "100000"], "threads = 100000"),
+        (["bench", "--repeats", "0"], "repeats = 0: out of range"),
         (["mission", "m.toml", "--out", "o", "--frames", "0"], "frames = 0: out of range"),
         (["mission", "m.toml", "--out", "o", "--frames", "-3"], "frames = -3"),
         (["analyze", "surfaces", "s.toml", "--out", "o", "--starts", "0"], "starts = 0"),

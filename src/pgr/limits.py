@@ -29,6 +29,7 @@ __all__ = [
     "CONNECT_TIMEOUT",
     "BENCH_STARTS",
     "BENCH_HORIZON",
+    "BENCH_REPEATS",
     "SURFACE_STARTS",
     "EXTENT",
     "SEED",
@@ -76,6 +77,10 @@ BATCH_LANES = Param(
 CONNECT_TIMEOUT = Param("connect_timeout", "seconds to wait for the Dask scheduler", units="s", lo=0.0, hi=3600.0)
 BENCH_STARTS = Param("starts", "random starts of the batch engine", kind="integer", lo=1, lo_inclusive=True, hi=10**7)
 BENCH_HORIZON = Param("horizon", "seconds simulated per start", units="s", lo=0.0, hi=1e4)
+BENCH_REPEATS = Param(
+    "repeats", "runs of the batch engine, each between two measurements of the limit", kind="integer", lo=1,
+    lo_inclusive=True, hi=100,
+)  # fmt: skip
 SURFACE_STARTS = Param("starts", "random starts simulated", kind="integer", lo=1, lo_inclusive=True, hi=10**5)
 EXTENT = Param("extent", "half-width of the x-y square of starts", units="m", lo=0.0, hi=1e4)
 SEED = Param("seed", "seed of the random starts", kind="integer", lo=0, lo_inclusive=True, hi=2**63 - 1)

@@ -13,6 +13,14 @@
 * ``kernel_lanes``: the lanes of the kernel's vectors, 8 where it runs on explicit AVX-512 vectors, 1
   where gcc vectorises its per-robot lines (``batch.c``); ``None`` without the kernel.
 
+The engine runs ``repeats`` times (3 by default), each run between two measurements of the limit
+(limit, engine, limit, engine, ..., limit): ``engine`` is the median of the runs, ``limit`` the median of
+the measurements, and ``ratio_engine_limit`` the median of each run's ratio to the mean of the limits
+measured just before and just after it (``ratios_engine_limit_cpu`` lists them per CPU second). The
+machine's speed drifts by more than the engine's overhead over a minute (BENCHMARKS.md: the limit
+alone moved 40-51 M per CPU second within an hour), so a ratio is only as good as the closeness in time
+of its two terms.
+
 ``engine_per_cpu_second`` and ``limit_per_cpu_second`` divide by the CPU seconds of the process
 instead of the wall time: on a machine shared with other work they stay put while the wall rates
 move with the load.
@@ -32,7 +40,7 @@ from ..engines.single import simulate
 from ..hybrid.rules import Termination
 from ..hybrid.switching import SwitchingConfig
 from ..laws.pgr_origin import PGROrigin, PGROriginGains
-from ..limits import BENCH_HORIZON, BENCH_STARTS, check_threads
+from ..limits import BENCH_HORIZON, BENCH_REPEATS, BENCH_STARTS, check_threads
 from ..models import Car
 from .engine import bare_numpy_steps, kernel_params, lane_rows, simulate_batch
 from .kernel import load_kernel
@@ -52,11 +60,10 @@ def _machine() -> str:
     )
 
 
-def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int = 200, repeats: int = 5) -> tuple:
+def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int = 200, repeats: int = 3) -> tuple:
     """Robot-steps per second and per CPU second of the kernel's bare car step on the starts ``S``, the
     medians of ``repeats`` runs from the same starts (None, None without the kernel). One run is about a
-    CPU second: alone its rate moved 38-45 M per CPU second between bench runs (BENCHMARKS.md), more than
-    the engine's, whose run is ten times longer."""
+    CPU second; run_bench measures this before and after each engine run."""
     lib = load_kernel()
     if lib is None:
         return None, None
@@ -85,8 +92,9 @@ def _kernel_lanes() -> int | None:
     return int(lib.pgr_kernel_lanes()) if lib is not None else None
 
 
-def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None) -> dict:
+def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None, repeats: int = 3) -> dict:
     starts, horizon, threads = BENCH_STARTS.check(starts), BENCH_HORIZON.check(horizon), check_threads(threads)
+    repeats = int(BENCH_REPEATS.check(repeats))
     car = Car(0.256, math.pi / 6)
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     rng = np.random.default_rng(0)
@@ -95,16 +103,24 @@ def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None 
     )
     sw = SwitchingConfig("lambda2", 0.02)
     simulate_batch(car, g, S[:64], duration=0.1, control_period=0.01)  # build / load the kernel first
-    t0, c0 = time.perf_counter(), time.process_time()
-    b = simulate_batch(car, g, S, duration=horizon, control_period=0.01, switching=sw, threads=threads)
-    engine = b.steps / (time.perf_counter() - t0)
-    engine_cpu = b.steps / max(time.process_time() - c0, 1e-9)
+    limits = [_limit(car, g, S, threads)]  # (wall, CPU) before the first run and after each
+    runs = []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        b = simulate_batch(car, g, S, duration=horizon, control_period=0.01, switching=sw, threads=threads)
+        runs.append((b.steps / (time.perf_counter() - t0), b.steps / max(time.process_time() - c0, 1e-9)))
+        limits.append(_limit(car, g, S, threads))
+    engine, engine_cpu = (float(np.median([r[k] for r in runs])) for k in (0, 1))
+    ratios = [
+        [r[k] / (0.5 * (limits[i][k] + limits[i + 1][k])) if limits[i][k] else None for i, r in enumerate(runs)]
+        for k in (0, 1)
+    ]
     n_np = min(20_000, starts)
     x, y, th = (S[:n_np, k].copy() for k in range(3))
     t0 = time.perf_counter()
     bare_numpy_steps(car, g, x, y, th, 0.01, 200)
     numpy_rate = n_np * 200 / (time.perf_counter() - t0)
-    limit, limit_cpu = _limit(car, g, S, threads)
+    limit, limit_cpu = (float(np.median([m[k] for m in limits])) if limits[0][k] else None for k in (0, 1))
     law = PGROrigin(g, Car(0.256))
     t0 = time.perf_counter()
     r = simulate(Car(0.256), law, (0.0, 1.0, 0.1), duration=300.0, control_period=0.01)
@@ -116,11 +132,13 @@ def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None 
         "ratio_engine_numpy": engine / numpy_rate,
         "ratio_engine_single": engine / single,
         "limit": limit,
-        "ratio_engine_limit": engine / limit if limit else None,
+        "ratio_engine_limit": float(np.median(ratios[0])) if limit else None,
         # per CPU second of the process (the time its threads actually ran): load-independent
         "engine_per_cpu_second": engine_cpu,
         "limit_per_cpu_second": limit_cpu,
-        "ratio_engine_limit_cpu": engine_cpu / limit_cpu if limit_cpu else None,
+        "ratio_engine_limit_cpu": float(np.median(ratios[1])) if limit_cpu else None,
+        "ratios_engine_limit_cpu": ratios[1] if limit_cpu else None,
+        "repeats": repeats,
         "engine_kind": b.engine,
         "kernel_lanes": _kernel_lanes(),
         "starts": starts,

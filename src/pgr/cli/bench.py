@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..limits import BENCH_HORIZON, BENCH_STARTS, THREADS
+from ..limits import BENCH_HORIZON, BENCH_REPEATS, BENCH_STARTS, THREADS
 from ._common import declared
 
 
@@ -27,6 +27,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=f"seconds simulated per start ({BENCH_HORIZON.allowed})",
     )
     be.add_argument("--threads", type=declared(THREADS), default=None, help=f"{THREADS.allowed}; default: all cores")
+    be.add_argument(
+        "--repeats",
+        type=declared(BENCH_REPEATS),
+        default=3,
+        help=f"runs of the engine, each between two measurements of the limit ({BENCH_REPEATS.allowed})",
+    )
     be.set_defaults(func=_cmd_bench)
 
 
@@ -35,7 +41,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from ..batch.bench import run_bench
 
-    res = run_bench(starts=args.starts, horizon=args.horizon, threads=args.threads)
+    res = run_bench(starts=args.starts, horizon=args.horizon, threads=args.threads, repeats=args.repeats)
     if args.json:
         print(json.dumps(res))
     else:
@@ -47,6 +53,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if res["limit"]:
             print(
                 f"engine / limit (the bare vectorised step): {res['ratio_engine_limit']:.2f} "
-                f"(per CPU second: {res['ratio_engine_limit_cpu']:.2f})"
+                f"(per CPU second: {res['ratio_engine_limit_cpu']:.2f}; the median of {res['repeats']} engine runs, "
+                "each against the limit measured just before and after it)"
             )
     return 0
