@@ -1,0 +1,40 @@
+"""A kernel variant that was measured and not kept, rebuilt as a source file for abcalls.py.
+
+usage: variant.py NAME OUT.c      NAME: a patch in variants/ (calm, cold), applied to the batch.c it was
+written against (BASE_REV, read with git show), e.g.
+
+    python variant.py calm /tmp/calm.c
+    CALLS=200 python abcalls.py "/tmp/calm.c:-DPGR_NO_CALM" /tmp/calm.c
+
+calm: the plain step without a test in the 15 samples after the first of a segment where a bound proves that no
+rule can fire (PGR_NO_CALM: the same source without it); cold: the rules out of the loop's line. BENCHMARKS.md,
+"Two vectors side by side", gives their figures."""
+
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+BASE_REV = "56e966a"
+HERE = Path(__file__).resolve().parent
+
+
+def main(name: str, out: str) -> None:
+    patch = HERE / "variants" / f"{name}.patch"
+    if not patch.is_file():
+        known = ", ".join(sorted(p.stem for p in (HERE / "variants").glob("*.patch")))
+        sys.exit(f"variant.py: no variant {name!r} (known: {known})")
+    src = subprocess.run(
+        ["git", "show", f"{BASE_REV}:src/pgr/batch/batch.c"], cwd=HERE, capture_output=True, text=True, check=True
+    ).stdout
+    with tempfile.TemporaryDirectory() as td:
+        (Path(td) / "batch.c").write_text(src)
+        subprocess.run(["git", "apply", "-p1", str(patch)], cwd=td, check=True)
+        shutil.copyfile(Path(td) / "batch.c", out)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3:
+        sys.exit(__doc__)
+    main(sys.argv[1], sys.argv[2])
