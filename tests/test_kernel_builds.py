@@ -146,6 +146,19 @@ def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case):
     assert (b[5][off] == 7.0).all() and a[6].max() > 100
 
 
+@pytest.mark.skipif(platform.machine() != "x86_64" or shutil.which("nm") is None, reason="x86-64 and nm")
+def test_the_portable_build_calls_no_library_fma_where_the_machine_has_no_multiply_add(tmp_path):
+    """The path length is an explicit multiply-add (VFMA) where the machine has one; on one without (x86-64-v2) the
+    portable build keeps the product and the sum of the loop of pgr 0.2, not a call to libm's fma a robot-step (a
+    rounding 0.2 never had)."""
+    src = K.__file__.replace("kernel.py", "batch.c")
+    flags = [f for f in K._FLAGS if not f.startswith("-march")] + ["-march=x86-64-v2", "-DPGR_NO_EXPLICIT"]
+    obj = tmp_path / "v2.o"
+    subprocess.run([CC, *flags, "-c", src, "-o", str(obj)], check=True, capture_output=True)
+    undefined = subprocess.run(["nm", "-u", str(obj)], check=True, capture_output=True, text=True).stdout.split()
+    assert "fma" not in undefined and "sin" in undefined  # scalar libm calls are listed: the check can see them
+
+
 def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
     p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 10**9, Termination())
     s = _starts(5, 13, 5.0)

@@ -98,7 +98,11 @@ typedef int M;
 #define VMAX(a, b) fmax((a), (b))
 #define VMIN(a, b) fmin((a), (b))
 #define VSQRT(a) sqrt(a)
+#ifdef FP_FAST_FMA /* the machine has a multiply-add: one rounding, in every copy of the loop */
 #define VFMA(a, b, c) fma((a), (b), (c))
+#else /* fma() would be a library call, a rounding the loop of pgr 0.2 never had (nor can gcc contract here) */
+#define VFMA(a, b, c) ((a) * (b) + (c))
+#endif
 #define VRINT(a) rint(a)
 #define VDIVZ(m, a, b) ((m) ? (a) / ((m) ? (b) : 1.0) : 0.0)
 #define VSIN(a) sin(a)
