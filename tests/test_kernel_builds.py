@@ -126,18 +126,22 @@ def test_both_builds_give_the_same_events_and_counts(builds, case):
         assert ((a[7] - base >= 1) & (a[8] != 0)).sum() > 10
 
 
+@pytest.mark.parametrize("alone", (0, 1))
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case):
+def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case, alone):
     """The explicit build steps two vectors side by side where both have a running robot and one alone where its
     neighbour's robots have all ended: a robot's numbers are the same to the bit either way (a product that gcc fused
-    into a multiply-add in one copy of the loop and not in the other once changed the path length by an ulp)."""
+    into a multiply-add in one copy of the loop and not in the other once changed the path length by an ulp). Either
+    vector of a pair alone (alone: 0, the first; 1, the second), on 33 vectors (the last one has no neighbour) and 5
+    robots past them (run_tail)."""
     model, term, sw, n_steps = CASES[case]
     p = kernel_params(model, G, 0.01, n_steps, term, sw)
-    starts = _starts(3, 8 * 32, 2.0)
+    starts = _starts(3, 8 * 33 + 5, 2.0)
     rng = np.random.default_rng(4)
     gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
     base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
-    off = (np.arange(len(starts)) // 8) % 4 == 1  # vectors 1, 5, ...: vectors 0, 4, ... then run alone
+    vec = np.arange(len(starts)) // 8
+    off = (vec % 4 == 1 - alone) & (vec < 33)  # alone 0: vectors 1, 5, ... off, so 0, 4, ... run alone; 1: 0, 4, ...
     lib = builds["default"]
     a = _run(lib, p, starts, gains, 12, base)
     b = _run(lib, p, starts, gains, 12, base, not_running=off)
@@ -223,3 +227,46 @@ def test_a_lane_takes_a_ready_robot_of_the_reserve_with_its_own_clock(builds, na
     lib.pgr_batch_chunk(8, ctypes.byref(p), 32, 1, *alone, None)
     for j, k in enumerate(KERNEL_ROWS):
         assert alone[j][0] == a[k, 17], k
+
+
+def _run_with_reserve(lib, p, starts, gains, base, lanes):
+    """Every robot to its end (status 2, a stop, counts as one here), the first ``lanes`` in the kernel's lanes and
+    the rest in the reserve, taken as lanes free up; the rows in the robots' order."""
+    n = len(starts)
+    a = lane_rows(15, n)
+    a[:] = 0.0
+    a[:3] = starts.T
+    a[3], a[4] = gains
+    if base is not None:
+        a[13] = base
+    a[14] = np.arange(n)  # the robot's id
+    nready = np.zeros(1, dtype=np.int64)
+    for _ in range(400):
+        ready = np.flatnonzero(a[5, lanes:] == 0.0)[::-1] + lanes
+        if not (a[5, :lanes] == 0.0).any() and len(ready) == 0:
+            break
+        ready = np.ascontiguousarray(ready, dtype=np.int64)
+        nready[0] = len(ready)
+        rows = [a[k].ctypes.data for k in range(14)]
+        lib.pgr_batch_chunk_refill_at(lanes, ctypes.addressof(p), 64, 1, *rows, None, a.ctypes.data, a.strides[0] // 8,
+                                      15, ready.ctypes.data, nready.ctypes.data)  # fmt: skip
+    return a[:14, np.argsort(a[14])]
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_a_robot_s_bits_do_not_depend_on_the_lanes_and_the_reserve(builds, case):
+    """A robot that waits in the reserve and comes into a lane mid-chunk, beside other vectors (3 or 5 of them: one
+    runs alone), ends with the same numbers to the bit as when it runs from the start in lanes of its own."""
+    model, term, sw, _ = CASES[case]
+    p = kernel_params(model, G, 0.01, 700, term, sw)  # a time-out: every robot ends
+    starts = _starts(11, 8 * 37 + 3, 2.0)
+    rng = np.random.default_rng(6)
+    gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
+    base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
+    lib = builds["default"]
+    a = _run_with_reserve(lib, p, starts, gains, base, len(starts))  # no reserve; 3 robots in run_tail's vector
+    assert (a[5] != 0.0).all() and (a[5] == 1.0).sum() > 10
+    for lanes in (8 * 3, 8 * 5):
+        b = _run_with_reserve(lib, p, starts, gains, base, lanes)
+        for k in range(14):
+            assert np.array_equal(a[k], b[k]), (case, lanes, k, int(np.sum(a[k] != b[k])))
