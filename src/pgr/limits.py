@@ -79,7 +79,7 @@ BENCH_STARTS = Param("starts", "random starts of the batch engine", kind="intege
 BENCH_HORIZON = Param("horizon", "seconds simulated per start", units="s", lo=0.0, hi=1e4)
 BENCH_REPEATS = Param(
     "repeats", "runs of the batch engine, each between two measurements of the limit", kind="integer", lo=1,
-    lo_inclusive=True, hi=100,
+    lo_inclusive=True, hi=100, default=3,
 )  # fmt: skip
 SURFACE_STARTS = Param("starts", "random starts simulated", kind="integer", lo=1, lo_inclusive=True, hi=10**5)
 EXTENT = Param("extent", "half-width of the x-y square of starts", units="m", lo=0.0, hi=1e4)

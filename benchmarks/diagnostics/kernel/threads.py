@@ -11,14 +11,20 @@ import numpy as np
 
 from pgr.batch.bench import _limit
 from pgr.batch.engine import simulate_batch
+from pgr.batch.kernel import load_kernel
 from pgr.hybrid.switching import SwitchingConfig
 from pgr.laws.pgr_origin import PGROriginGains
 from pgr.models import Car
 
-if len(sys.argv) < 3:
+if not 3 <= len(sys.argv) <= 4:
     sys.exit(__doc__)
-th, n = int(sys.argv[1]), int(sys.argv[2])
-dur = float(sys.argv[3]) if len(sys.argv) > 3 else 20.0
+try:
+    th, n = int(sys.argv[1]), int(sys.argv[2])
+    dur = float(sys.argv[3]) if len(sys.argv) > 3 else 20.0
+except ValueError as exc:
+    sys.exit(f"threads.py: {exc} (usage: threads.py THREADS STARTS [HORIZON_S])")
+if load_kernel() is None:
+    sys.exit("threads.py: needs the C kernel (pgr.batch.kernel), which is not available here")
 car, g = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
 rng = np.random.default_rng(0)
 S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])

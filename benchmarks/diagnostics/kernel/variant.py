@@ -25,13 +25,17 @@ def main(name: str, out: str) -> None:
     if not patch.is_file():
         known = ", ".join(sorted(p.stem for p in (HERE / "variants").glob("*.patch")))
         sys.exit(f"variant.py: no variant {name!r} (known: {known})")
-    src = subprocess.run(
-        ["git", "show", f"{BASE_REV}:src/pgr/batch/batch.c"], cwd=HERE, capture_output=True, text=True, check=True
-    ).stdout
+    got = subprocess.run(["git", "show", f"{BASE_REV}:src/pgr/batch/batch.c"], cwd=HERE, capture_output=True, text=True)
+    if got.returncode != 0:
+        sys.exit(f"variant.py: cannot read batch.c at {BASE_REV} (a clone with the project's history is needed)")
     with tempfile.TemporaryDirectory() as td:
-        (Path(td) / "batch.c").write_text(src)
-        subprocess.run(["git", "apply", "-p1", str(patch)], cwd=td, check=True)
-        shutil.copyfile(Path(td) / "batch.c", out)
+        (Path(td) / "batch.c").write_text(got.stdout)
+        if subprocess.run(["git", "apply", "-p1", str(patch)], cwd=td).returncode != 0:
+            sys.exit(f"variant.py: {patch.name} does not apply to batch.c at {BASE_REV}")
+        try:
+            shutil.copyfile(Path(td) / "batch.c", out)
+        except OSError as exc:
+            sys.exit(f"variant.py: cannot write {out}: {exc.strerror}")
 
 
 if __name__ == "__main__":

@@ -13,13 +13,13 @@
 * ``kernel_lanes``: the lanes of the kernel's vectors, 8 where it runs on explicit AVX-512 vectors, 1
   where gcc vectorises its per-robot lines (``batch.c``); ``None`` without the kernel.
 
-The engine runs ``repeats`` times (3 by default), each run between two measurements of the limit
-(limit, engine, limit, engine, ..., limit): ``engine`` is the median of the runs, ``limit`` the median of
-the measurements, and ``ratio_engine_limit`` the median of each run's ratio to the mean of the limits
-measured just before and just after it (``ratios_engine_limit_cpu`` lists them per CPU second). The
-machine's speed drifts by more than the engine's overhead over a minute (BENCHMARKS.md: the limit
-alone moved 40-51 M per CPU second within an hour), so a ratio is only as good as the closeness in time
-of its two terms.
+The engine runs ``repeats`` times (``limits.BENCH_REPEATS``, 3 by default), each run between two
+measurements of the limit (limit, engine, limit, engine, ..., limit): ``engine`` is the median of the
+runs, ``limit`` the median of the measurements, and ``ratio_engine_limit`` the median of each run's
+ratio to the mean of the limits measured just before and just after it (``ratios_engine_limit_cpu``
+lists them per CPU second). The machine's speed drifts by more than the engine's overhead over a
+minute (BENCHMARKS.md: the limit alone moved 40-51 M per CPU second within an hour), so a ratio is
+only as good as the closeness in time of its two terms.
 
 ``engine_per_cpu_second`` and ``limit_per_cpu_second`` divide by the CPU seconds of the process
 instead of the wall time: on a machine shared with other work they stay put while the wall rates
@@ -92,7 +92,9 @@ def _kernel_lanes() -> int | None:
     return int(lib.pgr_kernel_lanes()) if lib is not None else None
 
 
-def run_bench(starts: int = 200_000, horizon: float = 20.0, threads: int | None = None, repeats: int = 3) -> dict:
+def run_bench(
+    starts: int = 200_000, horizon: float = 20.0, threads: int | None = None, repeats: int = BENCH_REPEATS.default
+) -> dict:
     starts, horizon, threads = BENCH_STARTS.check(starts), BENCH_HORIZON.check(horizon), check_threads(threads)
     repeats = int(BENCH_REPEATS.check(repeats))
     car = Car(0.256, math.pi / 6)

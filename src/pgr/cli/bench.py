@@ -30,8 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     be.add_argument(
         "--repeats",
         type=declared(BENCH_REPEATS),
-        default=3,
-        help=f"runs of the engine, each between two measurements of the limit ({BENCH_REPEATS.allowed})",
+        default=BENCH_REPEATS.default,
+        help=f"runs of the engine, each between two measurements of the limit ({BENCH_REPEATS.allowed}; "
+        f"default {BENCH_REPEATS.default})",
     )
     be.set_defaults(func=_cmd_bench)
 
@@ -53,7 +54,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if res["limit"]:
             print(
                 f"engine / limit (the bare vectorised step): {res['ratio_engine_limit']:.2f} "
-                f"(per CPU second: {res['ratio_engine_limit_cpu']:.2f}; the median of {res['repeats']} engine runs, "
-                "each against the limit measured just before and after it)"
+                f"(per CPU second: {res['ratio_engine_limit_cpu']:.2f}; "
+                + (f"the median of {res['repeats']} engine runs, each" if res["repeats"] > 1 else "one engine run")
+                + " against the limit measured just before and after it)"
             )
     return 0
