@@ -214,8 +214,9 @@ static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M mov
     VST(y + g, go, yn);
     VST(th + g, go, tn);
     VST(steps + g, go, stp + 1.0);
-    /* fused by hand: gcc's contraction of a * b + c depends on the code around it (a product shared by two
-       branches is not fused), and a robot's bits must not depend on the copy of the loop it runs in */
+    /* fused by hand (where the machine has a multiply-add): gcc's contraction of a * b + c depends on the code
+       around it (an earlier version of the paired loop fused this product in one copy and not in the other), and
+       a robot's bits must not depend on the copy of the loop it runs in */
     VST(path + g, go, VFMA(au1, VB(h), VLD(path + g)));
     VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
 }
