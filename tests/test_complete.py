@@ -52,6 +52,20 @@ def test_manoeuvres_end_at_the_staging_pose_by_the_shortest_path():
             assert m.length == pytest.approx(mine, abs=1e-7) and m.length <= theirs + 1e-9
 
 
+def test_a_robot_s_plan_does_not_depend_on_the_robots_planned_with_it():
+    """Both staging poses of every robot are solved in one call of the Reeds-Shepp solver, in chunks of its
+    own: a robot's plan is the same to the bit alone and among 1,500 (3,000 rows, past a chunk's 2,048)."""
+    from pgr.hybrid.manoeuvre import plan_manoeuvres
+
+    S = _starts(1500, 9)
+    many = plan_manoeuvres(S, CAR, 1.0)
+    for i in (0, 1, 523, 1024, 1499):
+        alone = plan_manoeuvres(S[i : i + 1], CAR, 1.0)
+        for m, a in zip(many[:3], alone[:3], strict=True):
+            assert np.array_equal(m[i], a[0]), i
+    assert set(np.unique(many[0])) == {-1.0, 1.0}  # both staging poses are chosen
+
+
 def test_manoeuvre_goes_to_the_nearer_staging_pose():
     behind = plan_manoeuvre((-3.0, 0.5, 0.2), CAR, 1.0, 0.2)
     ahead = plan_manoeuvre((3.0, 0.5, 0.2), CAR, 1.0, 0.2)

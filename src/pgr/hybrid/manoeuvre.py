@@ -69,21 +69,21 @@ def plan_manoeuvres(local, model: Car | Unicycle, staging_distance: float):
     """
     local = np.atleast_2d(np.asarray(local, dtype=float))
     r = manoeuvre_radius(model, staging_distance)
-    best = None
-    for sx in (-staging_distance, staging_distance):
-        # the path to (sx, 0, 0) is the path to the origin from the pose shifted by -sx along x
-        shifted = np.column_stack([local[:, 0] - sx, local[:, 1], wrap(local[:, 2])])
-        letters, lengths = reeds_shepp_words(shifted, r)
-        total = np.abs(lengths).sum(axis=1)
-        if best is None:
-            best = [np.full(len(local), sx), letters, lengths, total]
-        else:
-            take = total < best[3]
-            best[0] = np.where(take, sx, best[0])
-            best[1] = np.where(take[:, None], letters, best[1])
-            best[2] = np.where(take[:, None], lengths, best[2])
-            best[3] = np.where(take, total, best[3])
-    return best[0], best[1], best[2], r
+    n, d = len(local), staging_distance
+    # the path to (sx, 0, 0) is the path to the origin from the pose shifted by -sx along x; both staging poses in
+    # one call of the solver (its cost is mostly per call for a few robots: about 17 ms, half of a plan before)
+    th = wrap(local[:, 2])
+    shifted = np.concatenate([np.column_stack([local[:, 0] + d, local[:, 1], th]),
+                              np.column_stack([local[:, 0] - d, local[:, 1], th])])  # fmt: skip
+    letters, lengths = reeds_shepp_words(shifted, r)
+    total = np.abs(lengths).sum(axis=1)
+    take = total[n:] < total[:n]  # the one in front only where strictly shorter
+    return (
+        np.where(take, d, -d),
+        np.where(take[:, None], letters[n:], letters[:n]),
+        np.where(take[:, None], lengths[n:], lengths[:n]),
+        r,
+    )
 
 
 @dataclass(frozen=True)
