@@ -7,8 +7,10 @@ written against (BASE_REV, read with git show), e.g.
     CALLS=200 python abcalls.py "/tmp/calm.c:-DPGR_NO_CALM" /tmp/calm.c
 
 calm: the plain step without a test in the 15 samples after the first of a segment where a bound proves that no
-rule can fire (PGR_NO_CALM: the same source without it); cold: the rules out of the loop's line. BENCHMARKS.md,
-"Two vectors side by side", gives their figures."""
+rule can fire (PGR_NO_CALM: the same source without it); cold: the rules out of the loop's line; sink: the plain
+step's test computed (its result stored to a volatile byte) but every vector on the plain step, the rules left out
+(not a correct kernel); notest: no test and no rules (not correct). BENCHMARKS.md, "Two vectors side by side",
+gives their figures."""
 
 import shutil
 import subprocess
