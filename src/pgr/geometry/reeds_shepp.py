@@ -174,21 +174,21 @@ _FAMILIES = (
 
 
 def _solve_base(x, y, phi, fam: str, letters, middle):
-    """Candidate words of one family from (0, 0, 0) to (x, y, phi): a list of lists of arrays."""
+    """Candidate words of one family from (0, 0, 0) to (x, y, phi): a list of lists of arrays. The roots of the
+    family are solved together, stacked on a first axis (each element's operations are the same: the cost of
+    a few robots is mostly per NumPy call)."""
     last = letters[-1]
     xf, yf = _centre(x, y, phi, last)
     dx, dy = xf, yf - 1.0  # from the start's left circle centre (0, 1)
     rho = np.hypot(dx, dy)
-    out = []
-    for u in _roots_abs(rho, fam):
-        mid = middle(u)
-        mx, my, mth = _integrate(letters[1:-1], mid)
-        cx, cy = _centre(mx, my, mth, last)
-        cy = cy - 1.0
-        t = wrap(np.arctan2(dy, dx) - np.arctan2(cy, cx))
-        v = last * wrap(phi - t - mth)
-        out.append([t, *mid, v])
-    return out
+    u = np.stack(_roots_abs(rho, fam))
+    mid = middle(u)
+    mx, my, mth = _integrate(letters[1:-1], mid)
+    cx, cy = _centre(mx, my, mth, last)
+    cy = cy - 1.0
+    t = wrap(np.arctan2(dy, dx) - np.arctan2(cy, cx))
+    v = last * wrap(phi - t - mth)
+    return [[t[k], *(m[k] for m in mid), v[k]] for k in range(len(u))]
 
 
 #: the 8 symmetries: (negate the gears, swap L and R, read backwards)
