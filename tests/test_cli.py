@@ -263,4 +263,4 @@ def test_bench_json_contract():
     # the limit (the bare vectorised step) beside them, timed in the same run (None without the C kernel)
     assert "limit" in d and (d["limit"] is None if d["engine_kind"] == "numpy" else d["limit"] > 0)
     # which build of the kernel ran: 8 lanes (explicit AVX-512 vectors) or 1 (per-robot lines gcc vectorises)
-    assert d["kernel_lanes"] is None if d["engine_kind"] == "numpy" else d["kernel_lanes"] in (1, 8)
+    assert d["kernel_lanes"] is None if d["engine_kind"] == "numpy" else d["kernel_lanes"] in (1, 4, 8)

@@ -1,6 +1,6 @@
-"""The kernel's two builds of its one source (src/pgr/batch/batch.c): explicit 8-lane AVX-512 vectors, where
-the machine has them, and the per-robot lines in gcc-vectorised loops (-DPGR_NO_EXPLICIT, every other
-machine). For every robot they must give the same events and counts (status, steps, crossings, reversals,
+"""The kernel's builds of its one source (src/pgr/batch/batch.c): explicit vectors where the machine has them
+(8 lanes with AVX-512, 4 with AVX2 and FMA), and the per-robot lines in gcc-vectorised loops (-DPGR_NO_EXPLICIT,
+every other machine). For every robot they must give the same events and counts (status, steps, crossings, reversals,
 sign of u1) and the same poses, u1 at a stop, path lengths and peak curvatures up to rounding, in each copy
 of the loop (car or two-wheeled, complete strategy, time-out, capture radius); and the same bare step on a
 count of robots that is not a whole number of vectors."""
@@ -79,20 +79,25 @@ CASES = {
 }
 
 
-def _explicit_here() -> bool:
-    """AVX-512F and glibc >= 2.35: where the default build is the explicit one."""
+def _explicit_lanes_here() -> int:
+    """The lanes of the default build here: 8 with AVX-512F, 4 with AVX2 and FMA (both with glibc >= 2.35, whose
+    libmvec has the vector atan), else 1 (the portable build)."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as fh:
             flags = next((ln for ln in fh if ln.startswith("flags")), "").split()
     except OSError:
-        return False
+        return 1
     libc, ver = platform.libc_ver()
-    return "avx512f" in flags and libc == "glibc" and tuple(map(int, ver.split(".")[:2])) >= (2, 35)
+    if libc != "glibc" or tuple(map(int, ver.split(".")[:2])) < (2, 35):
+        return 1
+    if "avx512f" in flags:
+        return 8
+    return 4 if "avx2" in flags and "fma" in flags else 1
 
 
 def test_the_builds_are_the_ones_named(builds):
     assert builds["portable"].pgr_kernel_lanes() == 1
-    assert builds["default"].pgr_kernel_lanes() == (8 if _explicit_here() else 1)
+    assert builds["default"].pgr_kernel_lanes() == _explicit_lanes_here()
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -132,17 +137,18 @@ def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case, alon
     """The explicit build steps two vectors side by side where both have a running robot and one alone where its
     neighbour's robots have all ended: a robot's numbers are the same to the bit either way (a product that gcc fused
     into a multiply-add in one copy of the loop and not in the other once changed the path length by an ulp). Either
-    vector of a pair alone (alone: 0, the first; 1, the second), on 33 vectors (the last one has no neighbour) and 5
-    robots past them (run_tail)."""
+    vector of a pair alone (alone: 0, the first; 1, the second), on 33 vectors (with 8 lanes the last one has no
+    neighbour) and 5 robots past them (run_tail)."""
     model, term, sw, n_steps = CASES[case]
     p = kernel_params(model, G, 0.01, n_steps, term, sw)
-    starts = _starts(3, 8 * 33 + 5, 2.0)
+    lib = builds["default"]
+    lanes = max(int(lib.pgr_kernel_lanes()), 4)  # the portable build (1) has no vectors: any grouping holds
+    starts = _starts(3, lanes * 33 + 5, 2.0)
     rng = np.random.default_rng(4)
     gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
     base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
-    vec = np.arange(len(starts)) // 8
+    vec = np.arange(len(starts)) // lanes
     off = (vec % 4 == 1 - alone) & (vec < 33)  # alone 0: vectors 1, 5, ... off, so 0, 4, ... run alone; 1: 0, 4, ...
-    lib = builds["default"]
     a = _run(lib, p, starts, gains, 12, base)
     b = _run(lib, p, starts, gains, 12, base, not_running=off)
     for k in range(14):

@@ -161,5 +161,5 @@ def test_the_portable_build_is_chosen_by_the_environment(tmp_path):
         r = subprocess.run([sys.executable, "-c", lanes], capture_output=True, text=True, env=env, timeout=300)
         assert r.returncode == 0, r.stderr
         out[value] = int(r.stdout)
-    assert out["1"] == 1 and out[""] in (1, 8)
-    assert len(list(folder(tmp_path).glob("pgr_batch_*.so"))) == (2 if out[""] == 8 else 1)
+    assert out["1"] == 1 and out[""] in (1, 4, 8)
+    assert len(list(folder(tmp_path).glob("pgr_batch_*.so"))) == (2 if out[""] != 1 else 1)

@@ -5,13 +5,14 @@
  * is atan(L kappa)). This file is the one hand copy of those rules and of the law
  * (pgr.laws.pgr_origin.origin_evaluate); tests pin it to the NumPy engine, which calls them.
  *
- * One source, two builds (the vocabulary V, M below): on x86-64 with AVX-512 and glibc >= 2.35 the loops
- * run on explicit 8-lane vectors with glibc's vector sin and atan (libmvec) called directly, and a vector
- * branches as a whole (a vector of ended robots is skipped; where no lane can meet a rule the rules are left
- * out; two vectors are stepped side by side, see pgr_dynamics); everywhere else (or with -DPGR_NO_EXPLICIT,
- * which PGR_KERNEL_PORTABLE=1 sets) the same lines run per robot in branch-free `omp simd` loops that gcc
- * vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr 0.2. The two builds gave
- * the same events and counts on every start tested, the poses agree to rounding (tests/test_kernel_builds.py).
+ * One source, three builds (the vocabulary V, M below): on x86-64 with glibc >= 2.35 the loops run on explicit
+ * vectors, 8 lanes with AVX-512 and 4 with AVX2 and FMA (AMD Zen, most desktop Intel), with glibc's vector sin and
+ * atan (libmvec) called directly, and a vector branches as a whole (a vector of ended robots is skipped; where no
+ * lane can meet a rule the rules are left out; two vectors are stepped side by side, see pgr_dynamics); everywhere
+ * else (or with -DPGR_NO_EXPLICIT, which PGR_KERNEL_PORTABLE=1 sets) the same lines run per robot in branch-free
+ * `omp simd` loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr
+ * 0.2. The explicit builds gave the same events and counts as the portable one on every start tested, the poses
+ * agree to rounding (tests/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
  * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch); inside a chunk a
  * lane whose robot ended or stopped takes a ready robot of the driver's reserve (pgr_batch_chunk_refill). Compiled by
@@ -34,9 +35,11 @@
  * (AVX-512F) the loops below run on explicit 8-lane vectors: the law, the arc and the rules are these same
  * lines on __m512d, libmvec's vector sin and atan are called directly, a test is a mask register, and a
  * vector can branch as a whole (skip a vector whose robots have all ended, take the plain step where no lane
- * can meet a rule). Elsewhere (or with -DPGR_NO_EXPLICIT) V is a double and M an int, the lines run per robot
- * inside `omp simd` loops and gcc vectorises them with libmvec as before; the branches of a whole vector then
- * are per-lane selects (PGR_WHOLE 0: every lane takes the full rules, as the loop of pgr 0.2). */
+ * can meet a rule). With AVX2 and FMA the same on 4-lane __m256d, a test a vector of all-ones or all-zeros
+ * lanes. Elsewhere (or with -DPGR_NO_EXPLICIT) V is a double and M an int, the lines run per robot inside
+ * `omp simd` loops and gcc vectorises them with libmvec as before; the branches of a whole vector then are
+ * per-lane selects (PGR_WHOLE 0: every lane takes the full rules, as the loop of pgr 0.2). MANY(m): the test holds
+ * in some lane (a branch of the whole vector); VSTA: a store to every lane. */
 #if defined(__GLIBC__) && defined(__GLIBC_PREREQ)
 #if __GLIBC_PREREQ(2, 35) /* libmvec's 8-lane atan, called by name below, came with glibc 2.35 */
 #define PGR_LIBMVEC_ATAN 1
@@ -54,6 +57,7 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #define VB(a) _mm512_set1_pd(a)
 #define VLD(p) _mm512_loadu_pd(p)
 #define VST(p, m, v) _mm512_mask_storeu_pd((p), (m), (v)) /* only where m is set */
+#define VSTA(p, v) _mm512_storeu_pd((p), (v)) /* every lane */
 #define VLT(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_LT_OQ)
 #define VLE(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_LE_OQ)
 #define VGT(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_GT_OQ)
@@ -62,6 +66,7 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #define VNE(a, b) _mm512_cmp_pd_mask((a), (b), _CMP_NEQ_UQ)
 #define MNOT(m) ((M)~(m))
 #define MALL(b) ((b) ? (M)0xFF : (M)0) /* a test of one value (a setting) for every lane */
+#define MANY(m) ((m) != 0) /* the test holds in some lane */
 #define VSEL(m, a, b) _mm512_mask_blend_pd((m), (b), (a)) /* m ? a : b */
 #define VABS(a) _mm512_abs_pd(a)
 #define VMAX(a, b) _mm512_max_pd((a), (b))
@@ -73,6 +78,50 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #define VSIN(a) _ZGVeN8v_sin(a)
 #define VATAN(a) _ZGVeN8v_atan(a)
 #define PGR_WHOLE 1 /* a test of a whole vector is a branch */
+#elif defined(__AVX2__) && defined(__FMA__) && defined(PGR_LIBMVEC_ATAN) && !defined(PGR_NO_EXPLICIT)
+/* AVX2 with FMA (x86-64 without AVX-512: AMD Zen, most desktop and laptop Intel): 4-lane vectors, a test is a
+ * vector of all-ones or all-zeros lanes, a store where a test holds is a blend with the old numbers and a whole
+ * store (the lanes of a vector belong to one thread; AMD's masked store is microcoded) */
+#include <immintrin.h>
+#define PGR_EXPLICIT 1
+#define PGR_LANES 4
+#ifndef PGR_PAIR
+#define PGR_PAIR 2
+#endif
+typedef __m256d V;
+typedef __m256i M;
+extern __m256d _ZGVdN4v_sin(__m256d);
+extern __m256d _ZGVdN4v_atan(__m256d);
+#define PGR_MD(m) _mm256_castsi256_pd(m)
+#define PGR_CMP(a, b, op) _mm256_castpd_si256(_mm256_cmp_pd((a), (b), (op)))
+#define VB(a) _mm256_set1_pd(a)
+#define VLD(p) _mm256_loadu_pd(p)
+#ifdef PGR_MASKSTORE
+#define VST(p, m, v) _mm256_maskstore_pd((p), (m), (v))
+#else
+#define VST(p, m, v) _mm256_storeu_pd((p), _mm256_blendv_pd(_mm256_loadu_pd(p), (v), PGR_MD(m)))
+#endif
+#define VSTA(p, v) _mm256_storeu_pd((p), (v))
+#define VLT(a, b) PGR_CMP(a, b, _CMP_LT_OQ)
+#define VLE(a, b) PGR_CMP(a, b, _CMP_LE_OQ)
+#define VGT(a, b) PGR_CMP(a, b, _CMP_GT_OQ)
+#define VGE(a, b) PGR_CMP(a, b, _CMP_GE_OQ)
+#define VEQ(a, b) PGR_CMP(a, b, _CMP_EQ_OQ)
+#define VNE(a, b) PGR_CMP(a, b, _CMP_NEQ_UQ)
+#define MNOT(m) (~(m))
+#define MALL(b) _mm256_set1_epi64x((b) ? -1 : 0)
+#define MANY(m) (!_mm256_testz_si256((m), (m)))
+#define VSEL(m, a, b) _mm256_blendv_pd((b), (a), PGR_MD(m)) /* m ? a : b */
+#define VABS(a) _mm256_andnot_pd(_mm256_set1_pd(-0.0), (a))
+#define VMAX(a, b) _mm256_max_pd((a), (b))
+#define VMIN(a, b) _mm256_min_pd((a), (b))
+#define VSQRT(a) _mm256_sqrt_pd(a)
+#define VFMA(a, b, c) _mm256_fmadd_pd((a), (b), (c))
+#define VRINT(a) _mm256_round_pd((a), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)
+#define VDIVZ(m, a, b) _mm256_and_pd(PGR_MD(m), (a) / VSEL((m), (b), VB(1.0))) /* m ? a / b : 0 */
+#define VSIN(a) _ZGVdN4v_sin(a)
+#define VATAN(a) _ZGVdN4v_atan(a)
+#define PGR_WHOLE 1
 #else
 #define PGR_EXPLICIT 0
 #define PGR_LANES 1
@@ -85,6 +134,7 @@ typedef int M;
     do {                                                                                                               \
         if (m) *(p) = (v);                                                                                             \
     } while (0)
+#define VSTA(p, v) (*(p) = (v))
 #define VLT(a, b) ((a) < (b))
 #define VLE(a, b) ((a) <= (b))
 #define VGT(a, b) ((a) > (b))
@@ -93,6 +143,7 @@ typedef int M;
 #define VNE(a, b) ((a) != (b))
 #define MNOT(m) (!(m))
 #define MALL(b) (b)
+#define MANY(m) (m)
 #define VSEL(m, a, b) ((m) ? (a) : (b))
 #define VABS(a) fabs(a)
 #define VMAX(a, b) fmax((a), (b))
@@ -112,7 +163,8 @@ typedef int M;
 
 _Static_assert(PGR_BLOCK % PGR_LANES == 0, "a block is a whole number of vectors");
 
-/* The lanes of the build's vectors: 8 with explicit AVX-512 vectors, 1 where gcc vectorises per-robot lines. */
+/* The lanes of the build's vectors: 8 with explicit AVX-512 vectors, 4 with AVX2, 1 where gcc vectorises per-robot
+ * lines. */
 int32_t pgr_kernel_lanes(void) { return PGR_LANES; }
 
 typedef struct {
@@ -260,7 +312,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
         M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
         if (timing_out) maybe |= VGE(stp, VB(n_steps));
         if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
-        if (!(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
+        if (!MANY(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
             pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
             return;
         }
@@ -274,11 +326,11 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
     const M away = MNOT(near) & VLT(u1 * u1, stop_ratio2 * g2);
     const M stall = MNOT(conv) & slow & VLT(VABS(omega), VB(stop_turn)) &
-                    (complete ? away | (MALL(stall_at_goal != 0.0) & near) : away);
+                    (complete ? (M)(away | (MALL(stall_at_goal != 0.0) & near)) : away);
     const V cr = VLD(crossings + g);
-    const M chatter = complete ? VGE(cr - VLD(cross_base + g), VB(max_crossings)) : 0;
-    const M stop = complete ? stall | (MNOT(conv) & chatter) : stall;
-    const M tout = timing_out ? MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps)) : 0;
+    const M chatter = complete ? VGE(cr - VLD(cross_base + g), VB(max_crossings)) : MALL(0);
+    const M stop = complete ? (M)(stall | (MNOT(conv) & chatter)) : stall;
+    const M tout = timing_out ? (M)(MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps))) : MALL(0);
     const M go = active & MNOT(conv) & MNOT(stop) & MNOT(tout);
     const M cross = ((VLT(xi, zero) & VGT(xn, zero)) | (VGT(xi, zero) & VLT(xn, zero))) &
                     VGT(xn * xn + yn * yn, VB(pos_tol2));
@@ -310,21 +362,29 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
     const double n = q.n, lam = q.lam, L = q.wheelbase, T = q.tan_max, h = q.h;
     for (int32_t k = 0; k < chunk; k++) {
 #if PGR_EXPLICIT
-        for (long g = lo; g < hi; g += 2 * PGR_LANES) {
+        for (long g = lo; g < hi; g += PGR_PAIR * PGR_LANES) {
             const M on0 = VEQ(VLD(status + g), VB(0.0)); /* a robot of the vector runs */
-            const M on1 = g + PGR_LANES < hi ? VEQ(VLD(status + g + PGR_LANES), VB(0.0)) : 0;
+#if PGR_PAIR == 1
+            if (MANY(on0)) {
+                V u1[1], omega[1], xn[1], yn[1], tn[1];
+                pgr_dynamics(g, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
+                pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
+            }
+#else
+            const M on1 = g + PGR_LANES < hi ? VEQ(VLD(status + g + PGR_LANES), VB(0.0)) : MALL(0);
             V u1[2], omega[2], xn[2], yn[2], tn[2];
-            if (on0 && on1) {
+            if (MANY(on0) && MANY(on1)) {
                 pgr_dynamics(g, 2, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
                 pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
                 pgr_rules(g + PGR_LANES, &q, complete, timing_out, on1, u1[1], omega[1], xn[1], yn[1], tn[1],
                           PGR_STATE);
-            } else if (on0 || on1) {
-                const long gi = on0 ? g : g + PGR_LANES;
+            } else if (MANY(on0) || MANY(on1)) {
+                const long gi = MANY(on0) ? g : g + PGR_LANES;
                 pgr_dynamics(gi, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
-                pgr_rules(gi, &q, complete, timing_out, on0 ? on0 : on1, u1[0], omega[0], xn[0], yn[0], tn[0],
+                pgr_rules(gi, &q, complete, timing_out, MANY(on0) ? on0 : on1, u1[0], omega[0], xn[0], yn[0], tn[0],
                           PGR_STATE);
             }
+#endif
         }
 #else
         /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
@@ -587,27 +647,29 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
         const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
         for (int32_t k = 0; k < n_steps; k++) {
 #if PGR_EXPLICIT
-            for (long g = lo; g < hi; g += 2 * PGR_LANES) { /* two vectors side by side, as the engine's */
+            for (long g = lo; g < hi; g += PGR_PAIR * PGR_LANES) { /* vectors side by side, as the engine's */
                 V u1[2], omega[2], xn[2], yn[2], tn[2];
-                const int nv = g + PGR_LANES < hi ? 2 : 1;
-                if (nv == 2)
+                /* each case with its own stores: a store loop over a variable count puts the results on the stack */
+                if (PGR_PAIR == 2 && g + PGR_LANES < hi) {
                     pgr_dynamics(g, 2, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
-                else
+                    VSTA(x + g + PGR_LANES, xn[1]);
+                    VSTA(y + g + PGR_LANES, yn[1]);
+                    VSTA(th + g + PGR_LANES, tn[1]);
+                } else {
                     pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
-                for (int j = 0; j < nv; j++) {
-                    VST(x + g + j * PGR_LANES, (M)~0, xn[j]);
-                    VST(y + g + j * PGR_LANES, (M)~0, yn[j]);
-                    VST(th + g + j * PGR_LANES, (M)~0, tn[j]);
                 }
+                VSTA(x + g, xn[0]);
+                VSTA(y + g, yn[0]);
+                VSTA(th + g, tn[0]);
             }
 #else
 #pragma omp simd
             for (long g = lo; g < hi; g++) {
                 V u1, omega, xn, yn, tn;
                 pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
-                VST(x + g, (M)~0, xn);
-                VST(y + g, (M)~0, yn);
-                VST(th + g, (M)~0, tn);
+                VSTA(x + g, xn);
+                VSTA(y + g, yn);
+                VSTA(th + g, tn);
             }
 #endif
         }
@@ -620,9 +682,9 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
         for (int32_t k = 0; k < n_steps; k++) {
             V u1, omega, xn, yn, tn;
             pgr_dynamics(0, 1, b[0], b[1], b[2], &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
-            VST(b[0], (M)~0, xn);
-            VST(b[1], (M)~0, yn);
-            VST(b[2], (M)~0, tn);
+            VSTA(b[0], xn);
+            VSTA(b[1], yn);
+            VSTA(b[2], tn);
         }
         for (int a = 0; a < 3; a++)
             for (long j = 0; whole + j < count; j++) arr[a][whole + j] = b[a][j];

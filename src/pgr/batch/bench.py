@@ -10,8 +10,8 @@
   every lane active, no hybrid logic),
   on the same starts for 200 steps with the same threads, the median of five runs: what the hardware
   allows the engine. ``None`` where the C kernel is not available.
-* ``kernel_lanes``: the lanes of the kernel's vectors, 8 where it runs on explicit AVX-512 vectors, 1
-  where gcc vectorises its per-robot lines (``batch.c``); ``None`` without the kernel.
+* ``kernel_lanes``: the lanes of the kernel's vectors, 8 where it runs on explicit AVX-512 vectors, 4 on
+  explicit AVX2 vectors, 1 where gcc vectorises its per-robot lines (``batch.c``); ``None`` without the kernel.
 
 The engine runs ``repeats`` times (``limits.BENCH_REPEATS``, 3 by default), each run between two
 measurements of the limit (limit, engine, limit, engine, ..., limit): ``engine`` is the median of the

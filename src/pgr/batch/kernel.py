@@ -56,7 +56,7 @@ _LINK = ["-shared", "-fopenmp"]
 def _flags() -> list[str]:
     """The compile flags: ``_FLAGS``, and ``-DPGR_NO_EXPLICIT`` with ``PGR_KERNEL_PORTABLE=1`` in the
     environment: the build that runs the per-robot lines in gcc-vectorised loops (the 0.2 kernel's bits)
-    even where the explicit AVX-512 build would be chosen."""
+    even where an explicit (AVX-512 or AVX2) build would be chosen."""
     return _FLAGS + (["-DPGR_NO_EXPLICIT"] if os.environ.get("PGR_KERNEL_PORTABLE") == "1" else [])
 
 
@@ -251,7 +251,7 @@ def declare_prototypes(lib) -> None:
     ]
     lib.pgr_bare_steps.restype = None
     lib.pgr_kernel_lanes.argtypes = []
-    lib.pgr_kernel_lanes.restype = ctypes.c_int32  # 8: explicit AVX-512 vectors; 1: per-robot lines gcc vectorises
+    lib.pgr_kernel_lanes.restype = ctypes.c_int32  # 8 / 4: explicit AVX-512 / AVX2; 1: per-robot lines
 
 
 def load_kernel():
