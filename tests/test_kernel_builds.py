@@ -235,6 +235,46 @@ def test_a_lane_takes_a_ready_robot_of_the_reserve_with_its_own_clock(builds, na
         assert alone[j][0] == a[k, 17], k
 
 
+@pytest.mark.parametrize("name", ["default", "portable"])
+def test_the_running_robots_gather_in_the_first_lanes_when_the_reserve_has_none_ready(builds, name):
+    """Explicit vectors: lanes left idle after the reserve's ready robots are taken (here it has none) are filled by
+    the block's last running robots, every row of the two columns swapped, so that the vectors after the running
+    robots are skipped; each robot then ends its samples with the same numbers as in a block of its own. The
+    portable build runs every lane anyway and moves no robot."""
+    lib = builds[name]
+    p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 1000, Termination())
+    n, idle = 32, [1, 4, 6, 9, 13, 14, 20, 27]
+    s = _starts(9, n, 3.0)
+    a = lane_rows(len(_Lanes.ARRAYS), n)
+    a[:] = 0.0
+    a[:3] = s.T
+    a[3], a[4] = G.lam1, G.lam2
+    a[ID_ROW] = np.arange(float(n))
+    a[6] = np.arange(float(n))  # clocks
+    a[5, idle] = [1.0, 5.0, 6.0, 1.0, 3.0, 5.0, 6.0, 1.0]  # converged, in a manoeuvre, no robot, timed out
+    before = a.copy()
+    ready, nready = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    rows = [a[k].ctypes.data for k in KERNEL_ROWS]
+    lib.pgr_batch_chunk_refill_at(n, ctypes.addressof(p), 16, 1, *rows, None, a.ctypes.data, a.strides[0] // 8,
+                                  len(a), ready.ctypes.data, nready.ctypes.data)  # fmt: skip
+    running = [i for i in range(n) if i not in idle]
+    if lib.pgr_kernel_lanes() > 1:
+        assert sorted(a[ID_ROW, : len(running)]) == running  # the running robots in the first lanes
+        assert (a[5, : len(running)] == 0.0).all()
+    else:
+        assert np.array_equal(a[ID_ROW], before[ID_ROW])
+    for col in range(n):  # every robot by its id
+        rid = int(a[ID_ROW, col])
+        if rid in idle:
+            assert np.array_equal(a[:, col], before[:, rid]), rid  # waiting, untouched
+            continue
+        alone = [np.full(8, before[k, rid]) for k in KERNEL_ROWS]  # in every lane of a vector, no reserve
+        lib.pgr_batch_chunk(8, ctypes.byref(p), 16, 1, *alone, None)
+        for j, k in enumerate(KERNEL_ROWS):
+            assert alone[j][0] == a[k, col], (rid, k)
+        assert a[6, col] == before[6, rid] + 16.0
+
+
 def _run_with_reserve(lib, p, starts, gains, base, lanes):
     """Every robot to its end (status 2, a stop, counts as one here), the first ``lanes`` in the kernel's lanes and
     the rest in the reserve, taken as lanes free up; the rows in the robots' order."""

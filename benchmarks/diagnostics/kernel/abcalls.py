@@ -53,6 +53,7 @@ for lib in libs:
     fb.argtypes = [ctypes.c_long, V, ctypes.c_int32, ctypes.c_int32, V, V, V, ctypes.c_double, ctypes.c_double]
     st.append((A, f, B, fb))
 T = [[[], []] for _ in specs]
+R = [[] for _ in specs]  # robot-steps taken in each hybrid call (a robot that ended takes none)
 for c in range(calls):
     for i, (A, f, B, fb) in enumerate(st):
         if c % 20 == 0:
@@ -62,15 +63,23 @@ for c in range(calls):
             A[4] = G.lam2
             B[:] = S.T
         A[5] = 0.0
+        s0 = A[6].sum()
         c0 = time.thread_time()
         f(N, ctypes.addressof(p), chunk, 1, *[A[k].ctypes.data for k in range(14)], None)
         T[i][0].append(time.thread_time() - c0)
+        R[i].append(A[6].sum() - s0)
         c0 = time.thread_time()
         fb(N, ctypes.addressof(p), chunk, 1, B[0].ctypes.data, B[1].ctypes.data, B[2].ctypes.data, G.lam1, G.lam2)
         T[i][1].append(time.thread_time() - c0)
 n = N * chunk / 1e6
-for s, (h, b) in zip(specs, T):
+for s, (h, b), r in zip(specs, T, R):
     h, b = np.array(h), np.array(b)
+    # robot-steps per CPU second of the hybrid call against the bare step's lane-steps, call by call
+    hs = np.array(r) / h / 1e6
+    print(
+        f"{s:50s} hybrid robot-steps p90 {np.percentile(hs, 90):5.1f} med {np.median(hs):5.1f} M/s  "
+        f"(ran {np.mean(r) / (N * chunk):.3f} of the lane-samples)  vs bare p10 {hs.size and np.percentile(hs, 90) / (n / np.percentile(b, 10)):.3f}"
+    )
     print(
         f"{s:50s} hybrid p10 {n / np.percentile(h, 10):5.1f} med {n / np.median(h):5.1f}  bare p10 {n / np.percentile(b, 10):5.1f} med {n / np.median(b):5.1f}  h/b p10 {np.percentile(b, 10) / np.percentile(h, 10):.3f} med {np.median(b) / np.median(h):.3f}"
     )

@@ -428,6 +428,30 @@ static int pgr_take_ready(long lane, const pgr_reserve *r)
     return 1;
 }
 
+#if PGR_EXPLICIT
+/* The running robots of lanes lo .. hi to the lowest of them: the last running lane and the first idle one swap
+ * their columns in every row of the reserve's state (as pgr_take_ready does), until no idle lane is below a
+ * running one. A robot's numbers do not depend on its lane; the driver finds its robots by their id row. (The
+ * portable build runs every lane of its loop anyway: it gathers none.) */
+static void pgr_gather(long lo, long hi, const double *status, const pgr_reserve *r)
+{
+    long i = lo, j = hi - 1;
+    for (;;) {
+        while (i < j && status[i] == 0.0) i++;
+        while (j > i && status[j] != 0.0) j--;
+        if (i >= j) break;
+        double *base = r->state;
+        for (int32_t k = 0; k < r->rows; k++, base += r->stride) {
+            const double t = base[i];
+            base[i] = base[j];
+            base[j] = t;
+        }
+        i++;
+        j--;
+    }
+}
+#endif
+
 /* A block of robots for up to `chunk` samples, in segments of PGR_SEGMENT samples. Before each segment the lanes
  * whose robots no longer run take ready robots of the reserve (if any), the block stops when none of its robots
  * runs, and the segment runs in the copy of the loop for this model, strategy and clock. */
@@ -460,10 +484,20 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
             }
         }
         if (running == 0.0) break;
+        long end = hi; /* the segment runs lanes lo .. end */
+#if PGR_EXPLICIT
+        /* lanes still idle (the reserve had too few ready robots): the running robots move to the block's first
+           lanes, and the segment runs only the vectors that hold them, instead of running vectors with idle lanes */
+        if (reserve && running < (double)(hi - lo)) {
+            pgr_gather(lo, hi, status, reserve);
+            const long r = (long)running;
+            end = lo + (r + PGR_LANES - 1) / PGR_LANES * PGR_LANES;
+        }
+#endif
         /* a robot's clock grows by at most one a sample */
         const int timing_out = latest + (double)seg - 1.0 >= p->n_steps;
 #define PGR_RUN(CAR, COMPLETE, TIMING_OUT)                                                                            \
-    run_block_as(lo, hi, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings,        \
+    run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings,        \
                  u1_at_stop, u1_sign, reversals, path, kappa, cross_base)
         if (p->is_car) {
             if (complete) {

@@ -1,0 +1,63 @@
+"""Kernel builds A/B on pgr bench's own workload: for each build in turn, round by round, the limit (the bare step),
+one engine run (simulate_batch, lambda2 switching, the bench's starts) and the limit again, each build swapped in
+as the library pgr.batch loads. Prints each build's engine rate and its ratio to the mean of the limits around it
+(per CPU second), the median over the rounds, and the spread.
+
+usage: engab.py SRC.c[:EXTRA FLAGS] ...   ROUNDS= (5), STARTS= (100000), TH= threads (1), HORIZON= s (20)"""
+
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _builds import compile_kernel
+
+from pgr.batch import kernel as K
+from pgr.batch.bench import _limit
+from pgr.batch.engine import simulate_batch
+from pgr.hybrid.switching import SwitchingConfig
+from pgr.laws.pgr_origin import PGROriginGains
+from pgr.models import Car
+
+if len(sys.argv) < 2:
+    sys.exit(__doc__)
+try:
+    rounds, n = int(os.environ.get("ROUNDS", 5)), int(os.environ.get("STARTS", 100_000))
+    th, dur = int(os.environ.get("TH", 1)), float(os.environ.get("HORIZON", 20.0))
+except ValueError as exc:
+    sys.exit(f"engab.py: {exc} (ROUNDS, STARTS and TH are integers, HORIZON a number)")
+for spec in sys.argv[1:]:
+    if not Path(spec.partition(":")[0]).is_file():
+        sys.exit(f"engab.py: no such source file: {spec.partition(':')[0]}")
+if K.load_kernel() is None:
+    sys.exit("engab.py: needs the C kernel (pgr.batch.kernel), which is not available here")
+td = Path(tempfile.mkdtemp())
+libs = []
+for i, spec in enumerate(sys.argv[1:]):
+    src, _, extra = spec.partition(":")
+    libs.append(compile_kernel(src, extra.split(), td, f"v{i}", declare=True))
+car, g = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
+rng = np.random.default_rng(0)
+S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
+sw = SwitchingConfig("lambda2", 0.02)
+eng = [[] for _ in libs]
+rat = [[] for _ in libs]
+for r in range(rounds):
+    for i, lib in enumerate(libs):
+        K._LIB = lib  # what load_kernel() returns from now on
+        simulate_batch(car, g, S[:64], duration=0.1, control_period=0.01)
+        before = _limit(car, g, S, th)[1]
+        c0 = time.process_time()
+        b = simulate_batch(car, g, S, duration=dur, control_period=0.01, switching=sw, threads=th)
+        rate = b.steps / (time.process_time() - c0)
+        after = _limit(car, g, S, th)[1]
+        eng[i].append(rate / 1e6)
+        rat[i].append(rate / (0.5 * (before + after)))
+for spec, e, q in zip(sys.argv[1:], eng, rat):
+    print(
+        f"{spec:45s} engine med {np.median(e):5.1f} M per CPU s ({min(e):5.1f}-{max(e):5.1f});  "
+        f"engine / limit med {np.median(q):.3f} ({min(q):.3f}-{max(q):.3f})  [{' '.join(f'{x:.3f}' for x in q)}]"
+    )
