@@ -39,7 +39,9 @@ for spec in sys.argv[1:]:
         sys.exit(f"absnap.py: no such source file: {spec.partition(':')[0]}")
 CAR, G = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
 td = Path(tempfile.mkdtemp())
-libs = [compile_kernel(s.partition(":")[0], s.partition(":")[2].split(), td, f"v{i}") for i, s in enumerate(sys.argv[1:])]
+libs = [
+    compile_kernel(s.partition(":")[0], s.partition(":")[2].split(), td, f"v{i}") for i, s in enumerate(sys.argv[1:])
+]
 N, chunk, AT = 8192, 64, (0, 3, 10, 30)
 rng = np.random.default_rng(0)
 S = np.column_stack([rng.uniform(-5, 5, N), rng.uniform(-5, 5, N), rng.uniform(-math.pi, math.pi, N)])
@@ -47,9 +49,20 @@ p = kernel_params(CAR, G, 0.01, 2000, Termination(), SwitchingConfig("lambda2", 
 V = ctypes.c_void_p
 for lib in libs:
     lib.pgr_batch_chunk.argtypes = [ctypes.c_long, V, ctypes.c_int32, ctypes.c_int32] + [V] * 15
-    lib.pgr_batch_chunk_refill.argtypes = [ctypes.c_long, V, ctypes.c_int32, ctypes.c_int32] + [V] * 16 + [
-        ctypes.c_long, ctypes.c_int32, V, V]
-    lib.pgr_bare_steps.argtypes = [ctypes.c_long, V, ctypes.c_int32, ctypes.c_int32, V, V, V, ctypes.c_double, ctypes.c_double]
+    lib.pgr_batch_chunk_refill.argtypes = (
+        [ctypes.c_long, V, ctypes.c_int32, ctypes.c_int32] + [V] * 16 + [ctypes.c_long, ctypes.c_int32, V, V]
+    )
+    lib.pgr_bare_steps.argtypes = [
+        ctypes.c_long,
+        V,
+        ctypes.c_int32,
+        ctypes.c_int32,
+        V,
+        V,
+        V,
+        ctypes.c_double,
+        ctypes.c_double,
+    ]
 READY, NREADY = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
 
 
@@ -90,7 +103,9 @@ for c in range(calls):
             work[i][j] = W[6].sum() - s0
         B[:] = S.T
         c0 = time.thread_time()
-        lib.pgr_bare_steps(N, ctypes.addressof(p), chunk, 1, B[0].ctypes.data, B[1].ctypes.data, B[2].ctypes.data, G.lam1, G.lam2)
+        lib.pgr_bare_steps(
+            N, ctypes.addressof(p), chunk, 1, B[0].ctypes.data, B[1].ctypes.data, B[2].ctypes.data, G.lam1, G.lam2
+        )
         Tb[i].append(time.thread_time() - c0)
 for spec, t, tb, w in zip(sys.argv[1:], T, Tb, work):
     hyb = sum(w) / sum(np.percentile(x, 10) for x in t) / 1e6
