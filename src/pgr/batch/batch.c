@@ -67,6 +67,8 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #define MNOT(m) ((M)~(m))
 #define MALL(b) ((b) ? (M)0xFF : (M)0) /* a test of one value (a setting) for every lane */
 #define MANY(m) ((m) != 0) /* the test holds in some lane */
+#define MFULL(m) ((m) == (M)0xFF) /* in every lane */
+#define PGR_BLEND 0 /* a store under a test is one instruction */
 #define VSEL(m, a, b) _mm512_mask_blend_pd((m), (b), (a)) /* m ? a : b */
 #define VABS(a) _mm512_abs_pd(a)
 #define VMAX(a, b) _mm512_max_pd((a), (b))
@@ -98,8 +100,10 @@ extern __m256d _ZGVdN4v_atan(__m256d);
 #define VLD(p) _mm256_loadu_pd(p)
 #ifdef PGR_MASKSTORE
 #define VST(p, m, v) _mm256_maskstore_pd((p), (m), (v))
+#define PGR_BLEND 0
 #else
 #define VST(p, m, v) _mm256_storeu_pd((p), _mm256_blendv_pd(_mm256_loadu_pd(p), (v), PGR_MD(m)))
+#define PGR_BLEND 1 /* a store under a test is a load, a blend and a store */
 #endif
 #define VSTA(p, v) _mm256_storeu_pd((p), (v))
 #define VLT(a, b) PGR_CMP(a, b, _CMP_LT_OQ)
@@ -111,6 +115,7 @@ extern __m256d _ZGVdN4v_atan(__m256d);
 #define MNOT(m) (~(m))
 #define MALL(b) _mm256_set1_epi64x((b) ? -1 : 0)
 #define MANY(m) (!_mm256_testz_si256((m), (m)))
+#define MFULL(m) (_mm256_movemask_pd(PGR_MD(m)) == 0xF)
 #define VSEL(m, a, b) _mm256_blendv_pd((b), (a), PGR_MD(m)) /* m ? a : b */
 #define VABS(a) _mm256_andnot_pd(_mm256_set1_pd(-0.0), (a))
 #define VMAX(a, b) _mm256_max_pd((a), (b))
@@ -144,6 +149,8 @@ typedef int M;
 #define MNOT(m) (!(m))
 #define MALL(b) (b)
 #define MANY(m) (m)
+#define MFULL(m) (m)
+#define PGR_BLEND 0
 #define VSEL(m, a, b) ((m) ? (a) : (b))
 #define VABS(a) fabs(a)
 #define VMAX(a, b) fmax((a), (b))
@@ -257,21 +264,30 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
 }
 
 /* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
- * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). */
+ * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). full (a constant): `go` is known to be set in every
+ * lane, and the stores are whole (where a store under a test is a blend with the old numbers, PGR_BLEND, a whole
+ * store saves a load and a blend: the plain step 5 % faster on AVX2, BENCHMARKS.md). */
+#define PGR_VST(p, m, v)                                                                                               \
+    do {                                                                                                               \
+        if (full) VSTA((p), (v));                                                                                      \
+        else VST((p), (m), (v));                                                                                       \
+    } while (0)
 static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M moving, V xn, V yn, V tn, V stp, V au1,
                                                              V omega, double h, double *x, double *y, double *th,
-                                                             double *steps, double *path, double *kappa)
+                                                             double *steps, double *path, double *kappa,
+                                                             const int full)
 {
-    VST(x + g, go, xn);
-    VST(y + g, go, yn);
-    VST(th + g, go, tn);
-    VST(steps + g, go, stp + 1.0);
+    PGR_VST(x + g, go, xn);
+    PGR_VST(y + g, go, yn);
+    PGR_VST(th + g, go, tn);
+    PGR_VST(steps + g, go, stp + 1.0);
     /* fused by hand (where the machine has a multiply-add): gcc's contraction of a * b + c depends on the code
        around it (an earlier version of the paired loop fused this product in one copy and not in the other), and
        a robot's bits must not depend on the copy of the loop it runs in */
-    VST(path + g, go, VFMA(au1, VB(h), VLD(path + g)));
-    VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
+    PGR_VST(path + g, go, VFMA(au1, VB(h), VLD(path + g)));
+    PGR_VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
 }
+#undef PGR_VST
 
 /* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
@@ -313,7 +329,10 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
         if (timing_out) maybe |= VGE(stp, VB(n_steps));
         if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
         if (!MANY(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
-            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
+            if (PGR_BLEND && MFULL(active)) /* every lane runs (the usual case) */
+                pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 1);
+            else
+                pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 0);
             return;
         }
     }
@@ -341,7 +360,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     /* the status changes at most once: conv, stop and tout exclude each other */
     VST(status + g, active & (conv | stop | tout), VSEL(conv, one, VSEL(stop, VB(2.0), VB(3.0))));
     VST(u1_at_stop + g, active & stop, u1);
-    pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa);
+    pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 0);
     VST(u1_sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
     VST(crossings + g, go & cross, cr + 1.0);
     VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
