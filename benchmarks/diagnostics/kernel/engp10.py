@@ -57,7 +57,9 @@ for r in range(runs):
         K._LIB = lib  # what load_kernel() returns from now on
         prof: dict = {}
         c0 = time.process_time()
-        b = simulate_batch(car, g, S, duration=dur, control_period=0.01, switching=sw, threads=1, lanes=lanes, profile=prof)
+        b = simulate_batch(
+            car, g, S, duration=dur, control_period=0.01, switching=sw, threads=1, lanes=lanes, profile=prof
+        )
         te[i].append(time.process_time() - c0)
         tk[i].append(sum(w["kernel_cpu_seconds"] for w in prof["workers"]))
         steps = b.steps

@@ -15,7 +15,8 @@
  * agree to rounding (tests/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
  * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.batch); inside a chunk a
- * lane whose robot ended or stopped takes a ready robot of the driver's reserve (pgr_batch_chunk_refill). Compiled by
+ * lane whose robot ended or stopped takes a ready robot of the driver's reserve, and where none is ready the block's
+ * running robots gather in its first lanes (explicit builds; pgr_batch_chunk_refill, pgr_gather). Compiled by
  * pgr.batch on first use with -O3 -march=native -ffast-math -fno-associative-math -fno-reciprocal-math
  * -fopenmp; every division is guarded, every special value (x = 0, the origin) is a select, so
  * finite-math-only is safe for finite inputs. */
@@ -578,7 +579,8 @@ static inline void pgr_clocks(double *wall, double *cpu)
  * thread adds its wall and CPU seconds inside blocks and the number of blocks it ran, the load balance of the call.
  * The reserve (state, stride, rows, ready, nready; ready NULL: none, see pgr_reserve): a lane whose robot ends,
  * stops or starts a manoeuvre takes a ready robot of the reserve at the next segment, the robot that left waits
- * in the reserve's column for the driver. The robots past the last whole vector take none. */
+ * in the reserve's column for the driver; lanes left idle then take the block's last running robots (pgr_gather,
+ * explicit builds). The robots past the last whole vector take none. */
 void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
                             double *x, double *y, double *th, const double *lam1, const double *lam2,
                             double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,

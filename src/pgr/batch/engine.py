@@ -29,7 +29,9 @@ its lanes) of robots ready to run: inside a chunk, a lane whose robot ends, stop
 manoeuvre takes the next of them at the kernel's next segment (16 samples), and the robot that left
 waits in the reserve for the driver, so a stop no longer leaves its lane idle until the chunk ends
 and chunks can be long (256 samples: the driver's work between chunks is a quarter of what it was
-at 64). No barrier joins the workers between chunks: the
+at 64). Where the reserve has no ready robot, the kernel moves the running robots of a block to its first lanes
+(explicit vector builds), so that no vector runs with idle lanes; the driver finds its robots by their id row.
+No barrier joins the workers between chunks: the
 driver's work between chunks (switches, manoeuvre plans) runs in parallel, a worker that the
 machine deschedules does not hold the others up, and the lanes stay full until the queue is empty.
 A batch of fewer than :data:`MIN_STARTS_PER_THREAD` starts a thread runs on fewer threads. A robot's
