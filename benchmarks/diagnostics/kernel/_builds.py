@@ -34,3 +34,21 @@ def compile_kernel(src: str, extra: list[str], out_dir: Path, name: str, declare
     if declare:
         K.declare_prototypes(lib)
     return lib
+
+
+def builds_of(script: str, specs: list[str], declare: bool = True) -> list[ctypes.CDLL]:
+    """The builds named on a diagnostic's command line (``SRC.c[:EXTRA FLAGS]``), compiled into a temporary folder,
+    or the script's exit with a one-line error (a missing source, no C kernel here)."""
+    import sys
+    import tempfile
+
+    for spec in specs:
+        if not Path(spec.partition(":")[0]).is_file():
+            sys.exit(f"{script}: no such source file: {spec.partition(':')[0]}")
+    if K.load_kernel() is None:
+        sys.exit(f"{script}: needs the C kernel (pgr.batch.kernel), which is not available here")
+    td = Path(tempfile.mkdtemp())
+    return [
+        compile_kernel(s.partition(":")[0], s.partition(":")[2].split(), td, f"v{i}", declare=declare)
+        for i, s in enumerate(specs)
+    ]

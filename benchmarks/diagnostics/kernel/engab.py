@@ -9,12 +9,10 @@ usage: engab.py SRC.c[:EXTRA FLAGS] ...   ROUNDS= (5), STARTS= (100000), TH= thr
 import math
 import os
 import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-from _builds import compile_kernel
+from _builds import builds_of
 
 from pgr.batch import kernel as K
 from pgr.batch.bench import _limit
@@ -30,16 +28,7 @@ try:
     th, dur = int(os.environ.get("TH", 1)), float(os.environ.get("HORIZON", 20.0))
 except ValueError as exc:
     sys.exit(f"engab.py: {exc} (ROUNDS, STARTS and TH are integers, HORIZON a number)")
-for spec in sys.argv[1:]:
-    if not Path(spec.partition(":")[0]).is_file():
-        sys.exit(f"engab.py: no such source file: {spec.partition(':')[0]}")
-if K.load_kernel() is None:
-    sys.exit("engab.py: needs the C kernel (pgr.batch.kernel), which is not available here")
-td = Path(tempfile.mkdtemp())
-libs = []
-for i, spec in enumerate(sys.argv[1:]):
-    src, _, extra = spec.partition(":")
-    libs.append(compile_kernel(src, extra.split(), td, f"v{i}", declare=True))
+libs = builds_of("engab.py", sys.argv[1:])
 car, g = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
 rng = np.random.default_rng(0)
 S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])

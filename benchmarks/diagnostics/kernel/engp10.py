@@ -10,12 +10,10 @@ import ctypes
 import math
 import os
 import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-from _builds import compile_kernel
+from _builds import builds_of
 
 from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params, lane_rows, simulate_batch
@@ -31,16 +29,7 @@ try:
     lanes, dur = int(os.environ.get("LANES", 2048)), float(os.environ.get("HORIZON", 20.0))
 except ValueError as exc:
     sys.exit(f"engp10.py: {exc} (RUNS, STARTS and LANES are integers, HORIZON a number)")
-for spec in sys.argv[1:]:
-    if not Path(spec.partition(":")[0]).is_file():
-        sys.exit(f"engp10.py: no such source file: {spec.partition(':')[0]}")
-if K.load_kernel() is None:
-    sys.exit("engp10.py: needs the C kernel (pgr.batch.kernel), which is not available here")
-td = Path(tempfile.mkdtemp())
-libs = [
-    compile_kernel(s.partition(":")[0], s.partition(":")[2].split(), td, f"v{i}", declare=True)
-    for i, s in enumerate(sys.argv[1:])
-]
+libs = builds_of("engp10.py", sys.argv[1:])
 car, g = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
 rng = np.random.default_rng(0)
 S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
