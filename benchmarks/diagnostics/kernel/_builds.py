@@ -52,3 +52,19 @@ def builds_of(script: str, specs: list[str], declare: bool = True) -> list[ctype
         compile_kernel(s.partition(":")[0], s.partition(":")[2].split(), td, f"v{i}", declare=declare)
         for i, s in enumerate(specs)
     ]
+
+
+def bench_workload(n: int):
+    """pgr bench's workload (pgr.batch.bench.run_bench): the car, the gains, ``n`` starts of seed 0 and the
+    lambda2 switching."""
+    import math
+
+    import numpy as np
+
+    from pgr.hybrid.switching import SwitchingConfig
+    from pgr.laws.pgr_origin import PGROriginGains
+    from pgr.models import Car
+
+    rng = np.random.default_rng(0)
+    S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
+    return Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), S, SwitchingConfig("lambda2", 0.02)

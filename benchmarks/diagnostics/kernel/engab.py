@@ -6,20 +6,16 @@ inside the kernel, from its clocks).
 
 usage: engab.py SRC.c[:EXTRA FLAGS] ...   ROUNDS= (5), STARTS= (100000), TH= threads (1), HORIZON= s (20)"""
 
-import math
 import os
 import sys
 import time
 
 import numpy as np
-from _builds import builds_of
+from _builds import bench_workload, builds_of
 
 from pgr.batch import kernel as K
 from pgr.batch.bench import _limit
 from pgr.batch.engine import simulate_batch
-from pgr.hybrid.switching import SwitchingConfig
-from pgr.laws.pgr_origin import PGROriginGains
-from pgr.models import Car
 
 if len(sys.argv) < 2:
     sys.exit(__doc__)
@@ -29,10 +25,7 @@ try:
 except ValueError as exc:
     sys.exit(f"engab.py: {exc} (ROUNDS, STARTS and TH are integers, HORIZON a number)")
 libs = builds_of("engab.py", sys.argv[1:])
-car, g = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
-rng = np.random.default_rng(0)
-S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
-sw = SwitchingConfig("lambda2", 0.02)
+car, g, S, sw = bench_workload(n)
 eng = [[] for _ in libs]
 rat = [[] for _ in libs]
 kern = [[] for _ in libs]  # the kernel's own CPU (its clocks): robot-steps per kernel CPU s

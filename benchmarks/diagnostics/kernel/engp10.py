@@ -7,20 +7,16 @@ interference only slows a run): the engine's robot-steps per CPU s, the bare ste
 usage: engp10.py SRC.c[:EXTRA FLAGS] ...   RUNS= (20), STARTS= (25000), LANES= (2048), HORIZON= s (20)"""
 
 import ctypes
-import math
 import os
 import sys
 import time
 
 import numpy as np
-from _builds import builds_of
+from _builds import bench_workload, builds_of
 
 from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params, lane_rows, simulate_batch
 from pgr.hybrid.rules import Termination
-from pgr.hybrid.switching import SwitchingConfig
-from pgr.laws.pgr_origin import PGROriginGains
-from pgr.models import Car
 
 if len(sys.argv) < 2:
     sys.exit(__doc__)
@@ -30,10 +26,7 @@ try:
 except ValueError as exc:
     sys.exit(f"engp10.py: {exc} (RUNS, STARTS and LANES are integers, HORIZON a number)")
 libs = builds_of("engp10.py", sys.argv[1:])
-car, g = Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1)
-rng = np.random.default_rng(0)
-S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
-sw = SwitchingConfig("lambda2", 0.02)
+car, g, S, sw = bench_workload(n)
 NB, CH = 8192, 64
 p = kernel_params(car, g, 0.01, CH, Termination())
 B = lane_rows(3, NB)
