@@ -1,7 +1,7 @@
 """Kernel builds A/B on a small copy of pgr bench's workload, run by run: STARTS starts (lambda2 switching, the bench's
 gains) on one thread with LANES lanes (the bench's proportion of starts to lanes: 200 000 starts on two workers of
 16 384 lanes), each build swapped in as the library pgr.batch loads, builds alternated run by run, and between runs
-the bare step (8 192 robots, 64 samples) of the same build. The 10th percentile of each one's CPU time (the machine's
+the bare step (8 192 robots or STARTS if fewer, 64 samples) of the same build. The 10th percentile of each one's CPU time (the machine's
 interference only slows a run): the engine's robot-steps per CPU s, the bare step's, and their ratio.
 
 usage: engp10.py SRC.c[:EXTRA FLAGS] ...   RUNS= (20), STARTS= (25000), LANES= (2048), HORIZON= s (20)"""
@@ -27,7 +27,7 @@ except ValueError as exc:
     sys.exit(f"engp10.py: {exc} (RUNS, STARTS and LANES are integers, HORIZON a number)")
 libs = builds_of("engp10.py", sys.argv[1:])
 car, g, S, sw = bench_workload(n)
-NB, CH = 8192, 64
+NB, CH = min(8192, n), 64
 p = kernel_params(car, g, 0.01, CH, Termination())
 B = lane_rows(3, NB)
 te = [[] for _ in libs]
