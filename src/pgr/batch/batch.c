@@ -267,7 +267,7 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
 /* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
  * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). full (a constant): `go` is known to be set in every
  * lane, and the stores are whole (where a store under a test is a blend with the old numbers, PGR_BLEND, a whole
- * store saves a load and a blend: the plain step 5 % faster on AVX2, BENCHMARKS.md). */
+ * store saves a load and a blend: the plain step 1.5-2.5 % faster on AVX2, BENCHMARKS.md). */
 #define PGR_VST(p, m, v)                                                                                               \
     do {                                                                                                               \
         if (full) VSTA((p), (v));                                                                                      \
