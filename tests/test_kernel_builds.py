@@ -137,13 +137,14 @@ def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case, alon
     """The explicit build steps two vectors side by side where both have a running robot and one alone where its
     neighbour's robots have all ended: a robot's numbers are the same to the bit either way (a product that gcc fused
     into a multiply-add in one copy of the loop and not in the other once changed the path length by an ulp). Either
-    vector of a pair alone (alone: 0, the first; 1, the second), on 33 vectors (with 8 lanes the last one has no
-    neighbour) and 5 robots past them (run_tail)."""
+    vector of a pair alone (alone: 0, the first; 1, the second), on 33 vectors of 8 lanes (the last one has no
+    neighbour; with 4 lanes a block holds an even number of vectors, and a vector is alone only where its
+    neighbour's robots have ended or, after a gather, past the running robots) and 5 robots past them (run_tail)."""
     model, term, sw, n_steps = CASES[case]
     p = kernel_params(model, G, 0.01, n_steps, term, sw)
     lib = builds["default"]
     lanes = max(int(lib.pgr_kernel_lanes()), 4)  # the portable build (1) has no vectors: any grouping holds
-    starts = _starts(3, lanes * 33 + 5, 2.0)
+    starts = _starts(3, 8 * 33 + 5, 2.0)
     rng = np.random.default_rng(4)
     gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
     base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
@@ -235,15 +236,15 @@ def test_a_lane_takes_a_ready_robot_of_the_reserve_with_its_own_clock(builds, na
         assert alone[j][0] == a[k, 17], k
 
 
-@pytest.mark.parametrize("name", ["default", "portable"])
-def test_the_running_robots_gather_in_the_first_lanes_when_the_reserve_has_none_ready(builds, name):
+def test_the_running_robots_gather_in_the_first_lanes_when_the_reserve_has_none_ready(builds):
     """Explicit vectors: lanes left idle after the reserve's ready robots are taken (here it has none) are filled by
-    the block's last running robots, every row of the two columns swapped, so that the vectors after the running
-    robots are skipped; each robot then ends its samples with the same numbers as in a block of its own. The
-    portable build runs every lane anyway and moves no robot."""
-    lib = builds[name]
+    the block's last running robots, every row of the two columns swapped, and the segment runs only the vectors
+    that hold them. 25 running robots in 32 lanes (not a whole number of vectors), three segments: the running
+    robots sit in the first lanes, the idle ones keep their numbers, and every robot ends with the same events and
+    counts as in the portable build (which runs every lane and moves no robot) and the same numbers as in a block of
+    its own."""
     p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 1000, Termination())
-    n, idle = 32, [1, 4, 6, 9, 13, 14, 20, 27]
+    n, idle = 32, [1, 4, 6, 9, 13, 20, 27]
     s = _starts(9, n, 3.0)
     a = lane_rows(len(_Lanes.ARRAYS), n)
     a[:] = 0.0
@@ -251,34 +252,44 @@ def test_the_running_robots_gather_in_the_first_lanes_when_the_reserve_has_none_
     a[3], a[4] = G.lam1, G.lam2
     a[ID_ROW] = np.arange(float(n))
     a[6] = np.arange(float(n))  # clocks
-    a[5, idle] = [1.0, 5.0, 6.0, 1.0, 3.0, 5.0, 6.0, 1.0]  # converged, in a manoeuvre, no robot, timed out
+    a[5, idle] = [1.0, 5.0, 6.0, 1.0, 3.0, 6.0, 1.0]  # converged, in a manoeuvre, no robot, timed out
     before = a.copy()
-    ready, nready = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-    rows = [a[k].ctypes.data for k in KERNEL_ROWS]
-    lib.pgr_batch_chunk_refill_at(n, ctypes.addressof(p), 16, 1, *rows, None, a.ctypes.data, a.strides[0] // 8,
-                                  len(a), ready.ctypes.data, nready.ctypes.data)  # fmt: skip
     running = [i for i in range(n) if i not in idle]
-    if lib.pgr_kernel_lanes() > 1:
-        assert sorted(a[ID_ROW, : len(running)]) == running  # the running robots in the first lanes
-        assert (a[5, : len(running)] == 0.0).all()
-    else:
-        assert np.array_equal(a[ID_ROW], before[ID_ROW])
-    for col in range(n):  # every robot by its id
-        rid = int(a[ID_ROW, col])
-        if rid in idle:
-            assert np.array_equal(a[:, col], before[:, rid]), rid  # waiting, untouched
-            continue
-        alone = [np.full(8, before[k, rid]) for k in KERNEL_ROWS]  # in every lane of a vector, no reserve
-        lib.pgr_batch_chunk(8, ctypes.byref(p), 16, 1, *alone, None)
-        for j, k in enumerate(KERNEL_ROWS):
-            assert alone[j][0] == a[k, col], (rid, k)
-        assert a[6, col] == before[6, rid] + 16.0
+    out = {}
+    for name in ("default", "portable"):
+        lib, b = builds[name], before.copy()
+        ready, nready = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        rows = [b[k].ctypes.data for k in KERNEL_ROWS]
+        lib.pgr_batch_chunk_refill_at(n, ctypes.addressof(p), 48, 1, *rows, None, b.ctypes.data, b.strides[0] // 8,
+                                      len(b), ready.ctypes.data, nready.ctypes.data)  # fmt: skip
+        out[name] = b[:, np.argsort(b[ID_ROW])]  # the columns in the robots' order
+        if lib.pgr_kernel_lanes() > 1:
+            assert sorted(b[ID_ROW, : len(running)]) == running  # the running robots in the first lanes
+        else:
+            assert np.array_equal(b[ID_ROW], before[ID_ROW])
+        for rid in range(n):
+            col = out[name][:, rid]
+            if rid in idle:
+                assert np.array_equal(col, before[:, rid]), rid  # waiting, untouched
+                continue
+            alone = [np.full(8, before[k, rid]) for k in KERNEL_ROWS]  # in every lane of a vector, no reserve
+            lib.pgr_batch_chunk(8, ctypes.byref(p), 48, 1, *alone, None)
+            for j, k in enumerate(KERNEL_ROWS):
+                assert alone[j][0] == col[k], (name, rid, k)
+            assert col[6] == before[6, rid] + 48.0
+    for k in EVENTS:
+        assert np.array_equal(out["default"][k], out["portable"][k]), k
+    for k in ROUNDED:
+        np.testing.assert_allclose(out["default"][k], out["portable"][k], rtol=1e-7, atol=1e-9, err_msg=f"array {k}")
 
 
 def _run_with_reserve(lib, p, starts, gains, base, lanes):
     """Every robot to its end (status 2, a stop, counts as one here), the first ``lanes`` in the kernel's lanes and
-    the rest in the reserve, taken as lanes free up; the rows in the robots' order."""
+    the rest in the reserve, taken as lanes free up (lanes None: every robot in a lane of its own from the start,
+    and no reserve, so no robot ever moves); the rows in the robots' order."""
     n = len(starts)
+    fixed = lanes is None
+    lanes = n if fixed else lanes
     a = lane_rows(15, n)
     a[:] = 0.0
     a[:3] = starts.T
@@ -294,6 +305,9 @@ def _run_with_reserve(lib, p, starts, gains, base, lanes):
         ready = np.ascontiguousarray(ready, dtype=np.int64)
         nready[0] = len(ready)
         rows = [a[k].ctypes.data for k in range(14)]
+        if fixed:
+            lib.pgr_batch_chunk(n, ctypes.byref(p), 64, 1, *[a[k] for k in range(14)], None)
+            continue
         lib.pgr_batch_chunk_refill_at(lanes, ctypes.addressof(p), 64, 1, *rows, None, a.ctypes.data, a.strides[0] // 8,
                                       15, ready.ctypes.data, nready.ctypes.data)  # fmt: skip
     return a[:14, np.argsort(a[14])]
@@ -310,7 +324,7 @@ def test_a_robot_s_bits_do_not_depend_on_the_lanes_and_the_reserve(builds, case)
     gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
     base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
     lib = builds["default"]
-    a = _run_with_reserve(lib, p, starts, gains, base, len(starts))  # no reserve; 3 robots in run_tail's vector
+    a = _run_with_reserve(lib, p, starts, gains, base, None)  # no reserve; 3 robots in run_tail's vector
     assert (a[5] != 0.0).all() and (a[5] == 1.0).sum() > 10
     for lanes in (8 * 3, 8 * 5):
         b = _run_with_reserve(lib, p, starts, gains, base, lanes)

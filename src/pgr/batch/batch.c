@@ -99,13 +99,12 @@ extern __m256d _ZGVdN4v_atan(__m256d);
 #define PGR_CMP(a, b, op) _mm256_castpd_si256(_mm256_cmp_pd((a), (b), (op)))
 #define VB(a) _mm256_set1_pd(a)
 #define VLD(p) _mm256_loadu_pd(p)
-#ifdef PGR_MASKSTORE
-#define VST(p, m, v) _mm256_maskstore_pd((p), (m), (v))
-#define PGR_BLEND 0
-#else
+/* a store under a test is a load, a blend and a whole store (vmaskmovpd measured 10 % slower in the hybrid loop,
+   BENCHMARKS.md): it rewrites the lanes where the test fails with their own numbers, so nothing else may write any
+   lane of the vector during the call. That holds: a block's lanes are its thread's, the reserve's columns lie past
+   the lanes, and the tail's vector runs before the threads start */
 #define VST(p, m, v) _mm256_storeu_pd((p), _mm256_blendv_pd(_mm256_loadu_pd(p), (v), PGR_MD(m)))
-#define PGR_BLEND 1 /* a store under a test is a load, a blend and a store */
-#endif
+#define PGR_BLEND 1
 #define VSTA(p, v) _mm256_storeu_pd((p), (v))
 #define VLT(a, b) PGR_CMP(a, b, _CMP_LT_OQ)
 #define VLE(a, b) PGR_CMP(a, b, _CMP_LE_OQ)
@@ -170,6 +169,7 @@ typedef int M;
 #endif
 
 _Static_assert(PGR_BLOCK % PGR_LANES == 0, "a block is a whole number of vectors");
+_Static_assert(PGR_PAIR == 1 || PGR_PAIR == 2, "the loops step one or two vectors side by side");
 
 /* The lanes of the build's vectors: 8 with explicit AVX-512 vectors, 4 with AVX2, 1 where gcc vectorises per-robot
  * lines. */
@@ -451,9 +451,9 @@ static int pgr_take_ready(long lane, const pgr_reserve *r)
 #if PGR_EXPLICIT
 /* The running robots of lanes lo .. hi to the lowest of them: the last running lane and the first idle one swap
  * their columns in every row of the reserve's state (as pgr_take_ready does), until no idle lane is below a
- * running one. A robot's numbers do not depend on its lane; the driver finds its robots by their id row. (The
- * portable build runs every lane of its loop anyway: it gathers none.) */
-static void pgr_gather(long lo, long hi, const double *status, const pgr_reserve *r)
+ * running one; the end of the running lanes is returned. A robot's numbers do not depend on its lane; the driver
+ * finds its robots by their id row. (The portable build runs every lane of its loop anyway: it gathers none.) */
+static long pgr_gather(long lo, long hi, const double *status, const pgr_reserve *r)
 {
     long i = lo, j = hi - 1;
     for (;;) {
@@ -469,6 +469,8 @@ static void pgr_gather(long lo, long hi, const double *status, const pgr_reserve
         i++;
         j--;
     }
+    while (i < hi && status[i] == 0.0) i++; /* i: the first idle lane, all running robots are below it */
+    return i;
 }
 #endif
 
@@ -509,8 +511,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
         /* lanes still idle (the reserve had too few ready robots): the running robots move to the block's first
            lanes, and the segment runs only the vectors that hold them, instead of running vectors with idle lanes */
         if (reserve && running < (double)(hi - lo)) {
-            pgr_gather(lo, hi, status, reserve);
-            const long r = (long)running;
+            const long r = pgr_gather(lo, hi, status, reserve) - lo;
             end = lo + (r + PGR_LANES - 1) / PGR_LANES * PGR_LANES;
         }
 #endif

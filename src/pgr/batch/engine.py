@@ -619,7 +619,9 @@ def _drive(c: _Run, width: int) -> dict:
     complete = sw.manoeuvres
     playing = _Manoeuvres(c.model, sw, p, c.duration, c.term, lib) if complete else None
     busy = np.zeros(3)  # the kernel's own clocks: wall s, CPU s, blocks
-    ready = np.zeros(s.reserve, dtype=np.int64)  # the reserve's ready columns, and their number, for the kernel
+    # the reserve's ready columns, and their number, for the kernel; after a compaction (no reserve) the kernel still
+    # gets the state with none ready, so that it gathers a block's running robots in its first lanes
+    ready = np.zeros(max(s.reserve, 1), dtype=np.int64)
     nready = np.zeros(1, dtype=np.int64)
     if lib is not None:
         refill_at, params, clocks = lib.pgr_batch_chunk_refill_at, ctypes.addressof(p), busy.ctypes.data
@@ -631,14 +633,13 @@ def _drive(c: _Run, width: int) -> dict:
                 r = np.flatnonzero(s.status[s.width :] == 0.0)
                 ready[: len(r)] = r + s.width
                 nready[0] = len(r)
-            k0 = time.perf_counter()
-            if s.reserve:
-                refill_at(
-                    s.width, params, chunk, 1, *s.addresses, clocks, s.a.ctypes.data, s.stride, rows,
-                    ready.ctypes.data, nready.ctypes.data,
-                )  # fmt: skip
             else:
-                refill_at(s.width, params, chunk, 1, *s.addresses, clocks, None, 0, 0, None, None)
+                nready[0] = 0
+            k0 = time.perf_counter()
+            refill_at(
+                s.width, params, chunk, 1, *s.addresses, clocks, s.a.ctypes.data, s.stride, rows,
+                ready.ctypes.data, nready.ctypes.data,
+            )  # fmt: skip
             kernel_wall += time.perf_counter() - k0
         else:
             numpy_chunk(c.model, c.gains, c.term, c.h, c.duration, chunk, s, sw)
