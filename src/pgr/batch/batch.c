@@ -88,9 +88,7 @@ extern __m512d _ZGVeN8v_atan(__m512d);
 #include <immintrin.h>
 #define PGR_EXPLICIT 1
 #define PGR_LANES 4
-#ifndef PGR_PAIR
 #define PGR_PAIR 2
-#endif
 typedef __m256d V;
 typedef __m256i M;
 extern __m256d _ZGVdN4v_sin(__m256d);
@@ -169,7 +167,7 @@ typedef int M;
 #endif
 
 _Static_assert(PGR_BLOCK % PGR_LANES == 0, "a block is a whole number of vectors");
-_Static_assert(PGR_PAIR == 1 || PGR_PAIR == 2, "the loops step one or two vectors side by side");
+_Static_assert(!PGR_EXPLICIT || PGR_PAIR == 2, "the explicit loops step two vectors side by side");
 
 /* The lanes of the build's vectors: 8 with explicit AVX-512 vectors, 4 with AVX2, 1 where gcc vectorises per-robot
  * lines. */
@@ -382,15 +380,8 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
     const double n = q.n, lam = q.lam, L = q.wheelbase, T = q.tan_max, h = q.h;
     for (int32_t k = 0; k < chunk; k++) {
 #if PGR_EXPLICIT
-        for (long g = lo; g < hi; g += PGR_PAIR * PGR_LANES) {
+        for (long g = lo; g < hi; g += 2 * PGR_LANES) {
             const M on0 = VEQ(VLD(status + g), VB(0.0)); /* a robot of the vector runs */
-#if PGR_PAIR == 1
-            if (MANY(on0)) {
-                V u1[1], omega[1], xn[1], yn[1], tn[1];
-                pgr_dynamics(g, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
-                pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
-            }
-#else
             const M on1 = g + PGR_LANES < hi ? VEQ(VLD(status + g + PGR_LANES), VB(0.0)) : MALL(0);
             V u1[2], omega[2], xn[2], yn[2], tn[2];
             if (MANY(on0) && MANY(on1)) {
@@ -404,7 +395,6 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
                 pgr_rules(gi, &q, complete, timing_out, MANY(on0) ? on0 : on1, u1[0], omega[0], xn[0], yn[0], tn[0],
                           PGR_STATE);
             }
-#endif
         }
 #else
         /* independent robots: tell gcc so (restrict is lost when this is inlined into the OpenMP region) */
@@ -703,10 +693,10 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
         const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
         for (int32_t k = 0; k < n_steps; k++) {
 #if PGR_EXPLICIT
-            for (long g = lo; g < hi; g += PGR_PAIR * PGR_LANES) { /* vectors side by side, as the engine's */
+            for (long g = lo; g < hi; g += 2 * PGR_LANES) { /* two vectors side by side, as the engine's */
                 V u1[2], omega[2], xn[2], yn[2], tn[2];
                 /* each case with its own stores: a store loop over a variable count puts the results on the stack */
-                if (PGR_PAIR == 2 && g + PGR_LANES < hi) {
+                if (g + PGR_LANES < hi) {
                     pgr_dynamics(g, 2, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
                     VSTA(x + g + PGR_LANES, xn[1]);
                     VSTA(y + g + PGR_LANES, yn[1]);
