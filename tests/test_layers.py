@@ -14,7 +14,7 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "pgr"
 
 LAYERS = [
-    ("errors", "params", "_backend", "limits"),
+    ("errors", "params", "_backend", "limits", "native"),
     ("geometry", "models"),
     ("laws",),
     ("analysis",),

@@ -9,6 +9,7 @@ The package, bottom to top (a layer imports only the layers below it; a test rea
 
 =====================  ===========================================================================
 ``errors``, ``params`` bad-input errors; one declaration per parameter
+``native``             building, caching and loading the C sources (the kernels of ``batch``, ``estimation``)
 ``geometry``, ``models`` poses, the angle wrap, frames, passages, Reeds-Shepp paths; the models, exact arc
 ``laws``               PGR-O, PGR-S, the PGR-A frames
 ``analysis``           Chapters 5-6: singular surfaces, turning circles, F(theta), regions, restarts
