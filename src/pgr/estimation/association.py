@@ -43,6 +43,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.pose import wrap
 from ..params import param, positive, real, validate_fields
+from . import kernel as _kernel
 from .measurement import stacked_jacobian
 
 __all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
@@ -188,7 +189,11 @@ def individual_d2(ekf, z: np.ndarray, R: np.ndarray, cand: np.ndarray) -> np.nda
 def _point_d2(ekf, z, R, cand, zh, Hl) -> np.ndarray:
     """:func:`individual_d2` for point landmarks in closed form: the reading depends on the pose and the
     landmark only through ``w = (m - p, phi)``, ``z = A w`` with ``A = [[J, 0], [J, -1]]`` row-wise
-    (``J = Hl``), so ``S = A Cov(w) A^T + R`` with ``Cov(w)`` from nine entries of Sigma per landmark."""
+    (``J = Hl``), so ``S = A Cov(w) A^T + R`` with ``Cov(w)`` from nine entries of Sigma per landmark.
+    ``ekf.c``'s ``pgr_point_d2`` is its copy (the same bits), which runs where it is built."""
+    out = _kernel.point_d2(ekf.lower_sigma(), cand, zh, Hl, z, R)
+    if out is not None:
+        return out
     mxpx, mxpy, mxph, mypx, mypy, myph, mxmx, mymx, mymy = ekf.point_landmark_terms(cand)
     (pxx, pxy, pxh), (_, pyy, pyh), (_, _, phh) = ekf.pose_cov.tolist()
     cxx = mxmx - 2.0 * mxpx + pxx
@@ -225,6 +230,10 @@ def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray, ke
     zh, Hr, Hl = ekf.predicted(lj)
     nu = z[fi] - zh
     nu[:, 1] = wrap(nu[:, 1])
+    if d == 2:  # ekf.c: S and its Cholesky factor from the joint block (inf where S is not positive definite)
+        jk = _kernel.point_joint(ekf.lower_sigma(), lj, Hr, Hl, R[fi], nu.reshape(-1), False)
+        if jk is not None:
+            return jk[4]
     p = len(pairs)
     idx = np.concatenate([np.arange(3), (3 + d * lj[:, None] + np.arange(d)[None, :]).reshape(-1)])
     Psub = ekf.submatrix(idx)

@@ -49,6 +49,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.pose import wrap
+from . import kernel as _kernel
 from .association import AssociationConfig, associate, chi2_quantile
 from .measurement import (
     MeasurementNoise,
@@ -282,11 +283,19 @@ class EKFSlam:
             rows = c[1][lj]
             if rows.size and rows.min() >= 0:
                 return c[2][rows], c[3][rows], c[4][rows]
-        zh, Hr, Hl = predict_measurement(self._x[:3], self.landmarks()[lj], self.signature)
+        out = None if self.signature else _kernel.point_readings(self._x[:3].tolist(), self.landmarks(), lj)
+        zh, Hr, Hl = out if out is not None else predict_measurement(self._x[:3], self.landmarks()[lj], self.signature)
         pos = np.full(self.n_landmarks, -1, dtype=np.intp)
         pos[lj] = np.arange(lj.size)
         self._readings = (key, pos, zh, Hr, Hl)
         return zh, Hr, Hl
+
+    def lower_sigma(self) -> np.ndarray:
+        """Sigma's lower triangle: the filter's own (n, n) array (C order, rows >= columns kept), with the
+        pending predictions applied. For the kernels that read it (:mod:`pgr.estimation.kernel`); not to be
+        written."""
+        self._sync()
+        return self._P
 
     def _sync(self) -> None:
         """Apply the pending predictions to ``_P``: the pose block and the cross-covariance, O(N)."""
@@ -416,6 +425,13 @@ class EKFSlam:
         zh, Hr, Hl = self.predicted(lj)
         nu = z[fi] - zh
         nu[:, 1] = wrap(nu[:, 1])
+        nu_flat = nu.reshape(-1)
+        jk = None if d != 2 else _kernel.point_joint(self._P, lj, Hr, Hl, R[fi], nu_flat, True)
+        if jk is not None:
+            B, S, L, w, nis = jk
+            out = _JointTerms(nu_flat, B, S, L, w, nis)
+            self._joint = (key, z, R, out)
+            return out
         k = len(pairs)
         idx = np.concatenate([np.arange(3), ((3 + d * lj)[:, None] + np.arange(d)[None, :]).reshape(-1)])
         H = stacked_jacobian(Hr, Hl)  # (k m, 3 + k d): H's non-zero columns, the pose and the landmarks
@@ -423,7 +439,6 @@ class EKFSlam:
         S = H @ B[idx]  # H Sigma H^T
         S.reshape(k, m, k, m)[np.arange(k), :, np.arange(k), :] += R[fi]
         S = 0.5 * (S + S.T)
-        nu_flat = nu.reshape(-1)
         from scipy.linalg.blas import dtrsv
         from scipy.linalg.lapack import dpotrf
 
