@@ -12,7 +12,8 @@ from pgr.estimation import association as A
 from pgr.estimation import kernel as K
 from pgr.estimation.consistency import simulate_landmark_run
 from pgr.estimation.measurement import predict_measurement
-from pgr.estimation.motion import car_motion
+from pgr.estimation.motion import StepModel, car_motion
+from pgr.estimation.runs import filter_loop
 
 pytestmark = pytest.mark.skipif(not K.available()[0], reason=f"the filter's C kernel: {K.available()[1]}")
 
@@ -120,3 +121,54 @@ def test_victoria_park_is_the_same_without_the_kernel(monkeypatch):
     assert run.counts == ref.counts and run.counts["associated"] > 3000
     np.testing.assert_allclose(run.poses, ref.poses, rtol=0, atol=1e-9)
     np.testing.assert_allclose(run.landmarks, ref.landmarks, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        StepModel("victoria_park", 2.83, 3.78, 0.5, 0.76),
+        StepModel("car", 0.256, 0.1, 0.03, midpoint=True),
+        StepModel("unicycle", a=0.05, b=-0.02, midpoint=True),
+        StepModel("unicycle"),
+    ],
+    ids=lambda m: f"{m.kind}{'-midpoint' if m.midpoint else ''}",
+)
+def test_the_odometry_between_scans_has_the_bits_of_the_python_loop(model, monkeypatch):
+    """The filter loop with a model the kernel knows (the odometry between scans in ekf.c) and with the same
+    model as a plain function (every step in Python floats): the same bits everywhere, through the updates."""
+    rng = np.random.default_rng(21)
+    K_ = 1500
+    odo = np.cumsum(rng.uniform(0.01, 0.04, K_))
+    odo[300:303] = odo[300]  # repeated stamps: no prediction there
+    u1 = rng.uniform(-0.4, 0.4, K_) if model.kind != "unicycle" else rng.uniform(-0.8, 0.8, K_)
+    controls = np.column_stack([rng.uniform(0.5, 2.0, K_), u1])
+    scan_t = np.sort(rng.uniform(odo[0] - 0.05, odo[-1], 90))
+    scan_t[40:43] = scan_t[40]  # three scans at one time, between the same two odometry records
+    R = np.diag([0.05**2, 0.02**2])
+    scans, labels = [], []
+    for _ in scan_t:
+        js = rng.choice(12, size=3, replace=False)
+        scans.append(np.column_stack([rng.uniform(2, 10, 3), rng.uniform(-1.5, 1.5, 3)]))
+        labels.append([int(j) for j in js])
+    M = np.diag([0.1**2, 0.02**2])
+    Q = np.diag([1e-4, 2e-4, 1e-5])
+    Q[0, 1] = Q[1, 0] = 2e-5
+    runs_in_kernel = []
+    real = K.OdometryRuns.run
+    monkeypatch.setattr(
+        K.OdometryRuns,
+        "run",
+        lambda self, ekf, k0, k1, *a: runs_in_kernel.append(k1 - k0) or real(self, ekf, k0, k1, *a),
+    )
+    out = {}
+    for name, motion in (("kernel", model), ("python", lambda p, a, b, dt: model(p, a, b, dt))):
+        ekf = EKFSlam((1.0, -2.0, 3.1), np.diag([1e-4, 1e-4, 1e-5]))
+        res = filter_loop(ekf, odo, controls, motion, M, Q, scan_t, scans, lambda z: R, labels, cov_every=37)
+        out[name] = (*res, ekf.mean, ekf.cov, dict(ekf.counts))
+    for a, b in zip(out["kernel"], out["python"], strict=True):
+        if isinstance(a, np.ndarray):
+            assert a.shape == b.shape and np.array_equal(a, b)
+        else:
+            assert a == b
+    assert out["kernel"][-1]["predictions"] > K_ and out["kernel"][0].shape == (K_, 3)
+    assert len(runs_in_kernel) > 50 and sum(runs_in_kernel) > K_ - 100  # the kernel ran all but the scans' intervals

@@ -165,3 +165,186 @@ int pgr_point_joint(const double *P, long n, long k, const int64_t *lj, const do
     *nis = acc;
     return 0;
 }
+
+/* ------------------------------------------------------------------ odometry between two scans */
+
+/* pgr.estimation.motion.offset_point_step: the pose, G's two free entries (d x' / d phi, d y' / d phi) and V */
+static void pgr_offset_point_step(const double *pose, double v, double omega, double dt, double a, double b,
+                                  int midpoint, double *nw, double *g02, double *g12, double *V)
+{
+    const double x = pose[0], y = pose[1], phi = pose[2];
+    const double pm = midpoint ? phi + 0.5 * omega * dt : phi;
+    const double c = cos(pm), s = sin(pm);
+    const double ox = a * s + b * c;
+    const double oy = a * c - b * s;
+    nw[0] = x + dt * (v * c - omega * ox);
+    nw[1] = y + dt * (v * s + omega * oy);
+    nw[2] = phi + dt * omega;
+    const double dxdp = dt * (-v * s - omega * oy);
+    const double dydp = dt * (v * c - omega * ox);
+    *g02 = dxdp;
+    *g12 = dydp;
+    double v01 = -dt * ox, v11 = dt * oy;
+    if (midpoint) {
+        v01 += 0.5 * dt * dxdp;
+        v11 += 0.5 * dt * dydp;
+    }
+    V[0] = dt * c;
+    V[1] = v01;
+    V[2] = dt * s;
+    V[3] = v11;
+    V[4] = 0.0;
+    V[5] = dt;
+}
+
+/* motion.car_step */
+static void pgr_car_step(const double *pose, double v, double steer, double dt, double L, double a, double b,
+                         int midpoint, double *nw, double *g02, double *g12, double *V)
+{
+    const double t = tan(steer);
+    const double omega = v * t / L;
+    double W[6];
+    pgr_offset_point_step(pose, v, omega, dt, a, b, midpoint, nw, g02, g12, W);
+    const double dw_dv = t / L;
+    const double dw_ds = v * (1.0 + t * t) / L;
+    for (int r = 0; r < 3; r++) {
+        V[2 * r] = W[2 * r] + W[2 * r + 1] * dw_dv;
+        V[2 * r + 1] = W[2 * r + 1] * dw_ds;
+    }
+}
+
+/* motion.victoria_park_step */
+static void pgr_victoria_park_step(const double *pose, double e, double steer, double dt, double L, double a,
+                                   double b, double H, double *nw, double *g02, double *g12, double *V)
+{
+    const double t = tan(steer);
+    const double den = 1.0 - t * H / L;
+    const double v = e / den;
+    double W[6];
+    pgr_car_step(pose, v, steer, dt, L, a, b, 0, nw, g02, g12, W);
+    const double dv_de = 1.0 / den;
+    const double dv_ds = e * H * (1.0 + t * t) / (L * den * den);
+    for (int r = 0; r < 3; r++) {
+        V[2 * r] = W[2 * r] * dv_de;
+        V[2 * r + 1] = W[2 * r + 1] + W[2 * r] * dv_ds;
+    }
+}
+
+/* model: 0 unicycle (u = v, omega), 1 car (v, steer), 2 Victoria Park (encoder speed, steer); prm = wheelbase,
+ * a, b, encoder offset, midpoint */
+static void pgr_model_step(int model, const double *prm, const double *pose, double u0, double u1, double dt,
+                           double *nw, double *g02, double *g12, double *V)
+{
+    if (model == 2)
+        pgr_victoria_park_step(pose, u0, u1, dt, prm[0], prm[1], prm[2], prm[3], nw, g02, g12, V);
+    else if (model == 1)
+        pgr_car_step(pose, u0, u1, dt, prm[0], prm[1], prm[2], prm[4] != 0.0, nw, g02, g12, V);
+    else
+        pgr_offset_point_step(pose, u0, u1, dt, prm[1], prm[2], prm[4] != 0.0, nw, g02, g12, V);
+}
+
+/* EKFSlam.predict over dt with the controls (u0, u1), its unit-G branch (G = I + (g02, g12, 0) e_phi^T, the
+ * models' form) term by term, on the state st (see pgr_odometry_run) and the pending pose block a .. f */
+static void pgr_predict(int model, const double *prm, double u0, double u1, double dt, const double *M,
+                        const double *Q, int landmarks, double *st, double *pb)
+{
+    double nw[3], g02, g12, V[6];
+    pgr_model_step(model, prm, st, u0, u1, dt, nw, &g02, &g12, V);
+    st[0] = nw[0];
+    st[1] = nw[1];
+    st[2] = nw[2];
+    const double a = pb[0], b = pb[1], c = pb[2], d = pb[3], e = pb[4], f = pb[5];
+    const double a00 = a + g02 * d, a01 = b + g02 * e, a02 = d + g02 * f;
+    const double a10 = b + g12 * d, a11 = c + g12 * e, a12 = e + g12 * f;
+    double n00 = a00 + a02 * g02;
+    double n10 = a10 + a12 * g02;
+    double n11 = a11 + a12 * g12;
+    double n20 = d + f * g02;
+    double n21 = e + f * g12;
+    double n22 = f;
+    const double m00 = M[0], m01 = M[1], m10 = M[2], m11 = M[3];
+    const double ms = 0.5 * (m01 + m10);
+    const double v00 = V[0], v01 = V[1], v10 = V[2], v11 = V[3], v20 = V[4], v21 = V[5];
+    const double w00 = v00 * m00 + v01 * ms, w01 = v00 * ms + v01 * m11;
+    const double w10 = v10 * m00 + v11 * ms, w11 = v10 * ms + v11 * m11;
+    const double w20 = v20 * m00 + v21 * ms, w21 = v20 * ms + v21 * m11;
+    n00 += w00 * v00 + w01 * v01;
+    n10 += w10 * v00 + w11 * v01;
+    n11 += w10 * v10 + w11 * v11;
+    n20 += w20 * v00 + w21 * v01;
+    n21 += w20 * v10 + w21 * v11;
+    n22 += w20 * v20 + w21 * v21;
+    if (Q) { /* the pose noise of the step: Q dt, made symmetric as EKFSlam.predict does */
+        n00 += Q[0] * dt;
+        n10 += 0.5 * (Q[3] * dt + Q[1] * dt);
+        n11 += Q[4] * dt;
+        n20 += 0.5 * (Q[6] * dt + Q[2] * dt);
+        n21 += 0.5 * (Q[7] * dt + Q[5] * dt);
+        n22 += Q[8] * dt;
+    }
+    pb[0] = n00, pb[1] = n10, pb[2] = n11, pb[3] = n20, pb[4] = n21, pb[5] = n22;
+    if (landmarks) { /* Phi <- G Phi (Phi = G at the first pending prediction) */
+        double *ph = st + 9;
+        if (st[18] == 0.0) {
+            ph[0] = 1.0, ph[1] = 0.0, ph[2] = g02;
+            ph[3] = 0.0, ph[4] = 1.0, ph[5] = g12;
+            ph[6] = 0.0, ph[7] = 0.0, ph[8] = 1.0;
+            st[18] = 1.0;
+        } else {
+            ph[0] = ph[0] + g02 * ph[6], ph[1] = ph[1] + g02 * ph[7], ph[2] = ph[2] + g02 * ph[8];
+            ph[3] = ph[3] + g12 * ph[6], ph[4] = ph[4] + g12 * ph[7], ph[5] = ph[5] + g12 * ph[8];
+        }
+    }
+    st[23] += 1.0;
+}
+
+/* The filter loop (pgr.estimation.runs._filter_loop) over the odometry intervals k0 .. k1 - 1, which hold no
+ * scan: at each, the prediction to the interval's end, the heading wrapped, the dead-reckoning step over the
+ * whole interval, the records; then, with stop, the prediction of interval k1 to the time t_stop of its first
+ * scan (which the caller then takes). odo: the odometry times, ctl: the controls (K x 2), M the control noise
+ * (2 x 2), Q the additive pose noise per second (3 x 3) or NULL. st holds the state in and out: the pose (0-2),
+ * the pending pose block (a, b, c, d, e, f) of Sigma (3-8), the pending product Phi of the G's by rows (9-17) and
+ * whether it is set (18), t_last (19), the dead-reckoning pose (20-22), the predictions made (23), the records of
+ * the pose block made (24). landmarks: Phi is kept (the map's cross-covariance waits for it). The records of
+ * interval k go to row k of poses and dr (3 a row); every cov_every-th (k + 1 a multiple of it) the time and the
+ * pose block (3 x 3) to cov_t and covs at the next record's index st[24]. */
+void pgr_odometry_run(int model, const double *prm, long k0, long k1, int stop, double t_stop, const double *odo,
+                      const double *ctl, const double *M, const double *Q, int landmarks, double *st, double *poses,
+                      double *dr, long cov_every, double *cov_t, double *covs)
+{
+    double *pb = st + 3;
+    long ncov = (long)st[24];
+    for (long k = k0; k < k1; k++) {
+        const double u0 = ctl[2 * k], u1 = ctl[2 * k + 1], t_next = odo[k + 1];
+        const double dt = t_next - st[19];
+        if (dt > 0.0) {
+            pgr_predict(model, prm, u0, u1, dt, M, Q, landmarks, st, pb);
+            st[19] = t_next;
+        }
+        st[2] = pgr_wrap(st[2]);
+        double nw[3], g02, g12, V[6];
+        pgr_model_step(model, prm, st + 20, u0, u1, t_next - odo[k], nw, &g02, &g12, V);
+        st[20] = nw[0];
+        st[21] = nw[1];
+        st[22] = nw[2];
+        double *p = poses + 3 * k, *q = dr + 3 * k;
+        p[0] = st[0], p[1] = st[1], p[2] = st[2];
+        q[0] = nw[0], q[1] = nw[1], q[2] = nw[2];
+        if ((k + 1) % cov_every == 0) {
+            double *cv = covs + 9 * ncov;
+            cov_t[ncov] = t_next;
+            cv[0] = pb[0], cv[1] = pb[1], cv[2] = pb[3];
+            cv[3] = pb[1], cv[4] = pb[2], cv[5] = pb[4];
+            cv[6] = pb[3], cv[7] = pb[4], cv[8] = pb[5];
+            ncov++;
+        }
+    }
+    st[24] = (double)ncov;
+    if (stop) {
+        const double dt = t_stop - st[19];
+        if (dt > 0.0) {
+            pgr_predict(model, prm, ctl[2 * k1], ctl[2 * k1 + 1], dt, M, Q, landmarks, st, pb);
+            st[19] = t_stop;
+        }
+    }
+}

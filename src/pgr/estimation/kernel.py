@@ -9,11 +9,17 @@ operations a scan), not in its arithmetic. ``ekf.c`` is the one hand copy of thr
 ``point_d2``                ``pgr.estimation.association._point_d2``
 ``point_joint``             :meth:`pgr.estimation.ekf_slam.EKFSlam.joint_terms`, the joint block of
                             :func:`pgr.estimation.association.joint_d2`
+``odometry_runs``           the filter loop of :mod:`pgr.estimation.runs` between two scans: the
+                            motion model (:class:`pgr.estimation.motion.StepModel`),
+                            :meth:`EKFSlam.predict`, the dead reckoning and the records
 ==========================  ====================================================================
+
+The odometry's tens of thousands of steps cost the loop about 15 us each in Python floats (two model
+steps, a prediction, the records), the kernel's run of them well under one.
 
 Each returns ``None`` when the library is not there (no C compiler, ``PGR_FILTER_KERNEL=0`` in the
 environment, or :data:`ENABLED` set false), and the caller runs its NumPy twin. The readings and the
-distances have the NumPy code's bits (the same expressions in the same order, built without
+distances, and the odometry runs, have the Python code's bits (the same expressions in the same order, built without
 ``-ffast-math`` and with ``-ffp-contract=off``); the joint terms agree with BLAS and LAPACK's to
 rounding. ``tests/test_estimation.py`` pins both. :func:`pgr.native.load_library` builds and caches
 the library as it does the batch engine's.
@@ -28,12 +34,15 @@ import numpy as np
 
 from ..native import load_library
 
-__all__ = ["ENABLED", "available", "point_readings", "point_d2", "point_joint"]
+__all__ = ["ENABLED", "available", "point_readings", "point_d2", "point_joint", "odometry_runs", "OdometryRuns"]
 
 #: False: every function returns None (the NumPy code runs); tests switch it
 ENABLED = os.environ.get("PGR_FILTER_KERNEL", "1") != "0"
 
-_FLAGS = ["-O2", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fPIC"]
+# without -ffast-math and with -ffp-contract=off: the Python code's expressions, each rounded as there; without
+# vectorisation: gcc 12's SLP vectoriser fuses a multiply and an add into vfmaddsub even with -ffp-contract=off
+# (seen in the model step), and these loops are short anyway
+_FLAGS = ["-O2", "-march=native", "-ffp-contract=off", "-fno-tree-vectorize", "-fno-math-errno", "-fPIC"]
 _LINK = ["-shared"]
 _LIB = None
 _ERROR = ""
@@ -50,6 +59,26 @@ def _declare(lib) -> None:
     lib.pgr_point_d2.restype = None
     lib.pgr_point_joint.argtypes = [_P, _L, _L, _P, _P, _P, _P, _P, ctypes.c_int, _P, _P, _P, _P, _P]
     lib.pgr_point_joint.restype = ctypes.c_int
+    lib.pgr_odometry_run.argtypes = [
+        ctypes.c_int,
+        _P,
+        _L,
+        _L,
+        ctypes.c_int,
+        _D,
+        _P,
+        _P,
+        _P,
+        _P,
+        ctypes.c_int,
+        _P,
+        _P,
+        _P,
+        _L,
+        _P,
+        _P,
+    ]
+    lib.pgr_odometry_run.restype = None
 
 
 def _lib():
@@ -181,3 +210,93 @@ def point_joint(P: np.ndarray, lj, Hr: np.ndarray, Hl: np.ndarray, Rf: np.ndarra
     if info != 0:
         return B, S, None, None, float("inf")
     return B, S, L, w, nis.value
+
+
+class OdometryRuns:
+    """The filter loop's odometry in ``ekf.c`` (``pgr_odometry_run``), for one loop over a dataset: what
+    ``_filter_loop`` does step by step in floats between two scans, with the same bits. ``model`` is a
+    :class:`pgr.estimation.motion.StepModel`, ``odo`` the odometry times (K,), ``ctl`` the controls (K, 2)
+    (float64, C order, kept), ``M`` the control noise (2 x 2), ``Q`` the pose noise per second (3 x 3) or
+    None; the records go to ``poses`` and ``dr`` (K, 3) (interval k to row k + 1), ``cov_t`` and ``covs``
+    (every ``cov_every``-th interval). The addresses are taken once here: a run between two scans of Victoria
+    Park is a few steps, where ctypes' conversions would cost more than the steps."""
+
+    def __init__(self, lib, model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every: int) -> None:
+        self._fn = lib.pgr_odometry_run
+        self._kind, prm = model.settings()
+        self._keep = [np.array(prm), np.ascontiguousarray(M, dtype=np.float64).reshape(2, 2)]
+        self._keep.append(None if Q is None else np.ascontiguousarray(Q, dtype=np.float64).reshape(3, 3))
+        self._st = np.zeros(25)
+        self._arrays = (odo, ctl, poses, dr, cov_t, covs)
+        for a in self._arrays:
+            if not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+                raise ValueError("the odometry kernel's arrays are float64, C-ordered and writable")
+        self._prm, self._M = _addr(self._keep[0]), _addr(self._keep[1])
+        self._Q = None if self._keep[2] is None else _addr(self._keep[2])
+        self._odo, self._ctl = _addr(odo), _addr(ctl)
+        self._poses = _addr(poses) + 3 * 8  # interval k -> row k + 1
+        self._dr = _addr(dr) + 3 * 8
+        self._cov_t, self._covs = _addr(cov_t), _addr(covs)
+        self._st_addr = _addr(self._st)
+        self._cov_every = int(cov_every)
+
+    def run(self, ekf, k0: int, k1: int, t_stop: float | None, t_last: float, dr_pose, ncov: int):
+        """Intervals ``k0 .. k1 - 1`` (none holds a scan), then, with ``t_stop``, the prediction of interval
+        ``k1`` to ``t_stop`` (its first scan's time), on ``ekf``'s state, which it leaves as the predictions
+        do (its pose, the pending pose block and product of the G's, its version and counts). ``ncov``: the
+        records of the pose block so far. Returns ``(t_last, dr_pose, ncov)``."""
+        st = self._st
+        x = ekf._x
+        st[0:3] = x[:3]
+        prr = ekf._prr
+        if prr is None:
+            P = ekf._P
+            st[3:9] = (P[0, 0], P[1, 0], P[1, 1], P[2, 0], P[2, 1], P[2, 2])
+        else:
+            st[3:9] = prr
+        phi = ekf._phi
+        if phi is not None:
+            st[9:18] = phi[0] + phi[1] + phi[2]
+            st[18] = 1.0
+        else:
+            st[18] = 0.0
+        st[19] = t_last
+        st[20:23] = dr_pose
+        st[23] = 0.0
+        st[24] = ncov
+        landmarks = x.size > 3
+        self._fn(
+            self._kind,
+            self._prm,
+            k0,
+            k1,
+            0 if t_stop is None else 1,
+            0.0 if t_stop is None else t_stop,
+            self._odo,
+            self._ctl,
+            self._M,
+            self._Q,
+            1 if landmarks else 0,
+            self._st_addr,
+            self._poses,
+            self._dr,
+            self._cov_every,
+            self._cov_t,
+            self._covs,
+        )
+        out = st.tolist()
+        x[:3] = out[0:3]
+        preds = int(out[23])
+        if preds:
+            ekf._prr = tuple(out[3:9])
+            if landmarks:
+                ekf._phi = (tuple(out[9:12]), tuple(out[12:15]), tuple(out[15:18]))
+            ekf._version += preds
+            ekf.counts["predictions"] += preds
+        return out[19], tuple(out[20:23]), int(out[24])
+
+
+def odometry_runs(model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every: int) -> OdometryRuns | None:
+    """An :class:`OdometryRuns` for one filter loop; None without the kernel."""
+    lib = _lib()
+    return None if lib is None else OdometryRuns(lib, model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every)

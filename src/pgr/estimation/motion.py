@@ -33,10 +33,14 @@ model, Guivant and Nebot 2001).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = [
+    "StepModel",
     "offset_point_motion",
     "car_motion",
     "unicycle_motion",
@@ -165,3 +169,53 @@ def unicycle_step(pose, v: float, omega: float, dt: float, a: float = 0.0, b: fl
 def unicycle_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False):
     """The two-wheeled (unicycle) model driven by ``(v, omega)``, moving a sensor at ``(a, b)``."""
     return offset_point_motion(pose, v, omega, dt, a, b, midpoint)
+
+
+#: the models a :class:`StepModel` names, by their number in ``ekf.c`` (``pgr_model_step``)
+STEP_KINDS = {"unicycle": 0, "car": 1, "victoria_park": 2}
+
+
+@dataclass(frozen=True)
+class StepModel:
+    """One of the ``*_step`` models with its settings, as the filter loops call it: ``step(pose, u0, u1, dt)
+    -> (pose', G, V)``. ``kind``: ``"unicycle"`` (u = (v, omega); ``a``, ``b``, ``midpoint``), ``"car"`` (u
+    = (v, steer); ``wheelbase``, ``a``, ``b``, ``midpoint``) or ``"victoria_park"`` (u = (encoder speed,
+    steer); ``wheelbase``, ``a``, ``b``, ``encoder_offset``, Euler only). A filter loop that knows the
+    model by its kind runs the odometry between two scans in the filter's C kernel
+    (:func:`pgr.estimation.kernel.odometry_run`), with the same bits."""
+
+    kind: str
+    wheelbase: float = 1.0
+    a: float = 0.0
+    b: float = 0.0
+    encoder_offset: float = 0.0
+    midpoint: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in STEP_KINDS:
+            raise ParameterError("kind", self.kind, " / ".join(f'"{k}"' for k in STEP_KINDS))
+        for name in ("wheelbase", "a", "b", "encoder_offset"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v)):
+                raise ParameterError(name, v, "a finite number")
+        if self.kind != "unicycle" and not self.wheelbase > 0.0:
+            raise ParameterError("wheelbase", self.wheelbase, "> 0 m")
+        if self.kind == "victoria_park" and self.midpoint:
+            raise ParameterError("midpoint", self.midpoint, "False for the Victoria Park model (its Euler step)")
+
+    def __call__(self, pose, u0: float, u1: float, dt: float):
+        if self.kind == "victoria_park":
+            return victoria_park_step(pose, u0, u1, dt, self.wheelbase, self.a, self.b, self.encoder_offset)
+        if self.kind == "car":
+            return car_step(pose, u0, u1, dt, self.wheelbase, self.a, self.b, self.midpoint)
+        return offset_point_step(pose, u0, u1, dt, self.a, self.b, self.midpoint)
+
+    def settings(self) -> tuple[int, tuple[float, float, float, float, float]]:
+        """The model's number and settings as ``ekf.c`` takes them (wheelbase, a, b, encoder offset, midpoint)."""
+        return STEP_KINDS[self.kind], (
+            float(self.wheelbase),
+            float(self.a),
+            float(self.b),
+            float(self.encoder_offset),
+            1.0 if self.midpoint else 0.0,
+        )

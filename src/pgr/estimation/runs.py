@@ -22,6 +22,7 @@ Alignments (what ``position_rmse_m`` means):
 
 from __future__ import annotations
 
+import bisect
 import math
 import time as _time
 from dataclasses import dataclass, field, replace
@@ -33,11 +34,12 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.pose import wrap
 from ..params import param, validate_fields
+from . import kernel as _kernel
 from .association import AssociationConfig
 from .datasets import VICTORIA_PARK_VEHICLE, MRCLAMRobot, VictoriaPark
 from .ekf_slam import EKFSlam, control_noise
 from .measurement import MeasurementNoise
-from .motion import unicycle_motion, unicycle_step, victoria_park_motion, victoria_park_step
+from .motion import StepModel, unicycle_motion, victoria_park_motion
 
 __all__ = [
     "SlamRun",
@@ -342,8 +344,11 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
         return None if Ql is None else [[q * dt for q in r] for r in Ql]
 
     x = ekf.pose
-    poses = [x.tolist()]
-    dr = [x.tolist()]
+    # the records, row k + 1 for interval k
+    poses = np.empty((max(K, 1), 3))
+    dr = np.empty((max(K, 1), 3))
+    poses[0] = x
+    dr[0] = x
     dr_pose = tuple(x.tolist())
     t_last = odo[0]
     s = 0
@@ -353,12 +358,41 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
         if len(z):
             ekf.update(z, R_of(z), labels=None if labels is None else labels[s], t=st[s])
         s += 1
-    cov_t: list[float] = [t_last]
-    covs: list[np.ndarray] = [ekf.pose_cov.copy()]
+    cov_t = np.empty(max(K - 1, 0) // cov_every + 1)
+    covs = np.empty((cov_t.size, 3, 3))
+    cov_t[0] = t_last
+    covs[0] = ekf.pose_cov
+    ncov = 1
+    # the odometry between two scans in the filter's C kernel, where the model is one it knows
+    fast = None
+    if isinstance(motion, StepModel) and not callable(Mc) and np.shape(Mc) == (2, 2) and np.all(np.diff(odo_t) >= 0.0):
+        fast = _kernel.odometry_runs(
+            motion,
+            np.array(odo, dtype=np.float64),
+            np.array(ctl, dtype=np.float64).reshape(-1, 2),
+            np.asarray(Mc, dtype=np.float64),
+            None if Ql is None else Qr,
+            poses,
+            dr,
+            cov_t,
+            covs,
+            cov_every,
+        )
     scans_used = 0
-    for k in range(K - 1):
+    k = 0
+    while k < K - 1:
+        if fast is not None:
+            # intervals k .. end - 1 hold no scan (interval k from where the last scan left it), interval end holds
+            # the next one: the kernel runs the former and the prediction to that scan, the scans are taken below,
+            # the rest of interval end is the next run's first
+            end = K - 1 if s >= S else min(max(k, bisect.bisect_right(odo, st[s]) - 1), K - 1)
+            t_last, dr_pose, ncov = fast.run(ekf, k, end, st[s] if end < K - 1 else None, t_last, dr_pose, ncov)
+            k = end
+            if k >= K - 1:
+                break
         u0, u1 = ctl[k]
         t_next = odo[k + 1]
+        s0 = s
         while s < S and st[s] < t_next:
             ts = st[s]
             dt = ts - t_last
@@ -371,6 +405,8 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
                 ekf.update(z, R_of(z), labels=None if labels is None else labels[s], t=ts)
                 scans_used += 1
             s += 1
+        if fast is not None and s > s0:
+            continue
         dt = t_next - t_last
         x = ekf.pose
         if dt > 0:
@@ -381,12 +417,14 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
         if not -math.pi < h <= math.pi:
             x[2] = wrap(h)
         dr_pose = motion(dr_pose, u0, u1, t_next - odo[k])[0]
-        poses.append(x.tolist())
-        dr.append(dr_pose)
+        poses[k + 1] = x
+        dr[k + 1] = dr_pose
         if (k + 1) % cov_every == 0:
-            cov_t.append(t_next)
-            covs.append(ekf.pose_cov.copy())
-    return np.array(poses), np.array(dr, dtype=float), np.asarray(cov_t), np.asarray(covs), scans_used
+            cov_t[ncov] = t_next
+            covs[ncov] = ekf.pose_cov
+            ncov += 1
+        k += 1
+    return poses, dr, cov_t[:ncov], covs[:ncov], scans_used
 
 
 def landmark_arrays(ekf: EKFSlam):
@@ -518,8 +556,8 @@ def run_victoria_park(
     def motion(pose, ve, steer, dt):
         return victoria_park_motion(pose, ve, steer, dt, veh["wheelbase"], veh["a"], veh["b"], veh["encoder_offset"])
 
-    def step(pose, ve, steer, dt):  # the same model in floats, for the filter loop
-        return victoria_park_step(pose, ve, steer, dt, veh["wheelbase"], veh["a"], veh["b"], veh["encoder_offset"])
+    # the same model in floats, for the filter loop (which runs it in the filter's C kernel where it is built)
+    step = StepModel("victoria_park", veh["wheelbase"], veh["a"], veh["b"], veh["encoder_offset"])
 
     M = np.diag([cfg.speed_std**2, cfg.steer_std**2])
     Q_rate = np.diag(np.square(cfg.pose_rate_std))
@@ -680,7 +718,7 @@ def run_mrclam(
         inp.labels,
         inp.known_map if mode == "localize" else None,
         smoother,
-        unicycle_step,
+        StepModel("unicycle"),
     )
     seconds = _time.perf_counter() - start
     return _mrclam_run(data, cfg, association, backend, mode, inp, res, seconds)

@@ -590,7 +590,7 @@ def slam_from_bag(
     """Run pgr's EKF-SLAM (or ``backend="isam2"``, the smoother) offline on a bag of LaserScan and
     Odometry messages; returns a SlamRun."""
     from ..estimation.association import AssociationConfig
-    from ..estimation.motion import unicycle_motion
+    from ..estimation.motion import StepModel, unicycle_motion
     from ..estimation.runs import SlamRun, estimate, interp_xy, rmse
 
     msgs = read_bag(bag_dir)
@@ -627,6 +627,7 @@ def slam_from_bag(
         np.asarray(scan_t),
         scans,
         lambda z: covs[id(z)],
+        step=StepModel("unicycle", a=mount[0], b=mount[1], midpoint=True),  # the same model in floats
     )
     poses, dr = res.poses, res.dead_reckoning
     seconds = _time.perf_counter() - start
