@@ -151,6 +151,9 @@ def test_cli_slam_mrclam(tmp_path, capsys):
     s = json.loads((tmp_path / "summary.json").read_text())
     for key in ("position_rmse_m", "dead_reckoning_rmse_m", "landmarks", "steps", "seconds", "landmark_rmse_m"):
         assert key in s
+    from pgr.estimation import kernel
+
+    assert s["filter_kernel"] == ("C" if kernel.available()[0] else f"NumPy: {kernel.available()[1]}")
     assert (tmp_path / "map.csv").read_text().startswith("label,x,y")
     # the dataset's own time survives (pgr export stamps path.csv's t + time_origin_s): the Unix time
     # of the first odometry record, which the filter applies odometry_lag later

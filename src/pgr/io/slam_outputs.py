@@ -12,6 +12,17 @@ from .outputs import write_csv, write_summary
 __all__ = ["write_slam_outputs"]
 
 
+def _filter_kernel(run) -> dict:
+    """``filter_kernel``: how the EKF ran, ``"C"`` (:mod:`pgr.estimation.kernel`) or ``"NumPy: REASON"``;
+    the seconds depend on it (the whole Victoria Park run 3.9-4.5 s against 7.2-7.4 s, BENCHMARKS.md). Not for a smoother."""
+    if getattr(run, "backend", "ekf") != "ekf":
+        return {}
+    from ..estimation import kernel
+
+    ok, why = kernel.available()
+    return {"filter_kernel": "C" if ok else f"NumPy: {why}"}
+
+
 def write_slam_outputs(run, out: Path) -> dict:
     """summary.json, path.csv, pose_cov.csv and map.csv of a dataset run
     (:class:`pgr.estimation.runs.SlamRun`); returns the summary.
@@ -33,6 +44,7 @@ def write_slam_outputs(run, out: Path) -> dict:
         "odometry_records": int(run.t.size),
         "scans": int(run.counts.get("scans", 0)),
         "seconds": run.seconds,
+        **_filter_kernel(run),
         "time_origin_s": float(getattr(run, "time_origin", 0.0)),
         **{k: v for k, v in m.items() if k not in ("position_rmse_m", "dead_reckoning_rmse_m")},
         "alignment": run.alignment.get("method", ""),
