@@ -14,7 +14,8 @@ __all__ = ["write_slam_outputs"]
 
 def _filter_kernel(run) -> dict:
     """``filter_kernel``: how the EKF ran, ``"C"`` (:mod:`pgr.estimation.kernel`) or ``"NumPy: REASON"``;
-    the seconds depend on it (the whole Victoria Park run 3.9-4.5 s against 7.2-7.4 s, BENCHMARKS.md). Not for a smoother."""
+    the seconds depend on it (the whole Victoria Park run 3.9-4.5 s against 7.2-7.4 s, BENCHMARKS.md). Not for a
+    smoother."""
     if getattr(run, "backend", "ekf") != "ekf":
         return {}
     from ..estimation import kernel
