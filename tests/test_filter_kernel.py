@@ -172,3 +172,24 @@ def test_the_odometry_between_scans_has_the_bits_of_the_python_loop(model, monke
             assert a == b
     assert out["kernel"][-1]["predictions"] > K_ and out["kernel"][0].shape == (K_, 3)
     assert len(runs_in_kernel) > 50 and sum(runs_in_kernel) > K_ - 100  # the kernel ran all but the scans' intervals
+
+
+def test_a_filter_from_a_fortran_ordered_belief_gates_as_numpy_does(monkeypatch):
+    """The kernels read Sigma's lower triangle in C order: a belief given in Fortran order (a smoother's marginals,
+    say) gates the same."""
+    rng = np.random.default_rng(14)
+    ekf, R = _filter(rng, 6)
+    # only the lower triangle counts: a belief whose upper triangle differs tells the two layouts apart
+    cov = ekf.cov + np.triu(np.full(ekf.cov.shape, 1e-3), 1)
+    mean, cov = ekf.mean, np.asfortranarray(cov)
+    other = EKFSlam.from_state(mean, cov)
+    cand = np.arange(6)
+    zh, _, Hl = other.predicted(cand)
+    z = zh[:3] + 0.05
+    Rk = np.repeat(R[None], 3, axis=0)
+    got = A.individual_d2(other, z, Rk, cand)
+    pairs = [(0, 0), (1, 1), (2, 2)]
+    jd = A.joint_d2(other, pairs, z, Rk)
+    monkeypatch.setattr(K, "ENABLED", False)
+    np.testing.assert_allclose(got, A.individual_d2(other, z, Rk, cand), rtol=1e-12)
+    assert jd == pytest.approx(A.joint_d2(other, pairs, z, Rk), rel=1e-10)

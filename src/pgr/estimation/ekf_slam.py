@@ -170,7 +170,7 @@ class EKFSlam:
         """An EKF holding the belief ``mean`` ``[x, y, phi, landmarks...]`` with covariance ``cov`` (e.g. a
         smoother's joint marginals, for :func:`pgr.estimation.association.associate`)."""
         x = np.array(mean, dtype=float).reshape(-1)
-        P = np.array(cov, dtype=float)
+        P = np.array(cov, dtype=float, order="C")  # the kernels read it in C order
         d = 3 if signature else 2
         if x.size < 3 or (x.size - 3) % d or P.shape != (x.size, x.size):
             raise ParameterError("cov", P.shape, f"({x.size}, {x.size}) for a mean of 3 + {d} N numbers")

@@ -156,7 +156,7 @@ def point_d2(P: np.ndarray, cand, zh: np.ndarray, Hl: np.ndarray, z: np.ndarray,
     if lib is None:
         return None
     cand = _i64(cand)
-    zh, Hl, z, R = _f64(zh), _f64(Hl), _f64(z), _f64(R)
+    P, zh, Hl, z, R = _f64(P), _f64(zh), _f64(Hl), _f64(z), _f64(R)
     k, nc = z.shape[0], cand.shape[0]
     out = np.empty((k, nc))
     lib.pgr_point_d2(
@@ -182,7 +182,7 @@ def point_joint(P: np.ndarray, lj, Hr: np.ndarray, Hl: np.ndarray, Rf: np.ndarra
     if lib is None:
         return None
     lj = _i64(lj)
-    Hr, Hl, Rf, nu = _f64(Hr), _f64(Hl), _f64(Rf), _f64(nu)
+    P, Hr, Hl, Rf, nu = _f64(P), _f64(Hr), _f64(Hl), _f64(Rf), _f64(nu)
     n = P.shape[0]
     k = lj.shape[0]
     km = 2 * k
