@@ -15,6 +15,9 @@ from pgr.estimation.measurement import predict_measurement
 from pgr.estimation.motion import StepModel, car_motion
 from pgr.estimation.runs import filter_loop
 
+#: NumPy runs its own SVML arctan2 on AVX-512 machines (elsewhere libm's, as ekf.c does)
+_NUMPY_SVML_ATAN2 = bool(getattr(np._core._multiarray_umath, "__cpu_features__", {}).get("AVX512_SKX", False))
+
 pytestmark = pytest.mark.skipif(not K.available()[0], reason=f"the filter's C kernel: {K.available()[1]}")
 
 
@@ -37,7 +40,13 @@ def test_the_readings_have_the_bits_of_predict_measurement():
         got = K.point_readings(pose, lm, idx)
         ref = predict_measurement(np.array(pose), lm[idx], False)
         for g, r in zip(got, ref, strict=True):
-            assert g.shape == r.shape and np.array_equal(g, r)
+            assert g.shape == r.shape
+        assert np.array_equal(got[0][:, 0], ref[0][:, 0]) and np.array_equal(got[1], ref[1])
+        assert np.array_equal(got[2], ref[2])
+        if _NUMPY_SVML_ATAN2:  # NumPy's own arctan2 (AVX-512): within an ulp of libm's, the subtraction after it exact
+            assert np.max(np.abs(got[0][:, 1] - ref[0][:, 1])) <= 2 * np.spacing(np.pi)
+        else:
+            assert np.array_equal(got[0][:, 1], ref[0][:, 1])
     empty = K.point_readings((0.0, 0.0, 0.0), lm, np.array([], dtype=np.int64))
     assert [a.shape for a in empty] == [(0, 2), (0, 2, 3), (0, 2, 2)]
 
@@ -76,14 +85,15 @@ def test_the_joint_terms_agree_with_blas_and_lapack(monkeypatch):
         np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=1e-12, atol=1e-15, err_msg=name)
     assert got.nis == pytest.approx(ref.nis, rel=1e-12) and got.nis > 0.0
     assert trial == pytest.approx(A.joint_d2(ekf, pairs[:3], z, Rk), rel=1e-12)
-    monkeypatch.setattr(K, "ENABLED", True)
     # S not positive definite: no factor, an infinite distance (the joint test fails), from the kernel as from LAPACK
     bad = Rk.copy()
     bad[3] = [[-1e3, 0.0], [0.0, 1e-4]]
-    ekf._joint = None
-    jt = ekf.joint_terms(pairs, z, bad)
-    assert jt.L is None and jt.w is None and jt.nis == np.inf
-    assert A.joint_d2(ekf, pairs, z, bad) == np.inf
+    for enabled in (True, False):
+        monkeypatch.setattr(K, "ENABLED", enabled)
+        ekf._joint = None
+        jt = ekf.joint_terms(pairs, z, bad)
+        assert jt.L is None and jt.w is None and jt.nis == np.inf
+        assert A.joint_d2(ekf, pairs, z, bad) == np.inf
 
 
 def test_a_run_with_unknown_association_is_the_same_without_the_kernel(monkeypatch):
@@ -193,3 +203,85 @@ def test_a_filter_from_a_fortran_ordered_belief_gates_as_numpy_does(monkeypatch)
     monkeypatch.setattr(K, "ENABLED", False)
     np.testing.assert_allclose(got, A.individual_d2(other, z, Rk, cand), rtol=1e-12)
     assert jd == pytest.approx(A.joint_d2(other, pairs, z, Rk), rel=1e-10)
+
+
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        ({"kind": "tricycle"}, "kind"),
+        ({"kind": ["car"]}, "kind"),
+        ({"kind": "car", "wheelbase": 0.0}, "wheelbase"),
+        ({"kind": "car", "wheelbase": True}, "wheelbase"),
+        ({"kind": "car", "a": float("nan")}, "a"),
+        ({"kind": "unicycle", "b": "0.1"}, "b"),
+        ({"kind": "car", "wheelbase": 10**400}, "wheelbase"),
+        ({"kind": "unicycle", "midpoint": "False"}, "midpoint"),
+        ({"kind": "victoria_park", "wheelbase": 2.83, "midpoint": True}, "midpoint"),
+    ],
+)
+def test_a_bad_step_model_is_a_clear_error(kw, key):
+    from pgr.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=key):
+        StepModel(**kw)
+
+
+def test_a_step_model_takes_numpy_numbers_as_floats():
+    m = StepModel("car", np.float32(0.25), np.int64(0), midpoint=np.bool_(True))
+    assert type(m.wheelbase) is float and m.wheelbase == 0.25 and m.a == 0.0 and m.midpoint is True
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"cov_every": 0}, "cov_every"),
+        ({"cov_every": 2.5}, "cov_every"),
+        ({"cov_every": True}, "cov_every"),
+        ({"controls": np.ones((3, 2))}, "controls"),
+        ({"controls": np.ones((10, 1))}, "controls"),
+        ({"odo_t": np.r_[np.arange(9.0), np.nan]}, "odometry"),
+        ({"M": np.diag([np.inf, 1.0])}, "M"),
+    ],
+)
+def test_the_filter_loop_refuses_what_its_kernel_would_misread(change, key):
+    """Sizes and values the Python loop would trip on late (or the kernel read out of bounds) are clear errors."""
+    from pgr.errors import ParameterError
+
+    args = {
+        "odo_t": np.arange(10.0) * 0.1,
+        "controls": np.ones((10, 2)),
+        "M": np.diag([0.01, 0.01]),
+        "cov_every": 3,
+    }
+    args.update(change)
+    ekf = EKFSlam((0.0, 0.0, 0.0), np.diag([1e-4] * 3))
+    with pytest.raises(ParameterError, match=key):
+        filter_loop(
+            ekf,
+            args["odo_t"],
+            args["controls"],
+            StepModel("unicycle"),
+            args["M"],
+            np.zeros((3, 3)),
+            np.empty(0),
+            [],
+            lambda z: None,
+            cov_every=args["cov_every"],
+        )
+
+
+def test_a_cov_every_beyond_the_run_records_only_the_start():
+    ekf = EKFSlam((0.0, 0.0, 0.0), np.diag([1e-4] * 3))
+    out = filter_loop(
+        ekf,
+        np.arange(10.0) * 0.1,
+        np.ones((10, 2)),
+        StepModel("unicycle"),
+        np.diag([0.01, 0.01]),
+        np.zeros((3, 3)),
+        np.empty(0),
+        [],
+        lambda z: None,
+        cov_every=2**70,
+    )
+    assert out[2].shape == (1,) and out[3].shape == (1, 3, 3) and ekf.kernel_use["odometry"] == "C"

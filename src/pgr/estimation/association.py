@@ -241,10 +241,15 @@ def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray, ke
     S = H @ Psub @ H.T
     S.reshape(p, m, p, m)[np.arange(p), :, np.arange(p), :] += R[fi]
     v = nu.reshape(-1)
-    try:
-        return float(v @ np.linalg.solve(S, v))
-    except np.linalg.LinAlgError:
+    from scipy.linalg.blas import dtrsv
+    from scipy.linalg.lapack import dpotrf
+
+    # Cholesky, as EKFSlam.joint_terms and ekf.c: inf where S is not positive definite (the joint test fails)
+    L, info = dpotrf(0.5 * (S + S.T), lower=1, clean=1)
+    if info != 0 or not np.all(np.isfinite(L)):
         return math.inf
+    w = dtrsv(L, v, lower=1)
+    return float(w @ w)
 
 
 def _nearest_neighbour(d2: np.ndarray, gate: float) -> list[tuple[int, int]]:

@@ -1,5 +1,6 @@
-/* The EKF-SLAM filter's per-scan kernels for point landmarks (d = 2, readings (range, bearing)): the one
- * hand copy of three NumPy functions of pgr.estimation, which tests pin it to (pgr.estimation.kernel).
+/* The EKF-SLAM filter's kernels for point landmarks (d = 2, readings (range, bearing)): the one hand copy of
+ * four pieces of pgr.estimation, which tests pin it to (tests/test_filter_kernel.py; pgr.estimation.kernel
+ * calls it).
  *
  *   pgr_point_readings  h(X, j) and its Jacobians Hr, Hl (6-18), (6-20)-(6-21), corrected:
  *                       measurement.predict_measurement;
@@ -7,13 +8,18 @@
  *                       closed form: association._point_d2;
  *   pgr_point_joint     the joint innovation's B = Sigma H^T, S = H Sigma H^T + R, its Cholesky factor L,
  *                       w = L^-1 nu and nis = w^T w: EKFSlam.joint_terms (and, over the joint block of Sigma
- *                       alone, association.joint_d2).
+ *                       alone, association.joint_d2);
+ *   pgr_odometry_run    the filter loop between two scans (runs._filter_loop): the motion model
+ *                       (motion.*_step), EKFSlam.predict, the dead reckoning, the records.
  *
  * Sigma is the filter's n x n array, C order, of which only the lower triangle (row >= column) is kept. Built
- * without -ffast-math and with -ffp-contract=off: the readings and the distances are the NumPy code's
- * expressions in its order, so their bits are the same (the elementary functions are libm's, as NumPy's are);
- * the joint terms differ from BLAS and LAPACK's sums by rounding. With a few features and tens of candidate
- * landmarks a scan, the NumPy code's time is that of its calls, not of its arithmetic. */
+ * without -ffast-math, with -ffp-contract=off and without vectorisation: the expressions are the Python code's
+ * in its order, each rounded as there, so the readings, the distances and the odometry have its bits where the
+ * elementary functions are the same (libm's: Python's math module always, NumPy's arctan2 except where NumPy
+ * dispatches it to its own SVML code, on AVX-512 machines, within an ulp); the joint terms differ from BLAS and
+ * LAPACK's sums by rounding. With a few features and tens of candidate landmarks a scan, the NumPy code's time is
+ * that of its calls, not of its arithmetic. An index out of range makes a function return -1 before it writes
+ * anything (the caller then runs the NumPy code, which raises). */
 #include <math.h>
 #include <stdint.h>
 
@@ -33,12 +39,15 @@ static inline double pgr_sigma(const double *P, long n, long i, long j) { return
 
 /* h(X, j) for the landmarks lm[idx[c]] (lm: N x 2) from the pose (px, py, ph): zh (nc x 2), Hr (nc x 2 x 3),
  * Hl (nc x 2 x 2). */
-void pgr_point_readings(double px, double py, double ph, const double *lm, const int64_t *idx, long nc, double *zh,
-                        double *Hr, double *Hl)
+int pgr_point_readings(double px, double py, double ph, const double *lm, long N, const int64_t *idx, long nc,
+                       double *zh, double *Hr, double *Hl)
 {
+    for (long c = 0; c < nc; c++)
+        if (idx[c] < 0 || idx[c] >= N) return -1;
     for (long c = 0; c < nc; c++) {
         const double dx = lm[2 * idx[c]] - px, dy = lm[2 * idx[c] + 1] - py;
-        const double q = fmax(dx * dx + dy * dy, 1e-12);
+        const double s = dx * dx + dy * dy;
+        const double q = s < 1e-12 ? 1e-12 : s; /* np.maximum: NaN stays NaN */
         const double r = sqrt(q);
         zh[2 * c] = r;
         zh[2 * c + 1] = pgr_wrap(atan2(dy, dx) - ph);
@@ -54,14 +63,18 @@ void pgr_point_readings(double px, double py, double ph, const double *lm, const
         hr[4] = -hl[3];
         hr[5] = -1.0;
     }
+    return 0;
 }
 
 /* d2[f, c] (k x nc): the Mahalanobis distance of feature z[f] (noise R[f], 2 x 2) to the reading zh[c] of landmark
  * cand[c] with Jacobian Hl[c]: S = A Cov(m - p, phi) A^T + R, from nine entries of Sigma (association._point_d2);
  * inf where S is not positive (det <= 0). */
-void pgr_point_d2(const double *P, long n, const int64_t *cand, long nc, const double *zh, const double *Hl,
-                  const double *z, const double *R, long k, double *d2)
+int pgr_point_d2(const double *P, long n, const int64_t *cand, long nc, const double *zh, const double *Hl,
+                 const double *z, const double *R, long k, double *d2)
 {
+    if (n < 3) return -1;
+    for (long c = 0; c < nc; c++)
+        if (cand[c] < 0 || 3 + 2 * cand[c] + 1 >= n) return -1;
     const double pxx = P[0], pxy = P[n], pyy = P[n + 1], pxh = P[2 * n], pyh = P[2 * n + 1], phh = P[2 * n + 2];
     for (long c = 0; c < nc; c++) {
         const long i = 3 + 2 * cand[c];
@@ -89,6 +102,7 @@ void pgr_point_d2(const double *P, long n, const int64_t *cand, long nc, const d
             d2[f * nc + c] = det > 0.0 ? q / det : INFINITY;
         }
     }
+    return 0;
 }
 
 /* The joint terms of k pairs (feature a, landmark lj[a]) with the readings' Jacobians Hr (k x 2 x 3), Hl (k x 2 x
@@ -98,11 +112,14 @@ void pgr_point_d2(const double *P, long n, const int64_t *cand, long nc, const d
  *   S = H B[idx] + blockdiag(Rf), made symmetric as 0.5 (S + S^T) (2k x 2k);
  *   L its Cholesky factor (lower, zeros above), w = L^-1 nu, *nis = w^T w.
  * Returns 0, or j + 1 when the j-th pivot is not positive (S not positive definite or not finite; L, w and nis
- * are then not set). */
+ * are then not set), or -1 when a landmark index is out of range. */
 int pgr_point_joint(const double *P, long n, long k, const int64_t *lj, const double *Hr, const double *Hl,
                     const double *Rf, const double *nu, int full, double *B, double *S, double *L, double *w,
                     double *nis)
 {
+    if (n < 3) return -1;
+    for (long a = 0; a < k; a++)
+        if (lj[a] < 0 || 3 + 2 * lj[a] + 1 >= n) return -1;
     const long km = 2 * k, ni = 3 + 2 * k;
     /* B's rows: every row of Sigma, or only those of idx */
     const long rows = full ? n : ni;
@@ -306,7 +323,8 @@ static void pgr_predict(int model, const double *prm, double u0, double u1, doub
  * the pending pose block (a, b, c, d, e, f) of Sigma (3-8), the pending product Phi of the G's by rows (9-17) and
  * whether it is set (18), t_last (19), the dead-reckoning pose (20-22), the predictions made (23), the records of
  * the pose block made (24). landmarks: Phi is kept (the map's cross-covariance waits for it). The records of
- * interval k go to row k of poses and dr (3 a row); every cov_every-th (k + 1 a multiple of it) the time and the
+ * interval k go to row k of poses and dr (3 a row; the caller passes the address of its arrays' row 1, so interval
+ * k lands in their row k + 1, row 0 being the pose before the loop); every cov_every-th (k + 1 a multiple of it) the time and the
  * pose block (3 x 3) to cov_t and covs at the next record's index st[24]. */
 void pgr_odometry_run(int model, const double *prm, long k0, long k1, int stop, double t_stop, const double *odo,
                       const double *ctl, const double *M, const double *Q, int landmarks, double *st, double *poses,

@@ -164,6 +164,9 @@ class EKFSlam:
         #: False holds the map: features of landmarks not on it are counted (``unmapped``), never added
         self.grow_map = True
         self.counts = {"predictions": 0, "updates": 0, "features": 0, "associated": 0, "new": 0, "rejected": 0}
+        #: where the dataset loop (pgr.estimation.runs.filter_loop) ran the filter's parts: {"scans": "C" or
+        #: "NumPy: why", "odometry": "C" or "Python: why"} (pgr.estimation.kernel); empty before a loop
+        self.kernel_use: dict[str, str] = {}
 
     @classmethod
     def from_state(cls, mean, cov, *, signature: bool = False, association: AssociationConfig | None = None):

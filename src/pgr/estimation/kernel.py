@@ -1,8 +1,11 @@
-"""The filter's C kernel (``ekf.c``): the per-scan terms of point landmarks, and loading it.
+"""The filter's C kernel (``ekf.c``): the per-scan terms of point landmarks and the odometry between
+scans, and loading it.
 
 With a few features and tens of candidate landmarks a scan, the NumPy code of the readings, the
 individual distances and the joint terms spends its time in its calls (about a hundred small-array
-operations a scan), not in its arithmetic. ``ekf.c`` is the one hand copy of three of its functions:
+operations a scan), not in its arithmetic; the filter loop's odometry costs about 15 us a step in
+Python floats (two model steps, a prediction, the records). ``ekf.c`` is the one hand copy of four
+pieces of that code:
 
 ==========================  ====================================================================
 ``point_readings``          :func:`pgr.estimation.measurement.predict_measurement` (d = 2)
@@ -14,21 +17,22 @@ operations a scan), not in its arithmetic. ``ekf.c`` is the one hand copy of thr
                             :meth:`EKFSlam.predict`, the dead reckoning and the records
 ==========================  ====================================================================
 
-The odometry's tens of thousands of steps cost the loop about 15 us each in Python floats (two model
-steps, a prediction, the records), the kernel's run of them well under one.
-
 Each returns ``None`` when the library is not there (no C compiler, ``PGR_FILTER_KERNEL=0`` in the
-environment, or :data:`ENABLED` set false), and the caller runs its NumPy twin. The readings and the
-distances, and the odometry runs, have the Python code's bits (the same expressions in the same order, built without
-``-ffast-math`` and with ``-ffp-contract=off``); the joint terms agree with BLAS and LAPACK's to
-rounding. ``tests/test_estimation.py`` pins both. :func:`pgr.native.load_library` builds and caches
-the library as it does the batch engine's.
+environment, or :data:`ENABLED` set false) or the inputs are not what it takes (a shape, an index out
+of range), and the caller runs its NumPy twin. The readings, the distances and the odometry have the
+Python code's bits (the same expressions in the same order, built without ``-ffast-math``, with
+``-ffp-contract=off`` and without vectorisation), where the elementary functions are the same: always
+for the odometry (Python's :mod:`math` is libm, as ``ekf.c``'s calls are), for the readings' bearing
+except where NumPy runs its own SVML ``arctan2`` (AVX-512 machines; within an ulp there). The joint
+terms agree with BLAS and LAPACK's to rounding. ``tests/test_filter_kernel.py`` pins them.
+:func:`pgr.native.load_library` builds and caches the library as it does the batch engine's.
 """
 
 from __future__ import annotations
 
 import ctypes
 import os
+import sys
 
 import numpy as np
 
@@ -41,8 +45,18 @@ ENABLED = os.environ.get("PGR_FILTER_KERNEL", "1") != "0"
 
 # without -ffast-math and with -ffp-contract=off: the Python code's expressions, each rounded as there; without
 # vectorisation: gcc 12's SLP vectoriser fuses a multiply and an add into vfmaddsub even with -ffp-contract=off
-# (seen in the model step), and these loops are short anyway
-_FLAGS = ["-O2", "-march=native", "-ffp-contract=off", "-fno-tree-vectorize", "-fno-math-errno", "-fPIC"]
+# (seen in the model step), and these loops are short anyway; sin and cos not merged into one sincos call (the
+# same bits in glibc, but Python calls the two)
+_FLAGS = [
+    "-O2",
+    "-march=native",
+    "-ffp-contract=off",
+    "-fno-tree-vectorize",
+    "-fno-builtin-sin",
+    "-fno-builtin-cos",
+    "-fno-math-errno",
+    "-fPIC",
+]
 _LINK = ["-shared"]
 _LIB = None
 _ERROR = ""
@@ -53,10 +67,10 @@ _D = ctypes.c_double
 
 
 def _declare(lib) -> None:
-    lib.pgr_point_readings.argtypes = [_D, _D, _D, _P, _P, _L, _P, _P, _P]
-    lib.pgr_point_readings.restype = None
+    lib.pgr_point_readings.argtypes = [_D, _D, _D, _P, _L, _P, _L, _P, _P, _P]
+    lib.pgr_point_readings.restype = ctypes.c_int
     lib.pgr_point_d2.argtypes = [_P, _L, _P, _L, _P, _P, _P, _P, _L, _P]
-    lib.pgr_point_d2.restype = None
+    lib.pgr_point_d2.restype = ctypes.c_int
     lib.pgr_point_joint.argtypes = [_P, _L, _L, _P, _P, _P, _P, _P, ctypes.c_int, _P, _P, _P, _P, _P]
     lib.pgr_point_joint.restype = ctypes.c_int
     lib.pgr_odometry_run.argtypes = [
@@ -83,12 +97,16 @@ def _declare(lib) -> None:
 
 def _lib():
     global _LIB, _ERROR
+    if not ENABLED:
+        return None
     if _LIB is None and not _ERROR:
-        lib, why, _warning = load_library(
+        lib, why, warning = load_library(
             "pgr.estimation", "ekf.c", "pgr_ekf", "the filter's C kernel", _FLAGS, _LINK, _declare
         )
         _LIB, _ERROR = lib, why
-    return _LIB if ENABLED else None
+        if warning:  # the machine could build it, something is wrong with the cache: say so, once
+            sys.stderr.write(f"pgr: warning: {warning}; the filter runs in Python\n")
+    return _LIB
 
 
 def available() -> tuple[bool, str]:
@@ -125,67 +143,71 @@ def _i64(a) -> np.ndarray:
 
 
 def point_readings(pose, lm: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """``predict_measurement(pose, lm[idx], False)`` (``lm`` (N, 2)): ``(zh, Hr, Hl)``."""
+    """``predict_measurement(pose, lm[idx], False)`` (``lm`` (N, 2)): ``(zh, Hr, Hl)``; None without the
+    kernel or for other shapes or an index out of range."""
     lib = _lib()
     if lib is None:
         return None
     lm = _f64(lm)
     idx = _i64(idx)
+    if lm.ndim != 2 or lm.shape[1] != 2 or idx.ndim != 1:
+        return None
     nc = idx.shape[0]
     zh = np.empty((nc, 2))
     Hr = np.empty((nc, 2, 3))
     Hl = np.empty((nc, 2, 2))
     px, py, ph = pose
-    lib.pgr_point_readings(
-        float(px),
-        float(py),
-        float(ph),
-        _addr(lm),
-        _addr(idx),
-        nc,
-        _addr(zh),
-        _addr(Hr),
-        _addr(Hl),
-    )
+    if lib.pgr_point_readings(
+        float(px), float(py), float(ph), _addr(lm), lm.shape[0], _addr(idx), nc, _addr(zh), _addr(Hr), _addr(Hl)
+    ):
+        return None
     return zh, Hr, Hl
 
 
+def _sigma(P: np.ndarray) -> np.ndarray | None:
+    P = _f64(P)
+    return P if P.ndim == 2 and P.shape[0] == P.shape[1] >= 3 else None
+
+
 def point_d2(P: np.ndarray, cand, zh: np.ndarray, Hl: np.ndarray, z: np.ndarray, R: np.ndarray) -> np.ndarray | None:
-    """The (k, Nc) individual distances of ``_point_d2`` from Sigma's lower triangle ``P`` (n, n)."""
+    """The (k, Nc) individual distances of ``_point_d2`` from Sigma's lower triangle ``P`` (n, n); ``z`` (k,
+    2), ``R`` (k, 2, 2), ``zh`` (Nc, 2), ``Hl`` (Nc, 2, 2). None without the kernel or for other shapes or a
+    landmark out of range."""
     lib = _lib()
     if lib is None:
         return None
     cand = _i64(cand)
-    P, zh, Hl, z, R = _f64(P), _f64(zh), _f64(Hl), _f64(z), _f64(R)
+    P = _sigma(P)
+    zh, Hl, z, R = _f64(zh), _f64(Hl), _f64(z), _f64(R)
+    if P is None or cand.ndim != 1 or z.ndim != 2:
+        return None
     k, nc = z.shape[0], cand.shape[0]
+    if z.shape != (k, 2) or R.shape != (k, 2, 2) or zh.shape != (nc, 2) or Hl.shape != (nc, 2, 2):
+        return None
     out = np.empty((k, nc))
-    lib.pgr_point_d2(
-        _addr(P),
-        P.shape[0],
-        _addr(cand),
-        nc,
-        _addr(zh),
-        _addr(Hl),
-        _addr(z),
-        _addr(R),
-        k,
-        _addr(out),
-    )
+    if lib.pgr_point_d2(_addr(P), P.shape[0], _addr(cand), nc, _addr(zh), _addr(Hl), _addr(z), _addr(R), k, _addr(out)):
+        return None
     return out
 
 
 def point_joint(P: np.ndarray, lj, Hr: np.ndarray, Hl: np.ndarray, Rf: np.ndarray, nu: np.ndarray, full: bool):
     """The joint terms of the pairs with landmarks ``lj`` (``ekf.c``, ``pgr_point_joint``): ``(B, S, L, w,
-    nis)``, with ``L``, ``w`` None and ``nis`` inf when S is not positive definite; None without the
-    kernel. ``full``: B over every row of Sigma (n, 2k), else over the joint block's rows (3 + 2k, 2k)."""
+    nis)``, with ``L``, ``w`` None and ``nis`` inf when S is not positive definite; None without the kernel or
+    for other shapes (``Hr`` (k, 2, 3), ``Hl`` and ``Rf`` (k, 2, 2), ``nu`` (2k,)) or a landmark out of range.
+    ``full``: B over every row of Sigma (n, 2k), else over the joint block's rows (3 + 2k, 2k)."""
     lib = _lib()
     if lib is None:
         return None
     lj = _i64(lj)
-    P, Hr, Hl, Rf, nu = _f64(P), _f64(Hr), _f64(Hl), _f64(Rf), _f64(nu)
+    P = _sigma(P)
+    Hr, Hl, Rf, nu = _f64(Hr), _f64(Hl), _f64(Rf), _f64(nu)
+    if P is None or lj.ndim != 1:
+        return None
     n = P.shape[0]
     k = lj.shape[0]
     km = 2 * k
+    if Hr.shape != (k, 2, 3) or Hl.shape != (k, 2, 2) or Rf.shape != (k, 2, 2) or nu.shape != (km,):
+        return None
     B = np.empty((n if full else 3 + km, km))
     S = np.empty((km, km))
     L = np.empty((km, km))
@@ -207,6 +229,8 @@ def point_joint(P: np.ndarray, lj, Hr: np.ndarray, Hl: np.ndarray, Rf: np.ndarra
         _addr(w),
         ctypes.byref(nis),
     )
+    if info < 0:
+        return None
     if info != 0:
         return B, S, None, None, float("inf")
     return B, S, L, w, nis.value
@@ -231,6 +255,18 @@ class OdometryRuns:
         for a in self._arrays:
             if not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
                 raise ValueError("the odometry kernel's arrays are float64, C-ordered and writable")
+        K = odo.shape[0]
+        if not (
+            odo.ndim == 1
+            and ctl.ndim == 2
+            and ctl.shape[1] == 2
+            and ctl.shape[0] >= K - 1
+            and poses.shape == dr.shape == (max(K, 1), 3)
+            and covs.shape == (cov_t.shape[0], 3, 3)
+            and cov_t.shape[0] >= (K - 1) // max(int(cov_every), 1) + 1
+            and 1 <= int(cov_every)
+        ):
+            raise ValueError("the odometry kernel's arrays do not have the sizes of the loop")
         self._prm, self._M = _addr(self._keep[0]), _addr(self._keep[1])
         self._Q = None if self._keep[2] is None else _addr(self._keep[2])
         self._odo, self._ctl = _addr(odo), _addr(ctl)
@@ -238,7 +274,7 @@ class OdometryRuns:
         self._dr = _addr(dr) + 3 * 8
         self._cov_t, self._covs = _addr(cov_t), _addr(covs)
         self._st_addr = _addr(self._st)
-        self._cov_every = int(cov_every)
+        self._cov_every = min(int(cov_every), max(K, 1))  # the same records (k + 1 < K), and a C long
 
     def run(self, ekf, k0: int, k1: int, t_stop: float | None, t_last: float, dr_pose, ncov: int):
         """Intervals ``k0 .. k1 - 1`` (none holds a scan), then, with ``t_stop``, the prediction of interval

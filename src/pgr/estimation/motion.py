@@ -33,6 +33,7 @@ model, Guivant and Nebot 2001).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -182,7 +183,7 @@ class StepModel:
     = (v, steer); ``wheelbase``, ``a``, ``b``, ``midpoint``) or ``"victoria_park"`` (u = (encoder speed,
     steer); ``wheelbase``, ``a``, ``b``, ``encoder_offset``, Euler only). A filter loop that knows the
     model by its kind runs the odometry between two scans in the filter's C kernel
-    (:func:`pgr.estimation.kernel.odometry_run`), with the same bits."""
+    (:class:`pgr.estimation.kernel.OdometryRuns`), with the same bits."""
 
     kind: str
     wheelbase: float = 1.0
@@ -192,12 +193,20 @@ class StepModel:
     midpoint: bool = False
 
     def __post_init__(self) -> None:
-        if self.kind not in STEP_KINDS:
+        if not isinstance(self.kind, str) or self.kind not in STEP_KINDS:
             raise ParameterError("kind", self.kind, " / ".join(f'"{k}"' for k in STEP_KINDS))
         for name in ("wheelbase", "a", "b", "encoder_offset"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v)):
-                raise ParameterError(name, v, "a finite number")
+            try:
+                f = float(v) if isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_) else math.nan
+            except OverflowError:  # an int beyond the floats
+                f = math.nan
+            if not math.isfinite(f):
+                raise ParameterError(name, v, "a finite number (m)")
+            object.__setattr__(self, name, f)  # a NumPy number becomes a float: the same arithmetic
+        if not isinstance(self.midpoint, bool | np.bool_):
+            raise ParameterError("midpoint", self.midpoint, "True or False")
+        object.__setattr__(self, "midpoint", bool(self.midpoint))
         if self.kind != "unicycle" and not self.wheelbase > 0.0:
             raise ParameterError("wheelbase", self.wheelbase, "> 0 m")
         if self.kind == "victoria_park" and self.midpoint:

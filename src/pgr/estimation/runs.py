@@ -255,6 +255,7 @@ class SlamRun:
     mode: str = "slam"
     online: np.ndarray | None = None  # (K, 3) the smoother's estimate at each record's time (isam2)
     time_origin: float = 0.0  # the dataset's own time of t = 0 (s; MRCLAM: Unix time of the first odometry)
+    kernel: dict = field(default_factory=dict)  # the EKF: which parts ran in the filter's C kernel (EKFSlam.kernel_use)
 
 
 def rigid_align(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -317,16 +318,51 @@ def filter_loop(
     labels: list | None = None,
     cov_every: int = 200,
 ):
-    """Run predictions on every odometry interval and updates at every scan; returns the records.
+    """Run predictions on every odometry interval and updates at every scan; returns the records ``(poses
+    (K, 3), dead reckoning (K, 3), cov_t, pose covariances, scans used)``.
+
+    ``odo_t`` (K,) the odometry times, ``controls`` (at least K - 1, 2+) the controls of each interval,
+    ``motion(pose, u0, u1, dt) -> (pose', G, V)``, ``M`` the control noise (2 x 2, or ``M(u0, u1, dt)``),
+    ``Q_rate`` the pose noise per second, ``cov_every`` a record of the pose covariance every so many
+    intervals. Where ``motion`` is a :class:`pgr.estimation.motion.StepModel`, ``M`` a matrix and the times
+    sorted, the odometry between two scans runs in the filter's C kernel (the same bits; it sets the
+    EKF's state as :meth:`EKFSlam.predict` does, without calling it); ``ekf.kernel_use`` says which parts
+    ran there.
 
     BLAS runs on one thread here: the filter's matrices are a few hundred rows, where waking a second
     thread costs more than it gives (Victoria Park: 30 s with two threads, 20 s with one).
     """
+    odo_t = np.asarray(odo_t, dtype=float).reshape(-1)
+    controls = np.asarray(controls, dtype=float)
+    if isinstance(cov_every, bool) or not isinstance(cov_every, int | np.integer) or cov_every < 1:
+        raise ParameterError("cov_every", cov_every, "an integer >= 1")
+    K = odo_t.size
+    if controls.ndim != 2 or controls.shape[1] < 2 or controls.shape[0] < K - 1:
+        raise ParameterError("controls", controls.shape, f"({max(K - 1, 0)} or more, 2) for {K} odometry records")
+    if not (np.all(np.isfinite(odo_t)) and np.all(np.isfinite(controls[: max(K - 1, 0), :2]))):
+        raise ParameterError("odometry", "non-finite times or controls", "finite numbers (drop bad records first)")
+    if not callable(M) and not np.all(np.isfinite(np.asarray(M, dtype=float))):
+        raise ParameterError("M", "non-finite values", "a finite control noise")
+    if not np.all(np.isfinite(np.asarray(Q_rate, dtype=float))):
+        raise ParameterError("Q_rate", "non-finite values", "a finite pose noise per second")
     import scipy.linalg.blas  # noqa: F401  (loaded before the limit: its BLAS would otherwise keep a spinning thread)
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
         return _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cov_every)
+
+
+def _odometry_in_python(motion, Mc, Qr, odo_t) -> str:
+    """Why the filter loop's odometry cannot run in the filter's C kernel ("Python: ..."), or ""."""
+    if not isinstance(motion, StepModel):
+        return "Python: the motion model is not a StepModel"
+    if callable(Mc) or np.shape(Mc) != (2, 2):
+        return "Python: the control noise is not a 2 x 2 matrix (a function of the step, say)"
+    if np.any(Qr) and Qr.shape != (3, 3):
+        return "Python: the pose noise is not a 3 x 3 matrix"
+    if not np.all(np.diff(odo_t) >= 0.0):
+        return "Python: the odometry times are not sorted"
+    return ""
 
 
 def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, labels, cov_every):
@@ -365,7 +401,8 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
     ncov = 1
     # the odometry between two scans in the filter's C kernel, where the model is one it knows
     fast = None
-    if isinstance(motion, StepModel) and not callable(Mc) and np.shape(Mc) == (2, 2) and np.all(np.diff(odo_t) >= 0.0):
+    why = _odometry_in_python(motion, Mc, Qr, odo_t)
+    if not why:
         fast = _kernel.odometry_runs(
             motion,
             np.array(odo, dtype=np.float64),
@@ -378,6 +415,12 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
             covs,
             cov_every,
         )
+        why = "" if fast is not None else f"Python: {_kernel.available()[1]}"
+    ok, reason = _kernel.available()
+    ekf.kernel_use = {
+        "scans": "C" if ok and ekf.d == 2 else ("NumPy: " + (reason if not ok else "landmarks with a signature")),
+        "odometry": "C" if fast is not None else why,
+    }
     scans_used = 0
     k = 0
     while k < K - 1:
@@ -448,6 +491,7 @@ class Estimate:
     counts: dict
     online: np.ndarray | None = None
     calibration: dict = field(default_factory=dict)  # the smoother's self-calibration: name -> (estimate, std)
+    kernel: dict = field(default_factory=dict)  # the EKF: which parts ran in the filter's C kernel (EKFSlam.kernel_use)
 
 
 def _smoothed(r) -> Estimate:
@@ -509,7 +553,9 @@ def estimate(
         ekf, odo_t, controls, step or motion, M, Q_rate, scan_t, scans, R_of, labels
     )
     lms, lcovs = landmark_arrays(ekf)
-    return Estimate(poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts))
+    return Estimate(
+        poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts), kernel=dict(ekf.kernel_use)
+    )
 
 
 def run_victoria_park(
@@ -577,7 +623,9 @@ def run_victoria_park(
             ekf, data.odometry_time, controls, step, M, Q_rate, data.scan_time, scans, lambda z: R
         )
         lms, lcovs = landmark_arrays(ekf)
-        res = Estimate(poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts))
+        res = Estimate(
+            poses, dr, cov_t, covs, used, lms, lcovs, list(ekf.labels), dict(ekf.counts), kernel=dict(ekf.kernel_use)
+        )
     else:
         res = estimate(
             backend,
@@ -656,6 +704,7 @@ def run_victoria_park(
         },
         seconds,
         backend=backend,
+        kernel=res.kernel,
         online=res.online,
     )
 
@@ -862,6 +911,7 @@ def _mrclam_run(data, cfg, association, backend, mode, inp: _MRCLAMInputs, res: 
         mode=mode,
         online=res.online,
         time_origin=data.t0,
+        kernel=res.kernel,
     )
 
 

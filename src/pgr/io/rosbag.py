@@ -660,4 +660,5 @@ def slam_from_bag(
         seconds,
         backend=backend,
         online=res.online,
+        kernel=res.kernel,
     )

@@ -13,15 +13,10 @@ __all__ = ["write_slam_outputs"]
 
 
 def _filter_kernel(run) -> dict:
-    """``filter_kernel``: how the EKF ran, ``"C"`` (:mod:`pgr.estimation.kernel`) or ``"NumPy: REASON"``;
-    the seconds depend on it (the whole Victoria Park run 3.9-4.5 s against 7.2-7.4 s, BENCHMARKS.md). Not for a
-    smoother."""
-    if getattr(run, "backend", "ekf") != "ekf":
-        return {}
-    from ..estimation import kernel
-
-    ok, why = kernel.available()
-    return {"filter_kernel": "C" if ok else f"NumPy: {why}"}
+    """``filter_kernel``: where the EKF's parts ran, ``{"scans": "C" | "NumPy: why", "odometry": "C" | "Python:
+    why"}`` (:mod:`pgr.estimation.kernel`; the seconds depend on it: the whole Victoria Park run 3.5-4.0 s
+    against 7.2-7.4 s, BENCHMARKS.md); empty for a smoother, whose summary has every key of the EKF's."""
+    return {"filter_kernel": dict(getattr(run, "kernel", None) or {})}
 
 
 def write_slam_outputs(run, out: Path) -> dict:
