@@ -285,3 +285,35 @@ def test_a_cov_every_beyond_the_run_records_only_the_start():
         cov_every=2**70,
     )
     assert out[2].shape == (1,) and out[3].shape == (1, 3, 3) and ekf.kernel_use["odometry"] == "C"
+
+
+@pytest.mark.parametrize("first", ["batch", "filter"])
+def test_the_batch_kernel_and_the_filters_load_side_by_side(first, tmp_path):
+    """Both libraries are loaded through /proc/self/fd/N: the second must not get the first's (the dynamic
+    loader knows a library by that name), in a fresh process and either order."""
+    import os
+    import subprocess
+    import sys
+
+    from pgr.batch.kernel import kernel_available
+
+    if not kernel_available()[0]:
+        pytest.skip("no batch kernel here")
+    code = (
+        "from pgr.batch.kernel import kernel_available, load_kernel\n"
+        "from pgr.estimation import kernel as K\n"
+        f"order = {['batch', 'filter'] if first == 'batch' else ['filter', 'batch']!r}\n"
+        "for o in order:\n"
+        "    print(o, (kernel_available() if o == 'batch' else K.available())[0])\n"
+        "import numpy as np\n"
+        "print(load_kernel().pgr_kernel_lanes() > 0, K.point_readings((0, 0, 0), np.ones((1, 2)), [0]) is not None)\n"
+    )
+    env = {**os.environ, "PGR_CACHE_DIR": str(tmp_path)}
+    for _ in range(2):  # built in this process, then loaded from the cache
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert r.returncode == 0 and r.stderr == "", r.stderr
+        assert r.stdout.split() == [
+            *(w for o in (first, "filter" if first == "batch" else "batch") for w in (o, "True")),
+            "True",
+            "True",
+        ]

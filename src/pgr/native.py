@@ -186,6 +186,7 @@ def load_library(
         lib = ctypes.CDLL(proc_fd if os.path.exists(proc_fd) else str(so))
         declare(lib)
     except (OSError, AttributeError) as exc:
+        os.close(fd)
         # OSError: not loadable; AttributeError: a library without one of the source's functions is not a build of it
         what = f"cannot load {label}" if isinstance(exc, OSError) else f"{label} lacks a function of {name}"
         for f in (so, so.with_name(so.name + ".sha256")):
@@ -193,6 +194,13 @@ def load_library(
                 f.unlink()
         why = f"{what}: {exc}"
         return None, why, why + " (it will be rebuilt next time)"
-    finally:
-        os.close(fd)
+    # The descriptor stays open while the process lives: the dynamic loader knows a library by the name it was
+    # opened under, and a later dlopen of the same name returns the library already loaded. Closed, the number
+    # would be reused by the next library's descriptor, whose "/proc/self/fd/N" would then load this one (the
+    # batch kernel and the filter's each fell back to Python when loaded second).
+    _LOADED_FDS.append(fd)
     return lib, "", ""
+
+
+#: the descriptors of the libraries loaded (see load_library)
+_LOADED_FDS: list[int] = []

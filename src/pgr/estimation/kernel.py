@@ -130,7 +130,7 @@ def _addr(a: np.ndarray) -> int:
 
 def _f64(a: np.ndarray) -> np.ndarray:
     """``a`` as a C-ordered float64 array (itself when it is one)."""
-    if a.dtype == np.float64 and a.flags.c_contiguous:
+    if isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous:
         return a
     return np.ascontiguousarray(a, dtype=np.float64)
 
