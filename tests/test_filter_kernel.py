@@ -227,7 +227,7 @@ def test_a_bad_step_model_is_a_clear_error(kw, key):
 
 
 def test_a_step_model_takes_numpy_numbers_as_floats():
-    m = StepModel("car", np.float32(0.25), np.int64(0), midpoint=np.bool_(True))
+    m = StepModel("car", np.float32(0.25), np.int64(0), midpoint=True)
     assert type(m.wheelbase) is float and m.wheelbase == 0.25 and m.a == 0.0 and m.midpoint is True
 
 

@@ -179,7 +179,10 @@ def _number(p: Param, value: Any):
     integer = p.kind == "integer"
     if not (isinstance(value, Integral) if integer else isinstance(value, Real)) or isinstance(value, bool):
         raise _Bad(f"wrong type (expected {'an integer' if integer else 'a number'})")
-    v = int(value) if integer else float(value)
+    try:
+        v = int(value) if integer else float(value)
+    except OverflowError:  # an integer beyond the floats
+        raise _Bad(f"must be finite ({p.allowed})" if p.allowed else "must be finite") from None
     if not math.isfinite(v) and not (p.infinite_ok and v == math.inf):
         raise _Bad(f"must be finite ({p.allowed})" if p.allowed else "must be finite")
     if not p.contains(v):

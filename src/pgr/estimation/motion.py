@@ -33,12 +33,13 @@ model, Guivant and Nebot 2001).
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..models import Car
+from ..params import declared, param, param_of, validate_fields
 
 __all__ = [
     "StepModel",
@@ -176,6 +177,12 @@ def unicycle_motion(pose, v: float, omega: float, dt: float, a: float = 0.0, b: 
 STEP_KINDS = {"unicycle": 0, "car": 1, "victoria_park": 2}
 
 
+#: the car's wheelbase, as :class:`pgr.models.Car` declares it (1 mm to 1 km)
+_WHEELBASE = declared(Car)["wheelbase"][1]
+#: a sensor's or an encoder's offset from the rear axle's midpoint (m)
+_OFFSET = {"units": "m", "lo": -1e3, "lo_inclusive": True, "hi": 1e3}
+
+
 @dataclass(frozen=True)
 class StepModel:
     """One of the ``*_step`` models with its settings, as the filter loops call it: ``step(pose, u0, u1, dt)
@@ -185,32 +192,17 @@ class StepModel:
     model by its kind runs the odometry between two scans in the filter's C kernel
     (:class:`pgr.estimation.kernel.OdometryRuns`), with the same bits."""
 
-    kind: str
-    wheelbase: float = 1.0
-    a: float = 0.0
-    b: float = 0.0
-    encoder_offset: float = 0.0
-    midpoint: bool = False
+    kind: str = param("kind", "the motion model", kind="string", choices=tuple(STEP_KINDS))
+    wheelbase: float = param_of(_WHEELBASE, default=1.0, doc="L, rear axle to front axle (car, Victoria Park)")
+    a: float = param("a", "sensor ahead of the rear axle, along the body axis", default=0.0, **_OFFSET)
+    b: float = param("b", "sensor to the left of the body axis", default=0.0, **_OFFSET)
+    encoder_offset: float = param("encoder_offset", "H, speed encoder left of the centreline", default=0.0, **_OFFSET)
+    midpoint: bool = param("midpoint", "the heading at the step's middle (else Euler)", kind="bool", default=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.kind, str) or self.kind not in STEP_KINDS:
-            raise ParameterError("kind", self.kind, " / ".join(f'"{k}"' for k in STEP_KINDS))
-        for name in ("wheelbase", "a", "b", "encoder_offset"):
-            v = getattr(self, name)
-            try:
-                f = float(v) if isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_) else math.nan
-            except OverflowError:  # an int beyond the floats
-                f = math.nan
-            if not math.isfinite(f):
-                raise ParameterError(name, v, "a finite number (m)")
-            object.__setattr__(self, name, f)  # a NumPy number becomes a float: the same arithmetic
-        if not isinstance(self.midpoint, bool | np.bool_):
-            raise ParameterError("midpoint", self.midpoint, "True or False")
-        object.__setattr__(self, "midpoint", bool(self.midpoint))
-        if self.kind != "unicycle" and not self.wheelbase > 0.0:
-            raise ParameterError("wheelbase", self.wheelbase, "> 0 m")
+        validate_fields(self)  # numbers become floats: the arithmetic of the *_step functions
         if self.kind == "victoria_park" and self.midpoint:
-            raise ParameterError("midpoint", self.midpoint, "False for the Victoria Park model (its Euler step)")
+            raise ParameterError("midpoint", self.midpoint, "false for the Victoria Park model (its Euler step)")
 
     def __call__(self, pose, u0: float, u1: float, dt: float):
         if self.kind == "victoria_park":
