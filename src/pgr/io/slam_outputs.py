@@ -14,7 +14,7 @@ __all__ = ["write_slam_outputs"]
 
 def _filter_kernel(run) -> dict:
     """``filter_kernel``: where the EKF's parts ran, ``{"scans": "C" | "NumPy: why", "odometry": "C" | "Python:
-    why"}`` (:mod:`pgr.estimation.kernel`; the seconds depend on it: the whole Victoria Park run 3.5-5.4 s
+    why"}`` (:mod:`pgr.estimation.kernel`; the seconds depend on it: the whole Victoria Park run 3.5-6.4 s
     against 7.2-7.4 s, BENCHMARKS.md); empty for a smoother, whose summary has every key of the EKF's."""
     return {"filter_kernel": dict(getattr(run, "kernel", None) or {})}
 
