@@ -6,12 +6,13 @@ Nothing here imports plotting or the CLI. See :mod:`pgr.estimation.ekf_slam` for
 from .association import AssociationConfig, associate
 from .ekf_slam import EKFSlam, UpdateReport
 from .measurement import MeasurementNoise, predict_measurement
-from .motion import car_motion, unicycle_motion, victoria_park_motion
+from .motion import StepModel, car_motion, unicycle_motion, victoria_park_motion
 
 __all__ = [
     "AssociationConfig",
     "EKFSlam",
     "MeasurementNoise",
+    "StepModel",
     "UpdateReport",
     "associate",
     "car_motion",
