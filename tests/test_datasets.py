@@ -155,8 +155,8 @@ def test_cli_slam_mrclam(tmp_path, capsys):
 
     ok, why = kernel.available()
     assert s["filter_kernel"]["scans"] == ("C" if ok else f"NumPy: {why}")
-    # MRCLAM's control noise is a function of the step: its odometry runs in Python
-    assert s["filter_kernel"]["odometry"].startswith("Python: the control noise is not a 2 x 2 matrix")
+    # MRCLAM's control noise is a StepNoise (a floor and densities), which the kernel computes too
+    assert s["filter_kernel"]["odometry"] == s["filter_kernel"]["scans"]
     assert (tmp_path / "map.csv").read_text().startswith("label,x,y")
     # the dataset's own time survives (pgr export stamps path.csv's t + time_origin_s): the Unix time
     # of the first odometry record, which the filter applies odometry_lag later

@@ -11,6 +11,7 @@ from pgr.estimation import EKFSlam, MeasurementNoise
 from pgr.estimation import association as A
 from pgr.estimation import kernel as K
 from pgr.estimation.consistency import simulate_landmark_run
+from pgr.estimation.ekf_slam import StepNoise
 from pgr.estimation.measurement import predict_measurement
 from pgr.estimation.motion import StepModel, car_motion
 from pgr.estimation.runs import filter_loop
@@ -143,7 +144,8 @@ def test_victoria_park_is_the_same_without_the_kernel(monkeypatch):
     ],
     ids=lambda m: f"{m.kind}{'-midpoint' if m.midpoint else ''}",
 )
-def test_the_odometry_between_scans_has_the_bits_of_the_python_loop(model, monkeypatch):
+@pytest.mark.parametrize("rate_noise", [False, True], ids=["noise-matrix", "noise-density"])
+def test_the_odometry_between_scans_has_the_bits_of_the_python_loop(model, rate_noise, monkeypatch):
     """The filter loop with a model the kernel knows (the odometry between scans in ekf.c) and with the same
     model as a plain function (every step in Python floats): the same bits everywhere, through the updates."""
     rng = np.random.default_rng(21)
@@ -161,6 +163,8 @@ def test_the_odometry_between_scans_has_the_bits_of_the_python_loop(model, monke
         scans.append(np.column_stack([rng.uniform(2, 10, 3), rng.uniform(-1.5, 1.5, 3)]))
         labels.append([int(j) for j in js])
     M = np.diag([0.1**2, 0.02**2])
+    if rate_noise:  # a floor plus densities (MRCLAM's): computed per step
+        M = StepNoise(((0.1**2, 1e-5), (2e-5, 0.02**2)), (1e-3, 2e-4, 5e-4))
     Q = np.diag([1e-4, 2e-4, 1e-5])
     Q[0, 1] = Q[1, 0] = 2e-5
     runs_in_kernel = []

@@ -263,7 +263,7 @@ static void pgr_model_step(int model, const double *prm, const double *pose, dou
 /* EKFSlam.predict over dt with the controls (u0, u1), its unit-G branch (G = I + (g02, g12, 0) e_phi^T, the
  * models' form) term by term, on the state st (see pgr_odometry_run) and the pending pose block a .. f */
 static void pgr_predict(int model, const double *prm, double u0, double u1, double dt, const double *M,
-                        const double *Q, int landmarks, double *st, double *pb)
+                        const double *Md, const double *Q, int landmarks, double *st, double *pb)
 {
     double nw[3], g02, g12, V[6];
     pgr_model_step(model, prm, st, u0, u1, dt, nw, &g02, &g12, V);
@@ -279,7 +279,12 @@ static void pgr_predict(int model, const double *prm, double u0, double u1, doub
     double n20 = d + f * g02;
     double n21 = e + f * g12;
     double n22 = f;
-    const double m00 = M[0], m01 = M[1], m10 = M[2], m11 = M[3];
+    double m00 = M[0], m11 = M[3];
+    const double m01 = M[1], m10 = M[2];
+    if (Md) { /* ekf_slam.StepNoise: the floor plus the densities over the step */
+        m00 = m00 + Md[0] / dt;
+        m11 = m11 + (Md[1] + Md[2] * u1 * u1) / dt;
+    }
     const double ms = 0.5 * (m01 + m10);
     const double v00 = V[0], v01 = V[1], v10 = V[2], v11 = V[3], v20 = V[4], v21 = V[5];
     const double w00 = v00 * m00 + v01 * ms, w01 = v00 * ms + v01 * m11;
@@ -319,7 +324,8 @@ static void pgr_predict(int model, const double *prm, double u0, double u1, doub
  * scan: at each, the prediction to the interval's end, the heading wrapped, the dead-reckoning step over the
  * whole interval, the records; then, with stop, the prediction of interval k1 to the time t_stop of its first
  * scan (which the caller then takes). odo: the odometry times, ctl: the controls (K x 2), M the control noise
- * (2 x 2), Q the additive pose noise per second (3 x 3) or NULL. st holds the state in and out: the pose (0-2),
+ * (2 x 2; with Md, the densities q0, q1, q2 of ekf_slam.StepNoise, M + diag(q0, q1 + q2 u1^2) / dt), Q the
+ * additive pose noise per second (3 x 3) or NULL. st holds the state in and out: the pose (0-2),
  * the pending pose block (a, b, c, d, e, f) of Sigma (3-8), the pending product Phi of the G's by rows (9-17) and
  * whether it is set (18), t_last (19), the dead-reckoning pose (20-22), the predictions made (23), the records of
  * the pose block made (24). landmarks: Phi is kept (the map's cross-covariance waits for it). The records of
@@ -327,8 +333,8 @@ static void pgr_predict(int model, const double *prm, double u0, double u1, doub
  * k lands in their row k + 1, row 0 being the pose before the loop); every cov_every-th (k + 1 a multiple of it) the time and the
  * pose block (3 x 3) to cov_t and covs at the next record's index st[24]. */
 void pgr_odometry_run(int model, const double *prm, long k0, long k1, int stop, double t_stop, const double *odo,
-                      const double *ctl, const double *M, const double *Q, int landmarks, double *st, double *poses,
-                      double *dr, long cov_every, double *cov_t, double *covs)
+                      const double *ctl, const double *M, const double *Md, const double *Q, int landmarks, double *st,
+                      double *poses, double *dr, long cov_every, double *cov_t, double *covs)
 {
     double *pb = st + 3;
     long ncov = (long)st[24];
@@ -336,7 +342,7 @@ void pgr_odometry_run(int model, const double *prm, long k0, long k1, int stop, 
         const double u0 = ctl[2 * k], u1 = ctl[2 * k + 1], t_next = odo[k + 1];
         const double dt = t_next - st[19];
         if (dt > 0.0) {
-            pgr_predict(model, prm, u0, u1, dt, M, Q, landmarks, st, pb);
+            pgr_predict(model, prm, u0, u1, dt, M, Md, Q, landmarks, st, pb);
             st[19] = t_next;
         }
         st[2] = pgr_wrap(st[2]);
@@ -361,7 +367,7 @@ void pgr_odometry_run(int model, const double *prm, long k0, long k1, int stop, 
     if (stop) {
         const double dt = t_stop - st[19];
         if (dt > 0.0) {
-            pgr_predict(model, prm, ctl[2 * k1], ctl[2 * k1 + 1], dt, M, Q, landmarks, st, pb);
+            pgr_predict(model, prm, ctl[2 * k1], ctl[2 * k1 + 1], dt, M, Md, Q, landmarks, st, pb);
             st[19] = t_stop;
         }
     }

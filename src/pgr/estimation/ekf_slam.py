@@ -61,12 +61,41 @@ from .measurement import (
 
 __all__ = [
     "EKFSlam",
+    "StepNoise",
     "control_noise",
     "MeasurementNoise",
     "UpdateReport",
     "measurement_jacobians",
     "predict_measurement",
 ]
+
+
+@dataclass(frozen=True)
+class StepNoise:
+    """The control noise of one step of length ``dt`` with controls ``(u0, u1)``: a per-step floor plus a noise
+    density, ``M_step + diag(q0, q1 + q2 u1^2) / dt``, so that ``V M V^T`` grows linearly with time whatever
+    the odometry rate. Called as ``M(u0, u1, dt)`` (:func:`control_noise`); the filter's C kernel
+    (:mod:`pgr.estimation.kernel`) computes the same numbers in its odometry runs. ``step`` is the 2 x 2
+    ``M_step``, ``density`` ``(q0, q1, q2)`` (e.g. speed and turn-rate variances per second, and the turn's
+    own share per turn rate squared)."""
+
+    step: tuple
+    density: tuple
+
+    def __post_init__(self) -> None:
+        st = np.asarray(self.step, dtype=float)
+        de = np.asarray(self.density, dtype=float).reshape(-1)
+        if st.shape != (2, 2) or not np.all(np.isfinite(st)):
+            raise ParameterError("step", self.step, "a finite 2 x 2 control noise")
+        if de.shape != (3,) or not np.all(np.isfinite(de)) or np.any(de < 0.0):
+            raise ParameterError("density", self.density, "three finite numbers >= 0")
+        object.__setattr__(self, "step", tuple(tuple(r) for r in st.tolist()))
+        object.__setattr__(self, "density", tuple(de.tolist()))
+
+    def __call__(self, u0: float, u1: float, dt: float) -> np.ndarray:
+        (m00, m01), (m10, m11) = self.step
+        q0, q1, q2 = self.density
+        return np.array([[m00 + q0 / dt, m01], [m10, m11 + (q1 + q2 * u1 * u1) / dt]])
 
 
 def control_noise(M, u0: float, u1: float, dt: float) -> np.ndarray:

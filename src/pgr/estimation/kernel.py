@@ -84,6 +84,7 @@ def _declare(lib) -> None:
         _P,
         _P,
         _P,
+        _P,
         ctypes.c_int,
         _P,
         _P,
@@ -240,15 +241,19 @@ class OdometryRuns:
     """The filter loop's odometry in ``ekf.c`` (``pgr_odometry_run``), for one loop over a dataset: what
     ``_filter_loop`` does step by step in floats between two scans, with the same bits. ``model`` is a
     :class:`pgr.estimation.motion.StepModel`, ``odo`` the odometry times (K,), ``ctl`` the controls (K, 2)
-    (float64, C order, kept), ``M`` the control noise (2 x 2), ``Q`` the pose noise per second (3 x 3) or
-    None; the records go to ``poses`` and ``dr`` (K, 3) (interval k to row k + 1), ``cov_t`` and ``covs``
-    (every ``cov_every``-th interval). The addresses are taken once here: a run between two scans of Victoria
-    Park is a few steps, where ctypes' conversions would cost more than the steps."""
+    (float64, C order, kept), ``M`` the control noise (2 x 2, or a :class:`pgr.estimation.ekf_slam.StepNoise`),
+    ``Q`` the pose noise per second (3 x 3) or None; the records go to ``poses`` and ``dr`` (K, 3) (interval k
+    to row k + 1), ``cov_t`` and ``covs`` (every ``cov_every``-th interval). The addresses are taken once here:
+    a run between two scans of Victoria Park is a few steps, where ctypes' conversions would cost more than the
+    steps."""
 
     def __init__(self, lib, model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every: int) -> None:
         self._fn = lib.pgr_odometry_run
         self._kind, prm = model.settings()
-        self._keep = [np.array(prm), np.ascontiguousarray(M, dtype=np.float64).reshape(2, 2)]
+        density = getattr(M, "density", None)  # a StepNoise: its step floor and densities
+        step = M.step if density is not None else M
+        self._keep = [np.array(prm), np.ascontiguousarray(step, dtype=np.float64).reshape(2, 2)]
+        self._keep.append(None if density is None else np.array(density, dtype=np.float64))
         self._keep.append(None if Q is None else np.ascontiguousarray(Q, dtype=np.float64).reshape(3, 3))
         self._st = np.zeros(25)
         self._arrays = (odo, ctl, poses, dr, cov_t, covs)
@@ -268,7 +273,8 @@ class OdometryRuns:
         ):
             raise ValueError("the odometry kernel's arrays do not have the sizes of the loop")
         self._prm, self._M = _addr(self._keep[0]), _addr(self._keep[1])
-        self._Q = None if self._keep[2] is None else _addr(self._keep[2])
+        self._Q = None if self._keep[3] is None else _addr(self._keep[3])
+        self._Md = None if self._keep[2] is None else _addr(self._keep[2])
         self._odo, self._ctl = _addr(odo), _addr(ctl)
         self._poses = _addr(poses) + 3 * 8  # interval k -> row k + 1
         self._dr = _addr(dr) + 3 * 8
@@ -311,6 +317,7 @@ class OdometryRuns:
             self._odo,
             self._ctl,
             self._M,
+            self._Md,
             self._Q,
             1 if landmarks else 0,
             self._st_addr,

@@ -37,7 +37,7 @@ from ..params import param, validate_fields
 from . import kernel as _kernel
 from .association import AssociationConfig
 from .datasets import VICTORIA_PARK_VEHICLE, MRCLAMRobot, VictoriaPark
-from .ekf_slam import EKFSlam, control_noise
+from .ekf_slam import EKFSlam, StepNoise, control_noise
 from .measurement import MeasurementNoise
 from .motion import StepModel, unicycle_motion, victoria_park_motion
 
@@ -356,8 +356,8 @@ def _odometry_in_python(motion, Mc, Qr, odo_t) -> str:
     """Why the filter loop's odometry cannot run in the filter's C kernel ("Python: ..."), or ""."""
     if not isinstance(motion, StepModel):
         return "Python: the motion model is not a StepModel"
-    if callable(Mc) or np.shape(Mc) != (2, 2):
-        return "Python: the control noise is not a 2 x 2 matrix (a function of the step, say)"
+    if not isinstance(Mc, StepNoise) and (callable(Mc) or np.shape(Mc) != (2, 2)):
+        return "Python: the control noise is neither a 2 x 2 matrix nor a StepNoise"
     if np.any(Qr) and Qr.shape != (3, 3):
         return "Python: the pose noise is not a 3 x 3 matrix"
     if not np.all(np.diff(odo_t) >= 0.0):
@@ -407,7 +407,7 @@ def _filter_loop(ekf, odo_t, controls, motion, M, Q_rate, scan_t, scans, R_of, l
             motion,
             np.array(odo, dtype=np.float64),
             np.array(ctl, dtype=np.float64).reshape(-1, 2),
-            np.asarray(Mc, dtype=np.float64),
+            Mc if isinstance(Mc, StepNoise) else np.asarray(Mc, dtype=np.float64),
             None if Ql is None else Qr,
             poses,
             dr,
@@ -809,10 +809,7 @@ def _mrclam_inputs(data: MRCLAMRobot, cfg: MRCLAMConfig, association: str) -> _M
     M_step = np.diag([cfg.speed_std**2, cfg.turn_rate_std**2])
     sv2, sw2, kw2 = cfg.speed_noise**2, cfg.turn_noise**2, cfg.turn_noise_per_turn**2
 
-    (m00, m01), (m10, m11) = M_step.tolist()
-
-    def M(v: float, w: float, dt: float) -> np.ndarray:  # per step, plus densities (whatever the odometry rate)
-        return np.array([[m00 + sv2 / dt, m01], [m10, m11 + (sw2 + kw2 * w * w) / dt]])
+    M = StepNoise(M_step.tolist(), (sv2, sw2, kw2))  # per step, plus densities (whatever the odometry rate)
 
     Q_rate = np.diag(np.square(cfg.pose_rate_std))
     R = cfg.noise.matrix(False)
