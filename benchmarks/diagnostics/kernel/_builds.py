@@ -68,3 +68,19 @@ def bench_workload(n: int):
     rng = np.random.default_rng(0)
     S = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-math.pi, math.pi, n)])
     return Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), S, SwitchingConfig("lambda2", 0.02)
+
+
+def settings(script: str, **defaults):
+    """The diagnostic's settings from the environment (``NAME=value``), each of its default's type, in the order
+    given; the script's exit with a one-line error for a value that is not of that type."""
+    import os
+    import sys
+
+    out = []
+    for name, default in defaults.items():
+        raw = os.environ.get(name)
+        try:
+            out.append(default if raw is None else type(default)(raw))
+        except ValueError:
+            sys.exit(f"{script}: {name}={raw!r} is not {'an integer' if isinstance(default, int) else 'a number'}")
+    return out

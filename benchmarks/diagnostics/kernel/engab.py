@@ -6,12 +6,11 @@ inside the kernel, from its clocks).
 
 usage: engab.py SRC.c[:EXTRA FLAGS] ...   ROUNDS= (5), STARTS= (100000), TH= threads (1), HORIZON= s (20)"""
 
-import os
 import sys
 import time
 
 import numpy as np
-from _builds import bench_workload, builds_of
+from _builds import bench_workload, builds_of, settings
 
 from pgr.batch import kernel as K
 from pgr.batch.bench import _limit
@@ -19,11 +18,7 @@ from pgr.batch.engine import simulate_batch
 
 if len(sys.argv) < 2:
     sys.exit(__doc__)
-try:
-    rounds, n = int(os.environ.get("ROUNDS", 5)), int(os.environ.get("STARTS", 100_000))
-    th, dur = int(os.environ.get("TH", 1)), float(os.environ.get("HORIZON", 20.0))
-except ValueError as exc:
-    sys.exit(f"engab.py: {exc} (ROUNDS, STARTS and TH are integers, HORIZON a number)")
+rounds, n, th, dur = settings("engab.py", ROUNDS=5, STARTS=100_000, TH=1, HORIZON=20.0)
 libs = builds_of("engab.py", sys.argv[1:])
 car, g, S, sw = bench_workload(n)
 eng = [[] for _ in libs]

@@ -7,12 +7,11 @@ interference only slows a run): the engine's robot-steps per CPU s, the bare ste
 usage: engp10.py SRC.c[:EXTRA FLAGS] ...   RUNS= (20), STARTS= (25000), LANES= (2048), HORIZON= s (20)"""
 
 import ctypes
-import os
 import sys
 import time
 
 import numpy as np
-from _builds import bench_workload, builds_of
+from _builds import bench_workload, builds_of, settings
 
 from pgr.batch import kernel as K
 from pgr.batch.engine import kernel_params, lane_rows, simulate_batch
@@ -20,11 +19,7 @@ from pgr.hybrid.rules import Termination
 
 if len(sys.argv) < 2:
     sys.exit(__doc__)
-try:
-    runs, n = int(os.environ.get("RUNS", 20)), int(os.environ.get("STARTS", 25_000))
-    lanes, dur = int(os.environ.get("LANES", 2048)), float(os.environ.get("HORIZON", 20.0))
-except ValueError as exc:
-    sys.exit(f"engp10.py: {exc} (RUNS, STARTS and LANES are integers, HORIZON a number)")
+runs, n, lanes, dur = settings("engp10.py", RUNS=20, STARTS=25_000, LANES=2048, HORIZON=20.0)
 libs = builds_of("engp10.py", sys.argv[1:])
 car, g, S, sw = bench_workload(n)
 NB, CH = min(8192, n), 64

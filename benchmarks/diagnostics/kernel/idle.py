@@ -9,7 +9,7 @@ import os
 import sys
 import time
 
-from _builds import bench_workload
+from _builds import bench_workload, settings
 
 from pgr.batch.bench import _limit
 from pgr.batch.engine import simulate_batch
@@ -25,11 +25,7 @@ def delta(a: list[int], b: list[int]) -> str:
     return f"ticks user {d[0]} system {d[2]} idle {d[3]} steal {d[7]}"
 
 
-try:
-    rounds, n = int(os.environ.get("ROUNDS", 2)), int(os.environ.get("STARTS", 200_000))
-    dur = float(os.environ.get("HORIZON", 20.0))
-except ValueError as exc:
-    sys.exit(f"idle.py: {exc} (ROUNDS and STARTS are integers, HORIZON a number)")
+rounds, n, dur = settings("idle.py", ROUNDS=2, STARTS=200_000, HORIZON=20.0)
 if not os.path.exists("/proc/stat"):
     sys.exit("idle.py: needs /proc/stat (Linux)")
 car, g, S, sw = bench_workload(n)

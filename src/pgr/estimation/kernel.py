@@ -165,22 +165,28 @@ def point_readings(pose, lm: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray, n
     return zh, Hr, Hl
 
 
-def _sigma(P: np.ndarray) -> np.ndarray | None:
-    P = _f64(P)
-    return P if P.ndim == 2 and P.shape[0] == P.shape[1] >= 3 else None
+def _sigma_call(P: np.ndarray, idx):
+    """The library, Sigma ``P`` (n, n, C order) and the landmark indices ``idx`` (1-D int64) of a call that
+    reads Sigma; None without the kernel or for other shapes (the checks of the landmarks' range are ekf.c's)."""
+    lib = _lib()
+    if lib is None:
+        return None
+    P, idx = _f64(P), _i64(idx)
+    if P.ndim != 2 or not P.shape[0] == P.shape[1] >= 3 or idx.ndim != 1:
+        return None
+    return lib, P, idx
 
 
 def point_d2(P: np.ndarray, cand, zh: np.ndarray, Hl: np.ndarray, z: np.ndarray, R: np.ndarray) -> np.ndarray | None:
     """The (k, Nc) individual distances of ``_point_d2`` from Sigma's lower triangle ``P`` (n, n); ``z`` (k,
     2), ``R`` (k, 2, 2), ``zh`` (Nc, 2), ``Hl`` (Nc, 2, 2). None without the kernel or for other shapes or a
     landmark out of range."""
-    lib = _lib()
-    if lib is None:
+    call = _sigma_call(P, cand)
+    if call is None:
         return None
-    cand = _i64(cand)
-    P = _sigma(P)
+    lib, P, cand = call
     zh, Hl, z, R = _f64(zh), _f64(Hl), _f64(z), _f64(R)
-    if P is None or cand.ndim != 1 or z.ndim != 2:
+    if z.ndim != 2:
         return None
     k, nc = z.shape[0], cand.shape[0]
     if z.shape != (k, 2) or R.shape != (k, 2, 2) or zh.shape != (nc, 2) or Hl.shape != (nc, 2, 2):
@@ -196,14 +202,11 @@ def point_joint(P: np.ndarray, lj, Hr: np.ndarray, Hl: np.ndarray, Rf: np.ndarra
     nis)``, with ``L``, ``w`` None and ``nis`` inf when S is not positive definite; None without the kernel or
     for other shapes (``Hr`` (k, 2, 3), ``Hl`` and ``Rf`` (k, 2, 2), ``nu`` (2k,)) or a landmark out of range.
     ``full``: B over every row of Sigma (n, 2k), else over the joint block's rows (3 + 2k, 2k)."""
-    lib = _lib()
-    if lib is None:
+    call = _sigma_call(P, lj)
+    if call is None:
         return None
-    lj = _i64(lj)
-    P = _sigma(P)
+    lib, P, lj = call
     Hr, Hl, Rf, nu = _f64(Hr), _f64(Hl), _f64(Rf), _f64(nu)
-    if P is None or lj.ndim != 1:
-        return None
     n = P.shape[0]
     k = lj.shape[0]
     km = 2 * k
