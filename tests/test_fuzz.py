@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import io
+import json
 import math
 import os
 import signal
@@ -231,9 +232,12 @@ def test_sigterm_at_a_random_moment_leaves_the_old_or_the_new_result(tmp_path_fa
     _, err = proc.communicate(timeout=60)
     now = {p.name: p.read_bytes() for p in out.iterdir()}
     assert proc.returncode in (0, 143, -signal.SIGTERM), err
+    new = "old-only.txt" not in now and {"summary.json", "trajectory.csv", ".pgr-output"} <= set(now)
     if proc.returncode == 0:
-        assert "old-only.txt" not in now and {"summary.json", "trajectory.csv", ".pgr-output"} <= set(now)
+        assert new
     else:
-        assert now == before
+        # stopped before the new result was moved in: the old one, untouched; a signal held back by the renames
+        # (or arriving after them) ends the command once the new one is complete in place
+        assert now == before or (new and json.loads(now["summary.json"])["name"] == "fig2-4")
         assert proc.returncode == -signal.SIGTERM or err.strip() == "pgr: terminated"
     assert [p.name for p in work.iterdir() if p.name.startswith(".o.")] == []

@@ -8,7 +8,9 @@ parser class and the helpers the commands share.
 Every error caused by bad input ends the command with exit code 2 and one line on stderr
 (``pgr: error: ...``); no traceback. SIGINT ends it with exit code 130 (``pgr: interrupted``), SIGTERM
 with 143 (``pgr: terminated``); an output folder being written is then discarded and the previous
-result kept (:func:`pgr.io.atomic.output_folder`).
+result kept (:func:`pgr.io.atomic.output_folder`). A signal that arrives once the new folder is being
+moved into place (the renames hold it back) or after that ends the command the same way, with the new
+result complete in place: either way ``--out`` holds the old result or the new one, never a part.
 """
 
 from __future__ import annotations
