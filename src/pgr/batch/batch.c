@@ -233,7 +233,10 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
  * one vector's step is a chain of dependent operations (sin, the law, atan, the clamp, sin, the arc) that the
  * processor cannot overlap with the next vector's (it is longer than the reorder window), two chains side by
  * side keep its units busy (measured: the bare step 1.2 times faster with two vectors than with one, no faster
- * with four; BENCHMARKS.md). Each lane's operations are the same, so are its bits. */
+ * with four; BENCHMARKS.md). Each lane's operations are the same, so are its bits. The loops over the nv vectors
+ * are unrolled (PGR_UNROLL): gcc 12 left the law's loop rolled, its values in stack arrays indexed by j (the bare
+ * step 12 % slower, the hybrid loop 4 %, BENCHMARKS.md). */
+#define PGR_UNROLL _Pragma("GCC unroll 2")
 static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
                                                                const double *th, const double *lam1,
                                                                const double *lam2, int per_robot, double n,
@@ -241,15 +244,15 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
                                                                V *u1, V *omega, V *xn, V *yn, V *tn)
 {
     V xi[PGR_PAIR], yi[PGR_PAIR], ti[PGR_PAIR], c[PGR_PAIR], s[PGR_PAIR], half[PGR_PAIR], sh[PGR_PAIR];
-    for (int j = 0; j < nv; j++) {
+    PGR_UNROLL for (int j = 0; j < nv; j++) {
         const long gj = g + (long)j * PGR_LANES;
         xi[j] = VLD(x + gj);
         yi[j] = VLD(y + gj);
         ti[j] = VLD(th + gj);
         c[j] = VSIN(ti[j] + HALF_PI);
     }
-    for (int j = 0; j < nv; j++) s[j] = VSIN(ti[j]);
-    for (int j = 0; j < nv; j++) {
+    PGR_UNROLL for (int j = 0; j < nv; j++) s[j] = VSIN(ti[j]);
+    PGR_UNROLL for (int j = 0; j < nv; j++) {
         const long gj = g + (long)j * PGR_LANES;
         const V l1 = per_robot ? VLD(lam1 + gj) : VB(*lam1), l2 = per_robot ? VLD(lam2 + gj) : VB(*lam2);
         const V w = pgr_turn_demand(xi[j], yi[j], ti[j], c[j], s[j], l1, l2, n, lam, &u1[j]);
@@ -257,14 +260,14 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
         omega[j] = car ? VMIN(VMAX(w, -lim), lim) : w;
         half[j] = 0.5 * omega[j] * h;
     }
-    for (int j = 0; j < nv; j++) sh[j] = VSIN(half[j]);
-    for (int j = 0; j < nv; j++)
+    PGR_UNROLL for (int j = 0; j < nv; j++) sh[j] = VSIN(half[j]);
+    PGR_UNROLL for (int j = 0; j < nv; j++)
         pgr_arc(xi[j], yi[j], ti[j], c[j], s[j], u1[j], half[j], sh[j], h, &xn[j], &yn[j], &tn[j]);
 }
 
 /* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
- * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). full (a constant): `go` is known to be set in every
- * lane, and the stores are whole (where a store under a test is a blend with the old numbers, PGR_BLEND, a whole
+ * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). full (a constant): `go` and `moving` are known to be set
+ * in every lane, and the stores are whole (where a store under a test is a blend with the old numbers, PGR_BLEND, a whole
  * store saves a load and a blend: the plain step 1.5-2.5 % faster on AVX2, BENCHMARKS.md). */
 #define PGR_VST(p, m, v)                                                                                               \
     do {                                                                                                               \
@@ -284,7 +287,10 @@ static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M mov
        around it (an earlier version of the paired loop fused this product in one copy and not in the other), and
        a robot's bits must not depend on the copy of the loop it runs in */
     PGR_VST(path + g, go, VFMA(au1, VB(h), VLD(path + g)));
-    PGR_VST(kappa + g, go, VMAX(VLD(kappa + g), VDIVZ(moving, VABS(omega), au1)));
+    V ratio;
+    if (full) ratio = VABS(omega) / au1; /* u1 != 0 in every lane (the plain step): no select of the divisor */
+    else ratio = VDIVZ(moving, VABS(omega), au1);
+    PGR_VST(kappa + g, go, VMAX(VLD(kappa + g), ratio));
 }
 #undef PGR_VST
 
@@ -387,6 +393,9 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
             if (MANY(on0) && MANY(on1)) {
                 pgr_dynamics(g, 2, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
                 pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
+                /* the first vector's rules before the second's: left to itself gcc interleaves the two, and the
+                   values the two keep alive at once spill (callgrind: 4 instructions a vector fewer with the barrier) */
+                __asm__ volatile("" ::: "memory");
                 pgr_rules(g + PGR_LANES, &q, complete, timing_out, on1, u1[1], omega[1], xn[1], yn[1], tn[1],
                           PGR_STATE);
             } else if (MANY(on0) || MANY(on1)) {
