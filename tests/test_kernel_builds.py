@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from pgr.batch import kernel as K
-from pgr.batch.engine import _Lanes, kernel_params, lane_rows
+from pgr.batch.engine import LANES, RESERVE, _Lanes, kernel_params, lane_rows
 from pgr.hybrid.rules import Termination
 from pgr.hybrid.switching import SwitchingConfig
 from pgr.laws.pgr_origin import PGROriginGains
@@ -129,6 +129,58 @@ def test_both_builds_give_the_same_events_and_counts(builds, case):
         assert (a[5] == 1.0).sum() > 10
     if case == "complete":  # the chatter rule: a stop at the first crossing past cross_base
         assert ((a[7] - base >= 1) & (a[8] != 0)).sum() > 10
+
+
+def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register_path(builds):
+    """batch.c addresses the engine's state from x at constant offsets (pgr_state_rows, PGR_STATE_STRIDE) where its
+    14 arrays lie so (pgr_state_layout): its rows are the engine's (_Lanes.ARRAYS), and the engine's state lies so at
+    its default lanes and reserve, with fewer robots and after a compaction; lanes that do not fit take the addresses
+    given, and so does a layout one row off."""
+    gains = G
+    for lib in builds.values():
+        rows = np.zeros(14, dtype=np.int32)
+        lib.pgr_state_rows(rows)
+        assert tuple(rows) == KERNEL_ROWS
+        stride = int(lib.pgr_state_stride())
+        for width in (LANES, 1000, 8):
+            s = _Lanes(width, int(width * RESERVE), gains, np.zeros((1, _Lanes.RESULTS)), stride)
+            assert s.stride == stride and lib.pgr_state_layout(*s.addresses) == 1, width
+            s.compact(np.arange(s.a.shape[1]) % 3 == 0)
+            assert lib.pgr_state_layout(*s.addresses) == 1, width
+        big = _Lanes(2 * LANES, LANES, gains, np.zeros((1, _Lanes.RESULTS)), stride)
+        assert big.stride != stride and lib.pgr_state_layout(*big.addresses) == 0
+        a = lane_rows(len(_Lanes.ARRAYS) + 1, 64, stride)
+        shifted = [a[k + (k == KERNEL_ROWS[-1])].ctypes.data for k in KERNEL_ROWS]  # cross_base one row down
+        assert lib.pgr_state_layout(*shifted) == 0
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_the_engine_s_layout_gives_the_bits_of_separate_arrays(builds, case):
+    """The loop on the engine's layout (its rows addressed from x) and on separate arrays (the addresses it is given):
+    every row the same to the bit, in each build and each copy of the loop, 64 whole vectors and a tail of 5 over 12
+    chunks with stops restarted."""
+    model, term, sw, n_steps = CASES[case]
+    p = kernel_params(model, G, 0.01, n_steps, term, sw)
+    starts = _starts(3, 8 * 64 + 5, 2.0)
+    rng = np.random.default_rng(4)
+    gains = (rng.uniform(0.5, 2.0, len(starts)), rng.uniform(0.05, 0.2, len(starts)))
+    base = rng.integers(0, 2, len(starts)).astype(float) if sw is not None else None
+    for name, lib in builds.items():
+        sep = _run(lib, p, starts, gains, 12, base)
+        a = lane_rows(len(_Lanes.ARRAYS), len(starts), int(lib.pgr_state_stride()))
+        a[:] = 0.0
+        a[:3] = starts.T
+        a[3], a[4] = gains
+        if base is not None:
+            a[KERNEL_ROWS[13]] = base
+        rows = [a[k] for k in KERNEL_ROWS]
+        assert lib.pgr_state_layout(*(r.ctypes.data for r in rows)) == 1
+        for _ in range(12):
+            lib.pgr_batch_chunk(len(starts), ctypes.byref(p), 64, 1, *rows, None)
+            rows[5][rows[5] == 2.0] = 0.0
+        for k in range(14):
+            assert np.array_equal(sep[k], rows[k]), (name, case, k)
+        assert rows[6].max() > 100 and rows[7].sum() > 0
 
 
 @pytest.mark.parametrize("alone", (0, 1))

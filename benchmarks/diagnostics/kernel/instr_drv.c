@@ -1,7 +1,7 @@
 /* The driver of instr.sh: one call of the hybrid chunk (pgr_batch_chunk) or of the bare step (pgr_bare_steps) of
  * the batch.c named by -DSRC, on 8 192 robots of random starts in [-5, 5] m x [-5, 5] m x [-pi, pi] (rand(), seed 1),
- * lambda1 = lambda2 = 0.1, the car of pgr bench, the arrays as the rows of one buffer N + 40 doubles apart (the
- * engine's layout, pgr.batch.engine.lane_rows, in the kernel's argument order).
+ * lambda1 = lambda2 = 0.1, the car of pgr bench, the arrays as the rows of one buffer in the engine's order (pgr_rows),
+ * PGR_STATE_STRIDE doubles apart (the engine's layout) or, with -DGENERIC, N + 40 (lane_rows of N robots).
  * usage: instr_drv h|b SAMPLES */
 #include <math.h>
 #include <stdio.h>
@@ -12,12 +12,16 @@
 int main(int argc, char **argv)
 {
     if (argc != 3) return 2;
+#ifdef GENERIC /* rows apart as lane_rows lays out 8 192 robots: the kernel takes its generic addresses */
     const long N = 8192, stride = N + 40;
+#else /* the engine's own layout (batch.c: PGR_STATE_STRIDE), addressed from x */
+    const long N = 8192, stride = PGR_STATE_STRIDE;
+#endif
     const int samples = atoi(argv[2]);
-    double *A = aligned_alloc(64, 14 * stride * sizeof(double));
+    double *A = aligned_alloc(64, 16 * stride * sizeof(double));
     double *r[14];
     for (int k = 0; k < 14; k++) {
-        r[k] = A + k * stride;
+        r[k] = A + pgr_rows[k] * stride; /* the engine's rows (pgr.batch.engine._Lanes.ARRAYS) */
         memset(r[k], 0, N * sizeof(double));
     }
     srand(1);

@@ -173,6 +173,44 @@ _Static_assert(!PGR_EXPLICIT || PGR_PAIR == 2, "the explicit loops step two vect
  * lines. */
 int32_t pgr_kernel_lanes(void) { return PGR_LANES; }
 
+/* The engine's state (pgr.batch.engine._Lanes): the rows of one buffer PGR_STATE_STRIDE doubles apart, the kernel's 14
+ * arrays among them in the rows of pgr_state_rows (those of _Lanes.ARRAYS: tests/test_kernel_builds.py checks that
+ * the two agree and that the engine's state takes this path). Room for 24,576 robots (16,384 lanes and a
+ * reserve of 8,192, pgr.batch.engine.LANES and RESERVE) and 40 doubles more: rows 320 bytes apart modulo 4 KiB (rows a
+ * multiple of 4 KiB apart alias a vector's loads with its stores, lane_rows). Where the arrays lie so, run_block
+ * addresses all of them from x at constant offsets: one register for 14 rows, where separate addresses leave the loop
+ * short of registers (the libmvec calls clobber all but five), which then reloads them from the stack (instr.sh: 100.0
+ * -> 95.0 instructions a robot-step). Elsewhere the same loop takes the addresses it is given. */
+#ifndef PGR_STATE_STRIDE
+#define PGR_STATE_STRIDE 24616L
+#endif
+long pgr_state_stride(void) { return PGR_STATE_STRIDE; }
+/* the rows of x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base */
+enum { PGR_R_X = 0, PGR_R_Y = 1, PGR_R_TH = 2, PGR_R_LAM1 = 3, PGR_R_LAM2 = 4, PGR_R_STATUS = 5, PGR_R_STEPS = 6,
+       PGR_R_CROSSINGS = 7, PGR_R_U1_AT_STOP = 12, PGR_R_U1_SIGN = 13, PGR_R_REVERSALS = 8, PGR_R_PATH = 9,
+       PGR_R_KAPPA = 10, PGR_R_CROSS_BASE = 14 };
+static const int32_t pgr_rows[14] = {PGR_R_X, PGR_R_Y, PGR_R_TH, PGR_R_LAM1, PGR_R_LAM2, PGR_R_STATUS, PGR_R_STEPS,
+                                     PGR_R_CROSSINGS, PGR_R_U1_AT_STOP, PGR_R_U1_SIGN, PGR_R_REVERSALS, PGR_R_PATH,
+                                     PGR_R_KAPPA, PGR_R_CROSS_BASE};
+void pgr_state_rows(int32_t *out)
+{
+    for (int k = 0; k < 14; k++) out[k] = pgr_rows[k];
+}
+/* 1 where the 14 arrays lie so (compared as integers: the addresses are formed only where they are in one buffer) */
+#define PGR_OFF(R) (((long)PGR_R_##R - (long)PGR_R_X) * PGR_STATE_STRIDE)
+#define PGR_AT(a, R) ((intptr_t)(a) == (intptr_t)x + PGR_OFF(R) * (intptr_t)sizeof(double))
+int32_t pgr_state_layout(const double *x, const double *y, const double *th, const double *lam1, const double *lam2,
+                         const double *status, const double *steps, const double *crossings, const double *u1_at_stop,
+                         const double *u1_sign, const double *reversals, const double *path, const double *kappa,
+                         const double *cross_base)
+{
+    return PGR_AT(y, Y) && PGR_AT(th, TH) && PGR_AT(lam1, LAM1) && PGR_AT(lam2, LAM2) && PGR_AT(status, STATUS) &&
+           PGR_AT(steps, STEPS) && PGR_AT(crossings, CROSSINGS) && PGR_AT(u1_at_stop, U1_AT_STOP) &&
+           PGR_AT(u1_sign, U1_SIGN) && PGR_AT(reversals, REVERSALS) && PGR_AT(path, PATH) && PGR_AT(kappa, KAPPA) &&
+           PGR_AT(cross_base, CROSS_BASE);
+}
+#undef PGR_AT
+
 typedef struct {
     double n, lam, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
     int32_t is_car;
@@ -487,6 +525,9 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
     /* not isfinite(): finite-math-only folds it to 1. A count never exceeds 2^53, so a larger max_crossings (inf:
        off) never fires */
     const int complete = p->stall_at_goal != 0.0 || p->max_crossings <= 9007199254740992.0;
+    const int fixed = pgr_state_layout(x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals,
+                                       path, kappa, cross_base);
+#define PGR_ROW(R) (x + PGR_OFF(R))
     for (int32_t k = 0; k < chunk; k += PGR_SEGMENT) {
         const int32_t seg = (chunk - k < PGR_SEGMENT) ? chunk - k : PGR_SEGMENT;
         /* the running robots and the latest clock among them (a sum and a max vectorise; an OR reduction does not) */
@@ -517,8 +558,16 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
         /* a robot's clock grows by at most one a sample */
         const int timing_out = latest + (double)seg - 1.0 >= p->n_steps;
 #define PGR_RUN(CAR, COMPLETE, TIMING_OUT)                                                                            \
-    run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings,        \
-                 u1_at_stop, u1_sign, reversals, path, kappa, cross_base)
+    do {                                                                                                               \
+        if (fixed)                                                                                                     \
+            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, PGR_ROW(X), PGR_ROW(Y), PGR_ROW(TH),           \
+                         PGR_ROW(LAM1), PGR_ROW(LAM2), PGR_ROW(STATUS), PGR_ROW(STEPS), PGR_ROW(CROSSINGS),            \
+                         PGR_ROW(U1_AT_STOP), PGR_ROW(U1_SIGN), PGR_ROW(REVERSALS), PGR_ROW(PATH), PGR_ROW(KAPPA),     \
+                         PGR_ROW(CROSS_BASE));                                                                         \
+        else                                                                                                           \
+            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings, \
+                         u1_at_stop, u1_sign, reversals, path, kappa, cross_base);                                     \
+    } while (0)
         if (p->is_car) {
             if (complete) {
                 if (timing_out) PGR_RUN(1, 1, 1); else PGR_RUN(1, 1, 0);
@@ -533,6 +582,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
             }
         }
 #undef PGR_RUN
+#undef PGR_ROW
     }
 }
 

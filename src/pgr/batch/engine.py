@@ -152,13 +152,15 @@ def kernel_params(
     )
 
 
-def lane_rows(rows: int, n: int) -> np.ndarray:
+def lane_rows(rows: int, n: int, stride: int | None = None) -> np.ndarray:
     """Room for ``rows`` per-robot arrays of ``n`` robots, as the kernel reads them best: a row an array,
     each row contiguous and starting on a cache line (a vector load then reads one line, not two), the rows
     5 cache lines apart modulo 4 KiB. Rows a multiple of 4 KiB apart (8 192 robots) put a lane's numbers in
     one L1 set and alias the kernel's loads with its stores. The engine's lanes and the bench's bare step
-    (its ``limit``) both use it."""
-    stride = -(-n // 512) * 512 + 40  # doubles: 320 bytes more than a multiple of 4 KiB
+    (its ``limit``) both use it. ``stride`` (doubles from one row to the next; a multiple of 8): the kernel's
+    own (``pgr_state_stride``), used where ``n`` robots fit in it."""
+    if stride is None or n > stride:
+        stride = -(-n // 512) * 512 + 40  # doubles: 320 bytes more than a multiple of 4 KiB
     buf = np.zeros(rows * stride + 8)
     first = (-buf.ctypes.data % 64) // 8
     return buf[first : first + rows * stride].reshape(rows, stride)[:, :n]
@@ -213,13 +215,18 @@ class _Lanes:
         "cross_base",
     )
 
-    def __init__(self, width: int, reserve: int, gains: PGROriginGains, out: np.ndarray) -> None:
+    def __init__(
+        self, width: int, reserve: int, gains: PGROriginGains, out: np.ndarray, stride: int | None = None
+    ) -> None:
         # a new robot's state: its start pose, the first gains and zeros (every per-robot array is float64: the
         # kernel vectorises only then; counts and ids are exact to 2^53)
         self.fresh = np.zeros((len(self.ARRAYS), 1))
         self.fresh[3], self.fresh[4] = gains.lam1, gains.lam2
         # the state as the rows of one array: a refill, a write-back or a compaction is one NumPy operation on
-        # all of them, not one per array (the driver's cost between chunks is mostly per operation)
+        # all of them, not one per array (the driver's cost between chunks is mostly per operation); its rows
+        # ``stride`` doubles apart where they fit (the kernel's pgr_state_stride: the C kernel then addresses all its
+        # rows from one register)
+        self.kernel_stride = stride
         a = self._alloc(width + reserve)
         a[:] = self.fresh
         a[5] = _EMPTY
@@ -227,7 +234,7 @@ class _Lanes:
         self.out = out  # the results of all robots (shared by the workers; each writes its own robots' rows)
 
     def _alloc(self, n: int) -> np.ndarray:
-        return lane_rows(len(self.ARRAYS), n)
+        return lane_rows(len(self.ARRAYS), n, self.kernel_stride)
 
     def _use(self, a: np.ndarray, width: int) -> None:
         """Take ``a`` (contiguous rows, one an array) as the state, its first ``width`` columns the lanes: the
@@ -602,7 +609,9 @@ def _drive(c: _Run, width: int) -> dict:
     t_start, cpu_start = time.perf_counter(), time.thread_time()
     sw, lib, p, chunk = c.sw, c.lib, c.p, c.chunk
     # the NumPy engine runs every running robot of the state: no reserve
-    s = _Lanes(width, int(width * RESERVE) if lib is not None else 0, c.gains, c.out)
+    s = _Lanes(
+        width, int(width * RESERVE) if lib is not None else 0, c.gains, c.out, lib.pgr_state_stride() if lib else None
+    )
 
     def take_new() -> None:
         """New starts into the columns without a robot: the lanes first, then the reserve while the queue holds

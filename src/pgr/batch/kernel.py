@@ -145,6 +145,14 @@ def declare_prototypes(lib) -> None:
     lib.pgr_bare_steps.restype = None
     lib.pgr_kernel_lanes.argtypes = []
     lib.pgr_kernel_lanes.restype = ctypes.c_int32  # 8 / 4: explicit AVX-512 / AVX2; 1: per-robot lines
+    # the engine's state as the kernel addresses it best: its rows this many doubles apart, the kernel's arrays in
+    # the rows pgr_state_rows gives (pgr.batch.engine._Lanes)
+    lib.pgr_state_stride.argtypes = []
+    lib.pgr_state_stride.restype = ctypes.c_long
+    lib.pgr_state_rows.argtypes = [np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")]
+    lib.pgr_state_rows.restype = None
+    lib.pgr_state_layout.argtypes = [ctypes.c_void_p] * 14
+    lib.pgr_state_layout.restype = ctypes.c_int32
 
 
 def load_kernel():
