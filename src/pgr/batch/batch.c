@@ -371,11 +371,14 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
         M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
         if (timing_out) maybe |= VGE(stp, VB(n_steps));
         if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
-        if (!MANY(active & maybe)) { /* u1 != 0 in every running lane here (prev * u1 > 0) */
-            if (PGR_BLEND && MFULL(active)) /* every lane runs (the usual case) */
-                pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 1);
-            else
-                pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 0);
+        /* u1 != 0 in every running lane below (prev * u1 > 0). The usual case first, in one test: every lane runs
+           and none can meet a rule */
+        if (PGR_BLEND && MFULL(active & MNOT(maybe))) {
+            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 1);
+            return;
+        }
+        if (!MANY(active & maybe)) {
+            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 0);
             return;
         }
     }
