@@ -96,3 +96,40 @@ def test_a_bad_chunk_or_lane_count_is_a_clear_error(key, value, why):
 
     with pytest.raises(PgrError, match=rf"{key} = {value}: .*{why}"):
         simulate_batch(CAR, G, _starts(3, 1), duration=1.0, control_period=0.01, **{key: value})
+
+
+@pytest.mark.parametrize("strategy", ["lambda2", "complete"])
+def test_a_worker_whose_kernel_runs_on_every_thread_gives_the_one_thread_result(monkeypatch, strategy):
+    """The last worker still driving robots, once every start is handed out, runs its kernel (and the manoeuvres)
+    on every thread of the batch: its blocks of lanes shared out by OpenMP, the reserve taken by both threads at
+    once. Forced here from the first chunk on (for both workers), on enough robots for several blocks a worker:
+    every result is the one-thread result."""
+    import pgr.batch.engine as E
+
+    S = _starts(3 * 4096 + 5, 13)
+    kw = dict(duration=8.0, control_period=0.01, switching=SwitchingConfig(strategy, 0.02))
+    one = simulate_batch(CAR, G, S, threads=1, **kw)
+    monkeypatch.setattr(E._Run, "alone", lambda self: self.threads > 1)
+    prof: dict = {}
+    two = simulate_batch(CAR, G, S, threads=2, profile=prof, **kw)
+    assert len(prof["workers"]) == 2
+    assert one.stops.sum() > 0 and (len(set(one.outcome.tolist())) >= 2 or one.manoeuvres.sum() > 0)
+    for k in ("outcome", "stops", "switches", "crossings", "reversals", "manoeuvres", "time"):
+        assert np.array_equal(getattr(one, k), getattr(two, k)), k
+    for k in ("final_pose", "path_length", "peak_steer", "final_lambda1", "final_lambda2"):
+        assert np.array_equal(getattr(one, k), getattr(two, k)), k
+    assert np.array_equal(np.isnan(one.first_stop), np.isnan(two.first_stop))
+
+
+def test_only_the_last_worker_with_every_start_handed_out_is_alone():
+    from pgr.batch.engine import _Queue, _Run
+
+    def run(threads, running, left):
+        q = _Queue(10, 2)
+        q.next = 10 - left
+        return _Run(*([None] * 10), q, *([None] * 6), threads=threads, running=running)
+
+    assert run(2, 1, 0).alone()
+    assert not run(2, 2, 0).alone()  # the other worker still drives robots
+    assert not run(2, 1, 3).alone()  # starts left to hand out
+    assert not run(1, 1, 0).alone()  # one thread: nothing to share

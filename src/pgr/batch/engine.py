@@ -34,6 +34,8 @@ at 64). Where the reserve has no ready robot, the kernel moves the running robot
 No barrier joins the workers between chunks: the
 driver's work between chunks (switches, manoeuvre plans) runs in parallel, a worker that the
 machine deschedules does not hold the others up, and the lanes stay full until the queue is empty.
+The last worker still driving robots once the queue is empty runs its kernel on every thread (its
+blocks of lanes shared out by OpenMP), so that the CPUs of the workers that ended do not idle.
 A batch of fewer than :data:`MIN_STARTS_PER_THREAD` starts a thread runs on fewer threads. A robot's
 result does not depend on the lanes it runs in or on the robots beside it.
 """
@@ -45,7 +47,7 @@ import math
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -543,6 +545,8 @@ def simulate_batch(
         manoeuvres=np.zeros(N, dtype=np.int32),
         first_stop=np.full((N, 3), np.nan),
         pos_of_id=np.zeros(N, dtype=np.int64),
+        threads=threads,
+        running=workers,
     )
     width = max(1, min(int(lanes), -(-N // workers)))
     t0 = time.perf_counter()
@@ -601,9 +605,29 @@ class _Run:
     manoeuvres: np.ndarray
     first_stop: np.ndarray
     pos_of_id: np.ndarray
+    threads: int = 1  # the threads the batch may use
+    running: int = 1  # workers still driving robots
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def alone(self) -> bool:
+        """Every start handed out and no other worker left: the last worker's kernel may take every thread. The
+        workers end at different times (their last robots started at different times), and until then one CPU
+        of two idled (0.04-0.2 s of a 3.5 s pgr bench run)."""
+        return self.threads > 1 and self.running == 1 and self.queue.empty()
+
+    def leave(self) -> None:
+        with self.lock:
+            self.running -= 1
 
 
 def _drive(c: _Run, width: int) -> dict:
+    try:
+        return _drive_lanes(c, width)
+    finally:
+        c.leave()
+
+
+def _drive_lanes(c: _Run, width: int) -> dict:
     """One worker: ``width`` lanes and a reserve, filled from the queue, run chunk by chunk until every robot it
     took has ended; the gain switches, manoeuvres and refills between chunks. Returns its timings."""
     t_start, cpu_start = time.perf_counter(), time.thread_time()
@@ -627,7 +651,7 @@ def _drive(c: _Run, width: int) -> dict:
     take_new()
     complete = sw.manoeuvres
     playing = _Manoeuvres(c.model, sw, p, c.duration, c.term, lib) if complete else None
-    busy = np.zeros(3)  # the kernel's own clocks: wall s, CPU s, blocks
+    busy = np.zeros(3 * c.threads)  # the kernel's own clocks, a row a thread: wall s, CPU s, blocks
     # the reserve's ready columns, and their number, for the kernel; after a compaction (no reserve) the kernel still
     # gets the state with none ready, so that it gathers a block's running robots in its first lanes
     ready = np.zeros(max(s.reserve, 1), dtype=np.int64)
@@ -646,8 +670,8 @@ def _drive(c: _Run, width: int) -> dict:
                 nready[0] = 0
             k0 = time.perf_counter()
             refill_at(
-                s.width, params, chunk, 1, *s.addresses, clocks, s.a.ctypes.data, s.stride, rows,
-                ready.ctypes.data, nready.ctypes.data,
+                s.width, params, chunk, c.threads if c.alone() else 1, *s.addresses, clocks, s.a.ctypes.data,
+                s.stride, rows, ready.ctypes.data, nready.ctypes.data,
             )  # fmt: skip
             kernel_wall += time.perf_counter() - k0
         else:
@@ -686,7 +710,7 @@ def _drive(c: _Run, width: int) -> dict:
         if playing is not None:
             held = np.flatnonzero(s.status != _EMPTY)  # the robots' columns, after the kernel's swaps
             c.pos_of_id[s.ids_of(held)] = held
-            playing.play(s, c.pos_of_id, chunk, 1)
+            playing.play(s, c.pos_of_id, chunk, c.threads if c.alone() else 1)
         status = s.status
         ended = np.flatnonzero((status != 0.0) & (status != _MANOEUVRE) & (status != _EMPTY))
         if len(ended):
@@ -706,7 +730,7 @@ def _drive(c: _Run, width: int) -> dict:
         "seconds": time.perf_counter() - t_start,
         "cpu_seconds": time.thread_time() - cpu_start,
         "kernel_seconds": kernel_wall,
-        "kernel_cpu_seconds": float(busy[1]),
+        "kernel_cpu_seconds": float(busy[1::3].sum()),  # its own thread's and, once alone, the kernel's others'
     }
 
 
