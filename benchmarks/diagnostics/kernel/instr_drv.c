@@ -12,7 +12,8 @@
 int main(int argc, char **argv)
 {
     if (argc != 3) return 2;
-#ifdef GENERIC /* rows apart as lane_rows lays out 8 192 robots: the kernel takes its generic addresses */
+#if defined(GENERIC) || !defined(PGR_STATE_STRIDE) /* rows apart as lane_rows lays out 8 192 robots (a batch.c before
+    PGR_STATE_STRIDE: the same) : the kernel takes the addresses it is given */
     const long N = 8192, stride = N + 40;
 #else /* the engine's own layout (batch.c: PGR_STATE_STRIDE), addressed from x */
     const long N = 8192, stride = PGR_STATE_STRIDE;
@@ -21,7 +22,11 @@ int main(int argc, char **argv)
     double *A = aligned_alloc(64, 16 * stride * sizeof(double));
     double *r[14];
     for (int k = 0; k < 14; k++) {
+#ifdef PGR_STATE_STRIDE
         r[k] = A + pgr_rows[k] * stride; /* the engine's rows (pgr.batch.engine._Lanes.ARRAYS) */
+#else
+        r[k] = A + k * stride;
+#endif
         memset(r[k], 0, N * sizeof(double));
     }
     srand(1);
