@@ -1,6 +1,6 @@
 """The driver's CPU between chunks, part by part, on pgr bench's engine workload.
 
-A copy of pgr.batch.engine._drive with a thread_time() lap after each part (the copy is made from the
+A copy of pgr.batch.engine._drive_lanes (the worker's loop) with a thread_time() lap after each part (the copy is made from the
 installed source; an assertion fails if the source no longer has the lines the laps go after) runs in
 place of the driver. usage: laps.py [STARTS]; TH= sets the workers (default 2)."""
 
@@ -20,8 +20,8 @@ from pgr.models import Car
 
 T = defaultdict(float)
 LAP = "_t = time.thread_time(); T[{!r}] += _t - _l; _l = _t\n"
-src = inspect.getsource(E._drive)
-laps = [  # (a line of _drive, the lap put before it, with its indentation)
+src = inspect.getsource(E._drive_lanes)
+laps = [  # (a line of _drive_lanes, the lap put before it, with its indentation)
     ("        st = np.flatnonzero(s.status == _STOPPED)", "        _l = time.thread_time()\n"),
     ("        if len(st):\n            rid", "        " + LAP.format("scan")),
     ("        if len(st) and complete:\n", "        " + LAP.format("stops")),
@@ -38,8 +38,8 @@ for line, lap in laps:
     src = src.replace(line, lap + line)
 ns = dict(vars(E))
 ns["T"] = T
-exec(compile(src, "laps(_drive)", "exec"), ns)
-E._drive = ns["_drive"]
+exec(compile(src, "laps(_drive_lanes)", "exec"), ns)
+E._drive_lanes = ns["_drive_lanes"]
 
 starts = int(sys.argv[1]) if len(sys.argv) > 1 else 200_000
 car = Car(0.256, math.pi / 6)

@@ -28,8 +28,9 @@ queue into the lanes of its finished robots. Each worker also holds a reserve (:
 its lanes) of robots ready to run: inside a chunk, a lane whose robot ends, stops or starts a
 manoeuvre takes the next of them at the kernel's next segment (16 samples), and the robot that left
 waits in the reserve for the driver, so a stop no longer leaves its lane idle until the chunk ends
-and chunks can be long (256 samples: the driver's work between chunks is a quarter of what it was
-at 64). Where the reserve has no ready robot, the kernel moves the running robots of a block to its first lanes
+and chunks can be long (512 samples: the driver's work between chunks is an eighth of what it was
+at 64; on pgr bench's workload 2.3 % of the process's CPU against 3.1 % at 256, the same results).
+Where the reserve has no ready robot, the kernel moves the running robots of a block to its first lanes
 (explicit vector builds), so that no vector runs with idle lanes; the driver finds its robots by their id row.
 No barrier joins the workers between chunks: the
 driver's work between chunks (switches, manoeuvre plans) runs in parallel, a worker that the
@@ -478,7 +479,7 @@ def simulate_batch(
     switching: SwitchingConfig | None = None,
     engine: str = "auto",
     threads: int | None = None,
-    chunk: int = 256,
+    chunk: int = 512,
     lanes: int = LANES,
     profile: dict | None = None,
     goal=(0.0, 0.0, 0.0),
