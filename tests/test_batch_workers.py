@@ -122,14 +122,17 @@ def test_a_worker_whose_kernel_runs_on_every_thread_gives_the_one_thread_result(
 
 
 def test_only_the_last_worker_with_every_start_handed_out_is_alone():
+    from dataclasses import MISSING, fields
+
     from pgr.batch.engine import _Queue, _Run
 
-    def run(threads, running, left):
+    def run(workers, running, left):
         q = _Queue(10, 2)
         q.next = 10 - left
-        return _Run(*([None] * 10), q, *([None] * 6), threads=threads, running=running)
+        required = {f.name: None for f in fields(_Run) if f.default is MISSING and f.default_factory is MISSING}
+        return _Run(**{**required, "queue": q}, threads=2, workers=workers, running=running)
 
     assert run(2, 1, 0).alone()
     assert not run(2, 2, 0).alone()  # the other worker still drives robots
     assert not run(2, 1, 3).alone()  # starts left to hand out
-    assert not run(1, 1, 0).alone()  # one thread: nothing to share
+    assert not run(1, 1, 0).alone()  # a batch that started one worker (too few starts for two) keeps to one thread

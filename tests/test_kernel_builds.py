@@ -142,6 +142,8 @@ def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register
         lib.pgr_state_rows(rows)
         assert tuple(rows) == KERNEL_ROWS
         stride = int(lib.pgr_state_stride())
+        # a row starts on a cache line, and the rows are 5 cache lines apart modulo 4 KiB (lane_rows)
+        assert stride % 8 == 0 and stride * 8 % 4096 == 320
         for width in (LANES, 1000, 8):
             s = _Lanes(width, int(width * RESERVE), gains, np.zeros((1, _Lanes.RESULTS)), stride)
             assert s.stride == stride and lib.pgr_state_layout(*s.addresses) == 1, width
@@ -154,11 +156,31 @@ def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register
         assert lib.pgr_state_layout(*shifted) == 0
 
 
+def test_the_engine_s_workers_run_their_state_on_the_one_register_path(monkeypatch):
+    """In simulate_batch itself every worker's state, from the start and after each compaction, lies as
+    pgr_state_layout wants it (the engine passes the kernel's stride to its lanes)."""
+    import pgr.batch.engine as E
+    from pgr.batch import simulate_batch
+
+    lib, seen = K.load_kernel(), []
+    use = E._Lanes._use
+
+    def recording(self, a, width):
+        use(self, a, width)
+        seen.append((self.a.shape[1], int(lib.pgr_state_layout(*self.addresses))))
+
+    monkeypatch.setattr(E._Lanes, "_use", recording)
+    sw = SwitchingConfig("lambda2", 0.02)
+    simulate_batch(Car(0.256, math.pi / 6), G, _starts(6, 5000, 3.0), duration=20.0, control_period=0.01,
+                   switching=sw, threads=2)  # fmt: skip
+    assert len(seen) > 2 and all(ok == 1 for _, ok in seen), seen  # the workers' first states and compactions
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_the_engine_s_layout_gives_the_bits_of_separate_arrays(builds, case):
     """The loop on the engine's layout (its rows addressed from x) and on separate arrays (the addresses it is given):
-    every row the same to the bit, in each build and each copy of the loop, 64 whole vectors and a tail of 5 over 12
-    chunks with stops restarted."""
+    every row the same to the bit, in each build and each copy of the loop, 8 x 64 + 5 robots (whole vectors and a
+    tail of 5) over 12 chunks with stops restarted."""
     model, term, sw, n_steps = CASES[case]
     p = kernel_params(model, G, 0.01, n_steps, term, sw)
     starts = _starts(3, 8 * 64 + 5, 2.0)

@@ -41,7 +41,7 @@ for _ in range(rounds):
         c0 = time.process_time()
         b = E.simulate_batch(car, g, S, duration=20.0, control_period=0.01, switching=sw, threads=2, profile=prof)
         cpu = time.process_time() - c0
-        kc = sum(w["kernel_cpu_seconds"] for w in prof["workers"])
+        kc = sum(w["kernel_team_cpu_seconds"] for w in prof["workers"])
         lim.append(_limit(car, g, S, 2)[1])
         L = (lim[-1] + lim[-2]) / 2
         res[v].append((b.steps / cpu / L, b.steps / kc / L))

@@ -33,7 +33,7 @@ for r in range(rounds):
         c0 = time.process_time()
         b = simulate_batch(car, g, S, duration=dur, control_period=0.01, switching=sw, threads=th, profile=prof)
         rate = b.steps / (time.process_time() - c0)
-        kern[i].append(b.steps / sum(w["kernel_cpu_seconds"] for w in prof["workers"]) / 1e6)
+        kern[i].append(b.steps / sum(w["kernel_team_cpu_seconds"] for w in prof["workers"]) / 1e6)
         after = _limit(car, g, S, th)[1]
         eng[i].append(rate / 1e6)
         rat[i].append(rate / (0.5 * (before + after)))

@@ -38,7 +38,7 @@ for r in range(runs):
             car, g, S, duration=dur, control_period=0.01, switching=sw, threads=1, lanes=lanes, profile=prof
         )
         te[i].append(time.process_time() - c0)
-        tk[i].append(sum(w["kernel_cpu_seconds"] for w in prof["workers"]))
+        tk[i].append(sum(w["kernel_team_cpu_seconds"] for w in prof["workers"]))
         steps = b.steps
         for _ in range(3):
             B[:] = S[:NB].T

@@ -46,5 +46,6 @@ int main(int argc, char **argv)
     double sum = 0.0;
     for (long i = 0; i < N; i++) sum += r[0][i] + r[1][i] + r[2][i] + r[6][i];
     printf("%.17g\n", sum);
+    free(A);
     return 0;
 }

@@ -61,9 +61,12 @@ b = E.simulate_batch(
     profile=prof,
 )
 cpu = time.process_time() - c0
-kc = sum(w["kernel_cpu_seconds"] for w in prof["workers"])
-wc = sum(w["cpu_seconds"] for w in prof["workers"])
+# the kernel's CPU on every thread; the driver's is its worker's thread outside the kernel; the workers' CPU adds the
+# kernel's other threads while a worker ran alone (they are not in its thread's cpu_seconds)
+kc = sum(w["kernel_team_cpu_seconds"] for w in prof["workers"])
+driver = sum(w["cpu_seconds"] - w["kernel_cpu_seconds"] for w in prof["workers"])
+wc = kc + driver
 print(f"{b.steps / 1e6:.1f} M robot-steps, process CPU {cpu:.2f} s: {b.steps / cpu / 1e6:.2f} M / CPU s")
-print(f"kernel {kc:.2f} s, workers {wc:.2f} s, driver {wc - kc:.2f} s, the rest of the process {cpu - wc:.2f} s")
+print(f"kernel {kc:.2f} s, workers {wc:.2f} s, driver {driver:.2f} s, the rest of the process {cpu - wc:.2f} s")
 for k, v in sorted(T.items(), key=lambda kv: -kv[1]):
     print(f"  {k:12s} {v:.3f} s")

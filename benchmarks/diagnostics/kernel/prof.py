@@ -65,7 +65,7 @@ for w in prof["workers"]:
     print(
         f"  worker cpu {w['cpu_seconds']:.2f} kernel cpu {w['kernel_cpu_seconds']:.2f} driver cpu {w['cpu_seconds'] - w['kernel_cpu_seconds']:.2f} (wall {w['seconds']:.2f}, kernel wall {w['kernel_seconds']:.2f})"
     )
-kc = sum(w["kernel_cpu_seconds"] for w in prof["workers"])
+kc = sum(w["kernel_team_cpu_seconds"] for w in prof["workers"])  # every thread of the kernel
 print(f"  kernel cpu total {kc:.2f} = {kc / cpu:.1%} of process cpu; kernel-only rate {b.steps / kc / 1e6:.2f} M/CPU s")
 if count:
     print(

@@ -36,7 +36,7 @@ c0 = time.process_time()
 b = simulate_batch(car, g, S, duration=dur, control_period=0.01, switching=sw, threads=th, profile=prof)
 cpu = time.process_time() - c0
 after = _limit(car, g, S, th)[1]
-kernel = sum(w["kernel_cpu_seconds"] for w in prof["workers"])
+kernel = sum(w["kernel_team_cpu_seconds"] for w in prof["workers"])
 lim = (before + after) / 2
 print(
     f"threads {th} starts {n} horizon {dur} s: limit {before / 1e6:.1f} / {after / 1e6:.1f} M per CPU s; "

@@ -29,7 +29,7 @@ its lanes) of robots ready to run: inside a chunk, a lane whose robot ends, stop
 manoeuvre takes the next of them at the kernel's next segment (16 samples), and the robot that left
 waits in the reserve for the driver, so a stop no longer leaves its lane idle until the chunk ends
 and chunks can be long (512 samples: the driver's work between chunks is an eighth of what it was
-at 64; on pgr bench's workload 2.3 % of the process's CPU against 3.1 % at 256, the same results).
+at 64; on pgr bench's workload 2.4-2.9 % of the process's CPU against 3.3-4.1 % at 256, the same results).
 Where the reserve has no ready robot, the kernel moves the running robots of a block to its first lanes
 (explicit vector builds), so that no vector runs with idle lanes; the driver finds its robots by their id row.
 No barrier joins the workers between chunks: the
@@ -492,10 +492,12 @@ def simulate_batch(
     poses of the result (``final_pose``, ``first_stop``) come back in the map frame.
 
     ``threads`` workers (at most one per :data:`MIN_STARTS_PER_THREAD` starts) each drive ``lanes``
-    robots with the one-threaded kernel, taking new starts into the lanes of finished robots.
+    robots with the one-threaded kernel, taking new starts into the lanes of finished robots; the last
+    worker left runs its kernel on every thread.
     ``profile`` (a dict, optional) receives, per worker, its wall and CPU seconds (the CPU seconds of its
     thread: the time it actually ran, whatever else the machine does) and its wall and CPU seconds inside
-    the kernel (``workers``: a list of dicts), and the lanes of a worker (``lanes``).
+    the kernel (``workers``: a list of dicts; ``kernel_team_cpu_seconds`` adds the CPU of the kernel's other
+    threads while the worker ran alone), and the lanes of a worker (``lanes``).
     """
     if engine not in ENGINES:
         raise PgrError(f"engine = {engine!r}: unknown (allowed: {', '.join(ENGINES)})")
@@ -547,6 +549,7 @@ def simulate_batch(
         first_stop=np.full((N, 3), np.nan),
         pos_of_id=np.zeros(N, dtype=np.int64),
         threads=threads,
+        workers=workers,
         running=workers,
     )
     width = max(1, min(int(lanes), -(-N // workers)))
@@ -607,14 +610,16 @@ class _Run:
     first_stop: np.ndarray
     pos_of_id: np.ndarray
     threads: int = 1  # the threads the batch may use
+    workers: int = 1  # the workers it started
     running: int = 1  # workers still driving robots
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def alone(self) -> bool:
-        """Every start handed out and no other worker left: the last worker's kernel may take every thread. The
-        workers end at different times (their last robots started at different times), and until then one CPU
-        of two idled (0.04-0.2 s of a 3.5 s pgr bench run)."""
-        return self.threads > 1 and self.running == 1 and self.queue.empty()
+        """Every start handed out and the other workers ended: the last worker's kernel may take every thread. The
+        workers end at different times (their last robots started at different times); until then the CPUs of
+        the workers that ended idled (a long-tailed batch: up to a third of its run, BENCHMARKS.md). A batch that
+        started one worker (too few starts for more) keeps to one thread."""
+        return self.workers > 1 and self.running == 1 and self.queue.empty()
 
     def leave(self) -> None:
         with self.lock:
@@ -662,6 +667,7 @@ def _drive_lanes(c: _Run, width: int) -> dict:
         rows = len(_Lanes.ARRAYS)
     kernel_wall = 0.0
     while True:
+        nt = c.threads if c.alone() else 1  # the kernel's threads for this chunk
         if lib is not None:
             if s.reserve:
                 r = np.flatnonzero(s.status[s.width :] == 0.0)
@@ -671,7 +677,7 @@ def _drive_lanes(c: _Run, width: int) -> dict:
                 nready[0] = 0
             k0 = time.perf_counter()
             refill_at(
-                s.width, params, chunk, c.threads if c.alone() else 1, *s.addresses, clocks, s.a.ctypes.data,
+                s.width, params, chunk, nt, *s.addresses, clocks, s.a.ctypes.data,
                 s.stride, rows, ready.ctypes.data, nready.ctypes.data,
             )  # fmt: skip
             kernel_wall += time.perf_counter() - k0
@@ -711,7 +717,7 @@ def _drive_lanes(c: _Run, width: int) -> dict:
         if playing is not None:
             held = np.flatnonzero(s.status != _EMPTY)  # the robots' columns, after the kernel's swaps
             c.pos_of_id[s.ids_of(held)] = held
-            playing.play(s, c.pos_of_id, chunk, c.threads if c.alone() else 1)
+            playing.play(s, c.pos_of_id, chunk, nt)
         status = s.status
         ended = np.flatnonzero((status != 0.0) & (status != _MANOEUVRE) & (status != _EMPTY))
         if len(ended):
@@ -731,7 +737,8 @@ def _drive_lanes(c: _Run, width: int) -> dict:
         "seconds": time.perf_counter() - t_start,
         "cpu_seconds": time.thread_time() - cpu_start,
         "kernel_seconds": kernel_wall,
-        "kernel_cpu_seconds": float(busy[1::3].sum()),  # its own thread's and, once alone, the kernel's others'
+        "kernel_cpu_seconds": float(busy[1]),  # this worker's thread inside the kernel (a part of cpu_seconds)
+        "kernel_team_cpu_seconds": float(busy[1::3].sum()),  # and the kernel's other threads once it was alone
     }
 
 
