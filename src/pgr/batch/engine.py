@@ -73,7 +73,7 @@ from ..laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_de
 from ..limits import BATCH_CHUNK, BATCH_LANES, check_threads
 from ..models import Car, Unicycle, arc_step
 from ..params import POSE_RANGE, pose_problem
-from .kernel import Params, kernel_available, kernel_error, load_kernel
+from .kernel import Params, kernel_available, kernel_error, load_kernel, state_stride
 
 __all__ = ["BatchResult", "simulate_batch", "kernel_available", "OUTCOME_CODES", "ENGINES"]
 
@@ -639,9 +639,7 @@ def _drive_lanes(c: _Run, width: int) -> dict:
     t_start, cpu_start = time.perf_counter(), time.thread_time()
     sw, lib, p, chunk = c.sw, c.lib, c.p, c.chunk
     # the NumPy engine runs every running robot of the state: no reserve
-    s = _Lanes(
-        width, int(width * RESERVE) if lib is not None else 0, c.gains, c.out, lib.pgr_state_stride() if lib else None
-    )
+    s = _Lanes(width, int(width * RESERVE) if lib is not None else 0, c.gains, c.out, state_stride(lib))
 
     def take_new() -> None:
         """New starts into the columns without a robot: the lanes first, then the reserve while the queue holds

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..native import load_library
 
-__all__ = ["Params", "declare_prototypes", "load_kernel", "kernel_available", "kernel_error"]
+__all__ = ["Params", "declare_prototypes", "load_kernel", "kernel_available", "kernel_error", "state_stride"]
 
 _FLAGS = [
     "-O3",
@@ -146,13 +146,21 @@ def declare_prototypes(lib) -> None:
     lib.pgr_kernel_lanes.argtypes = []
     lib.pgr_kernel_lanes.restype = ctypes.c_int32  # 8 / 4: explicit AVX-512 / AVX2; 1: per-robot lines
     # the engine's state as the kernel addresses it best: its rows this many doubles apart, the kernel's arrays in
-    # the rows pgr_state_rows gives (pgr.batch.engine._Lanes)
-    lib.pgr_state_stride.argtypes = []
-    lib.pgr_state_stride.restype = ctypes.c_long
-    lib.pgr_state_rows.argtypes = [np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")]
-    lib.pgr_state_rows.restype = None
-    lib.pgr_state_layout.argtypes = [ctypes.c_void_p] * 14
-    lib.pgr_state_layout.restype = ctypes.c_int32
+    # the rows pgr_state_rows gives (pgr.batch.engine._Lanes). Not in a batch.c before them, which the diagnostics
+    # build to compare (state_stride: None there)
+    if hasattr(lib, "pgr_state_stride"):
+        lib.pgr_state_stride.argtypes = []
+        lib.pgr_state_stride.restype = ctypes.c_long
+        lib.pgr_state_rows.argtypes = [np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")]
+        lib.pgr_state_rows.restype = None
+        lib.pgr_state_layout.argtypes = [ctypes.c_void_p] * 14
+        lib.pgr_state_layout.restype = ctypes.c_int32
+
+
+def state_stride(lib) -> int | None:
+    """The row stride (doubles) at which ``lib`` addresses the engine's state from one register; None without a
+    library, or for a build of an earlier batch.c."""
+    return int(lib.pgr_state_stride()) if lib is not None and hasattr(lib, "pgr_state_stride") else None
 
 
 def load_kernel():
