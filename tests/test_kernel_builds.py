@@ -131,6 +131,11 @@ def test_both_builds_give_the_same_events_and_counts(builds, case):
         assert ((a[7] - base >= 1) & (a[8] != 0)).sum() > 10
 
 
+def _layout(lib, addresses) -> int:
+    """batch.c's pgr_state_layout on the kernel's 14 arrays (their addresses, in its arguments' order)."""
+    return int(lib.pgr_state_layout((ctypes.c_void_p * 14)(*addresses)))
+
+
 def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register_path(builds):
     """batch.c addresses the engine's state from x at constant offsets (pgr_state_rows, PGR_STATE_STRIDE) where its
     14 arrays lie so (pgr_state_layout): its rows are the engine's (_Lanes.ARRAYS), and the engine's state lies so at
@@ -146,14 +151,14 @@ def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register
         assert stride % 8 == 0 and stride * 8 % 4096 == 320
         for width in (LANES, 1000, 8):
             s = _Lanes(width, int(width * RESERVE), gains, np.zeros((1, _Lanes.RESULTS)), stride)
-            assert s.stride == stride and lib.pgr_state_layout(*s.addresses) == 1, width
+            assert s.stride == stride and _layout(lib, s.addresses) == 1, width
             s.compact(np.arange(s.a.shape[1]) % 3 == 0)
-            assert lib.pgr_state_layout(*s.addresses) == 1, width
+            assert _layout(lib, s.addresses) == 1, width
         big = _Lanes(2 * LANES, LANES, gains, np.zeros((1, _Lanes.RESULTS)), stride)
-        assert big.stride != stride and lib.pgr_state_layout(*big.addresses) == 0
+        assert big.stride != stride and _layout(lib, big.addresses) == 0
         a = lane_rows(len(_Lanes.ARRAYS) + 1, 64, stride)
         shifted = [a[k + (k == KERNEL_ROWS[-1])].ctypes.data for k in KERNEL_ROWS]  # cross_base one row down
-        assert lib.pgr_state_layout(*shifted) == 0
+        assert _layout(lib, shifted) == 0
 
 
 def test_the_engine_s_workers_run_their_state_on_the_one_register_path(monkeypatch):
@@ -167,7 +172,7 @@ def test_the_engine_s_workers_run_their_state_on_the_one_register_path(monkeypat
 
     def recording(self, a, width):
         use(self, a, width)
-        seen.append((self.a.shape[1], int(lib.pgr_state_layout(*self.addresses))))
+        seen.append((self.a.shape[1], _layout(lib, self.addresses)))
 
     monkeypatch.setattr(E._Lanes, "_use", recording)
     sw = SwitchingConfig("lambda2", 0.02)
@@ -196,7 +201,7 @@ def test_the_engine_s_layout_gives_the_bits_of_separate_arrays(builds, case):
         if base is not None:
             a[KERNEL_ROWS[13]] = base
         rows = [a[k] for k in KERNEL_ROWS]
-        assert lib.pgr_state_layout(*(r.ctypes.data for r in rows)) == 1
+        assert _layout(lib, [r.ctypes.data for r in rows]) == 1
         for _ in range(12):
             lib.pgr_batch_chunk(len(starts), ctypes.byref(p), 64, 1, *rows, None)
             rows[5][rows[5] == 2.0] = 0.0

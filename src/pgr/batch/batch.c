@@ -185,31 +185,27 @@ int32_t pgr_kernel_lanes(void) { return PGR_LANES; }
 #define PGR_STATE_STRIDE 24616L
 #endif
 long pgr_state_stride(void) { return PGR_STATE_STRIDE; }
-/* the rows of x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base */
-enum { PGR_R_X = 0, PGR_R_Y = 1, PGR_R_TH = 2, PGR_R_LAM1 = 3, PGR_R_LAM2 = 4, PGR_R_STATUS = 5, PGR_R_STEPS = 6,
-       PGR_R_CROSSINGS = 7, PGR_R_U1_AT_STOP = 12, PGR_R_U1_SIGN = 13, PGR_R_REVERSALS = 8, PGR_R_PATH = 9,
-       PGR_R_KAPPA = 10, PGR_R_CROSS_BASE = 14 };
-static const int32_t pgr_rows[14] = {PGR_R_X, PGR_R_Y, PGR_R_TH, PGR_R_LAM1, PGR_R_LAM2, PGR_R_STATUS, PGR_R_STEPS,
-                                     PGR_R_CROSSINGS, PGR_R_U1_AT_STOP, PGR_R_U1_SIGN, PGR_R_REVERSALS, PGR_R_PATH,
-                                     PGR_R_KAPPA, PGR_R_CROSS_BASE};
+/* The kernel's 14 arrays in the order of its arguments, each with its row in the engine's state (_Lanes.ARRAYS; x's
+ * is row 0): the one list of them, from which pgr_rows, the layout's test and run_block's addresses are made. */
+#define PGR_STATE_ROWS(A)                                                                                              \
+    A(x, 0) A(y, 1) A(th, 2) A(lam1, 3) A(lam2, 4) A(status, 5) A(steps, 6) A(crossings, 7) A(u1_at_stop, 12)          \
+    A(u1_sign, 13) A(reversals, 8) A(path, 9) A(kappa, 10) A(cross_base, 14)
+#define PGR_ROW_OF(name, row) row,
+static const int32_t pgr_rows[14] = {PGR_STATE_ROWS(PGR_ROW_OF)};
+#undef PGR_ROW_OF
 void pgr_state_rows(int32_t *out)
 {
     for (int k = 0; k < 14; k++) out[k] = pgr_rows[k];
 }
-/* 1 where the 14 arrays lie so (compared as integers: the addresses are formed only where they are in one buffer) */
-#define PGR_OFF(R) (((long)PGR_R_##R - (long)PGR_R_X) * PGR_STATE_STRIDE)
-#define PGR_AT(a, R) ((intptr_t)(a) == (intptr_t)x + PGR_OFF(R) * (intptr_t)sizeof(double))
-int32_t pgr_state_layout(const double *x, const double *y, const double *th, const double *lam1, const double *lam2,
-                         const double *status, const double *steps, const double *crossings, const double *u1_at_stop,
-                         const double *u1_sign, const double *reversals, const double *path, const double *kappa,
-                         const double *cross_base)
+/* 1 where the 14 arrays (a[k]: pgr_batch_chunk's arguments, in their order) lie so; compared as integers: the
+ * addresses are formed only where they are in one buffer */
+int32_t pgr_state_layout(const double *const *a)
 {
-    return PGR_AT(y, Y) && PGR_AT(th, TH) && PGR_AT(lam1, LAM1) && PGR_AT(lam2, LAM2) && PGR_AT(status, STATUS) &&
-           PGR_AT(steps, STEPS) && PGR_AT(crossings, CROSSINGS) && PGR_AT(u1_at_stop, U1_AT_STOP) &&
-           PGR_AT(u1_sign, U1_SIGN) && PGR_AT(reversals, REVERSALS) && PGR_AT(path, PATH) && PGR_AT(kappa, KAPPA) &&
-           PGR_AT(cross_base, CROSS_BASE);
+    for (int k = 0; k < 14; k++)
+        if ((intptr_t)a[k] != (intptr_t)a[0] + (intptr_t)pgr_rows[k] * PGR_STATE_STRIDE * (intptr_t)sizeof(double))
+            return 0;
+    return 1;
 }
-#undef PGR_AT
 
 typedef struct {
     double n, lam, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
@@ -528,9 +524,11 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
     /* not isfinite(): finite-math-only folds it to 1. A count never exceeds 2^53, so a larger max_crossings (inf:
        off) never fires */
     const int complete = p->stall_at_goal != 0.0 || p->max_crossings <= 9007199254740992.0;
-    const int fixed = pgr_state_layout(x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals,
-                                       path, kappa, cross_base);
-#define PGR_ROW(R) (x + PGR_OFF(R))
+#define PGR_NAME_OF(name, row) name,
+    const double *const arrays[14] = {PGR_STATE_ROWS(PGR_NAME_OF)};
+#undef PGR_NAME_OF
+    const int fixed = pgr_state_layout(arrays);
+#define PGR_FIXED_ARG(name, row) , x + (long)(row) * PGR_STATE_STRIDE
     for (int32_t k = 0; k < chunk; k += PGR_SEGMENT) {
         const int32_t seg = (chunk - k < PGR_SEGMENT) ? chunk - k : PGR_SEGMENT;
         /* the running robots and the latest clock among them (a sum and a max vectorise; an OR reduction does not) */
@@ -563,10 +561,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
 #define PGR_RUN(CAR, COMPLETE, TIMING_OUT)                                                                            \
     do {                                                                                                               \
         if (fixed)                                                                                                     \
-            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, PGR_ROW(X), PGR_ROW(Y), PGR_ROW(TH),           \
-                         PGR_ROW(LAM1), PGR_ROW(LAM2), PGR_ROW(STATUS), PGR_ROW(STEPS), PGR_ROW(CROSSINGS),            \
-                         PGR_ROW(U1_AT_STOP), PGR_ROW(U1_SIGN), PGR_ROW(REVERSALS), PGR_ROW(PATH), PGR_ROW(KAPPA),     \
-                         PGR_ROW(CROSS_BASE));                                                                         \
+            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT PGR_STATE_ROWS(PGR_FIXED_ARG));               \
         else                                                                                                           \
             run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings, \
                          u1_at_stop, u1_sign, reversals, path, kappa, cross_base);                                     \
@@ -585,7 +580,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
             }
         }
 #undef PGR_RUN
-#undef PGR_ROW
+#undef PGR_FIXED_ARG
     }
 }
 

@@ -153,7 +153,7 @@ def declare_prototypes(lib) -> None:
         lib.pgr_state_stride.restype = ctypes.c_long
         lib.pgr_state_rows.argtypes = [np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")]
         lib.pgr_state_rows.restype = None
-        lib.pgr_state_layout.argtypes = [ctypes.c_void_p] * 14
+        lib.pgr_state_layout.argtypes = [ctypes.POINTER(ctypes.c_void_p)]  # the 14 arrays' addresses
         lib.pgr_state_layout.restype = ctypes.c_int32
 
 
