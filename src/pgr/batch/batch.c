@@ -268,8 +268,9 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
  * processor cannot overlap with the next vector's (it is longer than the reorder window), two chains side by
  * side keep its units busy (measured: the bare step 1.2 times faster with two vectors than with one, no faster
  * with four; BENCHMARKS.md). Each lane's operations are the same, so are its bits. The loops over the nv vectors
- * are unrolled (PGR_UNROLL): gcc 12 left the law's loop rolled, its values in stack arrays indexed by j (the bare
- * step 12 % slower, the hybrid loop 4 %, BENCHMARKS.md). */
+ * are unrolled (PGR_UNROLL): gcc 12 left the law's loop rolled, its values in stack arrays indexed by j (rolled, the
+ * bare step 4-12 % slower and the hybrid loop 4-5 % in two absnap runs; 7 and 12 instructions a robot-step more,
+ * instr.sh; BENCHMARKS.md). */
 #define PGR_UNROLL _Pragma("GCC unroll 2")
 static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
                                                                const double *th, const double *lam1,
