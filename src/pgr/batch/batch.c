@@ -7,7 +7,7 @@
  *
  * One source, three builds (the vocabulary V, M below): on x86-64 with glibc >= 2.35 the loops run on explicit
  * vectors, 8 lanes with AVX-512 and 4 with AVX2 and FMA (AMD Zen, most desktop Intel), with glibc's vector sin and
- * atan (libmvec) called directly, and a vector branches as a whole (a vector of ended robots is skipped; where no
+ * atan (libmvec) called directly, and a vector branches as a whole (a pair of vectors of ended robots is skipped; where no
  * lane can meet a rule the rules are left out; two vectors are stepped side by side, see pgr_dynamics); everywhere
  * else (or with -DPGR_NO_EXPLICIT, which PGR_KERNEL_PORTABLE=1 sets) the same lines run per robot in branch-free
  * `omp simd` loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr
@@ -272,13 +272,15 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
  * bare step 4-12 % slower and the hybrid loop 4-5 % in two absnap runs; 7 and 12 instructions a robot-step more,
  * instr.sh; BENCHMARKS.md). */
 #define PGR_UNROLL _Pragma("GCC unroll 2")
-static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
-                                                               const double *th, const double *lam1,
-                                                               const double *lam2, int per_robot, double n,
-                                                               double lam, double T, double L, double h, int car,
-                                                               V *u1, V *omega, V *xn, V *yn, V *tn)
+/* pgr_dynamics in its two stages: pgr_law (the loads, the cos and sin of the heading, the law with its atan, the
+ * clamp: u1, omega and half = omega h / 2) and pgr_move (sin(half), the sample's last vector call, and the arc).
+ * Between them the hybrid loop finds whether the rules can be left out (pgr_maybe). */
+static inline __attribute__((always_inline)) void pgr_law(long g, int nv, const double *x, const double *y,
+                                                          const double *th, const double *lam1, const double *lam2,
+                                                          int per_robot, double n, double lam, double T, double L,
+                                                          double h, int car, V *xi, V *yi, V *ti, V *c, V *s, V *u1,
+                                                          V *omega, V *half)
 {
-    V xi[PGR_PAIR], yi[PGR_PAIR], ti[PGR_PAIR], c[PGR_PAIR], s[PGR_PAIR], half[PGR_PAIR], sh[PGR_PAIR];
     PGR_UNROLL for (int j = 0; j < nv; j++) {
         const long gj = g + (long)j * PGR_LANES;
         xi[j] = VLD(x + gj);
@@ -295,9 +297,25 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
         omega[j] = car ? VMIN(VMAX(w, -lim), lim) : w;
         half[j] = 0.5 * omega[j] * h;
     }
+}
+static inline __attribute__((always_inline)) void pgr_move(int nv, const V *xi, const V *yi, const V *ti,
+                                                           const V *c, const V *s, const V *u1, const V *half,
+                                                           double h, V *xn, V *yn, V *tn)
+{
+    V sh[PGR_PAIR];
     PGR_UNROLL for (int j = 0; j < nv; j++) sh[j] = VSIN(half[j]);
     PGR_UNROLL for (int j = 0; j < nv; j++)
         pgr_arc(xi[j], yi[j], ti[j], c[j], s[j], u1[j], half[j], sh[j], h, &xn[j], &yn[j], &tn[j]);
+}
+static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
+                                                               const double *th, const double *lam1,
+                                                               const double *lam2, int per_robot, double n,
+                                                               double lam, double T, double L, double h, int car,
+                                                               V *u1, V *omega, V *xn, V *yn, V *tn)
+{
+    V xi[PGR_PAIR], yi[PGR_PAIR], ti[PGR_PAIR], c[PGR_PAIR], s[PGR_PAIR], half[PGR_PAIR];
+    pgr_law(g, nv, x, y, th, lam1, lam2, per_robot, n, lam, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
+    pgr_move(nv, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
 }
 
 /* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
@@ -309,14 +327,12 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
         if (full) VSTA((p), (v));                                                                                      \
         else VST((p), (m), (v));                                                                                       \
     } while (0)
-static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M moving, V xn, V yn, V tn, V stp, V au1,
-                                                             V omega, double h, double *x, double *y, double *th,
-                                                             double *steps, double *path, double *kappa,
-                                                             const int full)
+/* The counts of the step (the clock, the path length, the peak curvature) and its pose: pgr_commit is the two. The
+ * hybrid loop takes a plain step's counts before its arc and its pose after (pgr_maybe). */
+static inline __attribute__((always_inline)) void pgr_commit_counts(long g, M go, M moving, V stp, V au1, V omega,
+                                                                    double h, double *steps, double *path,
+                                                                    double *kappa, const int full)
 {
-    PGR_VST(x + g, go, xn);
-    PGR_VST(y + g, go, yn);
-    PGR_VST(th + g, go, tn);
     PGR_VST(steps + g, go, stp + 1.0);
     /* fused by hand (where the machine has a multiply-add): gcc's contraction of a * b + c depends on the code
        around it (an earlier version of the paired loop fused this product in one copy and not in the other), and
@@ -326,6 +342,21 @@ static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M mov
     if (full) ratio = VABS(omega) / au1; /* u1 != 0 in every lane (the plain step): no select of the divisor */
     else ratio = VDIVZ(moving, VABS(omega), au1);
     PGR_VST(kappa + g, go, VMAX(VLD(kappa + g), ratio));
+}
+static inline __attribute__((always_inline)) void pgr_commit_pose(long g, M go, V xn, V yn, V tn, double *x,
+                                                                  double *y, double *th, const int full)
+{
+    PGR_VST(x + g, go, xn);
+    PGR_VST(y + g, go, yn);
+    PGR_VST(th + g, go, tn);
+}
+static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M moving, V xn, V yn, V tn, V stp, V au1,
+                                                             V omega, double h, double *x, double *y, double *th,
+                                                             double *steps, double *path, double *kappa,
+                                                             const int full)
+{
+    pgr_commit_pose(g, go, xn, yn, tn, x, y, th, full);
+    pgr_commit_counts(g, go, moving, stp, au1, omega, h, steps, path, kappa, full);
 }
 #undef PGR_VST
 
@@ -409,11 +440,39 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
 }
 
+/* The lanes of the vector at g where pgr_rules might not take the plain step at this sample, found before the arc
+ * (pgr_move): a superset of pgr_rules' own `maybe`, so that where it is set in no lane of a vector whose robots all
+ * run, the rules would take the plain step (pgr_commit, full = 1). The hybrid loop then takes that step's counts at
+ * once and its pose after the arc, stored as the bare step stores it: the same numbers, without the values the rules
+ * keep alive across the arc's vector call (instr.sh: 94.6 -> 92.5 instructions a robot-step). The arc's x is not
+ * known yet, so its crossing of x = 0 is bounded: the arc moves x by |ds cos(theta + half)| <= |u1| h (|ds| = |u1| h
+ * |sin(half) / half|), and xi xn <= 0 (a change of sign, a zero, or a product that underflows) needs |xi| <= |u1| h
+ * (1 + 1e-6) or |xi| <= 1e-150 (the margins cover rounding). near is taken with a margin too: the rules' r2 may
+ * round otherwise (contracted into a multiply-add or not). The other tests are pgr_rules' own. */
+static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_params *q, const int complete,
+                                                          const int timing_out, V u1, const double *x,
+                                                          const double *y, const double *steps,
+                                                          const double *crossings, const double *u1_sign,
+                                                          const double *cross_base)
+{
+    const V zero = VB(0.0);
+    const V xi = VLD(x + g), yi = VLD(y + g), au1 = VABS(u1);
+    M maybe = VLE(xi * xi + yi * yi, VB(q->pos_tol2 * (1.0 + 1e-9) + 1e-300)) | VLT(au1, VB(q->stop_speed)) |
+              VLE(VABS(xi), VFMA(au1, VB(q->h * (1.0 + 1e-6)), VB(1e-150))) | VLE(VLD(u1_sign + g) * u1, zero);
+    if (timing_out) maybe |= VGE(VLD(steps + g), VB(q->n_steps));
+    if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(q->max_crossings));
+    return maybe;
+}
+#define PGR_MAYBE(g, u1) pgr_maybe((g), &q, complete, timing_out, (u1), x, y, steps, crossings, u1_sign, cross_base)
+/* (PGR_MAYBE: run_block_as's own arguments) */
+
 /* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
  * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
  * no robot of the block can reach in this chunk), with the same results to the last bit. With explicit vectors
- * two vectors whose robots run are stepped side by side (pgr_dynamics), a vector whose robots have all ended is
- * skipped. */
+ * two vectors are stepped side by side (pgr_dynamics), two whose robots have all ended are skipped (a pair with one
+ * such vector is stepped whole, its idle lanes' results not stored: the test for it cost 1.8 instructions a
+ * robot-step, instr.sh, and in the engine such pairs are rare, its running robots gather in a block's first lanes at
+ * each segment), and an odd vector at the end runs alone. */
 static inline __attribute__((always_inline)) void run_block_as(long lo, long hi, const pgr_params *p,
                                                                int32_t chunk, const int car, const int complete,
                                                                const int timing_out, PGR_STATE_ARGS)
@@ -424,23 +483,51 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
     const double n = q.n, lam = q.lam, L = q.wheelbase, T = q.tan_max, h = q.h;
     for (int32_t k = 0; k < chunk; k++) {
 #if PGR_EXPLICIT
-        for (long g = lo; g < hi; g += 2 * PGR_LANES) {
+        long g = lo;
+        for (; g + 2 * PGR_LANES <= hi; g += 2 * PGR_LANES) {
             const M on0 = VEQ(VLD(status + g), VB(0.0)); /* a robot of the vector runs */
-            const M on1 = g + PGR_LANES < hi ? VEQ(VLD(status + g + PGR_LANES), VB(0.0)) : MALL(0);
+            const M on1 = VEQ(VLD(status + g + PGR_LANES), VB(0.0));
             V u1[2], omega[2], xn[2], yn[2], tn[2];
-            if (MANY(on0) && MANY(on1)) {
-                pgr_dynamics(g, 2, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
-                pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
-                /* the first vector's rules before the second's: left to itself gcc interleaves the two, and the
-                   values the two keep alive at once spill (callgrind: 4 instructions a vector fewer with the barrier) */
-                __asm__ volatile("" ::: "memory");
-                pgr_rules(g + PGR_LANES, &q, complete, timing_out, on1, u1[1], omega[1], xn[1], yn[1], tn[1],
-                          PGR_STATE);
-            } else if (MANY(on0) || MANY(on1)) {
-                const long gi = MANY(on0) ? g : g + PGR_LANES;
-                pgr_dynamics(gi, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, u1, omega, xn, yn, tn);
-                pgr_rules(gi, &q, complete, timing_out, MANY(on0) ? on0 : on1, u1[0], omega[0], xn[0], yn[0], tn[0],
-                          PGR_STATE);
+            if (MANY(on0 | on1)) {
+                V xi[2], yi[2], ti[2], c[2], s[2], half[2];
+                pgr_law(g, 2, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
+                /* the usual case: every robot of the two vectors runs and takes the plain step (pgr_maybe), its
+                   counts now, its pose after the arc. The arc is written out in each branch: computed once before
+                   them, its results spill (instr.sh: 95.9 instructions a robot-step against 92.8); the two copies
+                   are the same lines on the same values (tests/test_kernel_builds.py checks a robot's bits beside
+                   robots that take either) */
+                const int plain = MFULL(VEQ(VLD(status + g), VB(0.0)) & VEQ(VLD(status + g + PGR_LANES), VB(0.0)) &
+                                        MNOT(PGR_MAYBE(g, u1[0]) | PGR_MAYBE(g + PGR_LANES, u1[1])));
+                if (plain) {
+                    PGR_UNROLL for (int j = 0; j < 2; j++) {
+                        const long gj = g + (long)j * PGR_LANES;
+                        pgr_commit_counts(gj, MALL(1), MALL(1), VLD(steps + gj), VABS(u1[j]), omega[j], h, steps,
+                                          path, kappa, 1);
+                    }
+                }
+                /* (two tests of plain, not one: with one, gcc's allocation costs 0.6 instructions a robot-step more) */
+                if (plain) {
+                    pgr_move(2, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
+                    PGR_UNROLL for (int j = 0; j < 2; j++)
+                        pgr_commit_pose(g + (long)j * PGR_LANES, MALL(1), xn[j], yn[j], tn[j], x, y, th, 1);
+                } else {
+                    pgr_move(2, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
+                    pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
+                    /* the first vector's rules before the second's: left to itself gcc interleaves the two, and the
+                       values the two keep alive at once spill (callgrind: 4 instructions a vector fewer with the
+                       barrier) */
+                    __asm__ volatile("" ::: "memory");
+                    pgr_rules(g + PGR_LANES, &q, complete, timing_out, on1, u1[1], omega[1], xn[1], yn[1], tn[1],
+                              PGR_STATE);
+                }
+            }
+        }
+        if (g < hi) { /* an odd vector at the end */
+            const M on = VEQ(VLD(status + g), VB(0.0));
+            if (MANY(on)) {
+                V u1, omega, xn, yn, tn;
+                pgr_dynamics(g, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+                pgr_rules(g, &q, complete, timing_out, on, u1, omega, xn, yn, tn, PGR_STATE);
             }
         }
 #else
