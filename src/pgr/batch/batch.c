@@ -444,11 +444,12 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
  * (pgr_move): a superset of pgr_rules' own `maybe`, so that where it is set in no lane of a vector whose robots all
  * run, the rules would take the plain step (pgr_commit, full = 1). The hybrid loop then takes that step's counts at
  * once and its pose after the arc, stored as the bare step stores it: the same numbers, without the values the rules
- * keep alive across the arc's vector call (instr.sh: 94.6 -> 92.5 instructions a robot-step). The arc's x is not
- * known yet, so its crossing of x = 0 is bounded: the arc moves x by |ds cos(theta + half)| <= |u1| h (|ds| = |u1| h
- * |sin(half) / half|), and xi xn <= 0 (a change of sign, a zero, or a product that underflows) needs |xi| <= |u1| h
- * (1 + 1e-6) or |xi| <= 1e-150 (the margins cover rounding). near is taken with a margin too: the rules' r2 may
- * round otherwise (contracted into a multiply-add or not). The other tests are pgr_rules' own. */
+ * keep alive across the arc's vector call (instr.sh: 94.6 -> 92.5 instructions a robot-step; 90.1 with the pair
+ * stepped whole). The arc's x is not known yet, so its crossing of x = 0 is bounded: the arc moves x by
+ * |ds cos(theta + half)| <= |u1| h (|ds| = |u1| h |sin(half) / half|), and xi xn <= 0 (a change of sign, a zero, or a
+ * product that underflows) needs |xi| <= |u1| h (1 + 1e-6) or |xi| <= 1e-150 (the margins cover rounding). near is
+ * taken with a margin too: the rules' r2 may round otherwise (contracted into a multiply-add or not). The other tests
+ * are pgr_rules' own. */
 static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_params *q, const int complete,
                                                           const int timing_out, V u1, const double *x,
                                                           const double *y, const double *steps,
@@ -496,8 +497,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
                    them, its results spill (instr.sh: 95.9 instructions a robot-step against 92.8); the two copies
                    are the same lines on the same values (tests/test_kernel_builds.py checks a robot's bits beside
                    robots that take either) */
-                const int plain = MFULL(VEQ(VLD(status + g), VB(0.0)) & VEQ(VLD(status + g + PGR_LANES), VB(0.0)) &
-                                        MNOT(PGR_MAYBE(g, u1[0]) | PGR_MAYBE(g + PGR_LANES, u1[1])));
+                const int plain = MFULL(on0 & on1 & MNOT(PGR_MAYBE(g, u1[0]) | PGR_MAYBE(g + PGR_LANES, u1[1])));
                 if (plain) {
                     PGR_UNROLL for (int j = 0; j < 2; j++) {
                         const long gj = g + (long)j * PGR_LANES;
