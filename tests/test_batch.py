@@ -12,6 +12,7 @@ import pytest
 from pgr import Car, PGROrigin, PGROriginGains, Unicycle, simulate
 from pgr.batch import OUTCOME_CODES, kernel_available, simulate_batch
 from pgr.batch.atlas import Grid, check_memory, load_atlas, run_atlas, save_atlas
+from pgr.batch.kernel import load_kernel
 from pgr.errors import PgrError
 from pgr.hybrid.switching import SwitchingConfig
 
@@ -73,6 +74,41 @@ def test_numpy_engine_equals_c_engine():
     assert a.engine == "c" and b.engine == "numpy"
     assert np.array_equal(a.outcome, b.outcome) and np.array_equal(a.switches, b.switches)
     assert np.abs(a.final_pose - b.final_pose).max() < 1e-9
+
+
+def test_the_kernel_s_plain_step_misses_no_rule_at_its_edges():
+    """The C kernel decides before the arc that a pair of vectors takes the plain step (batch.c: pgr_maybe), bounding
+    the crossing of x = 0 by |x| <= |u1| h and taking the goal's tolerance with a margin. Starts on and next to the
+    y-axis (x = 0, 1e-300, 1e-160, 1e-12 m, and about one step's travel), and next to the circle of the position
+    tolerance, meet the rules there: the C engine counts every crossing, reversal, stop and switch of the NumPy
+    engine (the same rules evaluated every sample) and ends every robot at the same sample. Starts exactly on the
+    circle (|(x, y)| = 0.01 m) too with explicit vectors, whose |(x, y)|^2 rounds as the rules round it (batch.c:
+    pgr_norm2; the portable build's vectorised loop may fuse a product into the sum, and converge such a start a
+    sample earlier)."""
+    if not kernel_available()[0]:
+        pytest.skip("no C compiler here: only the NumPy engine")
+    tol = 0.01  # Termination's position tolerance
+    xs = [0.0, 1e-300, 1e-160, 1e-12, 1e-4, 0.002, 0.005, 0.0075]
+    axis = [
+        (sx * x, y, th) for x in xs for sx in (1, -1) for y in (-2.0, -0.3, 0.4, 1.5) for th in (-2.5, -0.2, 1.0, 3.1)
+    ]
+    radii = [tol * (1 - 1e-12), tol * (1 + 1e-12), tol * 1.001] + (
+        [tol] if load_kernel().pgr_kernel_lanes() > 1 else []
+    )
+    ring = [
+        (r * math.cos(a), r * math.sin(a), th)
+        for r in radii
+        for a in np.linspace(-3.0, 3.0, 13)
+        for th in (-0.01, 0.0, 0.02, 1.5)
+    ]
+    S = np.array(axis + ring)
+    sw = SwitchingConfig("lambda2", 0.02)
+    a = simulate_batch(CAR, G, S, duration=20, control_period=0.01, switching=sw, engine="c")
+    b = simulate_batch(CAR, G, S, duration=20, control_period=0.01, switching=sw, engine="numpy")
+    for k in ("outcome", "crossings", "reversals", "stops", "switches", "time"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), (k, np.flatnonzero(getattr(a, k) != getattr(b, k))[:5])
+    assert np.abs(a.final_pose - b.final_pose).max() < 1e-9
+    assert a.crossings.sum() > 100 and len(set(a.outcome.tolist())) >= 2  # the starts do meet the rules
 
 
 def test_result_fields_and_fractions():

@@ -360,6 +360,22 @@ static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M mov
 }
 #undef PGR_VST
 
+/* x * x + y * y rounded as pgr.hybrid.rules rounds it: each product on its own, then the sum. gcc would fuse one
+ * product into the sum (a multiply-add rounds once), and a robot exactly on a tolerance (|(x, y)| = 0.01 m) would
+ * then meet the rule in one engine and not in the other (tests/test_batch.py). With explicit vectors an empty asm
+ * keeps the products apart (no instruction); the portable build's vectorised loop cannot hold one, and may fuse. */
+#if PGR_EXPLICIT
+#define PGR_APART(v)                                                                                                   \
+    __extension__({                                                                                                    \
+        V pgr_apart_ = (v);                                                                                            \
+        __asm__("" : "+x"(pgr_apart_));                                                                               \
+        pgr_apart_;                                                                                                    \
+    })
+#else
+#define PGR_APART(v) (v)
+#endif
+static inline __attribute__((always_inline)) V pgr_norm2(V a, V b) { return PGR_APART(a * a) + PGR_APART(b * b); }
+
 /* status: 0 running, 1 converged, 2 stopped (the driver may switch gains and reset to 0),
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
 /* The state arrays and the settings of a block's loop, in one place for the two functions below. */
@@ -387,7 +403,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
        explicit vectors a load costs less than a value kept alive across the vector calls, which is
        spilled (gcc's vectoriser merges the loads) */
     const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g), prev = VLD(u1_sign + g), stp = VLD(steps + g);
-    const V r2 = xi * xi + yi * yi;
+    const V r2 = pgr_norm2(xi, yi);
     const V au1 = VABS(u1);
     const M near = VLE(r2, VB(pos_tol2));
     const M slow = VLT(au1, VB(stop_speed));
@@ -426,7 +442,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     const M tout = timing_out ? (M)(MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps))) : MALL(0);
     const M go = active & MNOT(conv) & MNOT(stop) & MNOT(tout);
     const M cross = ((VLT(xi, zero) & VGT(xn, zero)) | (VGT(xi, zero) & VLT(xn, zero))) &
-                    VGT(xn * xn + yn * yn, VB(pos_tol2));
+                    VGT(pgr_norm2(xn, yn), VB(pos_tol2));
     /* pgr.hybrid.rules.reversal: the last nonzero sign of u1 changed; the sign is +-1 or 0, so
        prev * u1 < 0 is exactly "both nonzero and opposite" */
     const M rev = VLT(prev * u1, zero);
