@@ -480,8 +480,8 @@ static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_param
     if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(q->max_crossings));
     return maybe;
 }
+/* pgr_maybe inside run_block_as, with its settings and state */
 #define PGR_MAYBE(g, u1) pgr_maybe((g), &q, complete, timing_out, (u1), x, y, steps, crossings, u1_sign, cross_base)
-/* (PGR_MAYBE: run_block_as's own arguments) */
 
 /* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
  * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
@@ -557,6 +557,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
 #endif
     }
 }
+#undef PGR_MAYBE
 
 /* The robots ready to run that wait outside the kernel's lanes (pgr.batch.engine: the worker's reserve): the
  * state is `rows` rows of doubles `stride` apart from `state` (the kernel's arrays are some of them, the
