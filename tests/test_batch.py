@@ -78,11 +78,12 @@ def test_numpy_engine_equals_c_engine():
 
 def test_the_kernel_s_plain_step_misses_no_rule_at_its_edges():
     """The C kernel decides before the arc that a pair of vectors takes the plain step (batch.c: pgr_maybe), bounding
-    the crossing of x = 0 by |x| <= |u1| h and taking the goal's tolerance with a margin. Starts on and next to the
-    y-axis (x = 0, 1e-300, 1e-160, 1e-12 m, and about one step's travel), and next to the circle of the position
-    tolerance, meet the rules there: the C engine counts every crossing, reversal, stop and switch of the NumPy
-    engine (the same rules evaluated every sample) and ends every robot at the same sample. Starts exactly on the
-    circle (|(x, y)| = 0.01 m) too with explicit vectors, whose |(x, y)|^2 rounds as the rules round it (batch.c:
+    the crossing of x = 0 by |x| <= |u1| h (1 + 1e-6) + 1e-150 and taking the goal's tolerance with a margin. Starts
+    on and next to the y-axis (x = 0, 1e-300, 1e-160, 1e-12 m, and about one step's travel), and next to the circle of
+    the position tolerance, meet the rules there: the C engine counts every crossing, reversal, stop and switch of the
+    NumPy engine (the same rules evaluated every sample) and ends every robot at the same sample. A bound too small
+    (0.9 |u1| h) fails here; the margins themselves rest on the argument in batch.c. Starts exactly on the circle
+    (|(x, y)| = 0.01 m) too with explicit vectors, whose |(x, y)|^2 rounds as the rules round it (batch.c:
     pgr_norm2; the portable build's vectorised loop may fuse a product into the sum, and converge such a start a
     sample earlier)."""
     if not kernel_available()[0]:

@@ -213,12 +213,13 @@ def test_the_engine_s_layout_gives_the_bits_of_separate_arrays(builds, case):
 @pytest.mark.parametrize("alone", (0, 1))
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_a_robot_s_bits_do_not_depend_on_the_vector_beside_it(builds, case, alone):
-    """The explicit build steps two vectors side by side where both have a running robot and one alone where its
-    neighbour's robots have all ended: a robot's numbers are the same to the bit either way (a product that gcc fused
-    into a multiply-add in one copy of the loop and not in the other once changed the path length by an ulp). Either
-    vector of a pair alone (alone: 0, the first; 1, the second), on 33 vectors of 8 lanes (the last one has no
-    neighbour; with 4 lanes a block holds an even number of vectors, and a vector is alone only where its
-    neighbour's robots have ended or, after a gather, past the running robots) and 5 robots past them (run_tail)."""
+    """The explicit build steps two vectors side by side; where every robot of both runs and none can meet a rule it
+    takes the plain step (batch.c: pgr_maybe), where a neighbour's robots have all ended the pair goes through the
+    rules, and an odd vector at the end runs alone: a robot's numbers are the same to the bit either way (a product
+    that gcc fused into a multiply-add in one copy of the loop and not in the other once changed the path length by an
+    ulp). Either vector of a pair beside ended robots (alone: 0, the first; 1, the second), on 33 vectors of 8 lanes
+    (the last one has no neighbour; with 4 lanes a block holds an even number of vectors, and a vector is odd only
+    after a gather, past the running robots) and 5 robots past them (run_tail)."""
     model, term, sw, n_steps = CASES[case]
     p = kernel_params(model, G, 0.01, n_steps, term, sw)
     lib = builds["default"]

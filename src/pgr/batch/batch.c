@@ -35,8 +35,8 @@
 /* The loop's vocabulary: V a value of one robot or of a vector of robots, M a test of them. With AVX-512
  * (AVX-512F) the loops below run on explicit 8-lane vectors: the law, the arc and the rules are these same
  * lines on __m512d, libmvec's vector sin and atan are called directly, a test is a mask register, and a
- * vector can branch as a whole (skip a vector whose robots have all ended, take the plain step where no lane
- * can meet a rule). With AVX2 and FMA the same on 4-lane __m256d, a test a vector of all-ones or all-zeros
+ * vector can branch as a whole (skip a pair of vectors whose robots have all ended, take the plain step where
+ * no lane can meet a rule). With AVX2 and FMA the same on 4-lane __m256d, a test a vector of all-ones or all-zeros
  * lanes. Elsewhere (or with -DPGR_NO_EXPLICIT) V is a double and M an int, the lines run per robot inside
  * `omp simd` loops and gcc vectorises them with libmvec as before; the branches of a whole vector then are
  * per-lane selects (PGR_WHOLE 0: every lane takes the full rules, as the loop of pgr 0.2). MANY(m): the test holds
@@ -458,14 +458,14 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
 
 /* The lanes of the vector at g where pgr_rules might not take the plain step at this sample, found before the arc
  * (pgr_move): a superset of pgr_rules' own `maybe`, so that where it is set in no lane of a vector whose robots all
- * run, the rules would take the plain step (pgr_commit, full = 1). The hybrid loop then takes that step's counts at
- * once and its pose after the arc, stored as the bare step stores it: the same numbers, without the values the rules
- * keep alive across the arc's vector call (instr.sh: 94.6 -> 92.5 instructions a robot-step; 90.1 with the pair
- * stepped whole). The arc's x is not known yet, so its crossing of x = 0 is bounded: the arc moves x by
- * |ds cos(theta + half)| <= |u1| h (|ds| = |u1| h |sin(half) / half|), and xi xn <= 0 (a change of sign, a zero, or a
- * product that underflows) needs |xi| <= |u1| h (1 + 1e-6) or |xi| <= 1e-150 (the margins cover rounding). near is
- * taken with a margin too: the rules' r2 may round otherwise (contracted into a multiply-add or not). The other tests
- * are pgr_rules' own. */
+ * run, the rules would take the plain step (pgr_commit with full = 1 on AVX2; AVX-512's masked stores with every lane
+ * set, the same numbers). The hybrid loop then takes that step's counts at once and its pose after the arc, stored as
+ * the bare step stores it: the same numbers, without the values the rules keep alive across the arc's vector call
+ * (instr.sh: 94.6 -> 92.5 instructions a robot-step; 90.5 with the pair stepped whole and pgr_norm2). The arc's x is
+ * not known yet, so its crossing of x = 0 is bounded: the arc moves x by |ds cos(theta + half)| <= |u1| h (|ds| =
+ * |u1| h |sin(half) / half|), and xi xn <= 0 (a change of sign, a zero, or a product that underflows) needs |xi| <=
+ * |u1| h (1 + 1e-6) + 1e-150 (the margins cover rounding). near is taken with a margin too: this r2 may be fused
+ * into a multiply-add, the rules' (pgr_norm2) is not. The other tests are pgr_rules' own. */
 static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_params *q, const int complete,
                                                           const int timing_out, V u1, const double *x,
                                                           const double *y, const double *steps,

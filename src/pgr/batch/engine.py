@@ -98,9 +98,9 @@ LANES = 16384
 #: cover many lanes at once (BENCHMARKS.md, "A reserve of ready robots")
 RESERVE = 0.5
 #: starts a worker needs at least: a smaller batch runs on fewer threads (measured with
-#: benchmarks/bench_scaling.py, BENCHMARKS.md: two workers forced on 1 024 starts 1.26-1.76 times faster than one in
-#: five runs of 2026-12-17, on 512 1.00-1.58, on 256 0.79-1.33, on 128 0.71-1.39; 1 024 until then, when two workers
-#: were slower up to 1 024 starts)
+#: benchmarks/bench_scaling.py, BENCHMARKS.md: two workers forced on 1 024 starts 1.26-1.70 times faster than one,
+#: the medians of four runs of 2026-12-17, on 512 1.00-1.43, on 256 0.83-1.33, on 128 0.71-1.15; 1 024 until then,
+#: when two workers were slower up to 1 024 starts)
 MIN_STARTS_PER_THREAD = 512
 
 
