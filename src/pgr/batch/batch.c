@@ -387,6 +387,18 @@ static inline __attribute__((always_inline)) V pgr_norm2(V a, V b) { return PGR_
 #define PGR_STATE                                                                                                      \
     x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base
 
+/* The terms of a vector's `maybe` (the lanes where a rule might fire or a count change) that pgr_rules and pgr_maybe
+ * share: the time-out (in copies that can reach it) and the complete strategy's chatter limit. */
+static inline __attribute__((always_inline)) M pgr_maybe_late(long g, const pgr_params *q, const int complete,
+                                                              const int timing_out, V stp, const double *crossings,
+                                                              const double *cross_base)
+{
+    M m = MALL(0);
+    if (timing_out) m |= VGE(stp, VB(q->n_steps));
+    if (complete) m |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(q->max_crossings));
+    return m;
+}
+
 /* The rules at one sample for the vector at g (PGR_LANES robots) whose step (u1, omega) to (xn, yn, tn) is
  * known, in the order of pgr.hybrid.rules.evaluate, and the step taken where no rule ends the robot. */
 static inline __attribute__((always_inline)) void
@@ -413,8 +425,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
            any of these, each takes the plain step (what the rules below do there). (One test on the least of
            r2 - pos_tol2, |u1| - stop_speed, xi xn and prev u1 was 1 % slower.) */
         M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
-        if (timing_out) maybe |= VGE(stp, VB(n_steps));
-        if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(max_crossings));
+        if (timing_out || complete) maybe |= pgr_maybe_late(g, p, complete, timing_out, stp, crossings, cross_base);
         /* u1 != 0 in every running lane below (prev * u1 > 0). The usual case first, in one test: every lane runs
            and none can meet a rule */
         if (PGR_BLEND && MFULL(active & MNOT(maybe))) {
@@ -476,8 +487,8 @@ static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_param
     const V xi = VLD(x + g), yi = VLD(y + g), au1 = VABS(u1);
     M maybe = VLE(xi * xi + yi * yi, VB(q->pos_tol2 * (1.0 + 1e-9) + 1e-300)) | VLT(au1, VB(q->stop_speed)) |
               VLE(VABS(xi), VFMA(au1, VB(q->h * (1.0 + 1e-6)), VB(1e-150))) | VLE(VLD(u1_sign + g) * u1, zero);
-    if (timing_out) maybe |= VGE(VLD(steps + g), VB(q->n_steps));
-    if (complete) maybe |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(q->max_crossings));
+    if (timing_out || complete)
+        maybe |= pgr_maybe_late(g, q, complete, timing_out, VLD(steps + g), crossings, cross_base);
     return maybe;
 }
 /* pgr_maybe inside run_block_as, with its settings and state */
