@@ -14,11 +14,11 @@ import math
 import os
 import time
 
-from pgr.batch.atlas import Grid, run_atlas
-from pgr.batch.bench import _machine
-from pgr.hybrid.switching import SwitchingConfig
-from pgr.laws.pgr_origin import PGROriginGains
-from pgr.models import Car
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.library.models import Car
+from pgr.studies.atlas import Grid, run_atlas
+from pgr.studies.bench import _machine
 
 
 def main() -> None:

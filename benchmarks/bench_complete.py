@@ -14,8 +14,8 @@ import sys
 import numpy as np
 
 import pgr
-from pgr.batch import simulate_batch
-from pgr.hybrid.switching import SwitchingConfig
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.simulation.batch import simulate_batch
 
 
 def main(nx: int = 40, nth: int = 36) -> dict:

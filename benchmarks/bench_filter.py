@@ -32,8 +32,8 @@ from pathlib import Path
 
 _VP = r"""
 import json, sys, time
-from pgr.estimation.datasets import load_victoria_park
-from pgr.estimation.runs import run_victoria_park
+from pgr.library.datasets.loaders import load_victoria_park
+from pgr.studies.dataset_runs import run_victoria_park
 d = load_victoria_park(sys.argv[1])
 c = time.process_time()
 r = run_victoria_park(d)
@@ -46,9 +46,9 @@ import json, math, sys, time
 import numpy as np
 from threadpoolctl import threadpool_limits
 import scipy.linalg.blas  # noqa: F401
-from pgr.estimation.ekf_slam import EKFSlam
-from pgr.estimation.measurement import predict_measurement
-from pgr.estimation.motion import victoria_park_motion
+from pgr.library.estimation.ekf_slam import EKFSlam
+from pgr.library.estimation.measurement import predict_measurement
+from pgr.library.estimation.motion import victoria_park_motion
 
 out = {}
 with threadpool_limits(limits=1, user_api="blas"):
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     vp = None
     if not args.skip_victoria_park:
         sys.path.insert(0, own)
-        from pgr.estimation.datasets import find_data_dir
+        from pgr.library.datasets.loaders import find_data_dir
 
         data = find_data_dir(args.data)
         vp = data / "victoria_park" if data is not None else None

@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from pgr.batch import kernel as K
-from pgr.batch.engine import kernel_params
-from pgr.hybrid.rules import Termination
-from pgr.hybrid.switching import SwitchingConfig
-from pgr.laws.pgr_origin import PGROriginGains
-from pgr.models import Car
+from pgr.library.hybrid.rules import Termination
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.library.models import Car
+from pgr.library.simulation import kernel as K
+from pgr.library.simulation.batch import kernel_params
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -39,7 +39,7 @@ def _build(extra: str, folder: Path):
     if not extra:
         return K.load_kernel()
     src = folder / "batch.c"
-    src.write_bytes((resources.files("pgr.batch") / "batch.c").read_bytes())
+    src.write_bytes((resources.files("pgr.library.simulation") / "batch.c").read_bytes())
     flags = [f for f in K._FLAGS if not (f.startswith("-mprefer-vector-width") and "vector-width" in extra)]
     so = folder / f"v{abs(hash(extra))}.so"
     subprocess.run(["cc", *flags, *extra.split(), "-c", str(src), "-o", str(so) + ".o"], check=True)

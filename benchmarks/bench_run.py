@@ -6,7 +6,7 @@ ratios against baselines measured in the same run:
 * ``pgr run`` of a full 300 s scenario at a 10 ms control period (30 000 steps), in a fresh
   process (first call after install included), with and without the figure;
 * the single-run simulator alone, robot-steps per second, against the same closed loop integrated
-  by ``scipy.integrate.solve_ivp`` per control period (``pgr.engines.reference``);
+  by ``scipy.integrate.solve_ivp`` per control period (``pgr.library.simulation.reference``);
 * ``import pgr`` against ``import numpy`` (the floor: pgr's core needs numpy).
 """
 
@@ -57,8 +57,8 @@ def main() -> None:
     py = sys.executable
     rows = []
 
-    run_fig = _time_cmd([py, "-m", "pgr.cli", "run", str(sc), "--out", str(tmp / "o")], repeat)
-    run_nofig = _time_cmd([py, "-m", "pgr.cli", "run", str(sc), "--out", str(tmp / "o2"), "--no-figure"], repeat)
+    run_fig = _time_cmd([py, "-m", "pgr.app.cli", "run", str(sc), "--out", str(tmp / "o")], repeat)
+    run_nofig = _time_cmd([py, "-m", "pgr.app.cli", "run", str(sc), "--out", str(tmp / "o2"), "--no-figure"], repeat)
     steps = json.loads((tmp / "o" / "summary.json").read_text())["steps"]
     rows.append(("pgr run, 300 s at 10 ms, with figure (s)", statistics.median(run_fig)))
     rows.append(("pgr run, 300 s at 10 ms, no figure (s)", statistics.median(run_nofig)))
@@ -69,7 +69,7 @@ def main() -> None:
     rows.append(("import numpy (s), baseline", statistics.median(imp_np)))
 
     from pgr import Car, PGROrigin, PGROriginGains, simulate
-    from pgr.engines.reference import reference_simulate
+    from pgr.library.simulation.reference import reference_simulate
 
     car = Car(0.256)
     law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)

@@ -30,13 +30,13 @@ import time
 
 import numpy as np
 
-import pgr.batch.engine as engine_module
-from pgr.batch.atlas import Grid, run_atlas
-from pgr.batch.bench import _limit, _machine
-from pgr.batch.engine import simulate_batch
-from pgr.hybrid.switching import SwitchingConfig
-from pgr.laws.pgr_origin import PGROriginGains
-from pgr.models import Car
+import pgr.library.simulation.batch as engine_module
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.library.models import Car
+from pgr.library.simulation.batch import simulate_batch
+from pgr.studies.atlas import Grid, run_atlas
+from pgr.studies.bench import _limit, _machine
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pgr.estimation import EKFSlam, MeasurementNoise
-from pgr.estimation.measurement import predict_measurement
-from pgr.estimation.motion import car_motion
-from pgr.estimation.reference import dense_predict, dense_update
+from pgr.library.estimation import EKFSlam, MeasurementNoise
+from pgr.library.estimation.measurement import predict_measurement
+from pgr.library.estimation.motion import car_motion
+from pgr.library.estimation.reference import dense_predict, dense_update
 
 
 def make_filter(n: int, seed: int = 0) -> EKFSlam:
@@ -88,8 +88,8 @@ def victoria_park_seconds(data: Path) -> dict | None:
     vp = data / "victoria_park"
     if not (vp / "aa3_dr.mat").is_file():
         return None
-    from pgr.estimation.datasets import load_victoria_park
-    from pgr.estimation.runs import run_victoria_park
+    from pgr.library.datasets.loaders import load_victoria_park
+    from pgr.studies.dataset_runs import run_victoria_park
 
     t0 = time.perf_counter()
     d = load_victoria_park(vp)

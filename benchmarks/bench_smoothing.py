@@ -4,7 +4,7 @@
                                          [--runs slam/unknown,...] [--backends ekf,isam2]
                                          [--json FILE] [--markdown FILE]
 
-Runs, with the settings ``pgr slam`` uses (``pgr.estimation.runs``):
+Runs, with the settings ``pgr slam`` uses (``pgr.studies.dataset_runs``):
 
 * MRCLAM Dataset 6 (or every ``MRCLAM_Dataset*`` folder found), each robot: SLAM with known
   association, SLAM with unknown association and localisation on the surveyed map (known
@@ -29,8 +29,8 @@ import sys
 import time
 from pathlib import Path
 
-from pgr.estimation.datasets import find_data_dir, load_mrclam, load_victoria_park, mrclam_robots
-from pgr.estimation.runs import run_mrclam, run_victoria_park
+from pgr.library.datasets.loaders import find_data_dir, load_mrclam, load_victoria_park, mrclam_robots
+from pgr.studies.dataset_runs import run_mrclam, run_victoria_park
 
 RUNS = (("slam", "known"), ("slam", "unknown"), ("localize", "known"))
 BACKENDS = ("ekf", "isam2")

@@ -1,7 +1,7 @@
 """Soak test: ``python benchmarks/fuzz.py --cases N [--processes M] [--seed S]``.
 
-Runs N generated cases in this process through the CLI's entry point (:func:`pgr.cli.main`), and M
-more (default: N / 50, at least 20) as real ``python -m pgr.cli`` processes that get SIGTERM or
+Runs N generated cases in this process through the CLI's entry point (:func:`pgr.app.cli.main`), and M
+more (default: N / 50, at least 20) as real ``python -m pgr.app.cli`` processes that get SIGTERM or
 SIGINT at a random moment, or race a second writer to the same folder. Prints the tally by class
 and the first examples of every class that is a failure; exit code 1 if there is any.
 
@@ -56,8 +56,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from pgr.cli import main  # noqa: E402
-from pgr.config.scenario import builtin_scenario_path, builtin_scenarios  # noqa: E402
+from pgr.app.cli import main  # noqa: E402
+from pgr.app.config.scenario import builtin_scenario_path, builtin_scenarios  # noqa: E402
 
 DATA = Path(os.environ.get("PGR_DATA_DIR", ROOT.parent / "shared" / "data"))
 MR = DATA / "mrclam" / "MRCLAM_Dataset6"
@@ -498,7 +498,7 @@ def in_process(env: Env, n: int, timeout: float, tally: Counter, examples: dict,
 
 def processes(env: Env, m: int, tally: Counter, examples: dict, work: Path) -> None:
     rng = env.rng
-    py = [sys.executable, "-m", "pgr.cli"]
+    py = [sys.executable, "-m", "pgr.app.cli"]
     penv = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     for i in range(m):
         case = work / f"p{i}"

@@ -1,76 +1,88 @@
 """The layering of the package, read from the imports of its source files.
 
-Layers, bottom to top (the table of :mod:`pgr`): a module imports only modules of its own layer or of
-the layers below. In particular the numerics (every layer below ``config``) never import the
-configuration, I/O, plotting, the reproduction or the CLI, and nothing outside the CLI imports it.
-Imports inside functions count as imports. The package graph has no cycles.
+Three tiers, bottom to top: ``pgr.library`` (the numerics), ``pgr.studies`` (what pgr measures with
+them) and ``pgr.app`` (files, figures, the report, the CLI); each tier, and each layer inside it
+(:data:`LAYERS`), imports only its own layer and the layers below. Imports inside functions count, and so
+do imports under ``if TYPE_CHECKING``. Nothing imports the package root (the public face, which may
+import any tier), and no pgr module is imported by a name in a string (``importlib``). The packages form
+no cycle. There is no exception.
+
+``python tests/test_layers.py`` prints the layer table of ``docs/architecture.md``, generated from
+:data:`LAYERS` and the packages' own docstrings; a test holds the two equal.
 """
 
 from __future__ import annotations
 
 import ast
+import re
+import shutil
+import sys
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pgr"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
 
-LAYERS = [
-    ("errors", "params", "_backend", "limits", "native"),
-    ("geometry", "models"),
-    ("laws",),
-    ("analysis",),
-    ("hybrid",),
-    ("estimation",),
-    ("engines", "baselines"),
-    ("batch",),
-    ("mission",),
-    ("config",),
-    ("io",),
-    ("plotting",),
-    ("reproduction",),
-    ("cli", "__main__"),
-]
-LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
-EDGE = ("config", "io", "plotting", "reproduction", "cli", "__main__")
-
-#: the one upward import: the convenience constructor that reads a scenario file
-ALLOWED = {("hybrid.regulator", "config.scenario"): "Regulator.from_scenario reads a scenario file"}
+#: (tier, layer, its packages and modules), bottom to top
+LAYERS: list[tuple[str, str, tuple[str, ...]]] = [
+    ("library", "foundation", ("library", "library.errors", "library.params", "library.resources", "library.native",
+                               "library._backend")),
+    ("library", "geometry and models", ("library.geometry", "library.models")),
+    ("library", "laws", ("library.laws",)),
+    ("library", "analysis", ("library.analysis",)),
+    ("library", "hybrid core", ("library.hybrid",)),
+    ("library", "estimation and datasets", ("library.estimation", "library.datasets")),
+    ("library", "simulation", ("library.simulation",)),
+    ("studies", "studies", ("studies",)),
+    ("app", "configuration", ("app.config",)),
+    ("app", "writers", ("app.writers",)),
+    ("app", "plotting", ("app.plotting",)),
+    ("app", "report", ("app.report",)),
+    ("app", "command line", ("app", "app.cli")),
+    ("", "public face", ("", "__main__")),
+]  # fmt: skip
+UNITS = {unit: i for i, (_, _, units) in enumerate(LAYERS) for unit in units}
 
 
 def module_name(path: Path, root: Path = SRC) -> str:
     rel = path.relative_to(root).with_suffix("")
-    parts = [p for p in rel.parts if p != "__init__"]
-    return ".".join(parts)
+    return ".".join(p for p in rel.parts if p != "__init__")
+
+
+def unit_of(mod: str) -> str:
+    """The longest entry of :data:`LAYERS` that ``mod`` (``library.hybrid.rules``) lies in."""
+    parts = mod.split(".") if mod else []
+    for k in range(len(parts), -1, -1):
+        head = ".".join(parts[:k])
+        if head in UNITS:
+            return head
+    raise KeyError(mod)
+
+
+def _is_module(root: Path, dotted: str) -> bool:
+    p = root.joinpath(*dotted.split(".")) if dotted else root
+    return p.with_suffix(".py").exists() or (p / "__init__.py").exists()
 
 
 def imports_of(path: Path, root: Path = SRC) -> set[str]:
-    """The pgr modules a file imports (relative to the package, e.g. ``hybrid.rules``), anywhere in it."""
+    """The pgr modules a file imports (relative to the package, e.g. ``library.hybrid.rules``), anywhere in it."""
     mod = module_name(path, root)
-    is_pkg = path.name == "__init__.py"
     here = mod.split(".") if mod else []
-    pkg = here if is_pkg else here[:-1]
+    pkg = here if path.name == "__init__.py" else here[:-1]
     out = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = pkg[: len(pkg) - (node.level - 1)] if node.level > 1 else pkg
                 target = ".".join(base + ([node.module] if node.module else []))
-            elif (node.module or "").startswith("pgr"):
-                target = node.module[4:] if node.module != "pgr" else ""
+            elif node.module == "pgr" or (node.module or "").startswith("pgr."):
+                target = node.module[4:]
             else:
                 continue
-            names = [a.name for a in node.names]
-            subs = [f"{target}.{n}" if target else n for n in names]
-            hit = [
-                s
-                for s in subs
-                if (root / s.replace(".", "/")).with_suffix(".py").exists()
-                or (root / s.replace(".", "/") / "__init__.py").exists()
-            ]
+            subs = [f"{target}.{a.name}" if target else a.name for a in node.names]
+            hit = [s for s in subs if _is_module(root, s)]
             out.update(hit or [target])
         elif isinstance(node, ast.Import):
-            for a in node.names:
-                if a.name.startswith("pgr."):
-                    out.add(a.name[4:])
+            out.update(a.name[4:] if a.name != "pgr" else "" for a in node.names if a.name.split(".")[0] == "pgr")
     out.discard(mod)
     return out
 
@@ -79,79 +91,136 @@ def graph(root: Path = SRC) -> dict[str, set[str]]:
     return {module_name(p, root): imports_of(p, root) for p in root.rglob("*.py")}
 
 
-def top(mod: str) -> str:
-    return mod.split(".")[0] if mod else ""
+def test_every_module_has_a_layer():
+    missing = []
+    for m in graph():
+        try:
+            unit_of(m)
+        except KeyError:
+            missing.append(m)
+    assert not missing, f"no layer for {missing}: add it to LAYERS"
 
 
-def test_every_subpackage_has_a_layer():
-    tops = {top(m) for m in graph()} - {""}
-    assert tops <= set(LAYER), f"no layer for {sorted(tops - set(LAYER))}: add it to the table in pgr/__init__.py"
-
-
-def upward_imports(g: dict[str, set[str]]) -> list[str]:
+def downward_violations(g: dict[str, set[str]]) -> list[str]:
+    """Imports of a higher layer, and imports of the package root."""
     bad = []
     for mod, deps in g.items():
-        if not mod:  # pgr/__init__.py: the public API, checked below
-            continue
         for dep in deps:
-            if dep == "" or (mod, dep) in ALLOWED:
-                continue
-            if LAYER[top(dep)] > LAYER[top(mod)]:
+            if dep == "" and mod != "":
+                bad.append(f"{mod} -> pgr (the root: nothing imports it)")
+            elif UNITS[unit_of(dep)] > UNITS[unit_of(mod)]:
                 bad.append(f"{mod} -> {dep}")
     return sorted(bad)
 
 
-def test_no_module_imports_a_layer_above_its_own():
-    bad = upward_imports(graph())
+def test_every_module_imports_only_its_own_layer_and_those_below():
+    bad = downward_violations(graph())
     assert not bad, "imports of a higher layer:\n" + "\n".join(bad)
 
 
-def test_the_numerics_never_import_the_edge():
-    bad = []
+def test_the_tiers_in_order():
+    """The library never reaches a study or the app; the studies never reach the app."""
+    tier = {unit: t for t, _, units in LAYERS for unit in units}
+    rank = {"library": 0, "studies": 1, "app": 2, "": 3}
     for mod, deps in graph().items():
-        if top(mod) in EDGE or not mod:
-            continue
         for dep in deps:
-            if top(dep) in EDGE and (mod, dep) not in ALLOWED:
-                bad.append(f"{mod} -> {dep}")
-        assert "" not in deps or top(mod) in EDGE, f"{mod} imports the package root"
-    assert not bad, "\n".join(bad)
+            assert rank[tier[unit_of(dep)]] <= rank[tier[unit_of(mod)]], f"{mod} -> {dep}"
 
 
-def test_nothing_imports_the_cli_and_the_root_imports_only_the_core():
-    g = graph()
-    assert not [m for m, deps in g.items() if top(m) not in ("cli", "__main__") and any(top(d) == "cli" for d in deps)]
-    assert not [d for d in g[""] if top(d) in EDGE + ("estimation", "batch", "mission")]
-
-
-def test_the_package_graph_has_no_cycles():
-    g = graph()
-    edges = {(top(m), top(d)) for m, deps in g.items() for d in deps if m and d and top(m) != top(d)}
-    edges -= {(top(a), top(b)) for a, b in ALLOWED}
-    nodes = {a for a, _ in edges} | {b for _, b in edges}
-    state: dict[str, int] = {}
+def cycles(g: dict[str, set[str]], key=lambda m: m) -> list[list[str]]:
+    """The cycles of the graph with nodes ``key(module)``."""
+    edges: dict[str, set[str]] = {}
+    for m, deps in g.items():
+        for d in deps:
+            a, b = key(m), key(d)
+            if a != b:
+                edges.setdefault(a, set()).add(b)
+    found, state = [], {}
 
     def visit(n, path):
         state[n] = 1
-        for a, b in edges:
-            if a == n:
-                if state.get(b) == 1:
-                    raise AssertionError(" -> ".join(path + [n, b]))
-                if b not in state:
-                    visit(b, path + [n])
+        for b in sorted(edges.get(n, ())):
+            if state.get(b) == 1:
+                found.append(path[path.index(b) :] + [b] if b in path else path + [n, b])
+            elif b not in state:
+                visit(b, path + [b])
         state[n] = 2
 
-    for n in sorted(nodes):
+    for n in sorted(edges):
         if n not in state:
-            visit(n, [])
+            visit(n, [n])
+    return found
+
+
+def test_no_cycle_among_packages_or_modules():
+    g = graph()
+    package = lambda m: m.rsplit(".", 1)[0] if (m and not _is_package(m)) else m  # noqa: E731
+    assert not cycles(g, package), cycles(g, package)
+    assert not cycles(g), cycles(g)
+
+
+def _is_package(mod: str) -> bool:
+    return (SRC.joinpath(*mod.split(".")) / "__init__.py").exists()
+
+
+def test_no_pgr_module_is_imported_by_name():
+    """``importlib.import_module("pgr....")`` or ``require_extra("pgr....")`` would hide an edge from the graph."""
+    bad = []
+    for p in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
+                name = getattr(node.func, "attr", getattr(node.func, "id", ""))
+                arg = node.args[0].value
+                if name in ("import_module", "__import__", "require_extra") and str(arg).startswith("pgr"):
+                    bad.append(f"{p.relative_to(SRC)}: {name}({arg!r})")
+    assert not bad, bad
 
 
 def test_the_layer_test_can_fail(tmp_path):
-    """A core module that imports the CLI is caught (in a copy of the package)."""
-    import shutil
-
+    """A hybrid-core module that imports the CLI, a study that imports plotting and a library module that
+    imports the root are caught (in a copy of the package)."""
     root = tmp_path / "pgr"
     shutil.copytree(SRC, root, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
-    (root / "hybrid" / "_probe.py").write_text("def f():\n    from ..cli import main\n")
-    assert "hybrid._probe -> cli" in upward_imports(graph(root))
-    assert not upward_imports(graph())
+    (root / "library" / "hybrid" / "_probe.py").write_text("def f():\n    from pgr.app.cli import main\n")
+    (root / "studies" / "_probe.py").write_text("from ..app.plotting import save\n")
+    (root / "library" / "_probe.py").write_text("import pgr\n")
+    bad = downward_violations(graph(root))
+    assert "library.hybrid._probe -> app.cli" in bad
+    assert "studies._probe -> app.plotting" in bad
+    assert "library._probe -> pgr (the root: nothing imports it)" in bad
+    assert not downward_violations(graph())
+    (root / "library" / "models.py").write_text((SRC / "library" / "models.py").read_text() + "\nfrom . import laws\n")
+    assert cycles(graph(root))
+
+
+# -- the table of docs/architecture.md ------------------------------------------------------------------------------
+
+
+def _summary(unit: str) -> str:
+    """The first sentence of a package's (or module's) docstring, on one line."""
+    p = SRC.joinpath(*unit.split(".")) if unit else SRC
+    p = p / "__init__.py" if p.is_dir() else p.with_suffix(".py")
+    doc = ast.get_docstring(ast.parse(p.read_text())) or ""
+    first = " ".join(doc.split("\n\n")[0].split())
+    first = re.sub(r":(?:mod|class|func|data):`~?\.?([^`]+)`", r"`\1`", first).replace("``", "`")
+    return first.split(". ")[0].rstrip(".") if first else ""
+
+
+def layer_table() -> str:
+    """The layer table, bottom to top, as Markdown: tier, layer, the packages and what each holds."""
+    rows = ["| tier | layer | package | what it holds |", "|---|---|---|---|"]
+    for tier, layer, units in LAYERS:
+        for unit in units:
+            if unit in ("library", "app", "__main__"):
+                continue
+            name = f"`pgr.{unit}`" if unit else "`pgr`"
+            rows.append(f"| {tier or 'top'} | {layer} | {name} | {_summary(unit)} |")
+    return "\n".join(rows)
+
+
+def test_the_architecture_doc_holds_the_enforced_table():
+    assert layer_table() in DOC.read_text(), "docs/architecture.md: paste the output of python tests/test_layers.py"
+
+
+if __name__ == "__main__":
+    sys.stdout.write(layer_table() + "\n")

@@ -5,42 +5,36 @@ Nonholonomic Mobile Robots* (doctoral dissertation, Muroran Institute of Technol
 controller for real robot loops (:class:`Regulator`), simulators, scenario files, analysis tools
 and a CLI (``pgr --help``).
 
-The package, bottom to top (a layer imports only the layers below it; a test reads the imports):
-
-=====================  ===========================================================================
-``errors``, ``params`` bad-input errors; one declaration per parameter
-``native``             building, caching and loading the C sources (the kernels of ``batch``, ``estimation``)
-``geometry``, ``models`` poses, the angle wrap, frames, passages, Reeds-Shepp paths; the models, exact arc
-``laws``               PGR-O, PGR-S, the PGR-A frames
-``analysis``           Chapters 5-6: singular surfaces, turning circles, F(theta), regions, restarts
-``hybrid``             the rules, events, gain switching, the complete strategy, the :class:`Regulator`
-``estimation``         EKF-SLAM, the laser, circle features, data association, datasets
-``engines``            the single run, passage tracking, the closed loop and its goals
-``baselines``          the classical posture laws (polar, graceful, Reeds-Shepp + pure pursuit)
-``batch``              the batch engine, its C kernel, the atlas, Dask, ``pgr bench``, ``pgr compare``
-``mission``            the survey mission of Section 1.1
-``config``             scenario and mission files (TOML)
-``io``                 summaries, CSV, scans, ROS 2 bags
-``plotting``           figures (matplotlib, imported on demand)
-``reproduction``       ``pgr reproduce``: every study into one report
-``cli``                the ``pgr`` command, a module per command
-=====================  ===========================================================================
+The package has three tiers, each importing only the tiers below it (``docs/architecture.md``):
+``pgr.library`` (the numerics: geometry, models, laws, analysis, the hybrid core, estimation,
+datasets, simulation), ``pgr.studies`` (atlas, compare, bench, mission, dataset runs) and
+``pgr.app`` (scenario files, writers, plotting, the report, the CLI). This module is the public
+face: the names below, and :func:`load_scenario`, which reads a scenario file (imported on first use).
 
 Importing :mod:`pgr` loads only the numerical core (NumPy).
 """
 
-from .engines.result import SimulationResult
-from .engines.single import simulate
-from .errors import ParameterError, PgrError, ScenarioError
-from .geometry.pose import wrap
-from .hybrid.events import Event, EventKind, Outcome, Status
-from .hybrid.regulator import Command, Regulator
-from .hybrid.rules import Termination
-from .hybrid.switching import SwitchingConfig
-from .laws.pgr_origin import PGROrigin, PGROriginGains, lyapunov, pgr_origin_car, pgr_origin_unicycle
-from .models import Car, Unicycle
+from pgr.library import __version__
+from pgr.library.errors import ParameterError, PgrError, ScenarioError
+from pgr.library.geometry.pose import wrap
+from pgr.library.hybrid.events import Event, EventKind, Outcome, Status
+from pgr.library.hybrid.regulator import Command, Regulator
+from pgr.library.hybrid.rules import Termination
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains, lyapunov, pgr_origin_car, pgr_origin_unicycle
+from pgr.library.models import Car, Unicycle
+from pgr.library.simulation.result import SimulationResult
+from pgr.library.simulation.single import simulate
 
-__version__ = "0.2.0"
+
+def load_scenario(source):
+    """The scenario file ``source`` (a path, or the name of a shipped scenario: ``"fig5-5"``), parsed and
+    checked (:class:`pgr.app.config.scenario.Scenario`); ``load_scenario(...).regulator(goal=...)`` is its
+    controller for a robot loop. A bad file is a :class:`ScenarioError` naming the key."""
+    from pgr.app.config.scenario import load_scenario_or_builtin
+
+    return load_scenario_or_builtin(source)
+
 
 __all__ = [
     "Regulator",
@@ -53,6 +47,7 @@ __all__ = [
     "SwitchingConfig",
     "Termination",
     "simulate",
+    "load_scenario",
     "SimulationResult",
     "Event",
     "EventKind",

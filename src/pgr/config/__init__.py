@@ -1,4 +1,0 @@
-"""Configuration: scenario and mission files (TOML) read into the objects they describe.
-
-Every key is declared once, next to the object it configures (:mod:`pgr.params`); the parsers, ``pgr
-scenarios keys`` and the README's key tables are derived from those declarations."""

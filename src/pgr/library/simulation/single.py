@@ -1,0 +1,76 @@
+"""The single-run simulator: the Regulator in a loop with the exact motion of the model.
+
+A run is a sequence of control periods of length ``h``. At the start of each period the
+:class:`pgr.Regulator` gives the command for the current pose (the law, the steering saturation,
+the rules that end the run and the switching at stops: :mod:`pgr.library.hybrid`), and the command is held
+over the period (zero-order hold) while the motion is integrated exactly
+(:func:`pgr.library.models.arc_step`). The result therefore depends on ``h``, as a real sampled controller
+does, and not on integrator error. The run ends when the Regulator's status is no longer
+``driving``: ``converged``, ``stopped`` (a singular stop with no restart left) or ``timeout`` (the
+duration has passed).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pgr.library.geometry.pose import as_pose
+from pgr.library.hybrid.events import EventLog, Outcome, Status
+from pgr.library.hybrid.regulator import Regulator
+from pgr.library.hybrid.rules import Termination, steps_until_timeout
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.laws.pgr_origin import PGROrigin
+from pgr.library.models import Car, Unicycle, arc_step
+from pgr.library.resources import check_recording
+from pgr.library.simulation.result import BASE_COLUMNS, Recorder, SimulationResult
+from pgr.library.simulation.settings import check_run
+
+__all__ = ["simulate"]
+
+
+def simulate(
+    model: Unicycle | Car,
+    law: PGROrigin,
+    start,
+    *,
+    duration: float,
+    control_period: float,
+    termination: Termination | None = None,
+    switching: SwitchingConfig | None = None,
+    goal=(0.0, 0.0, 0.0),
+) -> SimulationResult:
+    """Run PGR-O ``law`` on ``model`` from ``start`` = (x, y, theta) for at most ``duration`` seconds.
+
+    Returns a :class:`SimulationResult` whose ``outcome`` is ``converged``, ``stopped`` or
+    ``timeout``. ``switching`` (a :class:`pgr.SwitchingConfig`) restarts the robot at singular stops
+    with switched gains; ``goal`` is the goal pose (default: the origin).
+    """
+    x, y, th = as_pose(start, "start", bounded=True)
+    run = check_run(duration, control_period)
+    h = run.control_period
+    reg = Regulator(
+        model,
+        law=law,
+        switching=switching,
+        termination=termination,
+        goal=goal,
+        timeout=run.duration,
+        heading="continuous",
+    )
+    log = EventLog()
+    rec = Recorder(BASE_COLUMNS)
+    n_steps = steps_until_timeout(run.duration, h)
+    check_recording(n_steps + 1, len(rec.names))
+    for k in range(n_steps + 1):
+        t = k * h
+        cmd = reg.step(t, (x, y, th))
+        if cmd.records:
+            log.extend(cmd.records)
+        rec.row(t, x, y, th, cmd.u1, cmd.u2, cmd.u2_command, cmd.lyapunov)
+        if cmd.status is not Status.DRIVING:
+            break
+        x, y, th = arc_step(x, y, th, cmd.u1, cmd.turn_rate, h)  # = model.step(..., cmd.u2, h)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):  # pragma: no cover
+            raise FloatingPointError(f"state became non-finite at t = {t + h:g} s")
+    outcome = reg.status.outcome if reg.status is not Status.DRIVING else Outcome.TIMEOUT
+    return rec.result(outcome, log, reg.message, reg.gains.to_dict())

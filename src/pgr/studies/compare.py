@@ -1,0 +1,183 @@
+"""PGR-O beside the classical posture laws, on the same starts, with the same steering limit.
+
+``compare_controllers`` runs every controller of :data:`CONTROLLERS` from the same starts with the
+same robot, horizon, control period and tolerances, and :func:`controller_metrics` reduces each to
+the numbers ``pgr compare`` writes (a contract):
+
+==================================  ================================================================
+``pgr-paper``                       PGR-O with the scenario's own ``[switching]`` strategy
+``pgr-complete``                    PGR-O with the complete strategy (:mod:`pgr.library.hybrid.manoeuvre`)
+``polar``                           Aicardi et al. (1995), the polar-coordinate posture law
+``graceful``                        Park and Kuipers (2011), the graceful controller
+``reeds-shepp-pursuit``             the Reeds-Shepp path followed by pure pursuit
+==================================  ================================================================
+
+Path ratio: the path length driven over the length of the Reeds-Shepp path from the start to the
+goal (:mod:`pgr.library.geometry.reeds_shepp`: OMPL's where it is installed, else pgr's own solver, which
+agrees with it), the shortest a car of that turning radius can drive.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgr.library.errors import PgrError
+from pgr.library.geometry.reeds_shepp import ompl_available, reeds_shepp_length
+from pgr.library.hybrid.rules import Termination
+from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.library.models import Car, Unicycle
+from pgr.library.simulation.batch import simulate_batch
+
+__all__ = ["CONTROLLERS", "ControllerRuns", "compare_controllers", "controller_metrics", "METRICS"]
+
+CONTROLLERS = ("pgr-paper", "pgr-complete", "polar", "graceful", "reeds-shepp-pursuit")
+
+#: the fields of each controller in ``summary.json`` (a contract)
+METRICS = (
+    "success_fraction",
+    "median_time_s",
+    "p95_time_s",
+    "median_path_ratio",
+    "p95_path_ratio",
+    "median_reversals",
+    "max_steer_rad",
+    "median_final_position_error_m",
+    "median_final_heading_error_rad",
+)
+
+
+@dataclass
+class ControllerRuns:
+    """Per-start results of one controller (arrays over the starts)."""
+
+    name: str
+    converged: np.ndarray  # bool
+    outcome: np.ndarray  # str: converged / stopped / timeout
+    time: np.ndarray  # s at the end
+    path_length: np.ndarray  # m
+    reversals: np.ndarray
+    peak_steer: np.ndarray  # rad (car) or |theta'|/|u1| (two-wheeled)
+    final_pose: np.ndarray  # (N, 3)
+    seconds: float
+
+
+def _pgr(name, model, gains, starts, switching, duration, h, term, threads) -> ControllerRuns:
+    t0 = time.perf_counter()
+    b = simulate_batch(
+        model,
+        gains,
+        starts,
+        duration=duration,
+        control_period=h,
+        termination=term,
+        switching=switching,
+        threads=threads,
+    )
+    names = b.outcome_names()
+    return ControllerRuns(
+        name,
+        names == "converged",
+        names,
+        b.time,
+        b.path_length,
+        b.reversals,
+        b.peak_steer,
+        b.final_pose,
+        time.perf_counter() - t0,
+    )
+
+
+def _baseline(name, model, starts, duration, h, term) -> ControllerRuns:
+    from pgr.library.simulation.classical_batch import OUTCOME_CODES, simulate_baseline_batch
+
+    t0 = time.perf_counter()
+    r = simulate_baseline_batch(name, model, starts, duration=duration, control_period=h, termination=term)
+    outcome = np.array([OUTCOME_CODES.get(int(c), "timeout") for c in np.asarray(r["outcome"])])
+    return ControllerRuns(
+        name,
+        outcome == "converged",
+        outcome,
+        np.asarray(r["time"], dtype=float),
+        np.asarray(r["path_length"], dtype=float),
+        np.asarray(r["reversals"]),
+        np.asarray(r["peak_steer"], dtype=float),
+        np.asarray(r["final_pose"], dtype=float),
+        time.perf_counter() - t0,
+    )
+
+
+def compare_controllers(
+    model: Car | Unicycle,
+    gains: PGROriginGains,
+    switching: SwitchingConfig,
+    starts,
+    *,
+    duration: float,
+    control_period: float,
+    termination: Termination | None = None,
+    controllers=CONTROLLERS,
+    threads: int | None = None,
+    progress=None,
+) -> dict[str, ControllerRuns]:
+    """Every controller of ``controllers`` from every start (an (N, 3) array); ``switching`` is the
+    scenario's strategy (``pgr-paper``); ``progress(name)`` is called before each controller."""
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown:
+        raise PgrError(f"controllers {unknown}: unknown (allowed: {', '.join(CONTROLLERS)})")
+    starts = np.asarray(starts, dtype=float)
+    term = termination or Termination()
+    out = {}
+    for name in controllers:
+        if progress is not None:
+            progress(name)
+        if name == "pgr-paper":
+            out[name] = _pgr(name, model, gains, starts, switching, duration, control_period, term, threads)
+        elif name == "pgr-complete":
+            sw = SwitchingConfig("complete") if switching.strategy != "complete" else switching
+            out[name] = _pgr(name, model, gains, starts, sw, duration, control_period, term, threads)
+        else:
+            out[name] = _baseline(name, model, starts, duration, control_period, term)
+    return out
+
+
+def reeds_shepp_lengths(model: Car | Unicycle, starts) -> np.ndarray:
+    """The yardstick: the Reeds-Shepp length from each start to the goal, with the car's turning radius
+    (a two-wheeled robot or a car without a steering limit: the straight-line distance, its shortest
+    path when it may turn on the spot, up to the turns)."""
+    r = model.min_turning_radius
+    starts = np.asarray(starts, dtype=float)
+    if r > 0.0:
+        # OMPL where it is installed (the compare extra), else pgr's own solver: they agree to 1e-14 m
+        return reeds_shepp_length(starts, r, backend="ompl" if ompl_available() else "pgr")
+    return np.hypot(starts[:, 0], starts[:, 1])
+
+
+def _q(a: np.ndarray, q: float) -> float | None:
+    return float(np.quantile(a, q)) if len(a) else None
+
+
+def controller_metrics(runs: ControllerRuns, yardstick: np.ndarray) -> dict:
+    """The summary of one controller (:data:`METRICS`): times and path ratios over the starts that
+    arrive, final errors over all starts."""
+    ok = runs.converged
+    ratio = runs.path_length[ok] / yardstick[ok]
+    ratio = ratio[np.isfinite(ratio) & (yardstick[ok] > 1e-9)]
+    err_p = np.hypot(runs.final_pose[:, 0], runs.final_pose[:, 1])
+    err_h = np.abs(np.remainder(runs.final_pose[:, 2] + np.pi, 2 * np.pi) - np.pi)
+    return {
+        "success_fraction": float(ok.mean()) if len(ok) else 0.0,
+        "median_time_s": _q(runs.time[ok], 0.5),
+        "p95_time_s": _q(runs.time[ok], 0.95),
+        "median_path_ratio": _q(ratio, 0.5),
+        "p95_path_ratio": _q(ratio, 0.95),
+        "median_reversals": _q(runs.reversals.astype(float), 0.5),
+        "max_steer_rad": float(np.max(runs.peak_steer)) if len(ok) else None,
+        "median_final_position_error_m": _q(err_p, 0.5),
+        "median_final_heading_error_rad": _q(err_h, 0.5),
+        "outcomes": {k: int(v) for k, v in zip(*np.unique(runs.outcome, return_counts=True), strict=True)},
+        "seconds": runs.seconds,
+    }
