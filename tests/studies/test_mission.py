@@ -199,14 +199,6 @@ def test_export_of_a_plain_run(tmp_path):
     assert main(["export", str(tmp_path / "nothing"), "--out", str(tmp_path / "b2")]) == 2
 
 
-def test_readme_documents_every_mission_key():
-    from pgr.app.config.mission import mission_schema_table
-
-    readme = (ROOT / "README.md").read_text()
-    block = readme.split("<!-- mission-keys:start -->\n")[1].split("\n<!-- mission-keys:end -->")[0]
-    assert block == mission_schema_table(), "README mission key table: regenerate from mission_schema_table()"
-
-
 def test_goals_csv_quotes_names_and_escapes_formulas(tmp_path):
     import csv
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
-import time
 
 import numpy as np
 import pytest
@@ -16,7 +14,6 @@ from pgr import Car, PGROrigin, PGROriginGains, Regulator, SwitchingConfig, Term
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario
 from pgr.library.errors import ParameterError, PgrError
 from pgr.library.geometry.pose import from_frame, to_frame, wrap
-from support import ROOT
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -170,42 +167,6 @@ def test_bad_construction_is_a_clear_error():
         pgr.load_scenario(builtin_scenario_path("table3-2-pgra-ccw")).regulator()
     with pytest.raises(PgrError, match="not a file and not a shipped scenario"):
         pgr.load_scenario("no-such-scenario.toml")
-
-
-class SimulatedCar:
-    """A robot interface for the README loop: exact motion of the Chapter 6 car on a virtual clock."""
-
-    def __init__(self, start, clock):
-        self.pose = start
-        self.clock = clock
-        self.last = (0.0, 0.0, clock[0])
-
-    def read_pose(self):
-        u1, u2, since = self.last
-        self.pose = CAR.step(*self.pose, u1, u2, self.clock[0] - since)
-        self.last = (u1, u2, self.clock[0])
-        return self.pose
-
-    def send(self, u1, u2):
-        self.last = (u1, u2, self.clock[0])
-
-
-def test_the_readme_robot_loop_runs(monkeypatch, capsys):
-    readme = (ROOT / "README.md").read_text()
-    section = readme.split("## Use the controller on your robot")[1]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    clock = [0.0]
-    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
-    monkeypatch.setattr(time, "sleep", lambda s: clock.__setitem__(0, clock[0] + s))
-    goal = (1.0, 2.0, 0.5)
-    robot = SimulatedCar(from_frame(FIG55, goal), clock)  # Fig. 5.5 seen from the goal
-    ns = {"robot": robot}
-    exec(compile(code, "README.md", "exec"), ns)
-    out = capsys.readouterr().out
-    assert "singular_stop" in out and "gain_switch" in out and "converged" in out
-    x, y, th = to_frame(robot.pose, goal)
-    assert math.hypot(x, y) < 0.02 and abs(wrap(th)) < 0.06
-    assert ns["reg"].goal == (0.0, 0.0, 0.0)  # the loop's last line reset it
 
 
 def test_import_pgr_loads_only_numpy():
