@@ -59,13 +59,13 @@ def _rates(lib, S: np.ndarray, threads: int, steps: int) -> tuple[float, float, 
     p = kernel_params(CAR, G, 0.01, 10**9, Termination(), SwitchingConfig("lambda2", 0.02))
     x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
     t0, c0 = time.perf_counter(), time.process_time()
-    lib.pgr_bare_steps(N, ctypes.byref(p), steps, threads, x, y, th, G.lam1, G.lam2)
+    lib.pgr_bare_steps(N, ctypes.byref(p), steps, threads, x, y, th, G.lambda1, G.lambda2)
     bw, bc = time.perf_counter() - t0, time.process_time() - c0
     x, y, th = (np.ascontiguousarray(S[:, k]) for k in range(3))
     z = [np.zeros(N) for _ in range(8)]
-    lam1, lam2, base = np.full(N, G.lam1), np.full(N, G.lam2), np.zeros(N)
+    lambda1, lambda2, base = np.full(N, G.lambda1), np.full(N, G.lambda2), np.zeros(N)
     t0, c0 = time.perf_counter(), time.process_time()
-    lib.pgr_batch_chunk(N, ctypes.byref(p), steps, threads, x, y, th, lam1, lam2, *z, base, None)
+    lib.pgr_batch_chunk(N, ctypes.byref(p), steps, threads, x, y, th, lambda1, lambda2, *z, base, None)
     hw, hc = time.perf_counter() - t0, time.process_time() - c0
     n = N * steps / 1e6
     return n / bw, n / bc, n / hw, n / hc

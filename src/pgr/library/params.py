@@ -5,7 +5,7 @@ as a :class:`Param` in the metadata of the frozen dataclass field it configures:
 
     @dataclass(frozen=True)
     class PGROriginGains:
-        lam1: float = param("lambda1", "weight of x^2 in V (2-11)", default=0.1, lo=0.0, hi=1e6)
+        lambda1: float = param("lambda1", "weight of x^2 in V (2-11)", default=0.1, lo=0.0, hi=1e6)
 
         def __post_init__(self) -> None:
             validate_fields(self)

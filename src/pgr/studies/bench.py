@@ -75,13 +75,13 @@ def _limit(car: Car, g: PGROriginGains, S: np.ndarray, threads: int, steps: int 
         return a
 
     x, y, th = state()
-    lib.pgr_bare_steps(min(len(x), 4096), ctypes.byref(p), 2, threads, x, y, th, g.lam1, g.lam2)  # warm
+    lib.pgr_bare_steps(min(len(x), 4096), ctypes.byref(p), 2, threads, x, y, th, g.lambda1, g.lambda2)  # warm
     n = len(S) * steps
     wall, cpu = [], []
     for _ in range(repeats):
         x, y, th = state()
         t0, c0 = time.perf_counter(), time.process_time()
-        lib.pgr_bare_steps(len(x), ctypes.byref(p), steps, threads, x, y, th, g.lam1, g.lam2)
+        lib.pgr_bare_steps(len(x), ctypes.byref(p), steps, threads, x, y, th, g.lambda1, g.lambda2)
         wall.append(n / (time.perf_counter() - t0))
         cpu.append(n / max(time.process_time() - c0, 1e-9))
     return float(np.median(wall)), float(np.median(cpu))

@@ -22,7 +22,7 @@ from pgr.library.geometry.pose import from_frame, to_frame
 from pgr.library.simulation.batch import simulate_batch
 
 CAR = Car(0.256, math.pi / 6)
-GAINS = PGROriginGains(n=2, lam=0.5, lam1=0.1, lam2=0.1)
+GAINS = PGROriginGains(n=2, lambda_=0.5, lambda1=0.1, lambda2=0.1)
 
 
 def run_cli(*args):

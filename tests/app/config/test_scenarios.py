@@ -39,7 +39,7 @@ def write(tmp_path, text, name="s.toml"):
 def test_issue_example_parses(tmp_path):
     sc = load_scenario(write(tmp_path, BASE))
     assert sc.model.wheelbase == 0.256 and sc.model.max_steer == 0.5236
-    assert sc.gains.lam == 0.1 and sc.start == (-0.7, 0.3, math.pi)
+    assert sc.gains.lambda_ == 0.1 and sc.start == (-0.7, 0.3, math.pi)
     assert sc.termination.stop_speed == 1e-3
 
 
@@ -204,7 +204,7 @@ ROUTE = ARC.replace(
 def test_passage_scenarios_parse_with_table_3_1_defaults(tmp_path):
     sc = load_scenario(write(tmp_path, ARC))
     p = sc.passage.tracker.params
-    assert (p.W1, p.W2, p.a, p.epsilon, p.V_m, p.c, p.c_m, p.K_m, p.lam) == (
+    assert (p.W1, p.W2, p.a, p.epsilon, p.V_m, p.c, p.c_m, p.K_m, p.lambda_) == (
         2.5,
         2.5,
         1.0,

@@ -27,7 +27,7 @@ G = PGROriginGains(2, 0.5, 0.1, 0.1)
 
 
 def u1(x, y, th, g):
-    return -(g.lam1 * x * math.cos(th) + g.lam2 * y * math.sin(th))
+    return -(g.lambda1 * x * math.cos(th) + g.lambda2 * y * math.sin(th))
 
 
 @given(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.01, 2), st.floats(0.01, 2))
@@ -133,11 +133,11 @@ def test_condition_3_paper_gains_second_stop_and_extended_fix():
     """Figs. 6.21-6.23: lambda1 = 0.1, lambda2' = 0.5346: extra roots in (0, pi), a second stop;
     lambda1' = 0.2: they vanish (f < 0) and the robot converges. Prediction and simulation agree."""
     p = (-1.6012, -0.0885, 1.69)
-    for lam1, expected, roots_pos, sim_outcome in (
+    for lambda1, expected, roots_pos, sim_outcome in (
         (0.1, "second_stop", 3, "stopped"),
         (0.2, "converges", 1, "converged"),
     ):
-        g = PGROriginGains(2, 0.5, lam1, 0.5346)
+        g = PGROriginGains(2, 0.5, lambda1, 0.5346)
         a = analyze_restart(p, g, CAR, 0.02)
         assert a.region == "III3"
         assert a.prediction == expected

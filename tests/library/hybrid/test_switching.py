@@ -21,20 +21,20 @@ def test_switched_gains_give_the_restart_speed(strategy, sign_before):
         assert "not a positive gain" in d.reason
         return
     x, y, th = P1
-    u1 = -(d.gains.lam1 * x * math.cos(th) + d.gains.lam2 * y * math.sin(th))
+    u1 = -(d.gains.lambda1 * x * math.cos(th) + d.gains.lambda2 * y * math.sin(th))
     assert u1 == pytest.approx(-sign_before * 0.03, abs=1e-12)
     assert d.restart_speed == pytest.approx(-sign_before * 0.03)
-    changed = "lam2" if strategy == "lambda2" else "lam1"
-    kept = "lam1" if strategy == "lambda2" else "lam2"
+    changed = "lambda2" if strategy == "lambda2" else "lambda1"
+    kept = "lambda1" if strategy == "lambda2" else "lambda2"
     assert getattr(d.gains, kept) == getattr(G, kept) and getattr(d.gains, changed) != getattr(G, changed)
 
 
 def test_lambda2_on_s1_is_lambda2_minus_restart_over_y_sin():
     # on S1, (5-4) reduces to lambda2' = lambda2 - u1' / (y sin theta)
     x, y = -3.8345, 2.3999
-    th = math.atan2(-G.lam1 * x, G.lam2 * y)
+    th = math.atan2(-G.lambda1 * x, G.lambda2 * y)
     d = switch_gains((x, y, th), G, -1.0, SwitchingConfig("lambda2", 0.03), CAR)
-    assert d.gains.lam2 == pytest.approx(G.lam2 - 0.03 / (y * math.sin(th)))
+    assert d.gains.lambda2 == pytest.approx(G.lambda2 - 0.03 / (y * math.sin(th)))
 
 
 def test_infeasible_switch_is_reported():
@@ -70,7 +70,7 @@ def test_extended_raises_lambda1_where_lambda2_alone_stops_again():
     p = (-1.5753, -0.0812, 1.71)  # condition 3, experiment
     d2 = switch_gains(p, G, -1.0, SwitchingConfig("lambda2", 0.02), CAR)
     de = switch_gains(p, G, -1.0, SwitchingConfig("extended", 0.02), CAR)
-    assert de.gains.lam1 > G.lam1 and "extended" in de.reason
+    assert de.gains.lambda1 > G.lambda1 and "extended" in de.reason
     r2 = simulate(CAR, PGROrigin(d2.gains, CAR), p, duration=200, control_period=0.01)
     re = simulate(CAR, PGROrigin(de.gains, CAR), p, duration=200, control_period=0.01)
     assert r2.outcome == "stopped" and re.outcome == "converged"
@@ -78,7 +78,7 @@ def test_extended_raises_lambda1_where_lambda2_alone_stops_again():
 
 def test_switching_on_a_unicycle_or_unsaturated_car_is_plain_lambda2():
     d = switch_gains(P1, G, -1.0, SwitchingConfig("extended", 0.03), Unicycle())
-    assert d.ok and d.gains.lam1 == G.lam1
+    assert d.ok and d.gains.lambda1 == G.lambda1
 
 
 @pytest.mark.parametrize(

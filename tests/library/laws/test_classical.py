@@ -243,7 +243,7 @@ def test_parameters_are_validated():
     with pytest.raises(ParameterError, match="k_rho"):
         PolarGains(k_rho=-1.0)
     with pytest.raises(ParameterError, match="lambda"):
-        GracefulGains(lam=0.0)
+        GracefulGains(lambda_=0.0)
     with pytest.raises(ParameterError, match="lookahead"):
         PursuitParams(lookahead=0.0)
     with pytest.raises(ParameterError, match="backward"):

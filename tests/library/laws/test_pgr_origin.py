@@ -18,21 +18,21 @@ from pgr.library.laws.pgr_origin import (
     target_angle,
 )
 
-G = PGROriginGains(n=2, lam=0.7, lam1=0.3, lam2=0.2)
+G = PGROriginGains(n=2, lambda_=0.7, lambda1=0.3, lambda2=0.2)
 
 
-def naive_unicycle(x, y, th, n, lam, lam1, lam2):
+def naive_unicycle(x, y, th, n, lambda_, lambda1, lambda2):
     """(2-18), (2-19) typed in as printed."""
-    u1 = -(lam1 * x * math.cos(th) + lam2 * y * math.sin(th))
-    u2 = -lam * (th - math.atan(n * y / x)) + n * (x * math.sin(th) - y * math.cos(th)) / (x**2 + n**2 * y**2) * u1
+    u1 = -(lambda1 * x * math.cos(th) + lambda2 * y * math.sin(th))
+    u2 = -lambda_ * (th - math.atan(n * y / x)) + n * (x * math.sin(th) - y * math.cos(th)) / (x**2 + n**2 * y**2) * u1
     return u1, u2
 
 
-def naive_car(x, y, th, n, lam, lam1, lam2, L):
+def naive_car(x, y, th, n, lambda_, lambda1, lambda2, L):
     """(4-14), (4-15) typed in as printed."""
-    u1 = -(lam1 * x * math.cos(th) + lam2 * y * math.sin(th))
+    u1 = -(lambda1 * x * math.cos(th) + lambda2 * y * math.sin(th))
     u2 = math.atan(
-        -L * lam / u1 * (th - math.atan(n * y / x))
+        -L * lambda_ / u1 * (th - math.atan(n * y / x))
         + L * n * (x * math.sin(th) - y * math.cos(th)) / (x**2 + n**2 * y**2)
     )
     return u1, u2
@@ -67,7 +67,7 @@ def test_car_law_matches_the_printed_equations(p):
 def test_car_law_at_u1_zero_is_plus_minus_half_pi():
     # on S1: lambda1 x cos + lambda2 y sin = 0 -> u1 = 0, the steering command goes to +-pi/2
     x, y = -1.0, 1.0
-    th = math.atan2(-G.lam1 * x, G.lam2 * y)
+    th = math.atan2(-G.lambda1 * x, G.lambda2 * y)
     u1, u2 = pgr_origin_car(x, y, th, G, 0.256)
     assert abs(u1) < 1e-15
     assert abs(u2) == pytest.approx(math.pi / 2)
@@ -107,9 +107,9 @@ coord = st.one_of(finite, special)
 gains = st.builds(
     PGROriginGains,
     n=st.floats(1.0001, 100),
-    lam=st.floats(1e-6, 1e6),
-    lam1=st.floats(1e-6, 1e6),
-    lam2=st.floats(1e-6, 1e6),
+    lambda_=st.floats(1e-6, 1e6),
+    lambda1=st.floats(1e-6, 1e6),
+    lambda2=st.floats(1e-6, 1e6),
 )
 
 
@@ -119,7 +119,7 @@ def test_controllers_are_finite_for_every_finite_state(x, y, th, g):
         assert all(math.isfinite(v) for v in u), (x, y, th, g, u)
     u1, u2 = pgr_origin_car(x, y, th, g, 0.256)
     assert -math.pi / 2 <= u2 <= math.pi / 2
-    rho = singular_index(x, y, th, g.lam1, g.lam2)
+    rho = singular_index(x, y, th, g.lambda1, g.lambda2)
     assert 0.0 <= rho <= 1.0
 
 
@@ -132,7 +132,7 @@ def test_controllers_are_finite_at_the_origin_and_on_the_axes(th, g):
 
 def test_at_the_origin_the_unicycle_turns_in_place_to_zero_heading():
     u1, u2 = pgr_origin_unicycle(0.0, 0.0, 0.4, G)
-    assert u1 == 0.0 and u2 == pytest.approx(-G.lam * 0.4)
+    assert u1 == 0.0 and u2 == pytest.approx(-G.lambda_ * 0.4)
 
 
 def test_lyapunov_and_heading_error():
@@ -144,10 +144,10 @@ def test_lyapunov_and_heading_error():
 
 def test_singular_index_is_zero_on_s1_and_one_along_the_gradient():
     x, y = -3.0, 2.0
-    th = math.atan2(-G.lam1 * x, G.lam2 * y)
-    assert singular_index(x, y, th, G.lam1, G.lam2) < 1e-12
-    th_grad = math.atan2(G.lam2 * y, G.lam1 * x)
-    assert singular_index(x, y, th_grad, G.lam1, G.lam2) == pytest.approx(1.0)
+    th = math.atan2(-G.lambda1 * x, G.lambda2 * y)
+    assert singular_index(x, y, th, G.lambda1, G.lambda2) < 1e-12
+    th_grad = math.atan2(G.lambda2 * y, G.lambda1 * x)
+    assert singular_index(x, y, th_grad, G.lambda1, G.lambda2) == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize(
@@ -155,10 +155,10 @@ def test_singular_index_is_zero_on_s1_and_one_along_the_gradient():
     [
         (dict(n=1.0), "n"),
         (dict(n=0.5), "n"),
-        (dict(lam=0.0), "lambda"),
-        (dict(lam1=-1), "lambda1"),
-        (dict(lam2=0), "lambda2"),
-        (dict(lam=float("inf")), "lambda"),
+        (dict(lambda_=0.0), "lambda"),
+        (dict(lambda1=-1), "lambda1"),
+        (dict(lambda2=0), "lambda2"),
+        (dict(lambda_=float("inf")), "lambda"),
         (dict(n="2"), "n"),
     ],
 )
@@ -169,13 +169,13 @@ def test_gains_are_validated(kw, name):
 
 
 def test_gains_with_gains_revalidates():
-    g = G.with_gains(lam2=0.0701)
-    assert g.lam2 == 0.0701 and g.lam1 == G.lam1
+    g = G.with_gains(lambda2=0.0701)
+    assert g.lambda2 == 0.0701 and g.lambda1 == G.lambda1
     with pytest.raises(ParameterError):
-        G.with_gains(lam2=-1.0)
+        G.with_gains(lambda2=-1.0)
 
 
 def test_u1_is_exact_for_huge_positions():
     u1, _ = pgr_origin_unicycle(1e100, 0.0, 0.0, G)
-    assert u1 == pytest.approx(-G.lam1 * 1e100)
+    assert u1 == pytest.approx(-G.lambda1 * 1e100)
     assert np.isfinite(pgr_origin_car(1e100, -1e100, 1.0, G, 0.256)).all()

@@ -247,10 +247,10 @@ def test_switches_cannot_compound_into_a_runaway():
     S = np.array([[-2.15432075, -0.42847853, -3.04387608], [4.02698238, 0.23251065, -2.13611621]])
     sw = SwitchingConfig("lambda2", 0.02)
     b = simulate_batch(car, g, S, duration=200.0, control_period=0.01, switching=sw)
-    assert np.isfinite(b.final_pose).all() and (b.final_lambda2 <= 100 * g.lam2 + 1e-12).all()
+    assert np.isfinite(b.final_pose).all() and (b.final_lambda2 <= 100 * g.lambda2 + 1e-12).all()
     for s, out in zip(S, b.outcome, strict=True):
         r = simulate(car, PGROrigin(g, car), tuple(s), duration=200.0, control_period=0.01, switching=sw)
-        assert np.isfinite(r.final_pose).all() and r.final_gains["lambda2"] <= 100 * g.lam2 + 1e-12
+        assert np.isfinite(r.final_pose).all() and r.final_gains["lambda2"] <= 100 * g.lambda2 + 1e-12
         assert {"converged": 1, "stopped": 2, "timeout": 3}[r.outcome] == out
 
 

@@ -256,7 +256,7 @@ def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
     out = {}
     for name, lib in builds.items():
         x, y, th = (np.ascontiguousarray(s[:, k]) for k in range(3))
-        lib.pgr_bare_steps(len(s), ctypes.byref(p), 300, 1, x, y, th, G.lam1, G.lam2)
+        lib.pgr_bare_steps(len(s), ctypes.byref(p), 300, 1, x, y, th, G.lambda1, G.lambda2)
         out[name] = np.column_stack([x, y, th])
     assert np.all(np.isfinite(out["default"])) and not np.allclose(out["default"], s)
     np.testing.assert_allclose(out["default"], out["portable"], rtol=1e-7, atol=1e-9)
@@ -273,7 +273,7 @@ def _reserve_state():
     a = lane_rows(len(_Lanes.ARRAYS), 20)
     a[:] = 0.0
     a[:3] = s.T
-    a[3], a[4] = G.lam1, G.lam2
+    a[3], a[4] = G.lambda1, G.lambda2
     a[ID_ROW] = np.arange(20.0)  # the robot's id: a row the kernel does not read, moved with the robot
     a[6, :16] = np.arange(16.0)  # young clocks
     a[5, 3], a[6, 3] = 1.0, 40.0  # lane 3: converged (its robot leaves the lane)
@@ -329,7 +329,7 @@ def test_the_running_robots_gather_in_the_first_lanes_when_the_reserve_has_none_
     a = lane_rows(len(_Lanes.ARRAYS), n)
     a[:] = 0.0
     a[:3] = s.T
-    a[3], a[4] = G.lam1, G.lam2
+    a[3], a[4] = G.lambda1, G.lambda2
     a[ID_ROW] = np.arange(float(n))
     a[6] = np.arange(float(n))  # clocks
     a[5, idle] = [1.0, 5.0, 6.0, 1.0, 3.0, 6.0, 1.0]  # converged, in a manoeuvre, no robot, timed out

@@ -12,17 +12,17 @@ from pgr.library.laws.pgr_arc import PassageTracker, arc_frame, to_local
 from pgr.library.laws.pgr_straight import PGRSParams, pgr_straight, target_heading, target_heading_slope
 from pgr.library.simulation.passage import Disturbance, passage_metrics, simulate_passage
 
-P = PGRSParams(lam=0.5)
+P = PGRSParams(lambda_=0.5)
 
 
 def printed_u2(y, phi, p, u1):
     """(2-26), (2-27) as printed."""
-    a, W1, W2, lam = p.a, p.W1, p.W2, p.lam
+    a, W1, W2, lambda_ = p.a, p.W1, p.W2, p.lambda_
     if y > 0:
-        return -lam * (phi + math.atan(a * math.sqrt((W1 - y) * y))) - a * (W1 - 2 * y) * math.sqrt((W1 - y) * y) / (
-            2 * y * (1 + a * a * (W1 - y) * y) * (W1 - y)
-        ) * u1 * math.sin(phi)
-    return -lam * (phi - math.atan(a * math.sqrt(-(W2 + y) * y))) + a * (W2 + 2 * y) * math.sqrt(-(W2 + y) * y) / (
+        return -lambda_ * (phi + math.atan(a * math.sqrt((W1 - y) * y))) - a * (W1 - 2 * y) * math.sqrt(
+            (W1 - y) * y
+        ) / (2 * y * (1 + a * a * (W1 - y) * y) * (W1 - y)) * u1 * math.sin(phi)
+    return -lambda_ * (phi - math.atan(a * math.sqrt(-(W2 + y) * y))) + a * (W2 + 2 * y) * math.sqrt(-(W2 + y) * y) / (
         2 * y * (1 - a * a * (W2 + y) * y) * (W2 + y)
     ) * u1 * math.sin(phi)
 
@@ -63,7 +63,7 @@ def test_on_the_axis_the_robot_advances_straight():
     assert u1 == pytest.approx(P.V_m) and u2 == pytest.approx(0.0)
 
 
-@pytest.mark.parametrize("kw", [dict(W1=0), dict(W2=-1), dict(a=0), dict(K_m=1.5), dict(epsilon=2.0), dict(lam=0)])
+@pytest.mark.parametrize("kw", [dict(W1=0), dict(W2=-1), dict(a=0), dict(K_m=1.5), dict(epsilon=2.0), dict(lambda_=0)])
 def test_pgr_s_params_are_validated(kw):
     with pytest.raises(ParameterError):
         PGRSParams(**kw)
@@ -118,7 +118,9 @@ def test_lookahead_frame_puts_the_robot_on_the_new_x_axis(x, y, phi, direction):
 
 
 def _run(method, direction, start, centre=(0.0, 4.0), duration=30.0, **kw):
-    tr = PassageTracker(Route((Arc(centre, 4.0, direction, math.pi / 4),)), PGRSParams(lam=0.5), method, 0.1, "inside")
+    tr = PassageTracker(
+        Route((Arc(centre, 4.0, direction, math.pi / 4),)), PGRSParams(lambda_=0.5), method, 0.1, "inside"
+    )
     return simulate_passage(Unicycle(), tr, start, duration=duration, control_period=0.01, **kw)
 
 
@@ -154,7 +156,7 @@ def test_disturbance_is_seeded_and_bounded():
 
 def test_route_hand_over_and_completion():
     route = Route((Line((0, 0), (5, 0)), Arc((5, 3), 3, "ccw", -math.pi / 2, math.pi / 2), Line((8, 3), (8, 8))))
-    tr = PassageTracker(route, PGRSParams(lam=0.5), "lookahead", 0.1, "left")
+    tr = PassageTracker(route, PGRSParams(lambda_=0.5), "lookahead", 0.1, "left")
     r = simulate_passage(Unicycle(), tr, (0.0, 0.2, 0.0), duration=60.0, control_period=0.01)
     assert r.outcome == "converged" and r.events[-1].type == "route_completed"
     assert [e.data["piece"] for e in r.events_of("piece_switch")] == [1, 2]
@@ -162,7 +164,7 @@ def test_route_hand_over_and_completion():
 
 
 def test_car_on_a_tight_arc_saturates_and_fails():
-    tr = PassageTracker(Route((Arc((0, 4), 4.0, "ccw"),)), PGRSParams(lam=0.5), "lookahead", 0.1, "inside")
+    tr = PassageTracker(Route((Arc((0, 4), 4.0, "ccw"),)), PGRSParams(lambda_=0.5), "lookahead", 0.1, "inside")
     ok = simulate_passage(Car(0.256, math.pi / 6), tr, (0.0, -1.0, -math.pi / 4), duration=40, control_period=0.01)
     bad = simulate_passage(Car(2.5, math.pi / 6), tr, (0.0, -1.0, -math.pi / 4), duration=40, control_period=0.01)
     assert passage_metrics(ok)["cross_track_max_m"] < 0.01

@@ -34,7 +34,7 @@ def test_fig_5_5_stops_on_s1_within_50_mm_of_the_paper():
     x, y, th = stop.pose
     assert math.hypot(x + 3.8345, y - 2.3999) < 0.05
     # on S1 (5-1): lambda1 x cos + lambda2 y sin ~ 0, i.e. u1 below the stop speed
-    assert abs(sc.gains.lam1 * x * math.cos(th) + sc.gains.lam2 * y * math.sin(th)) < 1e-3
+    assert abs(sc.gains.lambda1 * x * math.cos(th) + sc.gains.lambda2 * y * math.sin(th)) < 1e-3
     assert x < 0  # S1 is the surface on the x < 0 side (D1)
 
 

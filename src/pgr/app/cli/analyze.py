@@ -184,7 +184,7 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any, out: Path | None) 
         {
             "strategy": strategy if scenario.switching.strategy != "none" else "lambda2 (scenario: none)",
             "switch_reason": dec.reason,
-            "gains_before": {"lambda1": scenario.gains.lam1, "lambda2": scenario.gains.lam2},
+            "gains_before": {"lambda1": scenario.gains.lambda1, "lambda2": scenario.gains.lambda2},
             "min_turning_radius": car.min_turning_radius,
         }
     )
@@ -252,7 +252,7 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str
     write_summary(
         out / "surfaces.json",
         {
-            "gains": {"lambda1": scenario.gains.lam1, "lambda2": scenario.gains.lam2},
+            "gains": {"lambda1": scenario.gains.lambda1, "lambda2": scenario.gains.lambda2},
             "S1": "theta = atan2(-lambda1 x, lambda2 y)",
             "S2": "theta = atan2(lambda1 x, -lambda2 y)",
             "starts": len(rows),
@@ -305,8 +305,8 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
         "side": args.side,
         "region": region_of_centre(*centre, R),
         "min_turning_radius": R,
-        "lambda1": gains.lam1,
-        "lambda2": gains.lam2,
+        "lambda1": gains.lambda1,
+        "lambda2": gains.lambda2,
         "roots": roots,
         "roots_negative": [r for r in roots if r < 0],
         "roots_positive": [r for r in roots if r > 0],

@@ -21,8 +21,8 @@ __all__ = ["surfaces_figure", "ftheta_figure", "regions_figure", "restart_figure
 def _surface_grid(gains: PGROriginGains, extent: float, n: int = 121):
     xs = np.linspace(-extent, extent, n)
     X, Y = np.meshgrid(xs, xs)
-    S1 = np.arctan2(-gains.lam1 * X, gains.lam2 * Y)
-    S2 = np.arctan2(gains.lam1 * X, -gains.lam2 * Y)
+    S1 = np.arctan2(-gains.lambda1 * X, gains.lambda2 * Y)
+    S2 = np.arctan2(gains.lambda1 * X, -gains.lambda2 * Y)
     return X, Y, S1, S2
 
 
@@ -81,7 +81,9 @@ def surfaces_figure(
     a2.set_aspect("equal")
     a2.set_xlabel(labels.position("x"))
     a2.set_ylabel(labels.position("y"))
-    a2.set_title(f"{labels.gain('lambda1')} = {gains.lam1:g}, {labels.gain('lambda2')} = {gains.lam2:g}", fontsize=9)
+    a2.set_title(
+        f"{labels.gain('lambda1')} = {gains.lambda1:g}, {labels.gain('lambda2')} = {gains.lambda2:g}", fontsize=9
+    )
     if title:
         fig.suptitle(title)
     fig.subplots_adjust(left=0.02, right=0.96, wspace=0.15)
@@ -102,8 +104,8 @@ def ftheta_figure(
     k = 1.0 if side == "right" else -1.0
     F = f_theta(th, centre, R, gains, side)
     with np.errstate(divide="ignore", invalid="ignore"):
-        F1 = gains.lam1 * (centre[0] / np.sin(th) - k * R)
-        F2 = gains.lam2 * (centre[1] / np.cos(th) + k * R)
+        F1 = gains.lambda1 * (centre[0] / np.sin(th) - k * R)
+        F2 = gains.lambda2 * (centre[1] / np.cos(th) + k * R)
     finite = np.abs(F[np.isfinite(F)])
     clip = clip or max(4 * float(np.median(finite)), 1e-3)
 

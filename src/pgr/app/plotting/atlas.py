@@ -20,7 +20,7 @@ _CMAP = ListedColormap(["white", "#4daf4a", "#e41a1c", "#999999"])  # -, converg
 
 
 def outcome_maps(
-    outcome, xs, ys, ts, lam1: float, lam2: float, headings: int = 4, title: str = "", goal=(0.0, 0.0, 0.0)
+    outcome, xs, ys, ts, lambda1: float, lambda2: float, headings: int = 4, title: str = "", goal=(0.0, 0.0, 0.0)
 ):
     """x-y maps of the outcome at ``headings`` start headings of the grid (map frame), with S1/S2 at that
     heading: the line through the goal where lambda1 x cos(theta) + lambda2 y sin(theta) = 0 in the
@@ -36,7 +36,7 @@ def outcome_maps(
         # S1/S2 at this heading: lambda1 x cos + lambda2 y sin = 0 in the goal's frame (heading th - gphi),
         # a line through the goal along (lambda2 sin, -lambda1 cos) there, turned into the map frame
         tl = th - gphi
-        du, dv = lam2 * math.sin(tl), -lam1 * math.cos(tl)
+        du, dv = lambda2 * math.sin(tl), -lambda1 * math.cos(tl)
         dx, dy = math.cos(gphi) * du - math.sin(gphi) * dv, math.sin(gphi) * du + math.cos(gphi) * dv
         norm = math.hypot(dx, dy) or 1.0
         reach = 2.0 * max(abs(xs[0] - gx), abs(xs[-1] - gx), abs(ys[0] - gy), abs(ys[-1] - gy), 1e-9)

@@ -49,7 +49,7 @@ METHODS = {"arc": "PGR-A", "lookahead": "improved PGR-A"}
 
 def _run(
     method,
-    lam=0.5,
+    lambda_=0.5,
     dt=0.1,
     direction="ccw",
     centre=ARC_CENTRE,
@@ -61,7 +61,7 @@ def _run(
     convention="inside",
 ):
     route = route or Route((Arc(centre, RADIUS, direction, GAMMA, 2 * math.pi),))
-    tr = PassageTracker(route, PGRSParams(lam=lam), method, dt, convention)
+    tr = PassageTracker(route, PGRSParams(lambda_=lambda_), method, dt, convention)
     r = simulate_passage(
         model or Unicycle(), tr, start, duration=duration, control_period=0.01, disturbance=disturbance
     )
@@ -163,11 +163,16 @@ def table3_2_coefficient_lambda(fig_dir: Path) -> Study:
     """Section 3.3.1: lambda = 0.2, 0.5, 0.9 at d_t = 0.1 s (Table 3.2, Figs. 3.6-3.9)."""
     lams = (0.2, 0.5, 0.9)
     t32, lines = _both_directions(
-        fig_dir, "table3-2", lams, lambda lam: f"lambda = {lam}", lambda lam: {"lam": lam}, "d_t = 0.1 s"
+        fig_dir,
+        "table3-2",
+        lams,
+        lambda lambda_: f"lambda = {lambda_}",
+        lambda lambda_: {"lambda_": lambda_},
+        "d_t = 0.1 s",
     )
-    f1 = all(_stays_outside(t32[(d, "arc", lam)]) for d in ("ccw", "cw") for lam in lams)
+    f1 = all(_stays_outside(t32[(d, "arc", lambda_)]) for d in ("ccw", "cw") for lambda_ in lams)
     best09 = all(t32[(d, "arc", 0.9)]["outward_mean_m"] < t32[(d, "arc", 0.2)]["outward_mean_m"] for d in ("ccw", "cw"))
-    f2 = all(t32[(d, "lookahead", lam)]["converged_to_path"] for d in ("ccw", "cw") for lam in lams)
+    f2 = all(t32[(d, "lookahead", lambda_)]["converged_to_path"] for d in ("ccw", "cw") for lambda_ in lams)
     rows = [
         _verdict(
             "Table 3.2: PGR-A stays outside, does not converge (lambda 0.2, 0.5, 0.9; both directions)",
@@ -177,11 +182,11 @@ def table3_2_coefficient_lambda(fig_dir: Path) -> Study:
         ),
         _verdict("Table 3.2: improved PGR-A converges for lambda 0.2, 0.5, 0.9 (both directions)", "yes", f2),
     ]
-    for lam, u1p, u2p in ((0.5, 0.04, 0.3), (0.9, 0.09, 0.5)):
-        m = t32[("ccw", "lookahead", lam)]
+    for lambda_, u1p, u2p in ((0.5, 0.04, 0.3), (0.9, 0.09, 0.5)):
+        m = t32[("ccw", "lookahead", lambda_)]
         rows.append(
             Row(
-                f"Improved PGR-A, lambda = {lam}: u1 / u2 range after 5 s",
+                f"Improved PGR-A, lambda = {lambda_}: u1 / u2 range after 5 s",
                 f"{u1p} m/s / {u2p} rad",
                 f"{m['u1_fluctuation']:.3f} / {m['u2_fluctuation']:.2f}",
                 f"{abs(m['u1_fluctuation'] - u1p):.3f} / {abs(m['u2_fluctuation'] - u2p):.2f}",
@@ -214,7 +219,7 @@ def table3_3_frame_interval(fig_dir: Path) -> Study:
     """Section 3.3.2: the frame interval d_t = 0.1, 0.5, 1 s at lambda = 0.5 (Table 3.3, Figs. 3.10-3.13)."""
     dts = (0.1, 0.5, 1.0)
     t33, lines = _both_directions(
-        fig_dir, "table3-3", dts, lambda dt: f"d_t = {dt} s", lambda dt: {"lam": 0.5, "dt": dt}, "lambda = 0.5"
+        fig_dir, "table3-3", dts, lambda dt: f"d_t = {dt} s", lambda dt: {"lambda_": 0.5, "dt": dt}, "lambda = 0.5"
     )
     f3a = all(
         t33[(d, "arc", 0.1)]["outward_mean_m"] < t33[(d, "arc", 1.0)]["outward_mean_m"]
@@ -304,7 +309,7 @@ def table3_5_s_shaped_passage(fig_dir: Path) -> Study:
     runs = []
     t35 = {}
     for method in ("arc", "lookahead"):
-        r, m, tr = _run(method, lam=0.35, duration=50.0, route=route_s, convention="left")
+        r, m, tr = _run(method, lambda_=0.35, duration=50.0, route=route_s, convention="left")
         sw = r.events_of("piece_switch")
         t35[method] = (m, sw[0].t if sw else None)
         runs.append((r, METHODS[method]))

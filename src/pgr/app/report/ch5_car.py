@@ -105,11 +105,11 @@ def calibration_of_unstated_gains(sc: Scenario, quick: bool) -> Study:
     if quick:
         lam_grid, lam1_grid = (0.1, 0.5, 1.0), (0.1, 0.11, 0.123)
     calib = []
-    for lam1 in lam1_grid:
-        for lam in lam_grid:
-            rr = _stop(sc.model, PGROriginGains(2, lam, lam1, 0.1), sc.start)
+    for lambda1 in lam1_grid:
+        for lambda_ in lam_grid:
+            rr = _stop(sc.model, PGROriginGains(2, lambda_, lambda1, 0.1), sc.start)
             px, py, pth = rr.final_pose
-            calib.append((lam1, lam, rr.outcome, px, py, pth, math.hypot(px - PAPER_P1[0], py - PAPER_P1[1])))
+            calib.append((lambda1, lambda_, rr.outcome, px, py, pth, math.hypot(px - PAPER_P1[0], py - PAPER_P1[1])))
     best = min(calib, key=lambda c: c[6])
     body = [
         "**Calibration of the unstated gains** (n = 2, lambda2 = 0.1): distance of the stop from the paper's P1.",
@@ -117,8 +117,8 @@ def calibration_of_unstated_gains(sc: Scenario, quick: bool) -> Study:
         "| lambda1 | lambda | outcome | stop x (mm) | stop y (mm) | stop theta (rad) | distance to P1 (mm) |",
         "|---|---|---|---|---|---|---|",
     ]
-    for lam1, lam, oc, px, py, pth, dd in calib:
-        body.append(f"| {lam1} | {lam} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.3f} | {dd * 1e3:.1f} |")
+    for lambda1, lambda_, oc, px, py, pth, dd in calib:
+        body.append(f"| {lambda1} | {lambda_} | {oc} | {px * 1e3:.1f} | {py * 1e3:.1f} | {pth:.3f} | {dd * 1e3:.1f} |")
     body += [
         "",
         f"Best fit: lambda1 = {best[0]}, lambda = {best[1]} ({best[6] * 1e3:.1f} mm). For lambda "

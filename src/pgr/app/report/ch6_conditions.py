@@ -51,9 +51,9 @@ CONDITIONS_EXP = {
 OUTCOME_TEXT = {1: "converges", 2: "second stop", 3: "second stop", 4: "crosses the y-axis, stops on S2"}
 
 
-def x_from_5_4(y, th, lam2p, lam1=0.1, u1p=U1P):
+def x_from_5_4(y, th, lam2p, lambda1=0.1, u1p=U1P):
     """Condition 2 (simulation) lost its x: recover it from (5-4) with the reported lambda2'."""
-    return (-u1p - lam2p * y * math.sin(th)) / (lam1 * math.cos(th))
+    return (-u1p - lam2p * y * math.sin(th)) / (lambda1 * math.cos(th))
 
 
 def conditions_a_simulation(fig_dir: Path) -> Study:
@@ -152,7 +152,7 @@ def _restart_table(conds: dict, label: str, fig_dir: Path) -> Study:
             )
         )
         body.append(
-            f"| {c} | {mm(p)}{note} | {reg} / {LABELS[c]} | {d54.gains.lam2:.4f} / {lam2p} | {ours} | "
+            f"| {c} | {mm(p)}{note} | {reg} / {LABELS[c]} | {d54.gains.lambda2:.4f} / {lam2p} | {ours} | "
             f"{OUTCOME_TEXT[c]} | {mm(r.final_pose) if r.outcome == 'stopped' else '-'} | "
             f"{mm(second) if second else '-'} | {dist} |"
         )

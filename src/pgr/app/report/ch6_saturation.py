@@ -208,7 +208,7 @@ def _restart_situations(quick: bool):
                     continue
                 for sign in (-1.0, 1.0):
                     d = switch_gains(pose, GAINS, sign, SwitchingConfig("lambda2", U1P), CAR)
-                    if not d.ok or d.gains.lam2 > 20:
+                    if not d.ok or d.gains.lambda2 > 20:
                         continue
                     a = analyze_restart(pose, d.gains, CAR, d.restart_speed)
                     r = simulate_car(d.gains, pose, duration=200.0)
@@ -391,7 +391,7 @@ def fig6_23_extended_switching(fig_dir: Path) -> Study:
         Row(
             "Condition 3 (experiment stop): automatic extended switching",
             "(converges with lambda1' = 0.2)",
-            f"lambda1' = {de.gains.lam1:.3f}, lambda2' = {de.gains.lam2:.4f}: {re.outcome}",
+            f"lambda1' = {de.gains.lambda1:.3f}, lambda2' = {de.gains.lambda2:.4f}: {re.outcome}",
             "",
             "agrees" if re.success else "differs",
         ),
@@ -410,16 +410,16 @@ def fig6_23_extended_switching(fig_dir: Path) -> Study:
         "| restart from | lambda2 only | outcome | extended: lambda1', lambda2' | outcome |",
         "|---|---|---|---|---|",
         *[
-            f"| {lab} | {d2_.gains.lam2:.4f} | {r2_.outcome} | {de_.gains.lam1:.3f}, {de_.gains.lam2:.4f} | "
+            f"| {lab} | {d2_.gains.lambda2:.4f} | {r2_.outcome} | {de_.gains.lambda1:.3f}, {de_.gains.lambda2:.4f} | "
             f"{re_.outcome} |"
             for lab, (d2_, r2_, de_, re_) in dec_auto.items()
         ],
         "",
         "At the simulation stop, (5-4) with lambda1 = 0.1 gives lambda2' = "
-        f"{dec_auto['simulation stop'][0].gains.lam2:.4f} (text: 0.5754): F then has no extra roots and plain "
+        f"{dec_auto['simulation stop'][0].gains.lambda2:.4f} (text: 0.5754): F then has no extra roots and plain "
         "switching already converges, so the extension is not needed there; the reported lambda2' of 0.5754 "
         "or 0.5346 is what makes the extra roots. At the experiment's stop (5-4) gives "
-        f"{dec_auto['experiment stop'][0].gains.lam2:.4f}, close to 0.5346, with extra roots and a second "
+        f"{dec_auto['experiment stop'][0].gains.lambda2:.4f}, close to 0.5346, with extra roots and a second "
         "stop, and the automatic extension removes them.",
         "",
         "![Fig. 6.23](figures/fig6-23.png)",
@@ -435,12 +435,13 @@ def _fig6_23(dec_auto: dict, r_paper0, r_paper, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
     for ax, (lab, (d2, r2, de, re)) in zip(axes, dec_auto.items(), strict=True):
         for r_, col, lw, txt in (
-            (r2, "tab:red", 4.0, f"lambda2 by (5-4) only ({d2.gains.lam2:.4f}): {r2.outcome}"),
+            (r2, "tab:red", 4.0, f"lambda2 by (5-4) only ({d2.gains.lambda2:.4f}): {r2.outcome}"),
             (
                 re,
                 "tab:green",
                 1.6,
-                f"automatic extended: lambda1' = {de.gains.lam1:.3f}, lambda2' = {de.gains.lam2:.4f}: {re.outcome}",
+                f"automatic extended: lambda1' = {de.gains.lambda1:.3f}, "
+                f"lambda2' = {de.gains.lambda2:.4f}: {re.outcome}",
             ),
         ):
             ax.plot(r_.x * 1e3, r_.y * 1e3, color=col, lw=lw, alpha=0.6 if lw > 2 else 1.0, label=txt)

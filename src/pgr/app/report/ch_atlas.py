@@ -120,12 +120,19 @@ def _atlas_figures(fig_dir: Path, grid: Grid, res: dict, coarse: dict, cgrid: Gr
     )
     save(
         outcome_maps(
-            res["none"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "Fig. 5.2 at scale: no switching (red: stops on S1/S2)"
+            res["none"].outcome,
+            xs,
+            ys,
+            ts,
+            G.lambda1,
+            G.lambda2,
+            4,
+            "Fig. 5.2 at scale: no switching (red: stops on S1/S2)",
         ),
         fig_dir / "atlas-none.png",
     )
     save(
-        outcome_maps(res["lambda2"].outcome, xs, ys, ts, G.lam1, G.lam2, 4, "with lambda2 switching"),
+        outcome_maps(res["lambda2"].outcome, xs, ys, ts, G.lambda1, G.lambda2, 4, "with lambda2 switching"),
         fig_dir / "atlas-lambda2.png",
     )
     save(

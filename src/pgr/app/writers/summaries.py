@@ -66,7 +66,7 @@ def run_summary(result, scenario=None, wall_seconds: float | None = None) -> dic
             m = ps.metrics
             met = passage_metrics(result, m.settle_time, m.band, m.convergence_tolerance)
             params = asdict(ps.tracker.params)
-            params["lambda"] = params.pop("lam")
+            params["lambda"] = params.pop("lambda_")
             d = {
                 **head,
                 **d,

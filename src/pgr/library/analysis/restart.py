@@ -108,8 +108,8 @@ def analyze_restart(
     direction = 1.0 if u1_0 * sigma > 0 else -1.0
     res = RestartAnalysis(
         pose=(x0, y0, th0),
-        lambda1=gains.lam1,
-        lambda2=gains.lam2,
+        lambda1=gains.lambda1,
+        lambda2=gains.lambda2,
         restart_speed=u1_0,
         side=side,
         centre=tuple(centre),

@@ -94,7 +94,7 @@ def speed_on_circle(theta, centre, R: float, gains: PGROriginGains, side: str = 
     k = _side_sign(side)
     xc, yc = centre
     s, c = np.sin(theta), np.cos(theta)
-    return -gains.lam1 * xc * c - gains.lam2 * yc * s + k * (gains.lam1 - gains.lam2) * R * s * c
+    return -gains.lambda1 * xc * c - gains.lambda2 * yc * s + k * (gains.lambda1 - gains.lambda2) * R * s * c
 
 
 def f_theta(theta, centre, R: float, gains: PGROriginGains, side: str = "right"):
@@ -107,7 +107,7 @@ def f_theta(theta, centre, R: float, gains: PGROriginGains, side: str = "right")
     theta = np.asarray(theta, dtype=float)
     s, c = np.sin(theta), np.cos(theta)
     with np.errstate(divide="ignore", invalid="ignore"):
-        f = gains.lam1 * (xc / s - k * R) + gains.lam2 * (yc / c + k * R)
+        f = gains.lambda1 * (xc / s - k * R) + gains.lambda2 * (yc / c + k * R)
     return np.where(np.isfinite(f), f, np.inf)
 
 
@@ -115,10 +115,10 @@ def f_theta_landmarks(centre, R: float, gains: PGROriginGains) -> dict:
     """The values a-f of Section 6.1.3 for the right circle (a: F1(-pi/2), b: F1(pi/2), c: F2(0),
     d: F2(+-pi), e: min F on (-pi, -pi/2), f: max F on (0, pi/2))."""
     xr, yr = centre
-    a = gains.lam1 * (-xr - R)
-    b = gains.lam1 * (xr - R)
-    c = gains.lam2 * (yr + R)
-    d = gains.lam2 * (-yr + R)
+    a = gains.lambda1 * (-xr - R)
+    b = gains.lambda1 * (xr - R)
+    c = gains.lambda2 * (yr + R)
+    d = gains.lambda2 * (-yr + R)
     th_e = np.linspace(-math.pi + 1e-6, -math.pi / 2 - 1e-6, 2001)
     th_f = np.linspace(1e-6, math.pi / 2 - 1e-6, 2001)
     fe = f_theta(th_e, centre, R, gains)
@@ -130,7 +130,7 @@ def circle_singular_points(centre, R: float, gains: PGROriginGains, side: str = 
     """Headings in (-pi, pi] where u1 = 0 on the circle (the roots of F), sorted, exact (quartic)."""
     k = _side_sign(side)
     xc, yc = centre
-    l1, l2 = gains.lam1, gains.lam2
+    l1, l2 = gains.lambda1, gains.lambda2
     m = k * (l1 - l2) * R
     # u1 (1+t^2)^2 with s = 2t/(1+t^2), c = (1-t^2)/(1+t^2):
     # -l1 xc (1 - t^4) - 2 l2 yc t (1 + t^2) + 2 m t (1 - t^2)

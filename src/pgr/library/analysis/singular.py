@@ -30,7 +30,7 @@ def singular_surfaces(x: float, y: float, gains: PGROriginGains) -> tuple[float,
     """Headings (theta on S1, theta on S2) in (-pi, pi] at which u1 = 0 at (x, y) (5-1), (5-2)."""
     if x == 0.0 and y == 0.0:
         return math.nan, math.nan
-    s1 = math.atan2(-gains.lam1 * x, gains.lam2 * y)
+    s1 = math.atan2(-gains.lambda1 * x, gains.lambda2 * y)
     return s1, wrap(s1 + math.pi)
 
 
@@ -42,7 +42,7 @@ def classify_pose(x: float, y: float, theta: float, gains: PGROriginGains, tol: 
     """
     if x == 0.0 and y == 0.0:
         return "origin"
-    a, b = gains.lam1 * x, gains.lam2 * y
+    a, b = gains.lambda1 * x, gains.lambda2 * y
     u1n = -(a * math.cos(theta) + b * math.sin(theta)) / math.hypot(a, b)
     if abs(u1n) <= tol:
         s1, s2 = singular_surfaces(x, y, gains)

@@ -203,20 +203,20 @@ class SwitchDecision:
 # -- the formulas, for one robot or many -------------------------------------------------------------
 
 
-def lambda2_switch(x, y, theta, lam1, u1p):
+def lambda2_switch(x, y, theta, lambda1, u1p):
     """lambda2' of (5-4); NaN where y sin(theta) = 0."""
     xp = ops(x)
     den = y * xp.sin(theta)
     bad = den == 0.0
-    return xp.where(bad, math.nan, (-u1p - lam1 * x * xp.cos(theta)) / xp.where(bad, 1.0, den))
+    return xp.where(bad, math.nan, (-u1p - lambda1 * x * xp.cos(theta)) / xp.where(bad, 1.0, den))
 
 
-def lambda1_switch(x, y, theta, lam2, u1p):
+def lambda1_switch(x, y, theta, lambda2, u1p):
     """lambda1' of (5-4) with the roles swapped; NaN where x cos(theta) = 0."""
     xp = ops(x)
     den = x * xp.cos(theta)
     bad = den == 0.0
-    return xp.where(bad, math.nan, (-u1p - lam2 * y * xp.sin(theta)) / xp.where(bad, 1.0, den))
+    return xp.where(bad, math.nan, (-u1p - lambda2 * y * xp.sin(theta)) / xp.where(bad, 1.0, den))
 
 
 def acceptable(new, old, first, ratio: float):
@@ -261,18 +261,18 @@ def switch_gains(
     if strategy == "none":
         return SwitchDecision(False, gains, u1p, "no switching strategy")
     if strategy == "lambda1":
-        l1 = lambda1_switch(x, y, th, gains.lam2, u1p)
-        if not acceptable(l1, gains.lam1, run_first.lam1, ratio):
+        l1 = lambda1_switch(x, y, th, gains.lambda2, u1p)
+        if not acceptable(l1, gains.lambda1, run_first.lambda1, ratio):
             return SwitchDecision(
                 False, gains, u1p, f"(5-4) for lambda1 gives {l1:.4g}, not a positive gain at most {ratio:g} x lambda1"
             )
-        return SwitchDecision(True, gains.with_gains(lam1=l1), u1p, "lambda1 switched by (5-4)")
-    l2 = lambda2_switch(x, y, th, gains.lam1, u1p)
-    if not acceptable(l2, gains.lam2, run_first.lam2, ratio):
+        return SwitchDecision(True, gains.with_gains(lambda1=l1), u1p, "lambda1 switched by (5-4)")
+    l2 = lambda2_switch(x, y, th, gains.lambda1, u1p)
+    if not acceptable(l2, gains.lambda2, run_first.lambda2, ratio):
         return SwitchDecision(
             False, gains, u1p, f"(5-4) gives lambda2' = {l2:.4g}, not a positive gain at most {ratio:g} x lambda2"
         )
-    new = gains.with_gains(lam2=l2)
+    new = gains.with_gains(lambda2=l2)
     if not _extends(config, model):
         why = "lambda2 switched by (5-4)"
         if strategy == "extended":
@@ -289,11 +289,11 @@ def _extended(pose, gains, new, u1p, config, model, stop_speed, run_first) -> Sw
         return SwitchDecision(True, new, u1p, f"lambda2 switched by (5-4); {first.reason}", first.prediction)
 
     def converges(k: float):
-        l1 = gains.lam1 * k
+        l1 = gains.lambda1 * k
         l2 = lambda2_switch(x, y, th, l1, u1p)
-        if not acceptable(l2, gains.lam2, run_first.lam2, config.max_gain_ratio):
+        if not acceptable(l2, gains.lambda2, run_first.lambda2, config.max_gain_ratio):
             return None
-        cand = gains.with_gains(lam1=l1, lam2=l2)
+        cand = gains.with_gains(lambda1=l1, lambda2=l2)
         a = analyze_restart(pose, cand, model, u1p, stop_speed=3.0 * stop_speed)
         return (cand, a) if a.prediction == "converges" else None
 
@@ -318,8 +318,8 @@ def _extended(pose, gains, new, u1p, config, model, stop_speed, run_first) -> Sw
             True,
             cand,
             u1p,
-            f"extended: lambda2 alone predicts a second stop ({first.reason}); lambda1' = {cand.lam1:.4g} "
-            f"with lambda2' = {cand.lam2:.4g} removes it ({a.reason})",
+            f"extended: lambda2 alone predicts a second stop ({first.reason}); lambda1' = {cand.lambda1:.4g} "
+            f"with lambda2' = {cand.lambda2:.4g} removes it ({a.reason})",
             a.prediction,
         )
     return SwitchDecision(
@@ -354,7 +354,7 @@ def restart_at_stop(
 
 
 def switch_stopped(
-    st, x, y, th, lam1, lam2, switches, u1_at_stop, u1_sign, first: PGROriginGains, config, model, stop_speed
+    st, x, y, th, lambda1, lambda2, switches, u1_at_stop, u1_sign, first: PGROriginGains, config, model, stop_speed
 ):
     """Switch the gains of the stopped robots ``st`` (indices) in place; returns a mask over ``st`` of
     the robots that restart. ``switches[k]`` is robot ``st[k]``'s count and is incremented here.
@@ -373,22 +373,22 @@ def switch_stopped(
     xs, ys, ts = x[idx], y[idx], th[idx]
     if not _extends(config, model):
         if config.strategy == "lambda1":
-            new = lambda1_switch(xs, ys, ts, lam2[idx], u1p)
-            target, first_gain = lam1, first.lam1
+            new = lambda1_switch(xs, ys, ts, lambda2[idx], u1p)
+            target, first_gain = lambda1, first.lambda1
         else:
-            new = lambda2_switch(xs, ys, ts, lam1[idx], u1p)
-            target, first_gain = lam2, first.lam2
+            new = lambda2_switch(xs, ys, ts, lambda1[idx], u1p)
+            target, first_gain = lambda2, first.lambda2
         good = acceptable(new, target[idx], first_gain, config.max_gain_ratio)
         target[idx[good]] = new[good]
         restart[pos[good]] = True
     else:
         for k, i in enumerate(idx):
-            g = PGROriginGains(first.n, first.lam, float(lam1[i]), float(lam2[i]))
+            g = PGROriginGains(first.n, first.lambda_, float(lambda1[i]), float(lambda2[i]))
             d = switch_gains(
                 (float(x[i]), float(y[i]), float(th[i])), g, float(before[k]), config, model, stop_speed, first
             )
             if d.ok:
-                lam1[i], lam2[i] = d.gains.lam1, d.gains.lam2
+                lambda1[i], lambda2[i] = d.gains.lambda1, d.gains.lambda2
                 restart[pos[k]] = True
     switches[restart] += 1
     return restart

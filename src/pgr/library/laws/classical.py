@@ -28,8 +28,8 @@ r, phi, delta         ``r``, ``phi``,        egocentric polar coordinates: dista
                       ``delta``              robot heading relative to the line of sight
 k1, k2                ``k_phi``, ``k_delta`` kappa = -1/r [k2 (delta - atan(-k1 phi))
                                              + (1 + k1 / (1 + (k1 phi)^2)) sin(delta)]
-beta, lambda          ``beta``, ``lam``      v = vmax / (1 + beta |kappa|^lambda), and at most
-                                             vmax r / ``slowdown_radius`` near the goal
+beta, lambda          ``beta``,              v = vmax / (1 + beta |kappa|^lambda), and at most
+                      ``lambda_``            vmax r / ``slowdown_radius`` near the goal
 **pure pursuit**      :func:`pursuit_law`    the tracker of plan-then-track (:mod:`.batch`)
 L_d                   ``lookahead``          look-ahead distance along the path (m)
 kappa                 ``kappa``              2 y_l / (x_l^2 + y_l^2), (x_l, y_l) the look-ahead point
@@ -173,7 +173,7 @@ class GracefulGains:
         lo_inclusive=True,
         hi=1e3,
     )
-    lam: float = param("lambda", "exponent of |kappa| in the speed profile", default=2.0, lo=0.0, hi=10.0)
+    lambda_: float = param("lambda", "exponent of |kappa| in the speed profile", default=2.0, lo=0.0, hi=10.0)
     max_speed: float = _speed_param(0.5)
     min_speed: float = param(
         "min_speed",
@@ -354,7 +354,7 @@ def graceful_demand(x, y, theta, gains: GracefulGains, gear=0.0, max_curvature: 
     delta = xp.where(back, wrap(delta + _PI), delta)
     phi = xp.where(back, wrap(_PI - los), wrap(-los))
     kappa = graceful_curvature(r, phi, delta, gains.k_phi, gains.k_delta)
-    v = gains.max_speed / (1.0 + gains.beta * xp.minimum(abs(kappa), max_curvature) ** gains.lam)
+    v = gains.max_speed / (1.0 + gains.beta * xp.minimum(abs(kappa), max_curvature) ** gains.lambda_)
     v = xp.minimum(xp.maximum(v, gains.min_speed), gains.max_speed * r / gains.slowdown_radius)
     v = xp.minimum(v, gains.max_speed)
     # the turned robot's curvature is -kappa for the robot itself

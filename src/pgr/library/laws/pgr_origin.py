@@ -11,9 +11,9 @@ n               ``n``            exponent of the path family (n > 1)
 a               ``a``            coefficient of the member through a point
 theta_r         ``target_angle`` target heading atan(n y / x) (2-17), (4-13)
 e               ``heading_error`` theta - theta_r (2-5), (4-4)
-lambda          ``lam``          gain of the heading-error dynamics e' = -lambda e (2-6), (4-6)
-lambda1         ``lam1``         weight of x^2 in the Lyapunov function (2-11), (4-7)
-lambda2         ``lam2``         weight of y^2 in the Lyapunov function
+lambda          ``lambda_``      gain of the heading-error dynamics e' = -lambda e (2-6), (4-6)
+lambda1         ``lambda1``      weight of x^2 in the Lyapunov function (2-11), (4-7)
+lambda2         ``lambda2``      weight of y^2 in the Lyapunov function
 w               -                the demanded turn rate theta' = -lambda e + theta_r' (2-19)
 L               ``wheelbase``    car wheelbase (m)
 rho             ``singular_index`` |u1| / |(lambda1 x, lambda2 y)|: 0 on S1, S2 (5-1)
@@ -87,23 +87,23 @@ HEADING_GAIN = Param("lambda", "lambda, heading-error gain", units="1/s", lo=0.0
 
 @dataclass(frozen=True)
 class PGROriginGains:
-    """Parameters of PGR-O: ``n`` > 1 and ``lam``, ``lam1``, ``lam2`` > 0 (lambda, lambda1, lambda2)."""
+    """Parameters of PGR-O: ``n`` > 1 and ``lambda_``, ``lambda1``, ``lambda2`` > 0 (lambda, lambda1, lambda2)."""
 
     n: float = param("n", "exponent of the path family y = a x^n (pgr-origin)", default=2.0, lo=1.0, hi=100.0)
-    lam: float = param_of(HEADING_GAIN, default=0.1)
-    lam1: float = param("lambda1", "lambda1, weight of x^2 in V (2-11) (pgr-origin)", default=0.1, lo=0.0, hi=1e6)
-    lam2: float = param("lambda2", "lambda2, weight of y^2 in V (2-11) (pgr-origin)", default=0.1, lo=0.0, hi=1e6)
+    lambda_: float = param_of(HEADING_GAIN, default=0.1)
+    lambda1: float = param("lambda1", "lambda1, weight of x^2 in V (2-11) (pgr-origin)", default=0.1, lo=0.0, hi=1e6)
+    lambda2: float = param("lambda2", "lambda2, weight of y^2 in V (2-11) (pgr-origin)", default=0.1, lo=0.0, hi=1e6)
 
     def __post_init__(self) -> None:
         validate_fields(self)
 
     def with_gains(self, **changes: float) -> PGROriginGains:
-        """A copy with some gains changed (validated), e.g. ``with_gains(lam2=0.07)``."""
+        """A copy with some gains changed (validated), e.g. ``with_gains(lambda2=0.07)``."""
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
         """``{"n", "lambda", "lambda1", "lambda2"}``: the gains as ``summary.json`` writes them."""
-        return {"n": self.n, "lambda": self.lam, "lambda1": self.lam1, "lambda2": self.lam2}
+        return {"n": self.n, "lambda": self.lambda_, "lambda1": self.lambda1, "lambda2": self.lambda2}
 
 
 # -- the path family -----------------------------------------------------------------------------
@@ -145,9 +145,9 @@ def heading_error(x, y, theta, n: float):
     return theta - target_angle(x, y, n)
 
 
-def speed_and_turn_demand(x, y, theta, n: float, lam, lam1, lam2):
+def speed_and_turn_demand(x, y, theta, n: float, lambda_, lambda1, lambda2):
     """(u1, w): the speed (2-18) and the demanded turn rate w = -lambda e + theta_r' (2-19)."""
-    u1, w, _, _ = origin_evaluate(x, y, theta, n, lam, lam1, lam2, None, diagnostics=False)
+    u1, w, _, _ = origin_evaluate(x, y, theta, n, lambda_, lambda1, lambda2, None, diagnostics=False)
     return u1, w
 
 
@@ -160,7 +160,9 @@ def car_steering(u1, w, wheelbase: float, xp=None):
     return (xp or ops(u1)).arctan2(num * (1.0 - 2.0 * (u1 < 0.0)), abs(u1))
 
 
-def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | None = None, diagnostics: bool = True):
+def origin_evaluate(
+    x, y, theta, n: float, lambda_, lambda1, lambda2, wheelbase: float | None = None, diagnostics: bool = True
+):
     """(u1, u2 commanded, rho, V) of PGR-O in one pass: the law for the unicycle (``wheelbase`` None:
     u2 is the turn rate w) or the car (u2 the steering angle of w), the singular index and V (2-11).
 
@@ -170,7 +172,7 @@ def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | N
     xp = ops(x)
     c = xp.cos(theta)
     s = xp.sin(theta)
-    u1 = -(lam1 * x * c + lam2 * y * s)  # (2-18)
+    u1 = -(lambda1 * x * c + lambda2 * y * s)  # (2-18)
     # theta_r' = (d theta_r/dx cos + d theta_r/dy sin) u1 with (d theta_r/dx, d theta_r/dy) =
     # (-n y, n x) / (x^2 + n^2 y^2), on positions scaled by max(|x|, n|y|): finite and accurate for tiny
     # and huge positions alike; at the origin the scale is 1 and x/s = y/s = 0, the term's limit
@@ -179,42 +181,42 @@ def origin_evaluate(x, y, theta, n: float, lam, lam1, lam2, wheelbase: float | N
     xs = x / sc
     ys = y / sc
     den = xs * xs + (n * ys) * (n * ys)
-    ff = n * (xs * s - ys * c) * (-(lam1 * xs * c + lam2 * ys * s)) / (den + (den == 0.0))
+    ff = n * (xs * s - ys * c) * (-(lambda1 * xs * c + lambda2 * ys * s)) / (den + (den == 0.0))
     e = theta - target_angle(x, y, n, xp)  # (2-5)
-    w = -lam * e + ff  # (2-19): the unicycle's u2, the car's theta'
+    w = -lambda_ * e + ff  # (2-19): the unicycle's u2, the car's theta'
     u2 = w if wheelbase is None else car_steering(u1, w, wheelbase, xp)  # (4-15)
     if not diagnostics:
         return u1, u2, None, None
     # singular index |u1| / |(lambda1 x, lambda2 y)| on (a, b) scaled by max(|a|, |b|); 1 at the origin
-    a = lam1 * x
-    b = lam2 * y
+    a = lambda1 * x
+    b = lambda2 * y
     m = xp.maximum(abs(a), abs(b))
     zero = m == 0.0
     m = m + zero
     a = a / m
     b = b / m
     rho = xp.minimum(1.0, abs(a * c + b * s) / (xp.sqrt(a * a + b * b) + zero)) + zero
-    return u1, u2, rho, 0.5 * (e * e + lam1 * x * x + lam2 * y * y)
+    return u1, u2, rho, 0.5 * (e * e + lambda1 * x * x + lambda2 * y * y)
 
 
 def pgr_origin_unicycle(x, y, theta, g: PGROriginGains):
     """(u1, u2) of the two-wheeled PGR-O (2-18), (2-19); u2 is the turn rate (rad/s)."""
-    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, None, diagnostics=False)
+    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lambda_, g.lambda1, g.lambda2, None, diagnostics=False)
     return u1, u2
 
 
 def pgr_origin_car(x, y, theta, g: PGROriginGains, wheelbase: float):
     """(u1, u2) of the car-like PGR-O (4-14), (4-15); u2 is the commanded steering angle (rad)."""
-    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, wheelbase, diagnostics=False)
+    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lambda_, g.lambda1, g.lambda2, wheelbase, diagnostics=False)
     return u1, u2
 
 
 def lyapunov(x, y, theta, g: PGROriginGains):
     """V = (e^2 + lambda1 x^2 + lambda2 y^2) / 2 (2-11), (4-7)."""
-    return origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2)[3]
+    return origin_evaluate(x, y, theta, g.n, g.lambda_, g.lambda1, g.lambda2)[3]
 
 
-def singular_index(x, y, theta, lam1, lam2):
+def singular_index(x, y, theta, lambda1, lambda2):
     """rho = |u1| / sqrt(lambda1^2 x^2 + lambda2^2 y^2), in [0, 1]; 0 on S1/S2 (5-1); 1 at the origin.
 
     |u1| is the magnitude of the dot product of (lambda1 x, lambda2 y) with the heading (cos, sin),
@@ -223,7 +225,7 @@ def singular_index(x, y, theta, lam1, lam2):
     uses it to tell a singular stop from a slow final approach. (rho does not depend on n and
     lambda: the law is evaluated with n = 2, lambda = 0.)
     """
-    return origin_evaluate(x, y, theta, 2.0, 0.0, lam1, lam2)[2]
+    return origin_evaluate(x, y, theta, 2.0, 0.0, lambda1, lambda2)[2]
 
 
 @dataclass(frozen=True)
@@ -241,7 +243,9 @@ class PGROrigin:
     def evaluate(self, x, y, theta):
         """(u1, u2 commanded, rho, V) in one pass: the command, the singular index and V (2-11)."""
         g, m = self.gains, self.model
-        return origin_evaluate(x, y, theta, g.n, g.lam, g.lam1, g.lam2, m.wheelbase if m.kind == "car" else None)
+        return origin_evaluate(
+            x, y, theta, g.n, g.lambda_, g.lambda1, g.lambda2, m.wheelbase if m.kind == "car" else None
+        )
 
     def command(self, x, y, theta):
         """(u1, u2 commanded): u2 is the turn rate (unicycle) or the steering angle before saturation (car)."""
@@ -252,7 +256,7 @@ class PGROrigin:
         return lyapunov(x, y, theta, self.gains)
 
     def singular_index(self, x, y, theta):
-        return singular_index(x, y, theta, self.gains.lam1, self.gains.lam2)
+        return singular_index(x, y, theta, self.gains.lambda1, self.gains.lambda2)
 
 
 #: the gains of the Chapter 6 studies (Table 6.1 is lost; calibrated, see the report): n = 2,

@@ -13,7 +13,7 @@ epsilon            ``epsilon``     width (m) of the bands at y = 0, W1, -W2 kept
 V_m                ``V_m``         speed scale of (2-28) (m/s)
 c                  ``c``           gain of the stabilising part of (2-28), see below
 c_m, K_m           ``c_m``, ``K_m`` width and weight of the "advance near the axis" part of (2-28)
-lambda             ``lam``         heading-error gain, delta' = -lambda delta (2-24)
+lambda             ``lambda_``     heading-error gain, delta' = -lambda delta (2-24)
 phi_r              -               target heading (2-21); delta = phi - phi_r (2-23)
 =================  ==============  ==============================================================
 
@@ -86,7 +86,7 @@ class PGRSParams:
     K_m: float = param(
         "K_m", "weight of the advance-near-the-axis part of (2-28)", default=1.0, lo=0.0, lo_inclusive=True, hi=1.0
     )
-    lam: float = param_of(HEADING_GAIN, default=0.5)
+    lambda_: float = param_of(HEADING_GAIN, default=0.5)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -133,5 +133,5 @@ def pgr_straight(y: float, phi: float, p: PGRSParams) -> tuple[float, float]:
     w = p.K_m * math.exp(-p.c_m * y * y)
     u1 = -(1.0 - w) * math.tanh(0.5 * p.c * y * s_phi) * p.V_m + w * p.V_m
     delta = phi - target_heading(y, p)
-    u2 = -p.lam * delta + target_heading_slope(y, p) * u1 * s_phi
+    u2 = -p.lambda_ * delta + target_heading_slope(y, p) * u1 * s_phi
     return u1, u2

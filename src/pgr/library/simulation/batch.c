@@ -188,7 +188,7 @@ long pgr_state_stride(void) { return PGR_STATE_STRIDE; }
 /* The kernel's 14 arrays in the order of its arguments, each with its row in the engine's state (_Lanes.ARRAYS; x's
  * is row 0): the one list of them, from which pgr_rows, the layout's test and run_block's addresses are made. */
 #define PGR_STATE_ROWS(A)                                                                                              \
-    A(x, 0) A(y, 1) A(th, 2) A(lam1, 3) A(lam2, 4) A(status, 5) A(steps, 6) A(crossings, 7) A(u1_at_stop, 12)          \
+    A(x, 0) A(y, 1) A(th, 2) A(lambda1, 3) A(lambda2, 4) A(status, 5) A(steps, 6) A(crossings, 7) A(u1_at_stop, 12)          \
     A(u1_sign, 13) A(reversals, 8) A(path, 9) A(kappa, 10) A(cross_base, 14)
 #define PGR_ROW_OF(name, row) row,
 static const int32_t pgr_rows[14] = {PGR_STATE_ROWS(PGR_ROW_OF)};
@@ -208,7 +208,7 @@ int32_t pgr_state_layout(const double *const *a)
 }
 
 typedef struct {
-    double n, lam, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
+    double n, lambda, wheelbase, tan_max; /* tan_max: tan(u2max); huge without a limit */
     int32_t is_car;
     double h;
     double n_steps; /* the first sample index that is timed out (pgr.library.hybrid.rules.steps_until_timeout) */
@@ -223,7 +223,7 @@ typedef struct {
  * the right, 0 at the origin (pgr.library.laws.pgr_origin). c, s: cos and sin of the heading. The vector atan is
  * called after the divisions, which then run while it does. */
 static inline __attribute__((always_inline)) V pgr_turn_demand(V xi, V yi, V ti, V c, V s, V l1, V l2, double n,
-                                                               double lam, V *u1_out)
+                                                               double lambda, V *u1_out)
 {
     const V zero = VB(0.0), one = VB(1.0);
     const V u1 = -(l1 * xi * c + l2 * yi * s);
@@ -239,7 +239,7 @@ static inline __attribute__((always_inline)) V pgr_turn_demand(V xi, V yi, V ti,
     const V axis = VSEL(VGT(yi, zero), VB(HALF_PI), VSEL(VLT(yi, zero), VB(-HALF_PI), zero));
     const V thr = VSEL(x0, axis, VATAN(q));
     *u1_out = u1;
-    return -lam * (ti - thr) + ff; /* unicycle: u2; car: N / L (tan(u2) = N / u1) */
+    return -lambda * (ti - thr) + ff; /* unicycle: u2; car: N / L (tan(u2) = N / u1) */
 }
 
 /* The exact arc over h (pgr.library.models.arc_step) from (x, y, theta) with c, s = cos, sin(theta) (already
@@ -263,7 +263,7 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
 
 /* One sample of the car-like (or two-wheeled) step of the robots at g, g + PGR_LANES, ... (nv vectors of
  * PGR_LANES robots; nv a constant at each call): the law, the saturation and the arc; the gains per robot
- * (lam1[g], lam2[g]) or the same for all (*lam1, *lam2). The nv vectors go through each stage side by side:
+ * (lambda1[g], lambda2[g]) or the same for all (*lambda1, *lambda2). The nv vectors go through each stage side by side:
  * one vector's step is a chain of dependent operations (sin, the law, atan, the clamp, sin, the arc) that the
  * processor cannot overlap with the next vector's (it is longer than the reorder window), two chains side by
  * side keep its units busy (measured: the bare step 1.2 times faster with two vectors than with one, no faster
@@ -276,8 +276,8 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
  * clamp: u1, omega and half = omega h / 2) and pgr_move (sin(half), the sample's last vector call, and the arc).
  * Between them the hybrid loop finds whether the rules can be left out (pgr_maybe). */
 static inline __attribute__((always_inline)) void pgr_law(long g, int nv, const double *x, const double *y,
-                                                          const double *th, const double *lam1, const double *lam2,
-                                                          int per_robot, double n, double lam, double T, double L,
+                                                          const double *th, const double *lambda1, const double *lambda2,
+                                                          int per_robot, double n, double lambda, double T, double L,
                                                           double h, int car, V *xi, V *yi, V *ti, V *c, V *s, V *u1,
                                                           V *omega, V *half)
 {
@@ -291,8 +291,8 @@ static inline __attribute__((always_inline)) void pgr_law(long g, int nv, const 
     PGR_UNROLL for (int j = 0; j < nv; j++) s[j] = VSIN(ti[j]);
     PGR_UNROLL for (int j = 0; j < nv; j++) {
         const long gj = g + (long)j * PGR_LANES;
-        const V l1 = per_robot ? VLD(lam1 + gj) : VB(*lam1), l2 = per_robot ? VLD(lam2 + gj) : VB(*lam2);
-        const V w = pgr_turn_demand(xi[j], yi[j], ti[j], c[j], s[j], l1, l2, n, lam, &u1[j]);
+        const V l1 = per_robot ? VLD(lambda1 + gj) : VB(*lambda1), l2 = per_robot ? VLD(lambda2 + gj) : VB(*lambda2);
+        const V w = pgr_turn_demand(xi[j], yi[j], ti[j], c[j], s[j], l1, l2, n, lambda, &u1[j]);
         const V lim = VABS(u1[j]) * T / L;
         omega[j] = car ? VMIN(VMAX(w, -lim), lim) : w;
         half[j] = 0.5 * omega[j] * h;
@@ -308,13 +308,13 @@ static inline __attribute__((always_inline)) void pgr_move(int nv, const V *xi, 
         pgr_arc(xi[j], yi[j], ti[j], c[j], s[j], u1[j], half[j], sh[j], h, &xn[j], &yn[j], &tn[j]);
 }
 static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
-                                                               const double *th, const double *lam1,
-                                                               const double *lam2, int per_robot, double n,
-                                                               double lam, double T, double L, double h, int car,
+                                                               const double *th, const double *lambda1,
+                                                               const double *lambda2, int per_robot, double n,
+                                                               double lambda, double T, double L, double h, int car,
                                                                V *u1, V *omega, V *xn, V *yn, V *tn)
 {
     V xi[PGR_PAIR], yi[PGR_PAIR], ti[PGR_PAIR], c[PGR_PAIR], s[PGR_PAIR], half[PGR_PAIR];
-    pgr_law(g, nv, x, y, th, lam1, lam2, per_robot, n, lam, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
+    pgr_law(g, nv, x, y, th, lambda1, lambda2, per_robot, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
     pgr_move(nv, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
 }
 
@@ -380,12 +380,12 @@ static inline __attribute__((always_inline)) V pgr_norm2(V a, V b) { return PGR_
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
 /* The state arrays and the settings of a block's loop, in one place for the two functions below. */
 #define PGR_STATE_ARGS                                                                                                 \
-    double *restrict x, double *restrict y, double *restrict th, const double *restrict lam1,                         \
-        const double *restrict lam2, double *restrict status, double *restrict steps, double *restrict crossings,     \
+    double *restrict x, double *restrict y, double *restrict th, const double *restrict lambda1,                         \
+        const double *restrict lambda2, double *restrict status, double *restrict steps, double *restrict crossings,     \
         double *restrict u1_at_stop, double *restrict u1_sign, double *restrict reversals, double *restrict path,      \
         double *restrict kappa, const double *restrict cross_base
 #define PGR_STATE                                                                                                      \
-    x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base
+    x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base
 
 /* The terms of a vector's `maybe` (the lanes where a rule might fire or a count change) that pgr_rules and pgr_maybe
  * share: the time-out (in copies that can reach it) and the complete strategy's chatter limit. */
@@ -441,7 +441,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     const M at_goal = near & VLE(VABS(wrapped), VB(head_tol));
     const M stalled = VLE(r2, VB(capture2)) & slow & MALL(capture2 > 0.0);
     const M conv = at_goal | stalled; /* converged or captured */
-    const V l1 = VLD(lam1 + g), l2 = VLD(lam2 + g);
+    const V l1 = VLD(lambda1 + g), l2 = VLD(lambda2 + g);
     const V g2 = (l1 * xi) * (l1 * xi) + (l2 * yi) * (l2 * yi);
     /* without the complete strategy stall_at_goal = 0 and max_crossings = inf: its terms are 0 */
     const M away = MNOT(near) & VLT(u1 * u1, stop_ratio2 * g2);
@@ -508,7 +508,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
     /* the parameters as a local copy: loads through p inside the loop could alias the stores and block
        vectorisation */
     const pgr_params q = *p;
-    const double n = q.n, lam = q.lam, L = q.wheelbase, T = q.tan_max, h = q.h;
+    const double n = q.n, lambda = q.lambda, L = q.wheelbase, T = q.tan_max, h = q.h;
     for (int32_t k = 0; k < chunk; k++) {
 #if PGR_EXPLICIT
         long g = lo;
@@ -518,7 +518,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
             V u1[2], omega[2], xn[2], yn[2], tn[2];
             if (MANY(on0 | on1)) {
                 V xi[2], yi[2], ti[2], c[2], s[2], half[2];
-                pgr_law(g, 2, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
+                pgr_law(g, 2, x, y, th, lambda1, lambda2, 1, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
                 /* the usual case: every robot of the two vectors runs and takes the plain step (pgr_maybe), its
                    counts now, its pose after the arc. The arc is written out in each branch: computed once before
                    them, its results spill (instr.sh: 95.9 instructions a robot-step against 92.8); the two copies
@@ -553,7 +553,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
             const M on = VEQ(VLD(status + g), VB(0.0));
             if (MANY(on)) {
                 V u1, omega, xn, yn, tn;
-                pgr_dynamics(g, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+                pgr_dynamics(g, 1, x, y, th, lambda1, lambda2, 1, n, lambda, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
                 pgr_rules(g, &q, complete, timing_out, on, u1, omega, xn, yn, tn, PGR_STATE);
             }
         }
@@ -562,7 +562,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
 #pragma omp simd
         for (long g = lo; g < hi; g++) {
             V u1, omega, xn, yn, tn;
-            pgr_dynamics(g, 1, x, y, th, lam1, lam2, 1, n, lam, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+            pgr_dynamics(g, 1, x, y, th, lambda1, lambda2, 1, n, lambda, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
             pgr_rules(g, &q, complete, timing_out, status[g] == 0.0, u1, omega, xn, yn, tn, PGR_STATE);
         }
 #endif
@@ -633,7 +633,7 @@ static long pgr_gather(long lo, long hi, const double *status, const pgr_reserve
 #define PGR_SEGMENT 16
 #endif
 static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
-                      const double *lam1, const double *lam2, double *status, double *steps, double *crossings,
+                      const double *lambda1, const double *lambda2, double *status, double *steps, double *crossings,
                       double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
                       const double *cross_base, const pgr_reserve *reserve)
 {
@@ -679,7 +679,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
         if (fixed)                                                                                                     \
             run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT PGR_STATE_ROWS(PGR_FIXED_ARG));               \
         else                                                                                                           \
-            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lam1, lam2, status, steps, crossings, \
+            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lambda1, lambda2, status, steps, crossings, \
                          u1_at_stop, u1_sign, reversals, path, kappa, cross_base);                                     \
     } while (0)
         if (p->is_car) {
@@ -708,13 +708,13 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
 #define PGR_VEC 8
 _Static_assert(PGR_VEC % PGR_LANES == 0, "the tail's vector is a whole number of the build's");
 static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
-                     const double *lam1, const double *lam2, double *status, double *steps, double *crossings,
+                     const double *lambda1, const double *lambda2, double *status, double *steps, double *crossings,
                      double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
                      const double *cross_base)
 {
     const long n = count - lo;
     double b[14][PGR_VEC];
-    double *arr[14] = {x, y, th, (double *)lam1, (double *)lam2, status, steps, crossings, u1_at_stop, u1_sign,
+    double *arr[14] = {x, y, th, (double *)lambda1, (double *)lambda2, status, steps, crossings, u1_at_stop, u1_sign,
                        reversals, path, kappa, (double *)cross_base};
     for (int a = 0; a < 14; a++)
         for (long j = 0; j < PGR_VEC; j++) b[a][j] = arr[a][lo + (j < n ? j : 0)];
@@ -722,7 +722,7 @@ static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, do
     run_block(0, PGR_VEC, p, chunk, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10], b[11], b[12],
               b[13], NULL); /* no reserve: its columns are in the arrays, not in these buffers */
     for (int a = 0; a < 14; a++) {
-        if (a == 3 || a == 4 || a == 13) continue; /* lam1, lam2, cross_base: read only */
+        if (a == 3 || a == 4 || a == 13) continue; /* lambda1, lambda2, cross_base: read only */
         for (long j = 0; j < n; j++) arr[a][lo + j] = b[a][j];
     }
 }
@@ -746,7 +746,7 @@ static inline void pgr_clocks(double *wall, double *cpu)
  * in the reserve's column for the driver; lanes left idle then take the block's last running robots (pgr_gather,
  * explicit builds). The robots past the last whole vector take none. */
 void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
-                            double *x, double *y, double *th, const double *lam1, const double *lam2,
+                            double *x, double *y, double *th, const double *lambda1, const double *lambda2,
                             double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
                             double *reversals, double *path, double *kappa, const double *cross_base, double *busy,
                             double *state, long stride, int32_t rows, const int64_t *ready, int64_t *nready)
@@ -760,7 +760,7 @@ void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int3
     if (whole < count) {
         double w0 = 0.0, c0 = 0.0, w1, c1;
         if (busy) pgr_clocks(&w0, &c0);
-        run_tail(whole, count, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign,
+        run_tail(whole, count, p, chunk, x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop, u1_sign,
                  reversals, path, kappa, cross_base);
         if (busy) {
             pgr_clocks(&w1, &c1);
@@ -776,7 +776,7 @@ void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int3
 #pragma omp for schedule(dynamic, 1) nowait
         for (long b = 0; b < nblocks; b++) {
             const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
-            run_block(lo, hi, p, chunk, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop, u1_sign,
+            run_block(lo, hi, p, chunk, x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop, u1_sign,
                       reversals, path, kappa, cross_base, r);
             mine++;
         }
@@ -793,11 +793,11 @@ void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int3
 
 /* pgr_batch_chunk_refill without a reserve. */
 void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
-                     double *x, double *y, double *th, const double *lam1, const double *lam2,
+                     double *x, double *y, double *th, const double *lambda1, const double *lambda2,
                      double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
                      double *reversals, double *path, double *kappa, const double *cross_base, double *busy)
 {
-    pgr_batch_chunk_refill(count, p, chunk, nthreads, x, y, th, lam1, lam2, status, steps, crossings, u1_at_stop,
+    pgr_batch_chunk_refill(count, p, chunk, nthreads, x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop,
                            u1_sign, reversals, path, kappa, cross_base, busy, NULL, 0, 0, NULL, NULL);
 }
 
@@ -860,7 +860,7 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
     const long whole = count - count % PGR_LANES; /* with explicit vectors the rest runs in a vector of its own */
     const long nblocks = (whole + block - 1) / block;
     const int32_t nt = (nblocks < nthreads) ? (int32_t)(nblocks > 0 ? nblocks : 1) : nthreads;
-    const double n = p->n, lam = p->lam, L = p->wheelbase, T = p->tan_max, h = p->h;
+    const double n = p->n, lambda = p->lambda, L = p->wheelbase, T = p->tan_max, h = p->h;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (nt > 1)
     for (long b = 0; b < nblocks; b++) {
         const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
@@ -870,12 +870,12 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
                 V u1[2], omega[2], xn[2], yn[2], tn[2];
                 /* each case with its own stores: a store loop over a variable count puts the results on the stack */
                 if (g + PGR_LANES < hi) {
-                    pgr_dynamics(g, 2, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
+                    pgr_dynamics(g, 2, x, y, th, &l1, &l2, 0, n, lambda, T, L, h, 1, u1, omega, xn, yn, tn);
                     VSTA(x + g + PGR_LANES, xn[1]);
                     VSTA(y + g + PGR_LANES, yn[1]);
                     VSTA(th + g + PGR_LANES, tn[1]);
                 } else {
-                    pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, u1, omega, xn, yn, tn);
+                    pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lambda, T, L, h, 1, u1, omega, xn, yn, tn);
                 }
                 VSTA(x + g, xn[0]);
                 VSTA(y + g, yn[0]);
@@ -885,7 +885,7 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
 #pragma omp simd
             for (long g = lo; g < hi; g++) {
                 V u1, omega, xn, yn, tn;
-                pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+                pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lambda, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
                 VSTA(x + g, xn);
                 VSTA(y + g, yn);
                 VSTA(th + g, tn);
@@ -900,7 +900,7 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
             for (long j = 0; j < PGR_LANES; j++) b[a][j] = arr[a][whole + (whole + j < count ? j : 0)];
         for (int32_t k = 0; k < n_steps; k++) {
             V u1, omega, xn, yn, tn;
-            pgr_dynamics(0, 1, b[0], b[1], b[2], &l1, &l2, 0, n, lam, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+            pgr_dynamics(0, 1, b[0], b[1], b[2], &l1, &l2, 0, n, lambda, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
             VSTA(b[0], xn);
             VSTA(b[1], yn);
             VSTA(b[2], tn);

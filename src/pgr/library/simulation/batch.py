@@ -140,7 +140,7 @@ def kernel_params(
     is_car = isinstance(model, Car)
     return Params(
         gains.n,
-        gains.lam,
+        gains.lambda_,
         model.wheelbase if is_car else 1.0,
         math.tan(model.steer_limit) if is_car else 0.0,
         1 if is_car else 0,
@@ -185,8 +185,8 @@ class _Lanes:
         "x",
         "y",
         "th",
-        "lam1",
-        "lam2",
+        "lambda1",
+        "lambda2",
         "status",
         "steps",
         "crossings",
@@ -207,8 +207,8 @@ class _Lanes:
         "x",
         "y",
         "th",
-        "lam1",
-        "lam2",
+        "lambda1",
+        "lambda2",
         "status",
         "steps",
         "crossings",
@@ -226,7 +226,7 @@ class _Lanes:
         # a new robot's state: its start pose, the first gains and zeros (every per-robot array is float64: the
         # kernel vectorises only then; counts and ids are exact to 2^53)
         self.fresh = np.zeros((len(self.ARRAYS), 1))
-        self.fresh[3], self.fresh[4] = gains.lam1, gains.lam2
+        self.fresh[3], self.fresh[4] = gains.lambda1, gains.lambda2
         # the state as the rows of one array: a refill, a write-back or a compaction is one NumPy operation on
         # all of them, not one per array (the driver's cost between chunks is mostly per operation); its rows
         # ``stride`` doubles apart where they fit (the kernel's pgr_state_stride: the C kernel then addresses all its
@@ -321,15 +321,15 @@ def numpy_chunk(
 ):
     """Up to ``chunk`` samples of every running robot, with the shared formulas on arrays."""
     complete = config is not None and config.manoeuvres
-    n, lam = gains.n, gains.lam
+    n, lambda_ = gains.n, gains.lambda_
     L = model.wheelbase if isinstance(model, Car) else None
     idx = np.flatnonzero(s.status == 0)
     with np.errstate(all="ignore"):
         for _ in range(chunk):
             if len(idx) == 0:
                 break
-            x, y, th, l1, l2 = s.x[idx], s.y[idx], s.th[idx], s.lam1[idx], s.lam2[idx]
-            u1, u2c, rho, _ = origin_evaluate(x, y, th, n, lam, l1, l2, L)
+            x, y, th, l1, l2 = s.x[idx], s.y[idx], s.th[idx], s.lambda1[idx], s.lambda2[idx]
+            u1, u2c, rho, _ = origin_evaluate(x, y, th, n, lambda_, l1, l2, L)
             u2 = model.apply_limits(u2c)
             omega = model.turn_rate(u1, u2)
             chatter = complete & chattering(
@@ -575,8 +575,8 @@ def simulate_batch(
         switches=ctx.switches,
         crossings=out["crossings"].astype(np.int64),
         final_pose=from_frame(np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]), goal),
-        final_lambda1=out["lam1"].copy(),
-        final_lambda2=out["lam2"].copy(),
+        final_lambda1=out["lambda1"].copy(),
+        final_lambda2=out["lambda2"].copy(),
         first_stop=from_frame(ctx.first_stop, goal),
         steps=int(steps.sum()),
         seconds=seconds,
@@ -702,8 +702,8 @@ def _drive_lanes(c: _Run, width: int) -> dict:
                 s.x,
                 s.y,
                 s.th,
-                s.lam1,
-                s.lam2,
+                s.lambda1,
+                s.lambda2,
                 count,
                 s.u1_at_stop,
                 s.u1_sign,
@@ -746,11 +746,11 @@ def bare_numpy_steps(model: Car, gains: PGROriginGains, x, y, th, h: float, n_st
     """The NumPy contender of the benchmark: the car step with saturation and no rules. The law and
     the exact arc are the shared formulas; the saturated turn rate is the C kernel's identity
     theta' = clamp(w, +-|u1| tan(u2max) / L), which saves NumPy an arctan2 and a tan."""
-    n, lam, l1, l2 = gains.n, gains.lam, gains.lam1, gains.lam2
+    n, lambda_, l1, l2 = gains.n, gains.lambda_, gains.lambda1, gains.lambda2
     k = math.tan(model.steer_limit) / model.wheelbase
     with np.errstate(all="ignore"):
         for _ in range(n_steps):
-            u1, w = speed_and_turn_demand(x, y, th, n, lam, l1, l2)
+            u1, w = speed_and_turn_demand(x, y, th, n, lambda_, l1, l2)
             lim = np.abs(u1) * k
             x, y, th = arc_step(x, y, th, u1, np.clip(w, -lim, lim), h)
     return x, y, th

@@ -58,7 +58,7 @@ class Params(ctypes.Structure):
 
     _fields_ = [
         ("n", ctypes.c_double),
-        ("lam", ctypes.c_double),
+        ("lambda_", ctypes.c_double),
         ("wheelbase", ctypes.c_double),
         ("tan_max", ctypes.c_double),
         ("is_car", ctypes.c_int32),
