@@ -25,7 +25,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
 #: (tier, layer, its packages and modules), bottom to top
 LAYERS: list[tuple[str, str, tuple[str, ...]]] = [
     ("library", "foundation", ("library", "library.errors", "library.params", "library.resources", "library.native",
-                               "library._backend")),
+                               "library._backend", "library.results")),
     ("library", "geometry and models", ("library.geometry", "library.models")),
     ("library", "laws", ("library.laws",)),
     ("library", "analysis", ("library.analysis",)),

@@ -237,10 +237,10 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
         odo_w.append(w_m)
         est.observe((x, y, th), k, t + h)
     seq.not_attempted(t)
-    return _result(rec, log, seq, est, odo_v, odo_w)
+    return _result(rec, log, seq, est, odo_v, odo_w, model)
 
 
-def _result(rec: Recorder, log: EventLog, seq: GoalSequencer, est, odo_v, odo_w) -> ClosedLoopResult:
+def _result(rec: Recorder, log: EventLog, seq: GoalSequencer, est, odo_v, odo_w, model) -> ClosedLoopResult:
     results = seq.results
     if all(g.outcome == "reached" for g in results):
         outcome = Outcome.CONVERGED
@@ -252,6 +252,8 @@ def _result(rec: Recorder, log: EventLog, seq: GoalSequencer, est, odo_v, odo_w)
         "; ".join(f"{g.name}: {g.outcome} ({g.reason})" for g in results),
         seq.reg.gains.to_dict(),
         cls=ClosedLoopResult,
+        model=model,
+        goal=seq.goals[-1].pose if seq.goals else (0.0, 0.0, 0.0),
     )
     n = len(res.t)
     res.extra["odo_v"] = np.pad(np.asarray(odo_v, dtype=float), (0, n - len(odo_v)))

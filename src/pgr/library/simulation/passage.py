@@ -145,7 +145,7 @@ def simulate_passage(
                 log.note(Event(t + h, EventKind.ROUTE_COMPLETED, (x, y, th)))
                 message = f"completed the route at t = {t + h:.2f} s"
                 break
-    return rec.result(outcome, log, message)
+    return rec.result(outcome, log, message, model=model, route=tracker.route)
 
 
 @dataclass(frozen=True)

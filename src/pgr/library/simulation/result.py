@@ -1,8 +1,8 @@
-"""What the simulation engines return: one result type with its time series, events and outcome.
+"""What the simulation engines return for one robot: its time series, events and outcome.
 
-:class:`SimulationResult` is the run of one robot (the single-run simulator, passage tracking);
-:class:`ClosedLoopResult` adds what the estimator and the goal sequencer of the closed loop produce.
-:class:`Recorder` collects the samples of a run as named columns.
+:class:`SimulationResult` is the run of one robot (the single-run simulator, passage tracking), a
+:class:`pgr.library.results.Result`; :class:`ClosedLoopResult` adds what the estimator and the goal
+sequencer of the closed loop produce. :class:`Recorder` collects the samples of a run as named columns.
 """
 
 from __future__ import annotations
@@ -11,7 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pgr.library.geometry.pose import Pose
 from pgr.library.hybrid.events import Event, EventLog, Outcome
+from pgr.library.results import Result
 
 __all__ = ["SimulationResult", "ClosedLoopResult", "Recorder"]
 
@@ -19,13 +21,15 @@ __all__ = ["SimulationResult", "ClosedLoopResult", "Recorder"]
 BASE_COLUMNS = ("t", "x", "y", "theta", "u1", "u2", "u2_command", "lyapunov")
 
 
-@dataclass
-class SimulationResult:
+@dataclass(kw_only=True)
+class SimulationResult(Result):
     """Time series and outcome of one run.
 
     Arrays have one entry per control sample: the pose at ``t`` and the commands applied from
     ``t`` on (``u2_command`` is the law's output before saturation, ``u2`` the applied input, 0 at the
     final sample of a finished run). ``extra`` holds further columns (estimate, cross-track, ...).
+    ``model`` is the robot and ``goal`` the goal pose (map frame) the run drove to; ``route`` the passage
+    of a passage-tracking run (``None`` otherwise). ``success``: the run converged.
     """
 
     t: np.ndarray
@@ -38,10 +42,12 @@ class SimulationResult:
     lyapunov: np.ndarray
     outcome: Outcome
     events: list[Event]
-    message: str = ""
     event_counts: dict[str, int] = field(default_factory=dict)
     final_gains: dict = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    model: object = None
+    goal: Pose = (0.0, 0.0, 0.0)
+    route: object = None
 
     @property
     def final_pose(self) -> tuple[float, float, float]:
@@ -58,6 +64,10 @@ class SimulationResult:
     def events_of(self, kind: str) -> list[Event]:
         return [e for e in self.events if e.type == kind]
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The time series as named columns (:meth:`columns`)."""
+        return self.columns()
+
     def columns(self) -> dict[str, np.ndarray]:
         """The time series as named columns (the layout of ``trajectory.csv``)."""
         return {
@@ -73,7 +83,7 @@ class SimulationResult:
         }
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ClosedLoopResult(SimulationResult):
     """A closed-loop run: the true motion, with the estimate as extra columns, the estimator's
     result (:class:`pgr.library.simulation.estimators.ClosedLoopEstimate`) and one result per goal."""

@@ -73,4 +73,4 @@ def simulate(
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):  # pragma: no cover
             raise FloatingPointError(f"state became non-finite at t = {t + h:g} s")
     outcome = reg.status.outcome if reg.status is not Status.DRIVING else Outcome.TIMEOUT
-    return rec.result(outcome, log, reg.message, reg.gains.to_dict())
+    return rec.result(outcome, log, reg.message, reg.gains.to_dict(), model=model, goal=reg.goal)
