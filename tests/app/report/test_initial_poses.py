@@ -4,7 +4,7 @@ import pytest
 
 from pgr import Car, PGROriginGains
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
-from pgr.app.report.initial_poses import starts_reaching
+from pgr.studies.reproduction.initial_poses import starts_reaching
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)

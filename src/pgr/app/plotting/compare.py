@@ -5,15 +5,18 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from pgr.app.plotting import labels
 
-from pgr.app.plotting import labels  # noqa: E402
-
-__all__ = ["success_maps", "distributions", "save_compare_figures"]
+__all__ = [
+    "compare_distributions_figure",
+    "compare_success_figure",
+    "distributions",
+    "save_compare_figures",
+    "success_maps",
+]
 
 _COLOURS = {
     "pgr-paper": "#377eb8",
@@ -88,6 +91,22 @@ def distributions(times: dict[str, tuple], ratios: dict[str, tuple], title: str 
     return fig
 
 
+def compare_success_figure(runs: dict, shape, xs, ys, title: str = ""):
+    """The success maps of the runs of :func:`pgr.studies.compare.compare_controllers` on a grid of ``shape``
+    (nx, ny, ntheta) with axes ``xs``, ``ys`` (:func:`success_maps`)."""
+    return success_maps({k: r.converged.reshape(shape) for k, r in runs.items()}, xs, ys, title)
+
+
+def compare_distributions_figure(runs: dict, yardstick: np.ndarray, title: str = ""):
+    """The distributions of the time to the goal and of the path ratio (the path length over ``yardstick``, the
+    Reeds-Shepp length from each start) of the runs of :func:`pgr.studies.compare.compare_controllers`
+    (:func:`distributions`)."""
+    n = len(yardstick)
+    some = yardstick > 1e-9  # a start at the goal has no path ratio
+    ratio = {k: (r.path_length[r.converged & some] / yardstick[r.converged & some], n) for k, r in runs.items()}
+    return distributions({k: (r.time[r.converged], n) for k, r in runs.items()}, ratio, title)
+
+
 def save_compare_figures(
     runs: dict, yardstick: np.ndarray, shape, xs, ys, out_dir, maps_title: str, title: str
 ) -> None:
@@ -97,14 +116,5 @@ def save_compare_figures(
 
     from pgr.app.plotting import save
 
-    n = len(yardstick)
-    some = yardstick > 1e-9  # a start at the goal has no path ratio
-    ratio = {k: (r.path_length[r.converged & some] / yardstick[r.converged & some], n) for k, r in runs.items()}
-    save(
-        success_maps({k: r.converged.reshape(shape) for k, r in runs.items()}, xs, ys, maps_title),
-        Path(out_dir) / "compare-success.png",
-    )
-    save(
-        distributions({k: (r.time[r.converged], n) for k, r in runs.items()}, ratio, title),
-        Path(out_dir) / "compare-distributions.png",
-    )
+    save(compare_success_figure(runs, shape, xs, ys, maps_title), Path(out_dir) / "compare-success.png")
+    save(compare_distributions_figure(runs, yardstick, title), Path(out_dir) / "compare-distributions.png")

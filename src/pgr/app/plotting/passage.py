@@ -5,14 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pgr.app.plotting import labels  # noqa: E402
-from pgr.app.plotting.trajectory import decimate, pose_arrow, steering_limit, thin  # noqa: E402
+from pgr.app.plotting import labels
+from pgr.app.plotting.trajectory import decimate, pose_arrow, steering_limit, thin
 from pgr.library.geometry.routes import Arc, Route
 from pgr.library.simulation.result import SimulationResult
 
@@ -48,11 +45,15 @@ def passage_figure(
     route: Route,
     widths=None,
     title: str = "",
-    u2_label: str = labels.steering("unicycle"),
+    u2_label: str | None = None,
     steer_limit: float | None = None,
+    kind: str = "unicycle",
 ):
-    """Several runs on one passage (as the dissertation overlays lambda or d_t values); ``steer_limit``
-    (a car's u2max, rad) draws the steering limit in the u2 plot."""
+    """Several runs ``(run, legend)`` on one passage (as the dissertation overlays lambda or d_t values) with its
+    walls at the half-``widths`` (left, right) of each piece (``None``: no walls); ``kind`` (``"car"`` or
+    ``"unicycle"``) names the second input unless ``u2_label`` does; ``steer_limit`` (a car's u2max, rad)
+    draws the steering limit in the u2 plot."""
+    u2_label = labels.steering(kind) if u2_label is None else u2_label
     fig = plt.figure(figsize=(12, 5.6))
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.1, top=0.9, wspace=0.22, hspace=0.1)
     gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1])

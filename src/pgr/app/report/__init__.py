@@ -1,37 +1,44 @@
 """``pgr reproduce``: every study pgr implements, regenerated into one folder with one report.
 
-Each chapter module has ``run(out: Path, quick: bool) -> Section``; a section carries Markdown text,
-its figures (already written into ``out``) and rows of the dissertation-versus-pgr table. ``run`` is
-a table of contents: it calls one function per study of the dissertation, each of which writes its
-figures and returns a :class:`Study` (its Markdown text and its rows), and joins them with
-:func:`section`. This package sits at the edge with the CLI: it imports plotting, the numerics never
-import it.
-
-Sections, in the order of the report, and their modules:
-
-* Chapter 2: ``ch2_origin``;
-* Chapter 3: ``ch3_passages``;
-* Chapters 4-5, the singular stop: ``ch5_car``;
-* Chapters 5-6, gain switching and steering saturation: ``ch6_saturation`` (the entry point), with
-  the studies of Chapter 5 in ``ch5_switching`` and conditions 1-4 in ``ch6_conditions``, on the car
-  of ``saturated_car``;
-* Section 6.3, EKF-SLAM: ``ch6_slam``;
-* Section 1.1, the survey mission: ``ch1_mission``;
-* Fig. 5.2 and Chapter 6 at scale: ``ch_atlas``;
-* beyond the dissertation, reaching every goal (the complete strategy, the classical laws):
-  ``beyond_every_goal``.
+The studies are data (:mod:`pgr.studies.reproduction`): each chapter's ``run(ctx, quick)`` returns a
+:class:`~pgr.studies.reproduction.study.Section` whose studies carry their Markdown text, their rows of the
+dissertation-versus-pgr table and specs of their figures and outputs. :func:`reproduce` runs the chapters in
+the order of :data:`pgr.studies.reproduction.CHAPTERS` with the app's :class:`~.context.ReportContext`, draws
+each figure through the registry of named figure functions (:func:`pgr.app.plotting.registry.draw`), writes
+each output (:data:`OUTPUTS`) and assembles ``report.md`` (:func:`report_text`).
 """
 
 from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-from pgr.app.report.study import Row, Section, Study, section, table
+from pgr.app.report.context import ReportContext
 from pgr.app.writers.outputs import ensure_out_dir
+from pgr.app.writers.slam_outputs import write_slam_outputs
+from pgr.library.errors import PgrError
+from pgr.studies.reproduction.study import Section, Study, table
 
-__all__ = ["Row", "Section", "Study", "reproduce", "section"]
+__all__ = ["OUTPUTS", "keep", "report_text", "reproduce"]
+
+#: the writers a study's :class:`~pgr.studies.reproduction.study.Output` names: ``f(*args, folder)``
+OUTPUTS: dict[str, Callable[..., object]] = {"slam_outputs": write_slam_outputs}
+
+
+def keep(section: Section, out: Path) -> None:
+    """Draw the figures of ``section`` and write its outputs into the report's folder ``out``."""
+    from pgr.app.plotting.registry import draw
+
+    for fig in section.figures:
+        draw(fig.plot, out / fig.file, fig.args, fig.options)
+    for o in section.outputs:
+        if o.write not in OUTPUTS:
+            raise PgrError(f"output {o.write!r}: no writer of that name (known: {', '.join(sorted(OUTPUTS))})")
+        folder = out / o.folder
+        folder.mkdir(parents=True, exist_ok=True)
+        OUTPUTS[o.write](*o.args, folder)
 
 
 def reproduce(
@@ -39,30 +46,28 @@ def reproduce(
 ) -> Path:
     """Run every study into ``out``; return the path of ``report.md``. ``data_dir`` holds the real
     datasets (default: :func:`pgr.library.datasets.loaders.find_data_dir`); ``shown_as`` is the folder the
-    report names (``out`` by default; the CLI writes into a staging folder that becomes ``shown_as``)."""
-    from functools import partial
-
-    from pgr.app.report import (
-        beyond_every_goal,
-        ch1_mission,
-        ch2_origin,
-        ch3_passages,
-        ch5_car,
-        ch6_saturation,
-        ch6_slam,
-        ch_atlas,
-    )
+    report names (``out`` by default; the CLI writes into a staging folder that becomes ``shown_as``).
+    A section's time is that of its studies and of drawing their figures."""
+    from pgr.studies.reproduction import CHAPTERS
 
     outp = ensure_out_dir(out)
     (outp / "figures").mkdir(exist_ok=True)
+    ctx = ReportContext(data_dir)
     sections: list[Section] = []
-    studies = [m.run for m in (ch2_origin, ch3_passages, ch5_car, ch6_saturation)]
-    studies += [partial(ch6_slam.run, data_dir=data_dir), ch1_mission.run, ch_atlas.run, beyond_every_goal.run]
-    for study in studies:
+    for chapter in CHAPTERS:
         t0 = time.perf_counter()
-        sec = study(outp, quick)
-        sec.seconds = time.perf_counter() - t0
-        sections.append(sec)
+        sec = chapter(ctx, quick)
+        keep(sec, outp)
+        # the text and rows stay for report.md; the figures' data go once drawn
+        sections.append(Section(sec.title, [Study(sec.body, sec.rows)], time.perf_counter() - t0))
+    path = outp / "report.md"
+    path.write_text(report_text(sections, quick, shown_as or outp), encoding="utf-8")
+    return path
+
+
+def report_text(sections: list[Section], quick: bool, shown_as: str | Path) -> str:
+    """``report.md``: the title, the machine, the table of every section's rows, then the sections with
+    their times; ``shown_as`` is the folder the regenerate command names."""
     from pgr.library import __version__
 
     rows = [r for s in sections for r in s.rows]
@@ -74,7 +79,7 @@ def reproduce(
         f"pgr {__version__}" + (" (quick mode: smaller grids)" if quick else "") + ".",
         "",
         f"Machine: {platform.machine()}, Python {platform.python_version()}, "
-        f"{platform.system()} {platform.release()}. Regenerate with `pgr reproduce {shown_as or outp}`.",
+        f"{platform.system()} {platform.release()}. Regenerate with `pgr reproduce {shown_as}`.",
         "",
         "## The dissertation's numbers beside ours",
         "",
@@ -83,6 +88,4 @@ def reproduce(
     ]
     for s in sections:
         lines += [f"## {s.title}", "", s.body.strip(), "", f"*({s.seconds:.1f} s)*", ""]
-    path = outp / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path
+    return "\n".join(lines)

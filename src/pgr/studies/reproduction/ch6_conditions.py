@@ -1,29 +1,25 @@
 """Chapter 6, conditions 1-4 (Section 6.4) of the simulations (Section 6.5) and experiments (6.6).
 
-Studies of the "Chapters 5-6" section (:func:`pgr.app.report.ch6_saturation.run`):
+Studies of the "Chapters 5-6" section (:func:`pgr.studies.reproduction.ch6_saturation.run`):
 
 * :func:`conditions_a_simulation`: (a) restarts from the first singular points of Section 6.5 with
   the reported lambda2' (Figs. 6.12-6.15), and condition 2 with the x that satisfies (5-4);
 * :func:`conditions_a_experiment`: the same from the stops of the experiments of Section 6.6
   (Figs. 6.16-6.19), and the region labels (I3-IV3, Section 6.4) at the stops;
 * :func:`conditions_b_recovered_starts`: (b) the lost initial poses (Table 6.2) recovered by
-  backward shooting (:mod:`pgr.app.report.initial_poses`), with full runs.
+  backward shooting (:mod:`pgr.studies.reproduction.initial_poses`), with full runs.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-import numpy as np
-
-from pgr.app.plotting import save
-from pgr.app.report.initial_poses import starts_reaching
-from pgr.app.report.saturated_car import CAR, GAINS, U1P, mm, mm_xy, outcome_in_words, simulate_car
-from pgr.app.report.study import Row, Study
 from pgr.library.analysis import region_of_centre, turning_circles
 from pgr.library.hybrid.switching import SwitchingConfig, switch_gains
 from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.studies.reproduction.initial_poses import starts_reaching
+from pgr.studies.reproduction.saturated_car import CAR, GAINS, U1P, mm, mm_xy, outcome_in_words, simulate_car
+from pgr.studies.reproduction.study import Figure, Row, Study
 
 __all__ = [
     "CONDITIONS_EXP",
@@ -51,14 +47,14 @@ CONDITIONS_EXP = {
 OUTCOME_TEXT = {1: "converges", 2: "second stop", 3: "second stop", 4: "crosses the y-axis, stops on S2"}
 
 
-def x_from_5_4(y, th, lam2p, lambda1=0.1, u1p=U1P):
+def x_from_5_4(y: float, th: float, lam2p: float, lambda1: float = 0.1, u1p: float = U1P) -> float:
     """Condition 2 (simulation) lost its x: recover it from (5-4) with the reported lambda2'."""
     return (-u1p - lam2p * y * math.sin(th)) / (lambda1 * math.cos(th))
 
 
-def conditions_a_simulation(fig_dir: Path) -> Study:
+def conditions_a_simulation() -> Study:
     """(a), Section 6.5: restarts from the reported first stops of the simulations."""
-    table = _restart_table(CONDITIONS_SIM, "Simulation", fig_dir)
+    table = _restart_table(CONDITIONS_SIM, "Simulation")
     p2 = (x_from_5_4(-0.3277, 2.21, 0.2416), -0.3277, 2.21)
     r2alt = simulate_car(PGROriginGains(2, 0.5, 0.1, 0.2416), p2)
     body = [
@@ -77,12 +73,12 @@ def conditions_a_simulation(fig_dir: Path) -> Study:
         f"{mm(r2alt.final_pose)}.",
         "",
     ]
-    return Study.of(body, table.rows)
+    return Study.of(body, table.rows, table.figures)
 
 
-def conditions_a_experiment(fig_dir: Path) -> Study:
+def conditions_a_experiment() -> Study:
     """(a), Section 6.6: restarts from the reported first stops of the experiments; the region labels."""
-    table = _restart_table(CONDITIONS_EXP, "Experiment", fig_dir)
+    table = _restart_table(CONDITIONS_EXP, "Experiment")
     body = [
         "**Experiment (Section 6.6)**",
         "",
@@ -99,13 +95,11 @@ def conditions_a_experiment(fig_dir: Path) -> Study:
         "too.",
         "",
     ]
-    return Study.of(body, table.rows)
+    return Study.of(body, table.rows, table.figures)
 
 
-def _restart_table(conds: dict, label: str, fig_dir: Path) -> Study:
+def _restart_table(conds: dict, label: str) -> Study:
     """Each condition restarted from its first stop with its lambda2': the table, its rows, one figure."""
-    import matplotlib.pyplot as plt
-
     body = [
         "| condition | first stop (mm, mm, rad) | region at the stop (ours / text) | lambda2' by (5-4) / "
         "reported | our outcome | text | our second stop | text's | distance (mm) |",
@@ -113,9 +107,7 @@ def _restart_table(conds: dict, label: str, fig_dir: Path) -> Study:
     ]
     rows: list[Row] = []
     R = CAR.min_turning_radius
-    have = [c for c, v in conds.items() if v[0] is not None]
-    fig, axes_ = plt.subplots(1, len(have), figsize=(4.3 * len(have), 4.6))
-    axes = dict(zip(have, np.atleast_1d(axes_), strict=True))
+    panels = []
     for c, (p, lam2p, second) in conds.items():
         if p is None:
             body.append(f"| {c} | not in the text | | - / {lam2p} | | {OUTCOME_TEXT[c]} | | | |")
@@ -156,33 +148,14 @@ def _restart_table(conds: dict, label: str, fig_dir: Path) -> Study:
             f"{OUTCOME_TEXT[c]} | {mm(r.final_pose) if r.outcome == 'stopped' else '-'} | "
             f"{mm(second) if second else '-'} | {dist} |"
         )
-        _draw_restart(axes[c], c, p, lam2p, second, r, ours)
-    axes[have[0]].set_ylabel("y [mm]")
-    fig.suptitle(
+        panels.append((f"condition {c} ({LABELS[c]}), lambda2' = {lam2p}", p, second, r, ours))
+    name = f"figures/fig6-conditions-{label.lower()}.png"
+    title = (
         f"{label}: restart from the reported first singular point with the reported lambda2' "
         f"(lambda1 = 0.1, u2max = pi/6)"
     )
-    fig.tight_layout()
-    name = f"fig6-conditions-{label.lower()}.png"
-    save(fig, fig_dir / name)
-    body += ["", f"![{label}](figures/{name})", ""]
-    return Study.of(body, rows)
-
-
-def _draw_restart(ax, c, p, lam2p, second, r, ours: str) -> None:
-    """One condition's panel: our restart, the reported first and second stops, the goal."""
-    ax.plot(r.x * 1e3, r.y * 1e3, color="tab:blue", lw=1.5, label=f"ours: {ours}")
-    ax.plot(p[0] * 1e3, p[1] * 1e3, "X", color="black", ms=9, label="first stop (text)")
-    if second:
-        ax.plot(second[0] * 1e3, second[1] * 1e3, "s", mfc="none", color="tab:red", ms=10, label="second stop (text)")
-    ax.plot(r.x[-1] * 1e3, r.y[-1] * 1e3, "*", color="tab:blue", ms=12)
-    ax.plot(0, 0, "+", color="black", ms=12, mew=2)
-    ax.axvline(0, color="grey", lw=0.6, ls=":")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"condition {c} ({LABELS[c]}), lambda2' = {lam2p}", fontsize=10)
-    ax.set_xlabel("x [mm]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    body += ["", f"![{label}]({name})", ""]
+    return Study.of(body, rows, [Figure(name, "condition_restarts", (panels, title))])
 
 
 def conditions_b_recovered_starts() -> Study:
@@ -199,11 +172,10 @@ def conditions_b_recovered_starts() -> Study:
         "",
         "Parameters (Table 6.1 is lost): L = 256 mm, u2max = pi/6, n = 2, lambda = 0.5, lambda1 = lambda2 = "
         "0.1, u1' = 20 mm/s, control period 10 ms, stop at |u1| < 1 mm/s. Starts are found by backward "
-        "shooting from the reported first stop (`pgr.app.report.initial_poses.starts_reaching`: the closed loop "
-        "integrated "
-        "backward from just off the singular surface at the reported position; each candidate checked by a "
-        "forward run), with |theta0| <= pi and at least 0.3 m from the stop. Condition 1 uses the "
-        "experiment's stop (the simulation's is not in the text).",
+        "shooting from the reported first stop (`pgr.studies.reproduction.initial_poses.starts_reaching`: the "
+        "closed loop integrated backward from just off the singular surface at the reported position; each "
+        "candidate checked by a forward run), with |theta0| <= pi and at least 0.3 m from the stop. Condition 1 "
+        "uses the experiment's stop (the simulation's is not in the text).",
         "",
         "| condition | recovered start (mm, mm, rad) | region at the start (ours / text) | first stop | "
         "distance (mm) | full run with lambda2 switching | lambda2' |",

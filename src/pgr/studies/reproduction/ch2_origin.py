@@ -17,21 +17,17 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
-from pgr.app.plotting import multi_trajectory_figure, save, trajectory_figure
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.reference import reference_simulate
 from pgr.library.simulation.single import simulate
+from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
 if TYPE_CHECKING:
-    from pgr.app.config.scenario import Scenario
     from pgr.library.simulation.result import SimulationResult
 
 __all__ = ["run", "lyapunov_study", "integration_check"]
@@ -72,10 +68,11 @@ def lyapunov_study(gains: PGROriginGains, starts: np.ndarray, h: float, duration
     }
 
 
-def integration_check(scenario_name: str) -> dict:
-    """Max distance between pgr's exact-arc run and the solve_ivp reference, over the run."""
-    sc = load_scenario(builtin_scenario_path(scenario_name))
-    r = run_scenario(sc)
+def integration_check(ctx: Context, scenario_name: str) -> dict:
+    """Max distance between pgr's exact-arc run of the shipped scenario ``scenario_name`` and the solve_ivp
+    reference, over the run."""
+    sc = ctx.scenario(scenario_name)
+    r = ctx.run_scenario(sc)
     ref = reference_simulate(sc.model, sc.controller(), sc.start, duration=r.time, control_period=sc.control_period)
     pos = np.hypot(r.x - ref[: len(r.x), 0], r.y - ref[: len(r.x), 1])
     head = np.abs(r.theta - ref[: len(r.x), 2])
@@ -89,35 +86,36 @@ def _random_starts(n: int, seed: int, span: float) -> np.ndarray:
     )
 
 
-def run(out: Path, quick: bool) -> Section:
-    fig_dir = out / "figures"
-    fig22 = [load_scenario(builtin_scenario_path(f"fig2-2-state{i}")) for i in range(1, 7)]
-    fig24 = load_scenario(builtin_scenario_path("fig2-4"))
-    several_starts = fig2_2_several_starts(fig_dir, fig22)
-    experiment_start, r24 = fig2_4_experiment_start(fig_dir, fig24)
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Chapter 2", its studies in the order of the report."""
+    fig22 = [ctx.scenario(f"fig2-2-state{i}") for i in range(1, 7)]
+    fig24 = ctx.scenario("fig2-4")
+    several_starts = fig2_2_several_starts(ctx, fig22)
+    experiment_start, r24 = fig2_4_experiment_start(ctx, fig24)
     return section(
         "Chapter 2: PGR to the origin, two-wheeled robot",
         [
             several_starts,
             experiment_start,
             lyapunov_function_2_11(quick, fig24.gains, fig22[0].gains),
-            simulator_against_solve_ivp(),
-            y_axis_oscillation(fig_dir, quick, fig24.gains, fig22[0].gains),
+            simulator_against_solve_ivp(ctx),
+            y_axis_oscillation(quick, fig24.gains, fig22[0].gains),
             car_without_steering_limit(fig24, r24.time),
         ],
     )
 
 
-def fig2_2_several_starts(fig_dir: Path, scs: list[Scenario]) -> Study:
+def fig2_2_several_starts(ctx: Context, scs: list[Any]) -> Study:
     """Fig. 2.2: the six shipped starts ``fig2-2-state1`` ... ``fig2-2-state6``, all should converge."""
-    res = [run_scenario(s) for s in scs]
+    res = [ctx.run_scenario(s) for s in scs]
     labels = [
         f"state {i + 1}: start ({s.start[0]:g}, {s.start[1]:g}, {s.start[2]:.2f}), n = {s.gains.n:g}"
         for i, s in enumerate(scs)
     ]
-    save(
-        multi_trajectory_figure(res, labels, "Fig. 2.2: two-wheeled PGR-O, lambda = 4, lambda1 = 2, lambda2 = 1"),
-        fig_dir / "fig2-2.png",
+    figure = Figure(
+        "figures/fig2-2.png",
+        "trajectories",
+        (res, labels, "Fig. 2.2: two-wheeled PGR-O, lambda = 4, lambda1 = 2, lambda2 = 1"),
     )
     conv = sum(r.outcome == "converged" for r in res)
     fwd_back = [i + 1 for i, r in enumerate(res) if r.u1[0] > 0 and r.events_of("reversal")]
@@ -147,18 +145,18 @@ def fig2_2_several_starts(fig_dir: Path, scs: list[Scenario]) -> Study:
             f"{r.outcome} | {r.time:.2f} | {len(r.events_of('reversal'))} | {fb} |"
         )
     body += ["", "![Fig. 2.2](figures/fig2-2.png)", ""]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def fig2_4_experiment_start(fig_dir: Path, sc: Scenario) -> tuple[Study, SimulationResult]:
+def fig2_4_experiment_start(ctx: Context, sc: Any) -> tuple[Study, SimulationResult]:
     """Fig. 2.4: the experiment's start; where the robot stops backing up. Returns the study and the run."""
-    r = run_scenario(sc)
+    r = ctx.run_scenario(sc)
     rev = r.events_of("reversal")
-    save(
-        trajectory_figure(
-            r, "Fig. 2.4: start (-0.7 m, 0.3 m, pi), n = 2, lambda = lambda1 = lambda2 = 0.1", kind="unicycle"
-        ),
-        fig_dir / "fig2-4.png",
+    figure = Figure(
+        "figures/fig2-4.png",
+        "trajectory",
+        (r, "Fig. 2.4: start (-0.7 m, 0.3 m, pi), n = 2, lambda = lambda1 = lambda2 = 0.1"),
+        {"kind": "unicycle"},
     )
     turn_x = rev[0].pose[0] if rev else float("nan")
     rows = [
@@ -190,7 +188,7 @@ def fig2_4_experiment_start(fig_dir: Path, sc: Scenario) -> tuple[Study, Simulat
         "![Fig. 2.4](figures/fig2-4.png)",
         "",
     ]
-    return Study.of(body, rows), r
+    return Study.of(body, rows, [figure]), r
 
 
 def lyapunov_function_2_11(quick: bool, fig24_gains: PGROriginGains, fig22_gains: PGROriginGains) -> Study:
@@ -243,9 +241,9 @@ def lyapunov_function_2_11(quick: bool, fig24_gains: PGROriginGains, fig22_gains
     return Study.of(body)
 
 
-def simulator_against_solve_ivp() -> Study:
+def simulator_against_solve_ivp(ctx: Context) -> Study:
     """The exact-arc simulator against DOP853 at rtol = 1e-12 on the runs of Figs. 2.4 and 5.5."""
-    checks = {n: integration_check(n) for n in ("fig2-4", "fig5-5")}
+    checks = {n: integration_check(ctx, n) for n in ("fig2-4", "fig5-5")}
     body = [
         "### The simulator against a tight-tolerance solve_ivp run",
         "",
@@ -261,16 +259,18 @@ def simulator_against_solve_ivp() -> Study:
     return Study.of(body)
 
 
-def y_axis_oscillation(fig_dir: Path, quick: bool, fig24_gains: PGROriginGains, fig22_gains: PGROriginGains) -> Study:
+def y_axis_oscillation(quick: bool, fig24_gains: PGROriginGains, fig22_gains: PGROriginGains) -> Study:
     """Finding: theta_r = atan(n y / x) is discontinuous on x = 0 and the law slides along the y-axis."""
     u = Unicycle()
     ys = []
     for h in (0.01, 0.001):
         ry = simulate(u, PGROrigin(fig22_gains, u), (0.0, 1.0, 0.0), duration=30.0, control_period=h)
         ys.append((h, ry))
-    save(
-        trajectory_figure(ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s", kind="unicycle"),
-        fig_dir / "yaxis-sliding.png",
+    figure = Figure(
+        "figures/yaxis-sliding.png",
+        "trajectory",
+        (ys[0][1], "Start on the y-axis (0, 1 m, 0), Fig. 2.2 gains, h = 0.01 s"),
+        {"kind": "unicycle"},
     )
     n_rand = 50 if quick else 200
     stats = _random_start_convergence(_random_starts(n_rand, seed=2, span=2.0), fig24_gains, fig22_gains)
@@ -306,10 +306,12 @@ def y_axis_oscillation(fig_dir: Path, quick: bool, fig24_gains: PGROriginGains, 
     for label, dur, cn, osc in stats:
         body.append(f"| {label} | {dur:g} | {cn} of {n_rand} | {osc} |")
     body += ["", "![y-axis](figures/yaxis-sliding.png)", ""]
-    return Study.of(body)
+    return Study.of(body, figures=[figure])
 
 
-def _random_start_convergence(starts: np.ndarray, fig24_gains, fig22_gains) -> list[tuple[str, float, int, int]]:
+def _random_start_convergence(
+    starts: np.ndarray, fig24_gains: PGROriginGains, fig22_gains: PGROriginGains
+) -> list[tuple[str, float, int, int]]:
     """(gains, horizon, converged, oscillating across the y-axis) of unicycle runs from ``starts``."""
     u = Unicycle()
     stats = []
@@ -324,7 +326,7 @@ def _random_start_convergence(starts: np.ndarray, fig24_gains, fig22_gains) -> l
     return stats
 
 
-def car_without_steering_limit(fig24: Scenario, unicycle_time: float) -> Study:
+def car_without_steering_limit(fig24: Any, unicycle_time: float) -> Study:
     """The car-like law (4-14), (4-15) without a steering limit from Fig. 2.4's start: the unicycle's loop."""
     car = Car(0.256)
     rc = simulate(car, PGROrigin(fig24.gains, car), fig24.start, duration=300.0, control_period=0.01)

@@ -3,10 +3,10 @@
 :func:`run` makes the section "Chapters 5-6" of the report, one function per study, in this order
 (each checks a claim of the dissertation, see NOTES.md section 3):
 
-* Chapter 5 (:mod:`pgr.app.report.ch5_switching`): Fig. 5.5 with switching (Section 5.2);
+* Chapter 5 (:mod:`pgr.studies.reproduction.ch5_switching`): Fig. 5.5 with switching (Section 5.2);
   Figs. 5.3/5.4 (starts outside D1/D2 stop) and 5.6/5.7 (switching); Figs. 5.1/5.2, the singular
   surfaces and which starts reach them (Section 5.1);
-* conditions 1-4 of Sections 6.4-6.6 (:mod:`pgr.app.report.ch6_conditions`): restarts from the
+* conditions 1-4 of Sections 6.4-6.6 (:mod:`pgr.studies.reproduction.ch6_conditions`): restarts from the
   reported first stops with the reported lambda2', simulation (a, Figs. 6.12-6.15) and experiment
   (a, Figs. 6.16-6.19), and initial poses recovered by backward shooting (b);
 * here, Section 6.1.3: :func:`ftheta_four_cases` (F(theta) (6-7) in the four cases, Figs. 6.3-6.7),
@@ -17,30 +17,13 @@
   paper's gains and the automatic choice.
 
 The car, gains and helpers shared with the other two modules are in
-:mod:`pgr.app.report.saturated_car`.
+:mod:`pgr.studies.reproduction.saturated_car`.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-from pgr.app.plotting import save
-from pgr.app.plotting.analysis import ftheta_figure, regions_figure, restart_figure
-from pgr.app.report.ch5_switching import (
-    fig5_5_with_switching,
-    figs5_1_5_2_singular_surfaces,
-    figs5_3_to_5_7_outside_d1_d2,
-)
-from pgr.app.report.ch6_conditions import (
-    CONDITIONS_EXP,
-    CONDITIONS_SIM,
-    conditions_a_experiment,
-    conditions_a_simulation,
-    conditions_b_recovered_starts,
-)
-from pgr.app.report.saturated_car import CAR, GAINS, U1P, mm, outcome_in_words, simulate_car
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.analysis import (
     analyze_restart,
     circle_singular_points,
@@ -52,6 +35,20 @@ from pgr.library.analysis import (
 )
 from pgr.library.hybrid.switching import SwitchingConfig, switch_gains
 from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.studies.reproduction.ch5_switching import (
+    fig5_5_with_switching,
+    figs5_1_5_2_singular_surfaces,
+    figs5_3_to_5_7_outside_d1_d2,
+)
+from pgr.studies.reproduction.ch6_conditions import (
+    CONDITIONS_EXP,
+    CONDITIONS_SIM,
+    conditions_a_experiment,
+    conditions_a_simulation,
+    conditions_b_recovered_starts,
+)
+from pgr.studies.reproduction.saturated_car import CAR, GAINS, U1P, mm, outcome_in_words, simulate_car
+from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
 __all__ = [
     "run",
@@ -69,27 +66,27 @@ COND3_GAINS = PGROriginGains(2, 0.5, 0.1, 0.5346)
 COND3_EXTENDED_GAINS = PGROriginGains(2, 0.5, 0.2, 0.5346)
 
 
-def run(out: Path, quick: bool) -> Section:
-    fig_dir = out / "figures"
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Chapters 5-6", its studies in the order of the report."""
     return section(
         "Chapters 5-6: singular points, gain switching, steering saturation",
         [
-            fig5_5_with_switching(fig_dir),
-            figs5_3_to_5_7_outside_d1_d2(fig_dir),
-            figs5_1_5_2_singular_surfaces(fig_dir, quick),
-            conditions_a_simulation(fig_dir),
-            conditions_a_experiment(fig_dir),
+            fig5_5_with_switching(),
+            figs5_3_to_5_7_outside_d1_d2(),
+            figs5_1_5_2_singular_surfaces(quick),
+            conditions_a_simulation(),
+            conditions_a_experiment(),
             conditions_b_recovered_starts(),
-            ftheta_four_cases(fig_dir),
-            ftheta_condition_3(fig_dir),
-            fig6_8_region_division(fig_dir),
-            prediction_against_simulation(fig_dir, quick),
-            fig6_23_extended_switching(fig_dir),
+            ftheta_four_cases(),
+            ftheta_condition_3(),
+            fig6_8_region_division(),
+            prediction_against_simulation(quick),
+            fig6_23_extended_switching(),
         ],
     )
 
 
-def ftheta_four_cases(fig_dir: Path) -> Study:
+def ftheta_four_cases() -> Study:
     """F(theta) (6-7) for a right-circle centre in each case of Section 6.1.3 (Figs. 6.4-6.7)."""
     R = min_turning_radius(CAR)
     g_an = PGROriginGains(2, 0.5, 0.1, 0.5)
@@ -109,13 +106,12 @@ def ftheta_four_cases(fig_dir: Path) -> Study:
         "| figure | centre (mm) | case | roots in (-pi, 0) | roots in (0, pi) | text | e | f |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    figures = []
     for name, c, case, text in cases:
         roots = circle_singular_points(c, R, g_an)
         lm = f_theta_landmarks(c, R, g_an)
-        save(
-            ftheta_figure(c, R, g_an, roots, title=f"{name}: {case}, centre ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) mm"),
-            fig_dir / f"{name}.png",
-        )
+        title = f"{name}: {case}, centre ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) mm"
+        figures.append(Figure(f"figures/{name}.png", "f_theta", (c, R, g_an, roots), {"title": title}))
         body.append(
             f"| {name} | ({c[0] * 1e3:.0f}, {c[1] * 1e3:.0f}) | {case} | {sum(r < 0 for r in roots)} | "
             f"{sum(r > 0 for r in roots)} | {text} | {lm['e']:.3f} | {lm['f']:.3f} |"
@@ -126,10 +122,10 @@ def ftheta_four_cases(fig_dir: Path) -> Study:
         "![Fig. 6.6](figures/fig6-6.png) ![Fig. 6.7](figures/fig6-7.png)",
         "",
     ]
-    return Study.of(body)
+    return Study.of(body, figures=figures)
 
 
-def ftheta_condition_3(fig_dir: Path) -> Study:
+def ftheta_condition_3() -> Study:
     """Figs. 6.21, 6.22: F(theta) at condition 3's stop, three roots in (0, pi) with lambda1 = 0.1, one with 0.2."""
     R = min_turning_radius(CAR)
     c3 = turning_circles(*CONDITIONS_SIM[3][0], R)[1]
@@ -137,16 +133,20 @@ def ftheta_condition_3(fig_dir: Path) -> Study:
     r22 = circle_singular_points(c3, R, COND3_EXTENDED_GAINS)
     f21 = f_theta_landmarks(c3, R, COND3_GAINS)["f"]
     f22 = f_theta_landmarks(c3, R, COND3_EXTENDED_GAINS)["f"]
-    save(
-        ftheta_figure(c3, R, COND3_GAINS, r21, title="Fig. 6.21: condition 3, lambda1 = 0.1, lambda2' = 0.5346"),
-        fig_dir / "fig6-21.png",
-    )
-    save(
-        ftheta_figure(
-            c3, R, COND3_EXTENDED_GAINS, r22, title="Fig. 6.22: condition 3, lambda1' = 0.2, lambda2' = 0.5346"
+    figures = [
+        Figure(
+            "figures/fig6-21.png",
+            "f_theta",
+            (c3, R, COND3_GAINS, r21),
+            {"title": "Fig. 6.21: condition 3, lambda1 = 0.1, lambda2' = 0.5346"},
         ),
-        fig_dir / "fig6-22.png",
-    )
+        Figure(
+            "figures/fig6-22.png",
+            "f_theta",
+            (c3, R, COND3_EXTENDED_GAINS, r22),
+            {"title": "Fig. 6.22: condition 3, lambda1' = 0.2, lambda2' = 0.5346"},
+        ),
+    ]
     n21, n22 = sum(r > 0 for r in r21), sum(r > 0 for r in r22)
     rows = [
         Row(
@@ -173,10 +173,10 @@ def ftheta_condition_3(fig_dir: Path) -> Study:
         "![Fig. 6.21](figures/fig6-21.png) ![Fig. 6.22](figures/fig6-22.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, figures)
 
 
-def fig6_8_region_division(fig_dir: Path) -> Study:
+def fig6_8_region_division() -> Study:
     """Fig. 6.8, the region division, with the right-circle centres at the conditions' first stops."""
     R = min_turning_radius(CAR)
     marks = []
@@ -186,14 +186,16 @@ def fig6_8_region_division(fig_dir: Path) -> Study:
         marks.append((*turning_circles(*p, R)[1], f"cond. {c} (sim)"))
     for c, (p, _l, _s) in CONDITIONS_EXP.items():
         marks.append((*turning_circles(*p, R)[1], f"cond. {c} (exp)"))
-    save(
-        regions_figure(R, marks, title="Fig. 6.8 with the right-circle centres at the conditions' first stops"),
-        fig_dir / "fig6-8.png",
+    figure = Figure(
+        "figures/fig6-8.png",
+        "regions",
+        (R, marks),
+        {"title": "Fig. 6.8 with the right-circle centres at the conditions' first stops"},
     )
-    return Study.of(["### Fig. 6.8: the region division", "", "![Fig. 6.8](figures/fig6-8.png)", ""])
+    return Study.of(["### Fig. 6.8: the region division", "", "![Fig. 6.8](figures/fig6-8.png)", ""], figures=[figure])
 
 
-def _restart_situations(quick: bool):
+def _restart_situations(quick: bool) -> list[tuple]:
     """Restart situations over circle centres in all quadrants and regions: prediction and simulation."""
     R = CAR.min_turning_radius
     ks = (-2.2, -1.4, -0.6, -0.2, 0.2, 0.6, 1.4, 2.2) if not quick else (-1.6, -0.5, 0.5, 1.6)
@@ -239,7 +241,7 @@ def _why(a, r) -> str:
     return ""
 
 
-def prediction_against_simulation(fig_dir: Path, quick: bool) -> Study:
+def prediction_against_simulation(quick: bool) -> Study:
     """Does the analysis agree with simulation? The roots of F against simulated restarts over a grid."""
     grid = _restart_situations(quick)
     agree = 0
@@ -268,7 +270,14 @@ def prediction_against_simulation(fig_dir: Path, quick: bool) -> Study:
             "",
         )
     ]
-    _agreement_figure(grid, agree, fig_dir / "agreement.png")
+    # each situation around its circle centre: shape = prediction, filled red = disagreement
+    figures = [
+        Figure(
+            "figures/agreement.png",
+            "restart_agreement",
+            ([(c, a.prediction, _agrees(a, r)) for c, *_, a, r in grid], min_turning_radius(CAR)),
+        )
+    ]
     why_counts: dict[str, int] = {}
     for _a, _r, w in dis:
         why_counts[w] = why_counts.get(w, 0) + 1
@@ -305,50 +314,14 @@ def prediction_against_simulation(fig_dir: Path, quick: bool) -> Study:
         "",
     ]
     if dis:
-        body += _disagreements_in_detail(dis, fig_dir)
-    return Study.of(body, rows)
+        detail, figure = _disagreements_in_detail(dis)
+        body += detail
+        figures.append(figure)
+    return Study.of(body, rows, figures)
 
 
-def _agreement_figure(grid, agree: int, path: Path) -> None:
-    """Each restart situation around its circle centre: shape = prediction, filled red = disagreement."""
-    import matplotlib.pyplot as plt
-
-    R = min_turning_radius(CAR)
-    fig, ax = plt.subplots(figsize=(7.5, 7))
-    slot: dict[tuple[float, float], int] = {}
-    off = 0.12 * R
-    for c, *_, a, r in grid:
-        ok = _agrees(a, r)
-        i = slot.get(c, 0)
-        slot[c] = i + 1
-        dx, dy = ((-off, -off), (off, -off), (-off, off), (off, off))[i % 4]
-        ax.plot(
-            c[0] + dx,
-            c[1] + dy,
-            "o" if a.prediction == "converges" else "s",
-            color="tab:green" if ok else "tab:red",
-            mfc="none" if ok else "tab:red",
-            ms=6,
-        )
-    for v in (-R, R):
-        ax.axvline(v, color="black", lw=0.8)
-        ax.axhline(v, color="black", lw=0.8)
-    ax.set_aspect("equal")
-    ax.set_xlabel("right-circle centre x (m)")
-    ax.set_ylabel("right-circle centre y (m)")
-    ax.set_title(
-        f"prediction vs simulation: {agree}/{len(grid)} agree\n(circle: predicted to converge, square: second "
-        "stop; filled red = disagreement;\nthe situations of one centre are drawn around it)",
-        fontsize=10,
-    )
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    save(fig, path)
-
-
-def _disagreements_in_detail(dis, fig_dir: Path) -> list[str]:
+def _disagreements_in_detail(dis: list[tuple]) -> tuple[list[str], Figure]:
     """The first disagreements as a table, and the first one drawn on its circle."""
-    R = min_turning_radius(CAR)
     body = [
         "A few disagreements in detail:",
         "",
@@ -359,15 +332,17 @@ def _disagreements_in_detail(dis, fig_dir: Path) -> list[str]:
         body.append(f"| {mm(a.pose)} | {a.region} | {a.prediction} | {r.outcome} at {mm(r.final_pose)} | {w} |")
     body.append("")
     a0, r0, _w = dis[0]
-    save(
-        restart_figure(a0, R, r0, title=f"a disagreement: predicted {a0.prediction}, simulated {r0.outcome}"),
-        fig_dir / "agreement-example.png",
+    figure = Figure(
+        "figures/agreement-example.png",
+        "restart",
+        (a0, min_turning_radius(CAR), r0),
+        {"title": f"a disagreement: predicted {a0.prediction}, simulated {r0.outcome}"},
     )
     body += ["![a disagreement](figures/agreement-example.png)", ""]
-    return body
+    return body, figure
 
 
-def fig6_23_extended_switching(fig_dir: Path) -> Study:
+def fig6_23_extended_switching() -> Study:
     """Section 6.7, Fig. 6.23: condition 3 with the text's extended gains and the automatic choice."""
     p3 = CONDITIONS_SIM[3][0]
     p3e = CONDITIONS_EXP[3][0]
@@ -378,7 +353,7 @@ def fig6_23_extended_switching(fig_dir: Path) -> Study:
         d2 = switch_gains(p, GAINS, -1.0, SwitchingConfig("lambda2", U1P), CAR)
         de = switch_gains(p, GAINS, -1.0, SwitchingConfig("extended", U1P), CAR)
         dec_auto[lab] = (d2, simulate_car(d2.gains, p), de, simulate_car(de.gains, p))
-    _fig6_23(dec_auto, r_paper0, r_paper, fig_dir / "fig6-23.png")
+    figure = Figure("figures/fig6-23.png", "extended_switching", (dec_auto, r_paper0, r_paper))
     d2, r2, de, re = dec_auto["experiment stop"]
     rows = [
         Row(
@@ -425,50 +400,4 @@ def fig6_23_extended_switching(fig_dir: Path) -> Study:
         "![Fig. 6.23](figures/fig6-23.png)",
         "",
     ]
-    return Study.of(body, rows)
-
-
-def _fig6_23(dec_auto: dict, r_paper0, r_paper, path: Path) -> None:
-    """Fig. 6.23: restarts from condition 3's two stops, lambda2 only against extended switching."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
-    for ax, (lab, (d2, r2, de, re)) in zip(axes, dec_auto.items(), strict=True):
-        for r_, col, lw, txt in (
-            (r2, "tab:red", 4.0, f"lambda2 by (5-4) only ({d2.gains.lambda2:.4f}): {r2.outcome}"),
-            (
-                re,
-                "tab:green",
-                1.6,
-                f"automatic extended: lambda1' = {de.gains.lambda1:.3f}, "
-                f"lambda2' = {de.gains.lambda2:.4f}: {re.outcome}",
-            ),
-        ):
-            ax.plot(r_.x * 1e3, r_.y * 1e3, color=col, lw=lw, alpha=0.6 if lw > 2 else 1.0, label=txt)
-            ax.plot(r_.x[-1] * 1e3, r_.y[-1] * 1e3, "*", color=col, ms=13)
-        if lab == "simulation stop":
-            ax.plot(
-                r_paper0.x * 1e3,
-                r_paper0.y * 1e3,
-                ":",
-                color="black",
-                lw=2,
-                label=f"text's lambda1 = 0.1, lambda2' = 0.5346: {r_paper0.outcome}",
-            )
-            ax.plot(r_paper0.x[-1] * 1e3, r_paper0.y[-1] * 1e3, "X", color="black", ms=10)
-            ax.plot(
-                r_paper.x * 1e3,
-                r_paper.y * 1e3,
-                "--",
-                color="tab:blue",
-                label=f"text's lambda1' = 0.2, lambda2' = 0.5346: {r_paper.outcome}",
-            )
-        ax.plot(0, 0, "+", color="black", ms=12, mew=2)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("x [mm]")
-        ax.set_title(f"condition 3, restart from the {lab}", fontsize=10)
-        ax.legend(fontsize=8, loc="best")
-    axes[0].set_ylabel("y [mm]")
-    fig.tight_layout()
-    save(fig, path)
+    return Study.of(body, rows, [figure])

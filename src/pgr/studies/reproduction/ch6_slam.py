@@ -20,9 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
-from pgr.app.plotting import save
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.datasets.loaders import find_data_dir, load_mrclam, load_victoria_park, mrclam_robots
 from pgr.library.estimation.features import evaluate_extractor
 from pgr.library.estimation.laser import LaserParams, Site
@@ -33,7 +30,9 @@ from pgr.library.models import Car
 from pgr.library.simulation.closed_loop import simulate_closed_loop
 from pgr.library.simulation.estimators import EstimationSpec, EstimatorConfig
 from pgr.library.simulation.single import simulate
-from pgr.studies.dataset_runs import run_mrclam, run_victoria_park
+from pgr.studies.consistency import simulate_landmark_run
+from pgr.studies.dataset_runs import run_mrclam, run_mrclam_team, run_victoria_park
+from pgr.studies.reproduction.study import Context, Figure, Output, Row, Section, Study, section
 
 __all__ = [
     "run",
@@ -77,39 +76,38 @@ def _site_for(paths: list[np.ndarray], seed: int = 7, clearance: float = 0.45) -
     return Site(pipes=pts)
 
 
-def _nees_study(runs: int, steps: int):
+def _nees_study(runs: int, steps: int) -> np.ndarray:
     """Pose NEES of the filter on a simulated unicycle with known association."""
-    from pgr.studies.consistency import simulate_landmark_run
-
     return np.array([simulate_landmark_run(seed, "known", steps)[0] for seed in range(runs)])
 
 
-def run(out: Path, quick: bool, data_dir=None) -> Section:
-    fig_dir = out / "figures"
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Section 6.3", its studies in the order of the report; the real datasets are looked for
+    in ``ctx.data_dir`` (:func:`pgr.library.datasets.loaders.find_data_dir`)."""
     studies = [
-        fig6_11_closed_loop(fig_dir),
-        closed_loop_from_stopping_starts(fig_dir, quick),
-        circle_features(fig_dir, quick),
-        ekf_slam_consistency(fig_dir, quick),
+        fig6_11_closed_loop(ctx),
+        closed_loop_from_stopping_starts(quick),
+        circle_features(quick),
+        ekf_slam_consistency(quick),
     ]
-    data = find_data_dir(data_dir)
+    data = find_data_dir(ctx.data_dir)
     if data is None:
         return section(TITLE, [*studies, datasets_missing()])
     if quick:
         studies.append(Study.of(["*Quick mode: Victoria Park is skipped and MRCLAM runs robot 1 only.*", ""]))
-    studies.append(victoria_park_whole_run(out, data / "victoria_park", quick))
-    studies.append(mrclam_dataset6(fig_dir, data / "mrclam" / "MRCLAM_Dataset6", quick))
+    studies.append(victoria_park_whole_run(data / "victoria_park", quick))
+    studies.append(mrclam_dataset6(data / "mrclam" / "MRCLAM_Dataset6", quick))
     return section(TITLE, studies)
 
 
-def fig6_11_closed_loop(fig_dir: Path) -> Study:
+def fig6_11_closed_loop(ctx: Context) -> Study:
     """Fig. 6.11: the shipped scenario ``fig6-11-closed-loop``, PGR-O on the EKF-SLAM estimate."""
-    from pgr.app.plotting.slam import closed_loop_figure
-
-    sc = load_scenario(builtin_scenario_path("fig6-11-closed-loop"))
-    r = run_scenario(sc)
+    sc = ctx.scenario("fig6-11-closed-loop")
+    r = ctx.run_scenario(sc)
     m = r.estimate.metrics
-    save(closed_loop_figure(r, "Fig. 6.11: PGR-O on the EKF-SLAM estimate, Fig. 5.5 start"), fig_dir / "fig6-11.png")
+    figure = Figure(
+        "figures/fig6-11.png", "closed_loop", (r, "Fig. 6.11: PGR-O on the EKF-SLAM estimate, Fig. 5.5 start")
+    )
     rows = [
         Row(
             "Fig. 6.11: closed loop PGR-O + EKF-SLAM reaches the goal",
@@ -139,10 +137,10 @@ def fig6_11_closed_loop(fig_dir: Path) -> Study:
         "![Fig. 6.11](figures/fig6-11.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def closed_loop_from_stopping_starts(fig_dir: Path, quick: bool) -> Study:
+def closed_loop_from_stopping_starts(quick: bool) -> Study:
     """The starts of Figs. 5.3/5.4 (each stops without switching) with EKF-SLAM and lambda2 switching."""
     starts = STARTS[:4] if quick else STARTS
     sw = SwitchingConfig("lambda2", 0.03)
@@ -176,7 +174,7 @@ def closed_loop_from_stopping_starts(fig_dir: Path, quick: bool) -> Study:
             f" {mm['estimate_rmse_m'] * 1e3:.1f} | {mm['map_matched']} / {mm['map_spurious']},"
             f" {mm['map_rmse_m'] * 1e3:.1f} |"
         )
-    _closed_loop_starts_figure(starts, runs, site, fig_dir / "closed-loop-starts.png")
+    figure = Figure("figures/closed-loop-starts.png", "closed_loop_starts", (starts, runs, site.pipes))
     rows = [
         Row(
             "Closed loop from starts that need a switch (Figs. 5.3/5.4 starts)",
@@ -201,44 +199,15 @@ def closed_loop_from_stopping_starts(fig_dir: Path, quick: bool) -> Study:
         "![closed loop starts](figures/closed-loop-starts.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def _closed_loop_starts_figure(starts, runs, site: Site, path: Path) -> None:
-    """Truth (solid) and estimate (dashed) of each closed-loop run, its switches, the pipes."""
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(9, 7.5))
-    for i, (s, rr) in enumerate(zip(starts, runs, strict=True)):
-        c = f"C{i}"
-        ax.plot(rr.x, rr.y, color=c, lw=1.2)
-        ax.plot(rr.extra["est_x"], rr.extra["est_y"], "--", color=c, lw=0.8)
-        for e in rr.events:
-            if e.type == "gain_switch":
-                ax.plot(e.pose[0], e.pose[1], "x", color="tab:red", ms=8)
-        ax.plot(s[0], s[1], "s", color=c, ms=6)
-    for px, py, pr in site.pipes:
-        ax.add_patch(plt.Circle((px, py), max(pr, 0.06), color="#444444"))
-    ax.plot(0, 0, "*", color="#ff7f00", ms=14)
-    ax.set_aspect("equal")
-    ax.grid(alpha=0.3)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(
-        f"{len(starts)} starts of Figs. 5.3/5.4 with EKF-SLAM in the loop: solid = truth, dashed = estimate,"
-        " x = gain switch, dots = pipes",
-        fontsize=9,
-    )
-    fig.tight_layout()
-    save(fig, path)
-
-
-def circle_features(fig_dir: Path, quick: bool) -> Study:
+def circle_features(quick: bool) -> Study:
     """Circle features of a 115 mm pipe from the laser: detection rate, centre error, false positives."""
     t0 = time.perf_counter()
     ev = evaluate_extractor(scans=60 if quick else 200, known_radius=None)
     evk = evaluate_extractor(scans=60 if quick else 200, known_radius=0.0575)
-    _circle_features_figure(ev, evk, fig_dir / "circle-features.png")
+    figure = Figure("figures/circle-features.png", "circle_features", (ev, evk))
     fp = max(e["false_positives_per_scan"] for e in ev + evk)
     ftab = [
         "| noise (mm) | range (m) | detection | centre error, free radius (mm) | known radius (mm) |",
@@ -270,39 +239,11 @@ def circle_features(fig_dir: Path, quick: bool) -> Study:
         "![circle features](figures/circle-features.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def _circle_features_figure(ev: list[dict], evk: list[dict], path: Path) -> None:
-    """Detection rate and centre error against range, per noise level, free and known radius."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.3))
-    for ci, sigma in enumerate(sorted({e["noise_m"] for e in ev})):
-        a = [e for e in ev if e["noise_m"] == sigma]
-        b = [e for e in evk if e["noise_m"] == sigma]
-        rr_ = [e["range_m"] for e in a]
-        c = f"C{ci}"
-        axes[0].plot(rr_, [e["detection_rate"] for e in a], "o-", color=c, label=f"noise {sigma * 1e3:g} mm")
-        axes[1].plot(rr_, [e["centre_error_mm"] for e in a], "o-", color=c, label=f"{sigma * 1e3:g} mm, free radius")
-        axes[1].plot(rr_, [e["centre_error_mm"] for e in b], "s--", color=c, label=f"{sigma * 1e3:g} mm, known radius")
-    axes[0].set_xlabel("range to the pipe (m)")
-    axes[0].set_ylabel("detection rate (of visible pipes)")
-    axes[0].set_ylim(0, 1.05)
-    axes[0].legend(fontsize=8)
-    axes[1].set_xlabel("range to the pipe (m)")
-    axes[1].set_ylabel("mean centre error (mm)")
-    axes[1].legend(fontsize=7, ncol=2)
-    for a_ in axes:
-        a_.grid(alpha=0.3)
-    fig.suptitle("Circle features of a 115 mm pipe, URG-04LX geometry, walls and corners as clutter", fontsize=10)
-    fig.tight_layout()
-    save(fig, path)
-
-
-def ekf_slam_consistency(fig_dir: Path, quick: bool) -> Study:
+def ekf_slam_consistency(quick: bool) -> Study:
     """The average pose NEES of the filter over Monte-Carlo runs with known association, and its 95 % band."""
-    import matplotlib.pyplot as plt
     from scipy.stats import chi2
 
     runs, steps = (6, 600) if quick else (20, 1500)
@@ -310,16 +251,7 @@ def ekf_slam_consistency(fig_dir: Path, quick: bool) -> Study:
     lo, hi = chi2.ppf([0.025, 0.975], 3 * runs) / runs
     mean_t = N.mean(axis=0)
     inside = float(np.mean((mean_t[100:] > lo) & (mean_t[100:] < hi)))
-    fig, ax = plt.subplots(figsize=(9, 3.6))
-    ax.plot(np.arange(steps) * 0.05, mean_t, lw=0.8, label=f"average pose NEES over {runs} runs")
-    ax.axhline(3, color="k", lw=0.8)
-    ax.axhspan(lo, hi, color="#4daf4a", alpha=0.2, label="95 % band")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("NEES")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    save(fig, fig_dir / "nees.png")
+    figure = Figure("figures/nees.png", "nees", (np.arange(steps) * 0.05, mean_t, (lo, hi), runs))
     rows = [
         Row(
             "EKF-SLAM consistency: average pose NEES (3 expected)",
@@ -340,7 +272,7 @@ def ekf_slam_consistency(fig_dir: Path, quick: bool) -> Study:
         "![NEES](figures/nees.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
 def datasets_missing() -> Study:
@@ -356,20 +288,22 @@ def datasets_missing() -> Study:
     )
 
 
-def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
-    """Victoria Park (ACFR), the whole run, against GPS; ``None`` in quick mode or without the data."""
-    from pgr.app.plotting.slam import slam_figure
-    from pgr.app.writers.slam_outputs import write_slam_outputs
-
+def victoria_park_whole_run(vp: Path, quick: bool) -> Study | None:
+    """Victoria Park (ACFR), the whole run, against GPS, and its outputs in ``slam-victoria-park/`` (those of
+    ``pgr slam victoria-park``); ``None`` in quick mode or without the data."""
     if not (vp / "aa3_dr.mat").is_file() or quick:
         return None
     data_vp = load_victoria_park(vp)
     run_vp = run_victoria_park(data_vp)
     run_is = run_victoria_park(data_vp, backend="isam2") if _have_gtsam() else None
-    d_vp = out / "slam-victoria-park"
-    d_vp.mkdir(exist_ok=True)
-    s = write_slam_outputs(run_vp, d_vp)
-    slam_figure(run_vp, out / "figures" / "victoria-park.png", reference_label="GPS")
+    figure = Figure("figures/victoria-park.png", "slam", (run_vp,), {"reference_label": "GPS"})
+    output = Output("slam-victoria-park", "slam_outputs", (run_vp,))
+    # the counts of the outputs' summary.json
+    s = {
+        "steps": int(run_vp.counts.get("predictions", 0)),
+        "scans": int(run_vp.counts.get("scans", 0)),
+        "landmarks": int(run_vp.landmarks.shape[0]),
+    }
     mv = run_vp.metrics
     rows = [
         Row(
@@ -425,7 +359,7 @@ def victoria_park_whole_run(out: Path, vp: Path, quick: bool) -> Study | None:
         "![Victoria Park](figures/victoria-park.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure], [output])
 
 
 def _have_gtsam() -> bool:
@@ -436,7 +370,7 @@ def _have_gtsam() -> bool:
     return True
 
 
-def _cell(mode: str, r, key: str) -> str:
+def _cell(mode: str, r: object, key: str) -> str:
     """A cell of the side-by-side table: the metric to 3 decimals, "-" where the run did not happen or the
     metric has no meaning (the map of localisation, which holds the surveyed map)."""
     if key == "landmark_rmse_m" and mode == "localize":
@@ -449,77 +383,35 @@ def _cell(mode: str, r, key: str) -> str:
 MRCLAM_RUNS = (("slam", "known"), ("slam", "unknown"), ("localize", "known"))
 
 
-def mrclam_dataset6(fig_dir: Path, mr: Path, quick: bool) -> Study | None:
+def mrclam_dataset6(mr: Path, quick: bool) -> Study | None:
     """MRCLAM Dataset 6 (UTIAS): five robots (robot 1 in quick mode); SLAM with known and unknown association
     and localisation on the surveyed map, by the EKF and by iSAM2 side by side, beside dead reckoning, and the
     five robots in one iSAM2 (not in quick mode); ``None`` without the data."""
-    from pgr.app.plotting.slam import slam_figure
-    from pgr.studies.dataset_runs import run_mrclam_team
-
     if not (mr / "Barcodes.dat").is_file():
         return None
     smoother = _have_gtsam()
     backends = ("ekf", "isam2") if smoother else ("ekf",)
-    tab = [
-        "| robot | run | dead reckoning (m) | EKF path (m) | iSAM2 path (m) | EKF map (m) | iSAM2 map (m) |"
-        " EKF heading (rad) | EKF s | iSAM2 s |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    res = {}
     robots = mrclam_robots(mr)[:1] if quick else mrclam_robots(mr)
-    for k in robots:
-        d = load_mrclam(mr, k)
-        for mode, assoc in MRCLAM_RUNS:
-            for backend in backends:
-                if quick and backend == "isam2" and (mode, assoc) != ("slam", "known"):
-                    continue
-                res[(k, mode, assoc, backend)] = run_mrclam(d, assoc, backend=backend, mode=mode)
-            e, i = res[(k, mode, assoc, "ekf")], res.get((k, mode, assoc, "isam2"))
-
-            cells = [_cell(mode, r, key) for key in ("position_rmse_m", "landmark_rmse_m") for r in (e, i)]
-            tab.append(
-                f"| {k} | {mode}, {assoc} | {e.metrics['dead_reckoning_rmse_m']:.3f} | {' | '.join(cells)} |"
-                f" {_cell(mode, e, 'heading_rmse_rad')} | {e.seconds:.1f} |"
-                f" {'-' if i is None else f'{i.seconds:.1f}'} |"
-            )
-    slam_figure(res[(1, "slam", "known", "ekf")], fig_dir / "mrclam-robot1.png", reference_label="Vicon", aligned=False)
-
-    def mean(mode, assoc, backend, key="position_rmse_m"):
-        v = [r.metrics[key] for (k, m, a, b), r in res.items() if (m, a, b) == (mode, assoc, backend)]
-        return float(np.mean(v)) if v else None
-
+    res, tab = _mrclam_side_by_side(mr, robots, backends, quick)
+    figure = Figure(
+        "figures/mrclam-robot1.png",
+        "slam",
+        (res[(1, "slam", "known", "ekf")],),
+        {"reference_label": "Vicon", "aligned": False},
+    )
     means = [
         "| run | EKF mean path (m) | iSAM2 mean path (m) |",
         "|---|---|---|",
     ]
     for mode, assoc in MRCLAM_RUNS:
-        me, mi = mean(mode, assoc, "ekf"), mean(mode, assoc, "isam2")
+        me, mi = _mean(res, mode, assoc, "ekf"), _mean(res, mode, assoc, "isam2")
         means.append(f"| {mode}, {assoc} | {me:.3f} | {'-' if mi is None else f'{mi:.3f}'} |")
     team_lines: list[str] = []
     team = None
     if smoother and not quick:
         team = run_mrclam_team(mr, robots)
         alone = {k: res[(k, "slam", "known", "isam2")].metrics["position_rmse_m"] for k in robots}
-        team_lines = [
-            "**The five robots in one smoother** (`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot all"
-            " --backend isam2 --out DIR`): one iSAM2, one pose chain per robot from its own start pose, the"
-            " landmarks shared, the readings fed in time order. A robot alone cannot observe the heading error"
-            " its odometry made before its first landmark reading (the whole map turns with it); in the team"
-            " the others' readings of the same landmarks observe it.",
-            "",
-            "| robot | iSAM2 alone (m) | iSAM2 team (m) |",
-            "|---|---|---|",
-            *[
-                f"| {k} | {alone[k]:.3f} | {r.metrics['position_rmse_m']:.3f} |"
-                for k, r in zip(team.robots, team.runs, strict=True)
-            ],
-            f"| mean | {np.mean(list(alone.values())):.3f} |"
-            f" {np.mean([r.metrics['position_rmse_m'] for r in team.runs]):.3f} |",
-            "",
-            f"The team's map: landmark RMS {team.metrics['landmark_rmse_m']:.3f} m; {team.seconds:.1f} s for the"
-            " five robots together.",
-            "",
-        ]
+        team_lines = _team_lines(team, alone)
     body = [
         "### MRCLAM Dataset 6 (UTIAS): EKF and iSAM2 side by side, beside dead reckoning",
         "",
@@ -546,7 +438,7 @@ def mrclam_dataset6(fig_dir: Path, mr: Path, quick: bool) -> Study | None:
     known = [r.metrics for (k, m, a, b), r in res.items() if (m, a, b) == ("slam", "known", "ekf")]
     unk = [r.metrics for (k, m, a, b), r in res.items() if (m, a, b) == ("slam", "unknown", "ekf")]
     rows = _mrclam_rows(known, unk)
-    mi = mean("slam", "known", "isam2")
+    mi = _mean(res, "slam", "known", "isam2")
     team_mean = None if team is None else float(np.mean([r.metrics["position_rmse_m"] for r in team.runs]))
     if mi is not None:
         rows.append(
@@ -554,11 +446,68 @@ def mrclam_dataset6(fig_dir: Path, mr: Path, quick: bool) -> Study | None:
                 "MRCLAM Dataset 6, known association, iSAM2: path RMS error",
                 "(not in the dissertation)",
                 f"{mi:.2f} m mean" + ("" if team is None else f"; the robots in one smoother {team_mean:.2f} m"),
-                f"EKF {mean('slam', 'known', 'ekf'):.2f} m",
+                f"EKF {_mean(res, 'slam', 'known', 'ekf'):.2f} m",
                 "new",
             )
         )
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
+
+
+def _mrclam_side_by_side(mr: Path, robots: list[int], backends: tuple[str, ...], quick: bool) -> tuple[dict, list[str]]:
+    """The runs of :data:`MRCLAM_RUNS` of each robot by each backend (in quick mode iSAM2 only for SLAM with
+    known association), by (robot, mode, association, backend), and the lines of the side-by-side table."""
+    tab = [
+        "| robot | run | dead reckoning (m) | EKF path (m) | iSAM2 path (m) | EKF map (m) | iSAM2 map (m) |"
+        " EKF heading (rad) | EKF s | iSAM2 s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    res = {}
+    for k in robots:
+        d = load_mrclam(mr, k)
+        for mode, assoc in MRCLAM_RUNS:
+            for backend in backends:
+                if quick and backend == "isam2" and (mode, assoc) != ("slam", "known"):
+                    continue
+                res[(k, mode, assoc, backend)] = run_mrclam(d, assoc, backend=backend, mode=mode)
+            e, i = res[(k, mode, assoc, "ekf")], res.get((k, mode, assoc, "isam2"))
+
+            cells = [_cell(mode, r, key) for key in ("position_rmse_m", "landmark_rmse_m") for r in (e, i)]
+            tab.append(
+                f"| {k} | {mode}, {assoc} | {e.metrics['dead_reckoning_rmse_m']:.3f} | {' | '.join(cells)} |"
+                f" {_cell(mode, e, 'heading_rmse_rad')} | {e.seconds:.1f} |"
+                f" {'-' if i is None else f'{i.seconds:.1f}'} |"
+            )
+    return res, tab
+
+
+def _mean(res: dict, mode: str, assoc: str, backend: str, key: str = "position_rmse_m") -> float | None:
+    """The mean of ``key`` over the robots' runs of (mode, association, backend) in ``res``; ``None`` if none ran."""
+    v = [r.metrics[key] for (k, m, a, b), r in res.items() if (m, a, b) == (mode, assoc, backend)]
+    return float(np.mean(v)) if v else None
+
+
+def _team_lines(team: object, alone: dict[int, float]) -> list[str]:
+    """The five robots in one smoother beside each robot's iSAM2 alone (path RMS errors ``alone`` by robot)."""
+    return [
+        "**The five robots in one smoother** (`pgr slam mrclam DATA/mrclam/MRCLAM_Dataset6 --robot all"
+        " --backend isam2 --out DIR`): one iSAM2, one pose chain per robot from its own start pose, the"
+        " landmarks shared, the readings fed in time order. A robot alone cannot observe the heading error"
+        " its odometry made before its first landmark reading (the whole map turns with it); in the team"
+        " the others' readings of the same landmarks observe it.",
+        "",
+        "| robot | iSAM2 alone (m) | iSAM2 team (m) |",
+        "|---|---|---|",
+        *[
+            f"| {k} | {alone[k]:.3f} | {r.metrics['position_rmse_m']:.3f} |"
+            for k, r in zip(team.robots, team.runs, strict=True)
+        ],
+        f"| mean | {np.mean(list(alone.values())):.3f} |"
+        f" {np.mean([r.metrics['position_rmse_m'] for r in team.runs]):.3f} |",
+        "",
+        f"The team's map: landmark RMS {team.metrics['landmark_rmse_m']:.3f} m; {team.seconds:.1f} s for the"
+        " five robots together.",
+        "",
+    ]
 
 
 def _mrclam_rows(known: list[dict], unk: list[dict]) -> list[Row]:

@@ -9,19 +9,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
-from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
-from pgr.app.plotting import save, trajectory_figure
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.analysis import singular_surfaces
 from pgr.library.hybrid.rules import Termination
 from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.simulation.single import simulate
-
-if TYPE_CHECKING:
-    from pgr.app.config.scenario import Scenario
+from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
 __all__ = ["run", "PAPER_P1"]
 
@@ -41,29 +35,30 @@ def _stop(car, gains, start, h=0.01, stop_speed=1e-3):
     return r
 
 
-def run(out: Path, quick: bool) -> Section:
-    sc = load_scenario(builtin_scenario_path("fig5-5"))
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Chapters 4-5", its studies in the order of the report."""
+    sc = ctx.scenario("fig5-5")
     return section(
         "Chapters 4-5: PGR-O for the car-like robot, the singular stop",
-        [fig5_5_singular_stop(out / "figures", sc), calibration_of_unstated_gains(sc, quick), stop_sensitivity(sc)],
+        [fig5_5_singular_stop(ctx, sc), calibration_of_unstated_gains(sc, quick), stop_sensitivity(sc)],
     )
 
 
-def fig5_5_singular_stop(fig_dir: Path, sc: Scenario) -> Study:
+def fig5_5_singular_stop(ctx: Context, sc: Any) -> Study:
     """Fig. 5.5: the car backs up with the steering saturated and stalls on S1; the stop against P1."""
-    r = run_scenario(sc)
+    r = ctx.run_scenario(sc)
     x, y, th = r.final_pose
     d = math.hypot(x - PAPER_P1[0], y - PAPER_P1[1])
-    save(
-        trajectory_figure(
-            r,
-            "Fig. 5.5: car, L = 256 mm, u2max = pi/6, from (-4000 mm, 3000 mm, 5pi/6)",
-            kind="car",
-            steer_limit=math.pi / 6,
-            length_unit="mm",
-            annotate=[(PAPER_P1[0], PAPER_P1[1], "paper's P1")],
-        ),
-        fig_dir / "fig5-5.png",
+    figure = Figure(
+        "figures/fig5-5.png",
+        "trajectory",
+        (r, "Fig. 5.5: car, L = 256 mm, u2max = pi/6, from (-4000 mm, 3000 mm, 5pi/6)"),
+        {
+            "kind": "car",
+            "steer_limit": math.pi / 6,
+            "length_unit": "mm",
+            "annotate": [(PAPER_P1[0], PAPER_P1[1], "paper's P1")],
+        },
     )
     s1_theta = singular_surfaces(x, y, sc.gains)[0]
     rows = [
@@ -95,10 +90,10 @@ def fig5_5_singular_stop(fig_dir: Path, sc: Scenario) -> Study:
         "![Fig. 5.5](figures/fig5-5.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def calibration_of_unstated_gains(sc: Scenario, quick: bool) -> Study:
+def calibration_of_unstated_gains(sc: Any, quick: bool) -> Study:
     """The distance of the stop from P1 over the unstated lambda1 and lambda (n = 2, lambda2 = 0.1)."""
     lam_grid = (0.1, 0.2, 0.3, 0.5, 1.0, 2.0)
     lam1_grid = (0.08, 0.09, 0.1, 0.11, 0.12, 0.123, 0.13)
@@ -132,7 +127,7 @@ def calibration_of_unstated_gains(sc: Scenario, quick: bool) -> Study:
     return Study.of(body)
 
 
-def stop_sensitivity(sc: Scenario) -> Study:
+def stop_sensitivity(sc: Any) -> Study:
     """The stop of the shipped scenario against the control period h and the stop threshold."""
     sens = []
     for h in (0.02, 0.01, 0.005):

@@ -15,17 +15,15 @@ One function per study, in the order of the report:
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from pgr.app.plotting.compare import save_compare_figures
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.batch import simulate_batch
 from pgr.studies.compare import CONTROLLERS, compare_controllers, controller_metrics, reeds_shepp_lengths
+from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
 __all__ = ["run", "car_atlases", "two_wheeled_starts", "classical_laws"]
 
@@ -35,11 +33,11 @@ H = 0.01
 DURATION = 300.0
 
 
-def run(out: Path, quick: bool) -> Section:
-    fig = out / "figures"
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Beyond the dissertation", its studies in the order of the report."""
     return section(
         "Beyond the dissertation: reaching every goal",
-        [car_atlases(fig, quick), two_wheeled_starts(quick), classical_laws(fig, quick)],
+        [car_atlases(quick), two_wheeled_starts(quick), classical_laws(quick)],
     )
 
 
@@ -49,11 +47,11 @@ def _grid(n_xy: int, n_th: int, span: float = 5.0) -> np.ndarray:
     return np.stack(np.meshgrid(xs, xs, ts, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def _pct(a) -> str:
+def _pct(a: np.ndarray) -> str:
     return f"{100 * float(np.mean(a)):.3f} %"
 
 
-def _failures(starts, b, limit: int = 20) -> list[str]:
+def _failures(starts: np.ndarray, b: object, limit: int = 20) -> list[str]:
     """Every start that does not arrive, with its reason (at most ``limit`` lines, then a count)."""
     names = b.outcome_names()
     bad = np.flatnonzero(names != "converged")
@@ -81,7 +79,7 @@ def _dist_row(label: str, a: np.ndarray, unit: str, fmt: str = ".1f") -> str:
     )
 
 
-def car_atlases(fig_dir: Path, quick: bool) -> Study:
+def car_atlases(quick: bool) -> Study:
     """The Chapter 6 car: the paper's strategies and the complete strategy on the two atlases."""
     grids = [("57,600-start atlas (40 x 40 x 36)", 40, 36), ("standard atlas (100 x 100 x 72)", 100, 72)]
     if quick:
@@ -187,7 +185,7 @@ def two_wheeled_starts(quick: bool) -> Study:
     return Study.of(body, rows)
 
 
-def classical_laws(fig_dir: Path, quick: bool) -> Study:
+def classical_laws(quick: bool) -> Study:
     """``pgr compare`` on a grid: the five controllers on the same starts with the same steering limit."""
     n_xy, n_th = (5, 6) if quick else (16, 12)
     xs = np.linspace(-5, 5, n_xy)
@@ -203,16 +201,18 @@ def classical_laws(fig_dir: Path, quick: bool) -> Study:
     )
     yard = reeds_shepp_lengths(CAR, starts)
     m = {k: controller_metrics(r, yard) for k, r in runs.items()}
-    save_compare_figures(
-        runs,
-        yard,
-        (n_xy, n_xy, n_th),
-        xs,
-        xs,
-        fig_dir,
-        "the same starts, u2max = pi/6",
-        f"{len(starts):,} starts, 300 s, arrival within 1 cm and 0.05 rad",
-    )
+    figures = [
+        Figure(
+            "figures/compare-success.png",
+            "compare_success",
+            (runs, (n_xy, n_xy, n_th), xs, xs, "the same starts, u2max = pi/6"),
+        ),
+        Figure(
+            "figures/compare-distributions.png",
+            "compare_distributions",
+            (runs, yard, f"{len(starts):,} starts, 300 s, arrival within 1 cm and 0.05 rad"),
+        ),
+    ]
 
     def f(v, fmt):
         return "-" if v is None else format(v, fmt)
@@ -242,4 +242,4 @@ def classical_laws(fig_dir: Path, quick: bool) -> Study:
         "![distributions](figures/compare-distributions.png)",
         "",
     ]
-    return Study.of(body, [])
+    return Study.of(body, figures=figures)

@@ -19,19 +19,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
-from pgr.app.plotting import save
-from pgr.app.plotting.labels import steering as steering_label
-from pgr.app.plotting.passage import passage_figure
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.geometry.routes import Arc, Line, Route, s_shaped_passage
 from pgr.library.laws.pgr_arc import PassageTracker
 from pgr.library.laws.pgr_straight import PGRSParams
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.passage import Disturbance, passage_metrics, simulate_passage
+from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
 __all__ = ["run", "ARC_CENTRE", "START", "S_SHAPE"]
 
@@ -92,32 +88,39 @@ HEAD = (
 SEP = "|---|---|---|---|---|---|---|---|---|---|---|"
 
 
-def run(out: Path, quick: bool) -> Section:
-    fig_dir = out / "figures"
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Chapter 3", its studies in the order of the report."""
     return section(
         "Chapter 3: passage tracking, PGR-A and the adjustable look-ahead",
         [
             table3_1_settings(),
-            table3_2_coefficient_lambda(fig_dir),
-            table3_3_frame_interval(fig_dir),
-            table3_4_input_disturbance(fig_dir),
-            table3_5_s_shaped_passage(fig_dir),
+            table3_2_coefficient_lambda(),
+            table3_3_frame_interval(),
+            table3_4_input_disturbance(),
+            table3_5_s_shaped_passage(),
             unstated_arc_centre(quick),
-            route_of_lines_and_arcs(fig_dir),
-            cars_on_passages(fig_dir),
+            route_of_lines_and_arcs(),
+            cars_on_passages(),
         ],
     )
 
 
+def _passage_figure(file: str, runs: list, tr: PassageTracker, title: str, **options) -> Figure:
+    """The figure of ``runs`` (run, legend) on the route of ``tr`` with its walls."""
+    route = tr.route
+    return Figure(file, "passage", (runs, route, [tr.widths(p) for p in route.pieces], title), options)
+
+
 def _both_directions(
-    fig_dir: Path, stem: str, keys, label: Callable, run_kwargs: Callable, title: str
-) -> tuple[dict, list[str]]:
+    stem: str, keys, label: Callable, run_kwargs: Callable, title: str
+) -> tuple[dict, list[str], list[Figure]]:
     """Both directions x both methods x ``keys``: the metrics by (direction, method, key), the table
     lines, and one figure per direction and method, ``figures/{stem}-{method}-{direction}.png``.
     ``label(key)`` names a case in the table and the legend; ``run_kwargs(key)`` are its arguments of
     :func:`_run`, made afresh for every run."""
     metrics = {}
     lines = []
+    figures = []
     for direction in ("ccw", "cw"):
         for method in ("arc", "lookahead"):
             runs = []
@@ -126,13 +129,9 @@ def _both_directions(
                 metrics[(direction, method, key)] = m
                 runs.append((r, label(key)))
                 lines.append(f"| {label(key)} | {METHODS[method]} | {direction} | {_fmt(m)} |")
-            save(
-                passage_figure(
-                    runs, tr.route, [tr.widths(p) for p in tr.route.pieces], f"{METHODS[method]}, {direction}, {title}"
-                ),
-                fig_dir / f"{stem}-{method}-{direction}.png",
-            )
-    return metrics, lines
+            file = f"figures/{stem}-{method}-{direction}.png"
+            figures.append(_passage_figure(file, runs, tr, f"{METHODS[method]}, {direction}, {title}"))
+    return metrics, lines, figures
 
 
 def _verdict(quantity: str, paper: str, ok: bool, ours: str | None = None) -> Row:
@@ -159,11 +158,10 @@ def table3_1_settings() -> Study:
     )
 
 
-def table3_2_coefficient_lambda(fig_dir: Path) -> Study:
+def table3_2_coefficient_lambda() -> Study:
     """Section 3.3.1: lambda = 0.2, 0.5, 0.9 at d_t = 0.1 s (Table 3.2, Figs. 3.6-3.9)."""
     lams = (0.2, 0.5, 0.9)
-    t32, lines = _both_directions(
-        fig_dir,
+    t32, lines, figures = _both_directions(
         "table3-2",
         lams,
         lambda lambda_: f"lambda = {lambda_}",
@@ -212,14 +210,14 @@ def table3_2_coefficient_lambda(fig_dir: Path) -> Study:
         'fluctuation to the same cause ("the local coordinate system changing constantly").',
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, figures)
 
 
-def table3_3_frame_interval(fig_dir: Path) -> Study:
+def table3_3_frame_interval() -> Study:
     """Section 3.3.2: the frame interval d_t = 0.1, 0.5, 1 s at lambda = 0.5 (Table 3.3, Figs. 3.10-3.13)."""
     dts = (0.1, 0.5, 1.0)
-    t33, lines = _both_directions(
-        fig_dir, "table3-3", dts, lambda dt: f"d_t = {dt} s", lambda dt: {"lambda_": 0.5, "dt": dt}, "lambda = 0.5"
+    t33, lines, figures = _both_directions(
+        "table3-3", dts, lambda dt: f"d_t = {dt} s", lambda dt: {"lambda_": 0.5, "dt": dt}, "lambda = 0.5"
     )
     f3a = all(
         t33[(d, "arc", 0.1)]["outward_mean_m"] < t33[(d, "arc", 1.0)]["outward_mean_m"]
@@ -259,14 +257,13 @@ def table3_3_frame_interval(fig_dir: Path) -> Study:
         "![](figures/table3-3-arc-cw.png) ![](figures/table3-3-lookahead-cw.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, figures)
 
 
-def table3_4_input_disturbance(fig_dir: Path) -> Study:
+def table3_4_input_disturbance() -> Study:
     """Section 3.3.3: uniform noise on u1 and u2 (Table 3.4, Figs. 3.14-3.17)."""
     dists = {"(a) 0.2 rand - 0.1": (-0.1, 0.1), "(b) 0.5 rand - 0.25": (-0.25, 0.25)}
-    t34, lines = _both_directions(
-        fig_dir,
+    t34, lines, figures = _both_directions(
         "table3-4",
         dists,
         lambda lab: lab,
@@ -300,10 +297,10 @@ def table3_4_input_disturbance(fig_dir: Path) -> Study:
         "![](figures/table3-4-arc-ccw.png) ![](figures/table3-4-lookahead-ccw.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, figures)
 
 
-def table3_5_s_shaped_passage(fig_dir: Path) -> Study:
+def table3_5_s_shaped_passage() -> Study:
     """Section 3.3.4: the S-shaped passage, lambda = 0.35, 50 s (Table 3.5, Figs. 3.18, 3.19)."""
     route_s = s_shaped_passage(S_SHAPE[0], S_SHAPE[1], S_SHAPE[2], central_angle2=2 * math.pi)
     runs = []
@@ -313,14 +310,8 @@ def table3_5_s_shaped_passage(fig_dir: Path) -> Study:
         sw = r.events_of("piece_switch")
         t35[method] = (m, sw[0].t if sw else None)
         runs.append((r, METHODS[method]))
-    save(
-        passage_figure(
-            runs,
-            route_s,
-            [tr.widths(p) for p in route_s.pieces],
-            "Table 3.5: S-shaped passage, lambda = 0.35, d_t = 0.1 s, 50 s",
-        ),
-        fig_dir / "table3-5.png",
+    figure = _passage_figure(
+        "figures/table3-5.png", runs, tr, "Table 3.5: S-shaped passage, lambda = 0.35, d_t = 0.1 s, 50 s"
     )
     f5 = t35["lookahead"][0]["cross_track_max_m"] < 0.05 and (t35["arc"][0]["outward_mean_m"] or 0) > 0.05
     rows = [_verdict("Table 3.5: S-shape followed by the improved method only", "yes", f5)]
@@ -345,7 +336,7 @@ def table3_5_s_shaped_passage(fig_dir: Path) -> Study:
         "As in the text, u2 jumps once at the switch for the improved method; PGR-A runs outside both arcs.",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
 def unstated_arc_centre(quick: bool) -> Study:
@@ -392,7 +383,7 @@ def unstated_arc_centre(quick: bool) -> Study:
     return Study.of(body, rows)
 
 
-def route_of_lines_and_arcs(fig_dir: Path) -> Study:
+def route_of_lines_and_arcs() -> Study:
     """Beyond the dissertation: a route of lines and ccw and cw arcs, handed from piece to piece."""
     route = Route(
         (
@@ -407,14 +398,11 @@ def route_of_lines_and_arcs(fig_dir: Path) -> Study:
     for method in ("lookahead", "arc"):
         r, m, tr = _run(method, route=route, convention="left", start=(0.0, -0.5, 0.2), duration=60.0)
         rr[method] = (r, m)
-    save(
-        passage_figure(
-            [(rr[k][0], f"{METHODS[k]}: {rr[k][0].outcome}") for k in rr],
-            route,
-            [tr.widths(p) for p in route.pieces],
-            "A route of five pieces: lines, ccw and cw arcs",
-        ),
-        fig_dir / "route.png",
+    figure = _passage_figure(
+        "figures/route.png",
+        [(rr[k][0], f"{METHODS[k]}: {rr[k][0].outcome}") for k in rr],
+        tr,
+        "A route of five pieces: lines, ccw and cw arcs",
     )
     ml = rr["lookahead"][1]
     bound = 0.05
@@ -447,10 +435,10 @@ def route_of_lines_and_arcs(fig_dir: Path) -> Study:
         "![](figures/route.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def cars_on_passages(fig_dir: Path) -> Study:
+def cars_on_passages() -> Study:
     """Beyond the dissertation: car-like robots with u2max = pi/6 on the arc of Table 3.2, improved PGR-A."""
     body = [
         "### Beyond the dissertation: car-like robots on passages",
@@ -472,15 +460,8 @@ def cars_on_passages(fig_dir: Path) -> Study:
             f"{m['cross_track_rmse_m']:.3f} | {m['cross_track_max_m']:.3f} | {m['inside_walls']} | "
             f"{m['converged_to_path']} |"
         )
-    save(
-        passage_figure(
-            car_runs,
-            tr.route,
-            [tr.widths(p) for p in tr.route.pieces],
-            "Car-like robots, improved PGR-A, r = 4 m",
-            u2_label=steering_label("car"),
-        ),
-        fig_dir / "cars-on-arc.png",
+    figure = _passage_figure(
+        "figures/cars-on-arc.png", car_runs, tr, "Car-like robots, improved PGR-A, r = 4 m", kind="car"
     )
     body += [
         "",
@@ -493,4 +474,4 @@ def cars_on_passages(fig_dir: Path) -> Study:
         "![](figures/cars-on-arc.png)",
         "",
     ]
-    return Study.of(body)
+    return Study.of(body, figures=[figure])

@@ -1,7 +1,7 @@
 """Chapter 5: singular stops of the saturated car and the feedback gain switching strategy.
 
-The first studies of the "Chapters 5-6" section (:func:`pgr.app.report.ch6_saturation.run`), on
-the car of :mod:`pgr.app.report.saturated_car`:
+The first studies of the "Chapters 5-6" section (:func:`pgr.studies.reproduction.ch6_saturation.run`),
+on the car of :mod:`pgr.studies.reproduction.saturated_car`:
 
 * :func:`fig5_5_with_switching`: Fig. 5.5 with lambda2 switched by (5-4) at the stop (Section 5.2);
 * :func:`figs5_3_to_5_7_outside_d1_d2`: starts outside D1 and D2 stop without switching (Figs. 5.3,
@@ -13,17 +13,13 @@ the car of :mod:`pgr.app.report.saturated_car`:
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from pgr.app.plotting import save, trajectory_figure
-from pgr.app.plotting.analysis import surfaces_figure
-from pgr.app.plotting.labels import position as position_label
-from pgr.app.report.saturated_car import GAINS, U1P, mm, simulate_car
-from pgr.app.report.study import Row, Study
 from pgr.library.analysis import classify_pose
 from pgr.library.hybrid.switching import SwitchingConfig
+from pgr.studies.reproduction.saturated_car import GAINS, U1P, mm, simulate_car
+from pgr.studies.reproduction.study import Figure, Row, Study
 
 __all__ = ["fig5_5_with_switching", "figs5_1_5_2_singular_surfaces", "figs5_3_to_5_7_outside_d1_d2"]
 
@@ -37,22 +33,18 @@ STARTS_OUTSIDE_D2 = [
 ]
 
 
-def fig5_5_with_switching(fig_dir: Path) -> Study:
+def fig5_5_with_switching() -> Study:
     """Fig. 5.5's start with lambda2 switching (u1' = 30 mm/s): lambda2' by (5-4) and the outcome."""
     r55 = simulate_car(GAINS, (-4.0, 3.0, 5 * math.pi / 6), switching=SwitchingConfig("lambda2", 0.03))
     ev = r55.events_of("gain_switch")[0]
     stop = r55.events_of("singular_stop")[0].pose
     lam2p = ev.data["lambda2"]
     on_paper = 0.1 - 0.03 / (2.3999 * math.sin(math.atan2(0.38345, 0.23999)))
-    save(
-        trajectory_figure(
-            r55,
-            "Fig. 5.5 with switching: u1' = 30 mm/s, lambda2 = 0.1 -> lambda2'",
-            kind="car",
-            steer_limit=math.pi / 6,
-            length_unit="mm",
-        ),
-        fig_dir / "fig5-5-switching.png",
+    figure = Figure(
+        "figures/fig5-5-switching.png",
+        "trajectory",
+        (r55, "Fig. 5.5 with switching: u1' = 30 mm/s, lambda2 = 0.1 -> lambda2'"),
+        {"kind": "car", "steer_limit": math.pi / 6, "length_unit": "mm"},
     )
     rows = [
         Row(
@@ -83,24 +75,23 @@ def fig5_5_with_switching(fig_dir: Path) -> Study:
         "![Fig. 5.5 with switching](figures/fig5-5-switching.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def figs5_3_to_5_7_outside_d1_d2(fig_dir: Path) -> Study:
+def figs5_3_to_5_7_outside_d1_d2() -> Study:
     """Starts outside D1/D2 without switching (Figs. 5.3, 5.4) and with lambda2 switching (Figs. 5.6, 5.7)."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6))
     tab = ["| start (m, m, rad) | class | without switching | with lambda2 switching |", "|---|---|---|---|"]
     n_stop = n_conv = total = 0
-    for ax, starts, cls in ((axes[0], STARTS_OUTSIDE_D1, "outside D1"), (axes[1], STARTS_OUTSIDE_D2, "outside D2")):
-        for i, s in enumerate(starts):
+    panels = []
+    for starts, cls in ((STARTS_OUTSIDE_D1, "outside D1"), (STARTS_OUTSIDE_D2, "outside D2")):
+        runs = []
+        for s in starts:
             r0 = simulate_car(GAINS, s)
             r1 = simulate_car(GAINS, s, switching=SwitchingConfig("lambda2", U1P))
             total += 1
             n_stop += r0.outcome == "stopped"
             n_conv += r1.outcome == "converged"
-            _draw_without_and_with_switching(ax, s, r0, r1, f"C{i}")
+            runs.append((s, r0, r1))
             extra = ""
             if r1.outcome == "stopped":
                 extra = (
@@ -112,14 +103,8 @@ def figs5_3_to_5_7_outside_d1_d2(fig_dir: Path) -> Study:
                 f"{mm(r0.final_pose)} | {r1.outcome}, {r1.event_counts.get('gain_switch', 0)} switch(es)"
                 f"{extra} |"
             )
-        ax.plot(0, 0, "+", color="black", ms=14, mew=2)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel(position_label("x"))
-        ax.set_title(f"starts {cls}: grey = no switching (stops at X), colour = with switching", fontsize=10)
-    axes[0].set_ylabel(position_label("y"))
-    fig.tight_layout()
-    save(fig, fig_dir / "fig5-3-5-7.png")
+        panels.append((cls, runs))
+    figure = Figure("figures/fig5-3-5-7.png", "starts_outside_d1_d2", (panels,))
     rows = [
         Row(
             "Figs. 5.3/5.4: starts outside D1/D2 stop without switching",
@@ -152,24 +137,10 @@ def figs5_3_to_5_7_outside_d1_d2(fig_dir: Path) -> Study:
         "![Figs. 5.3-5.7](figures/fig5-3-5-7.png)",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, [figure])
 
 
-def _draw_without_and_with_switching(ax, s, r0, r1, c: str) -> None:
-    """One start of Figs. 5.3-5.7: the run with switching in colour ``c``, without in grey, its stop at X."""
-    ax.plot(r1.x, r1.y, color=c, lw=1.4)
-    ax.plot(r0.x, r0.y, color="black", lw=2.5, alpha=0.5)
-    ax.plot(*r0.final_pose[:2], "X", color="tab:red", ms=9)
-    ax.plot(s[0], s[1], "s", color=c, ms=7)
-    ax.annotate(
-        "",
-        xy=(s[0] + 0.4 * math.cos(s[2]), s[1] + 0.4 * math.sin(s[2])),
-        xytext=s[:2],
-        arrowprops=dict(arrowstyle="-|>", color=c),
-    )
-
-
-def figs5_1_5_2_singular_surfaces(fig_dir: Path, quick: bool) -> Study:
+def figs5_1_5_2_singular_surfaces(quick: bool) -> Study:
     """Random starts without switching: which stop on S1/S2, inside and outside D1/D2 (Figs. 5.1, 5.2)."""
     rng = np.random.default_rng(3)
     n = 60 if quick else 200
@@ -177,9 +148,10 @@ def figs5_1_5_2_singular_surfaces(fig_dir: Path, quick: bool) -> Study:
     stopped = np.array([simulate_car(GAINS, s, duration=200.0).outcome == "stopped" for s in S])
     cls = [classify_pose(*s, GAINS) for s in S]
     in_d = np.array([c in ("D1", "D2") for c in cls])
-    save(
-        surfaces_figure(GAINS, 5.0, S, stopped, "Figs. 5.1, 5.2: singular surfaces, lambda1 = lambda2 = 0.1"),
-        fig_dir / "fig5-1.png",
+    figure = Figure(
+        "figures/fig5-1.png",
+        "singular_surfaces",
+        (GAINS, 5.0, S, stopped, "Figs. 5.1, 5.2: singular surfaces, lambda1 = lambda2 = 0.1"),
     )
     body = [
         "### Figs. 5.1, 5.2: the singular surfaces and the starts that reach them",
@@ -193,4 +165,4 @@ def figs5_1_5_2_singular_surfaces(fig_dir: Path, quick: bool) -> Study:
         "![Fig. 5.1](figures/fig5-1.png)",
         "",
     ]
-    return Study.of(body)
+    return Study.of(body, figures=[figure])

@@ -12,19 +12,16 @@ One function per study, in the order of the report:
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from pgr.app.plotting import save
-from pgr.app.plotting.atlas import comparison_figure, fraction_vs_heading, outcome_maps
-from pgr.app.report.study import Row, Section, Study, section
 from pgr.library.analysis import region_of_centre, turning_circles
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car
 from pgr.library.simulation.batch import simulate_batch
 from pgr.studies.atlas import Grid, run_atlas
+from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
 __all__ = ["run", "fig5_2_convergence_atlas", "region_findings_at_scale"]
 
@@ -32,16 +29,17 @@ CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 
 
-def run(out: Path, quick: bool) -> Section:
+def run(ctx: Context, quick: bool) -> Section:
+    """The section "Fig. 5.2 and Chapter 6 at scale", its studies in the order of the report."""
     n_xy, n_th = (12, 12) if quick else (40, 36)
     grid = Grid((-5.0, 5.0, n_xy), (-5.0, 5.0, n_xy), (-math.pi, math.pi * (1 - 2 / n_th), n_th))
     return section(
         "Fig. 5.2 and Chapter 6 at scale: the convergence atlas",
-        [fig5_2_convergence_atlas(out / "figures", quick, grid), region_findings_at_scale(grid)],
+        [fig5_2_convergence_atlas(quick, grid), region_findings_at_scale(grid)],
     )
 
 
-def fig5_2_convergence_atlas(fig_dir: Path, quick: bool, grid: Grid) -> Study:
+def fig5_2_convergence_atlas(quick: bool, grid: Grid) -> Study:
     """Fig. 5.2 at scale: the outcome of every start of ``grid`` without and with lambda2 switching, and
     lambda2 against extended switching on a coarser grid."""
     res = {}
@@ -55,7 +53,6 @@ def fig5_2_convergence_atlas(fig_dir: Path, quick: bool, grid: Grid) -> Study:
         st: run_atlas(CAR, G, cgrid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
         for st in ("lambda2", "extended")
     }
-    _atlas_figures(fig_dir, grid, res, coarse, cgrid)
     n_xy, _, n_th = grid.shape
     rows = [
         Row(
@@ -103,10 +100,10 @@ def fig5_2_convergence_atlas(fig_dir: Path, quick: bool, grid: Grid) -> Study:
         "horizon.",
         "",
     ]
-    return Study.of(body, rows)
+    return Study.of(body, rows, _atlas_figures(grid, res, coarse, cgrid))
 
 
-def _atlas_figures(fig_dir: Path, grid: Grid, res: dict, coarse: dict, cgrid: Grid) -> None:
+def _atlas_figures(grid: Grid, res: dict, coarse: dict, cgrid: Grid) -> list[Figure]:
     """The strategies compared, the outcome maps without and with lambda2 switching, and the converged
     fraction against the start heading."""
     xs, ys, ts = grid.axes()
@@ -114,35 +111,41 @@ def _atlas_figures(fig_dir: Path, grid: Grid, res: dict, coarse: dict, cgrid: Gr
     rows_cmp += [
         (f"{k} ({cgrid.size:,} starts)", a.fraction(1), a.fraction(2), a.fraction(3)) for k, a in coarse.items()
     ]
-    save(
-        comparison_figure(rows_cmp, f"robot car, u2max = pi/6, {grid.size:,} starts, 200 s"),
-        fig_dir / "atlas-strategies.png",
-    )
-    save(
-        outcome_maps(
-            res["none"].outcome,
-            xs,
-            ys,
-            ts,
-            G.lambda1,
-            G.lambda2,
-            4,
-            "Fig. 5.2 at scale: no switching (red: stops on S1/S2)",
+    return [
+        Figure(
+            "figures/atlas-strategies.png",
+            "atlas_strategies",
+            (rows_cmp, f"robot car, u2max = pi/6, {grid.size:,} starts, 200 s"),
         ),
-        fig_dir / "atlas-none.png",
-    )
-    save(
-        outcome_maps(res["lambda2"].outcome, xs, ys, ts, G.lambda1, G.lambda2, 4, "with lambda2 switching"),
-        fig_dir / "atlas-lambda2.png",
-    )
-    save(
-        fraction_vs_heading(
-            ts,
-            {k: np.mean(a.outcome == 1, axis=(0, 1)) for k, a in res.items()},
-            "converged fraction against the start heading",
+        Figure(
+            "figures/atlas-none.png",
+            "outcome_maps",
+            (
+                res["none"].outcome,
+                xs,
+                ys,
+                ts,
+                G.lambda1,
+                G.lambda2,
+                4,
+                "Fig. 5.2 at scale: no switching (red: stops on S1/S2)",
+            ),
         ),
-        fig_dir / "atlas-heading.png",
-    )
+        Figure(
+            "figures/atlas-lambda2.png",
+            "outcome_maps",
+            (res["lambda2"].outcome, xs, ys, ts, G.lambda1, G.lambda2, 4, "with lambda2 switching"),
+        ),
+        Figure(
+            "figures/atlas-heading.png",
+            "fraction_vs_heading",
+            (
+                ts,
+                {k: np.mean(a.outcome == 1, axis=(0, 1)) for k, a in res.items()},
+                "converged fraction against the start heading",
+            ),
+        ),
+    ]
 
 
 def region_findings_at_scale(grid: Grid) -> Study:

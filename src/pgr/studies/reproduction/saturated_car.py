@@ -1,6 +1,9 @@
 """The robot car of Chapters 5-6 with its steering limit, shared by ``ch5_switching``,
 ``ch6_conditions`` and ``ch6_saturation``: the car, the gains, u1', one simulation call and the
-formatting of poses and outcomes in the words of the text."""
+formatting of poses and outcomes in the words of the text.
+
+Symbols: L the wheelbase (0.256 m), u2max the steering limit (pi/6), u1' the speed at a restart
+(:data:`U1P`), lambda1, lambda2 the feedback gains of (2-17), (2-19)."""
 
 from __future__ import annotations
 
