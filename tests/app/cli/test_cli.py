@@ -1,5 +1,6 @@
 import csv
 import json
+import os
 import subprocess
 import sys
 
@@ -28,6 +29,42 @@ def test_run_writes_summary_csv_and_figure(tmp_path):
     assert float(rows[-1][1]) == pytest.approx(s["final_pose"][0])
     png = (out / "trajectory.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20000
+
+
+@pytest.mark.parametrize("name", ["fig5-5", "fig6-11-closed-loop"])
+def test_run_draws_the_figures_result_plot_draws(tmp_path, name):
+    """``pgr run``'s figures are ``result.plot()`` of the same run (the plotters of ``pgr.plotters``), byte for
+    byte: trajectory.png that of a run of one robot, closed_loop.png that of a closed-loop run."""
+    from pgr.app.config.scenario import load_scenario, run_scenario
+    from pgr.app.plotting import save
+    from pgr.app.plotting.results import plot_simulation
+
+    out = tmp_path / "o"
+    assert main(["run", name, "--out", str(out)]) == 0
+    sc = load_scenario(builtin_scenario_path(name))
+    r = run_scenario(sc)
+    save(plot_simulation(r, sc.name), tmp_path / "trajectory.png")
+    assert (out / "trajectory.png").read_bytes() == (tmp_path / "trajectory.png").read_bytes()
+    if name == "fig6-11-closed-loop":
+        save(r.plot(title=f"{sc.name}: {r.outcome} with EKF-SLAM in the loop"), tmp_path / "closed_loop.png")
+        assert (out / "closed_loop.png").read_bytes() == (tmp_path / "closed_loop.png").read_bytes()
+    else:
+        save(r.plot(title=sc.name), tmp_path / "plot.png")
+        assert (tmp_path / "plot.png").read_bytes() == (tmp_path / "trajectory.png").read_bytes()
+        assert not (out / "closed_loop.png").exists()
+
+
+def test_the_plotting_modules_choose_no_backend():
+    """Importing the plotting layer leaves the backend the user chose (Jupyter's, say); the CLI chooses Agg
+    where it draws."""
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    mods = "pgr.app.plotting, pgr.app.plotting.registry, pgr.app.plotting.results"
+    code = f"import matplotlib; matplotlib.use('svg'); import {mods}; print(matplotlib.get_backend())"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and r.stdout.strip() == "svg", r.stderr
+    code = f"import {mods}, matplotlib; print(matplotlib.get_backend())"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**env, "MPLBACKEND": "pdf"})
+    assert r.returncode == 0 and r.stdout.strip() == "pdf", r.stderr
 
 
 def test_bad_scenario_exits_2_with_one_line(tmp_path):

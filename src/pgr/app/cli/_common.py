@@ -67,50 +67,33 @@ def declared(p: Param) -> Callable[[str], Any]:
     return convert
 
 
-def _draw_run(result, title: str, u2_label: str | None, path, scenario) -> None:
-    """Draw a run (``trajectory.png``, or the passage figure) and, in the closed loop, ``closed_loop.png``.
-    ``u2_label`` ``None``: the model's input in words (:mod:`pgr.app.plotting.labels`)."""
-    from pgr.app.plotting import labels, save
+def use_agg() -> None:
+    """Choose matplotlib's Agg backend (files, no window): the CLI draws into files, whatever the user's
+    default backend is. Called where the CLI draws, before pyplot draws anything; the library, the studies and
+    the plotting modules choose no backend (a test session chooses Agg in ``tests/conftest.py``)."""
+    import matplotlib
 
-    kind = scenario.model.kind if scenario is not None else "unicycle"
-    if u2_label is None:
-        u2_label = labels.steering(kind)
+    matplotlib.use("Agg")
 
+
+def _draw_run(result, title: str, path, scenario=None) -> None:
+    """Draw a run into ``path`` (``trajectory.png``) as ``result.plot()`` draws a run of one robot
+    (:func:`pgr.app.plotting.results.plot_simulation`, the plotter of the entry points ``pgr.plotters``), and a
+    closed-loop run also as ``result.plot()`` draws it (:func:`pgr.app.plotting.results.plot_closed_loop`) into
+    ``closed_loop.png``. A passage run's figure names the law of its ``scenario`` and draws the walls."""
+    use_agg()
+    from pgr.app.plotting import save
+    from pgr.app.plotting.results import plot_closed_loop, plot_simulation
+    from pgr.library.simulation.result import ClosedLoopResult
+
+    options: dict[str, Any] = {}
     if scenario is not None and scenario.passage is not None:
-        from pgr.app.plotting.passage import passage_figure
-
         tr = scenario.passage.tracker
-        fig = passage_figure(
-            [(result, f"{scenario.law}: {result.outcome}")],
-            tr.route,
-            [tr.widths(p) for p in tr.route.pieces],
-            title,
-            u2_label,
-            steer_limit=getattr(scenario.model, "max_steer", None),
-        )
-    else:
-        from pgr.app.plotting import trajectory_figure
-
-        limit = getattr(scenario.model, "max_steer", None) if scenario is not None else None
-        fig = trajectory_figure(
-            result,
-            title,
-            u2_label=u2_label,
-            goal=scenario.goal if scenario is not None else (0.0, 0.0, 0.0),
-            steer_limit=limit,
-            kind=kind,
-        )
-    save(fig, path)
-    if getattr(result, "estimate", None) is not None:
-        from pgr.app.plotting.slam import closed_loop_figure
-
+        options = {"label": f"{scenario.law}: {result.outcome}", "widths": [tr.widths(p) for p in tr.route.pieces]}
+    save(plot_simulation(result, title, **options), path)
+    if isinstance(result, ClosedLoopResult):
         save(
-            closed_loop_figure(
-                result,
-                f"{title}: {result.outcome} with EKF-SLAM in the loop",
-                goal=scenario.goal if scenario is not None else (0.0, 0.0, 0.0),
-                kind=kind,
-            ),
+            plot_closed_loop(result, f"{title}: {result.outcome} with EKF-SLAM in the loop"),
             Path(path).with_name("closed_loop.png"),
         )
 
@@ -121,13 +104,14 @@ def _figure_child(conn, parent_end=None) -> None:
     if parent_end is not None:
         parent_end.close()
     try:
-        import pgr.app.plotting  # noqa: F401  (the slow import, overlapped with the run)
+        use_agg()
+        import pgr.app.plotting.results  # noqa: F401  (the slow import, overlapped with the run)
 
         job = conn.recv()
         if job is None:
             return
-        result, title, u2_label, path, scenario = job
-        _draw_run(result, title, u2_label, path, scenario)
+        result, title, path, scenario = job
+        _draw_run(result, title, path, scenario)
         conn.send("ok")
     except EOFError:  # the parent is gone
         return
@@ -154,11 +138,12 @@ class _FigureWorker:
             self.proc.start()
             child.close()
 
-    def draw(self, result, title: str, u2_label: str | None, path: Path, scenario=None) -> None:
+    def draw(self, result, title: str, path: Path, scenario=None) -> None:
+        """Draw ``result`` into ``path`` (:func:`_draw_run`), in the worker when there is one."""
         if self.proc is None:
-            _draw_run(result, title, u2_label, path, scenario)
+            _draw_run(result, title, path, scenario)
         else:
-            self.conn.send((result, title, u2_label, str(path), scenario))
+            self.conn.send((result, title, str(path), scenario))
 
     def finish(self) -> None:
         if self.proc is None:

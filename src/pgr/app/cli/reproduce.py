@@ -27,9 +27,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from pgr.app.cli._common import use_agg
     from pgr.app.report import reproduce
     from pgr.app.writers.atomic import output_folder
 
+    use_agg()
     with output_folder(args.out) as out:
         path = reproduce(out, quick=args.quick, data_dir=args.data, shown_as=args.out)
     print(f"wrote {Path(args.out) / path.name}")

@@ -39,7 +39,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             result = run_scenario(scenario)
             wall = time.perf_counter() - t0
             if worker is not None:
-                worker.draw(result, scenario.name, None, out / "trajectory.png", scenario)
+                worker.draw(result, scenario.name, out / "trajectory.png", scenario)
             summary = run_summary(result, scenario, wall)
             write_summary(out / "summary.json", summary)
             write_trajectory_csv(out / "trajectory.csv", result)

@@ -5,13 +5,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pgr.app.plotting import labels  # noqa: E402
+from pgr.app.plotting import labels
 from pgr.library.analysis import RestartAnalysis, f_theta, position_on_circle, region_of_centre
 from pgr.library.laws.pgr_origin import PGROriginGains
 

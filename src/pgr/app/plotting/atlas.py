@@ -5,14 +5,11 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-
-from pgr.app.plotting import labels  # noqa: E402
+from pgr.app.plotting import labels
 
 __all__ = ["outcome_maps", "fraction_vs_heading", "comparison_figure"]
 

@@ -5,16 +5,12 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Polygon
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
-
-from pgr.app.plotting import labels  # noqa: E402
-from pgr.app.plotting.slam import covariance_ellipse  # noqa: E402
-from pgr.library.resources import FRAMES  # noqa: E402
+from pgr.app.plotting import labels
+from pgr.library.resources import FRAMES
 
 __all__ = ["mission_figure", "mission_animation", "mission_approaches"]
 
@@ -53,6 +49,9 @@ def _site(ax, mission, result):
 
 
 def mission_figure(mission, result, summary: dict, title: str = ""):
+    """The site with the true and estimated paths, the map with 3-sigma ellipses, the goals and the events."""
+    from pgr.app.plotting.slam import covariance_ellipse  # when drawn: slam.py still sets Agg at import
+
     est = result.estimate
     ex = result.extra
     fig, ax = plt.subplots(figsize=(12, 8.4))
