@@ -131,8 +131,8 @@ def test_mrclam_known_association_beats_dead_reckoning():
 @need_mr
 def test_mrclam_unknown_association_keeps_robot_3_on_its_map():
     """Robot 3 of Dataset 6 with unknown association: after a 24 s turn without readings a reading fits its
-    own cluster and one 2.1 m away; without the ambiguity rule the filter took the wrong one and ended at
-    1.01 m path RMS (BENCHMARKS.md), with it 0.31 m."""
+    own cluster and one 2.1 m away; without the ambiguity rule the filter takes the wrong one and ends above
+    0.8 m path RMS, with it below 0.5 m."""
     from dataclasses import replace
 
     from pgr.studies.dataset_runs import MRCLAM_UNKNOWN, run_mrclam
@@ -218,3 +218,19 @@ def test_gps_jumps_flags_isolated_fixes_as_the_definition_does():
     for bad in (0, -1, 2.5, True):
         with pytest.raises(ParameterError, match="window"):
             gps_jumps(path, window=bad)
+
+
+def test_the_cli_offers_the_back_ends_and_modes_the_runs_take():
+    """``pgr slam``'s choices are written beside the parser (its start-up imports no estimator): held equal to
+    the library's and the studies' here."""
+    from pgr.app.cli import build_parser
+    from pgr.studies.dataset_runs import BACKENDS, MODES
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command" or getattr(a, "choices", None))
+    slam = sub.choices["slam"]
+    datasets = next(a for a in slam._actions if a.dest == "dataset").choices
+    for name in ("victoria-park", "mrclam", "rosbag"):
+        backend = next(a for a in datasets[name]._actions if a.dest == "backend")
+        assert tuple(backend.choices) == BACKENDS and backend.default == BACKENDS[0]
+    mode = next(a for a in datasets["mrclam"]._actions if a.dest == "mode")
+    assert tuple(mode.choices) == MODES and mode.default == MODES[0]

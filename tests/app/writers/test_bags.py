@@ -15,7 +15,6 @@ import pytest
 
 pytest.importorskip("rosbags")
 import bagcheck  # noqa: E402
-
 from pgr.app.cli import main  # noqa: E402
 from pgr.app.config.scenario import builtin_scenario_path  # noqa: E402
 
@@ -92,21 +91,21 @@ def _slam_folder(out, origin: float):
     covs = A @ A.transpose(0, 2, 1) + np.eye(3) * 1e-4
     lms = np.array([[1.0, 2.0], [-3.0, 0.5], [4.0, 4.0]])
     run = SlamRun(
-        "mrclam-robot1-known",
-        t,
-        poses,
-        dr,
-        lms,
-        np.repeat(np.eye(2)[None] * 0.01, 3, axis=0),
-        [11, 12, 13],
-        covs,
-        cov_t,
-        t,
-        poses[:, :2],
-        {"position_rmse_m": 0.1, "dead_reckoning_rmse_m": 0.3},
-        {"predictions": K - 1},
-        {"method": "none"},
-        1.0,
+        dataset="mrclam-robot1-known",
+        t=t,
+        poses=poses,
+        dead_reckoning=dr,
+        landmarks=lms,
+        landmark_covs=np.repeat(np.eye(2)[None] * 0.01, 3, axis=0),
+        labels=[11, 12, 13],
+        pose_covs=covs,
+        cov_t=cov_t,
+        reference_t=t,
+        reference=poses[:, :2],
+        metrics={"position_rmse_m": 0.1, "dead_reckoning_rmse_m": 0.3},
+        counts={"predictions": K - 1},
+        alignment={"method": "none"},
+        seconds=1.0,
         time_origin=origin,
     )
     with output_folder(out) as o:
@@ -159,3 +158,48 @@ def test_exported_bag_offline_slam_reads_the_new_frames(closed_loop_bag, tmp_pat
     s = json.loads((tmp_path / "s" / "summary.json").read_text())
     assert s["reference"] == "/ground_truth" and s["position_rmse_m"] < 0.2
     assert s["time_origin_s"] == 0.0
+
+
+def test_an_exported_bag_reads_as_a_slam_dataset(closed_loop_bag, tmp_path):
+    """pgr.library.datasets.rosbag reads the export back as a dataset: the odometry, the laser 0.2 m ahead
+    (/tf_static), every scan, the ground truth's laser point; SLAM on it is a SlamRun of the result family."""
+    import matplotlib.pyplot as plt
+
+    from pgr.library.datasets.rosbag import load_rosbag
+    from pgr.studies.dataset_runs import SlamRun, slam_from_bag
+
+    run, bag = closed_loop_bag
+    c = bagcheck.read_csv(run / "trajectory.csv")
+    b = load_rosbag(bag)
+    assert b.odometry_time.size == len(c["t"]) and b.controls.shape == (len(c["t"]), 2)
+    assert b.laser.mount == (0.2, 0.0, 0.0) and b.reference_topic == "/ground_truth"
+    assert b.scans_total == len(b.ranges) == b.scan_time.size > 0 and b.skipped == {"scans_bad": 0}
+    # the reference is the truth's laser point: 0.2 m ahead of the rear axle along the heading
+    i = len(c["t"]) // 2
+    j = int(np.argmin(np.abs(b.reference_time - c["t"][i])))
+    want = (c["x"][i] + 0.2 * math.cos(c["theta"][i]), c["y"][i] + 0.2 * math.sin(c["theta"][i]))
+    assert b.reference[j] == pytest.approx(want, abs=1e-6)
+    r = slam_from_bag(bag)
+    assert isinstance(r, SlamRun) and r.success and r.reference_label == "/ground_truth"
+    assert r.message.startswith("rosbag (ekf): position RMS error") and "/ground_truth" in r.message
+    d = json.loads(json.dumps(r.to_dict()))
+    assert d["success"] is True and d["counts"]["scans"] == b.scans_total and "poses" not in d
+    fig = r.plot()
+    assert "/ground_truth" in fig.axes[1].get_ylabel()
+    plt.close(fig)
+    assert main(["slam", "rosbag", str(bag), "--out", str(tmp_path / "s")]) == 0
+    assert (tmp_path / "s" / "slam.png").stat().st_size > 20_000
+
+
+def test_a_slam_run_is_keyword_built_and_draws_itself(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from pgr.studies.dataset_runs import SlamRun
+
+    run = _slam_folder(tmp_path / "s", 0.0)
+    assert run.success and run.outcome == "finished" and run.reference_label == "reference"
+    with pytest.raises(TypeError):
+        SlamRun("mrclam", run.t)
+    fig = run.plot(reference_label="Vicon")
+    assert fig.axes[1].get_ylabel() == "position error against Vicon (m)"
+    plt.close(fig)

@@ -11,10 +11,11 @@ from pgr.library.estimation import EKFSlam, MeasurementNoise
 from pgr.library.estimation import association as A
 from pgr.library.estimation import kernel as K
 from pgr.library.estimation.ekf_slam import StepNoise
+from pgr.library.estimation.inputs import SlamInputs
+from pgr.library.estimation.loop import filter_loop
 from pgr.library.estimation.measurement import predict_measurement
 from pgr.library.estimation.motion import StepModel, car_motion
 from pgr.studies.consistency import simulate_landmark_run
-from pgr.studies.dataset_runs import filter_loop
 from support import ROOT
 
 #: NumPy runs its own SVML arctan2 on AVX-512 machines (elsewhere libm's, as ekf.c does)
@@ -176,10 +177,27 @@ def test_the_odometry_between_scans_has_the_bits_of_the_python_loop(model, rate_
         lambda self, ekf, k0, k1, *a: runs_in_kernel.append(k1 - k0) or real(self, ekf, k0, k1, *a),
     )
     out = {}
+    x0, P0 = (1.0, -2.0, 3.1), np.diag([1e-4, 1e-4, 1e-5])
     for name, motion in (("kernel", model), ("python", lambda p, a, b, dt: model(p, a, b, dt))):
-        ekf = EKFSlam((1.0, -2.0, 3.1), np.diag([1e-4, 1e-4, 1e-5]))
-        res = filter_loop(ekf, odo, controls, motion, M, Q, scan_t, scans, lambda z: R, labels, cov_every=37)
-        out[name] = (*res, ekf.mean, ekf.cov, dict(ekf.counts))
+        ekf = EKFSlam(x0, P0)
+        inputs = SlamInputs(
+            x0=x0,
+            P0=P0,
+            odo_t=odo,
+            controls=controls,
+            motion=motion,
+            M=M,
+            Q_rate=Q,
+            scan_t=scan_t,
+            scans=scans,
+            R_of=lambda z: R,
+            labels=labels,
+        )
+        res = filter_loop(ekf, inputs, cov_every=37)
+        rec = (res.poses, res.dead_reckoning, res.cov_t, res.pose_covs, res.scans_used, res.landmarks)
+        out[name] = (*rec, res.landmark_covs, ekf.mean, ekf.cov, dict(ekf.counts))
+        want = "C" if name == "kernel" else "Python: the motion model is not a StepModel"
+        assert res.kernel == ekf.kernel_use and res.kernel["odometry"] == want
     for a, b in zip(out["kernel"], out["python"], strict=True):
         if isinstance(a, np.ndarray):
             assert a.shape == b.shape and np.array_equal(a, b)
@@ -236,60 +254,65 @@ def test_a_step_model_takes_numpy_numbers_as_floats():
     assert type(m.wheelbase) is float and m.wheelbase == 0.25 and m.a == 0.0 and m.midpoint is True
 
 
+def _inputs(**change) -> SlamInputs:
+    args = {
+        "x0": (0.0, 0.0, 0.0),
+        "P0": np.diag([1e-4] * 3),
+        "odo_t": np.arange(10.0) * 0.1,
+        "controls": np.ones((10, 2)),
+        "motion": StepModel("unicycle"),
+        "M": np.diag([0.01, 0.01]),
+        "Q_rate": np.zeros((3, 3)),
+        "scan_t": np.empty(0),
+        "scans": [],
+        "R_of": np.diag([0.01, 0.01]),
+    }
+    args.update(change)
+    return SlamInputs(**args)
+
+
 @pytest.mark.parametrize(
     "change, key",
     [
-        ({"cov_every": 0}, "cov_every"),
-        ({"cov_every": 2.5}, "cov_every"),
-        ({"cov_every": True}, "cov_every"),
         ({"controls": np.ones((3, 2))}, "controls"),
         ({"controls": np.ones((10, 1))}, "controls"),
         ({"odo_t": np.r_[np.arange(9.0), np.nan]}, "odometry"),
+        ({"odo_t": np.empty(0)}, "odo_t"),
         ({"M": np.diag([np.inf, 1.0])}, "M"),
+        ({"Q_rate": np.eye(2)}, "Q_rate"),
+        ({"Q_rate": np.diag([np.nan, 1.0, 1.0])}, "Q_rate"),
+        ({"motion": "unicycle"}, "motion"),
+        ({"scan_t": np.zeros(2)}, "scans"),
+        ({"scan_t": [np.nan], "scans": [np.zeros((0, 2))]}, "scan_t"),
+        ({"scan_t": [0.0], "scans": [np.zeros((0, 2))], "labels": [[], []]}, "labels"),
+        ({"R_of": np.diag([np.inf, 1.0])}, "R_of"),
+        ({"R_of": "noise"}, "R_of"),
+        ({"x0": (0.0, np.nan, 0.0)}, "pose"),
+        ({"P0": -np.eye(3)}, "pose_cov"),
+        ({"P0": np.eye(2)}, "pose_cov"),
     ],
 )
-def test_the_filter_loop_refuses_what_its_kernel_would_misread(change, key):
-    """Sizes and values the Python loop would trip on late (or the kernel read out of bounds) are clear errors."""
+def test_the_slam_inputs_refuse_what_the_loops_would_misread(change, key):
+    """Sizes and values the Python loop would trip on late (or the kernel read out of bounds) are clear errors,
+    when the record is made."""
     from pgr.library.errors import ParameterError
 
-    args = {
-        "odo_t": np.arange(10.0) * 0.1,
-        "controls": np.ones((10, 2)),
-        "M": np.diag([0.01, 0.01]),
-        "cov_every": 3,
-    }
-    args.update(change)
-    ekf = EKFSlam((0.0, 0.0, 0.0), np.diag([1e-4] * 3))
     with pytest.raises(ParameterError, match=key):
-        filter_loop(
-            ekf,
-            args["odo_t"],
-            args["controls"],
-            StepModel("unicycle"),
-            args["M"],
-            np.zeros((3, 3)),
-            np.empty(0),
-            [],
-            lambda z: None,
-            cov_every=args["cov_every"],
-        )
+        _inputs(**change)
+
+
+@pytest.mark.parametrize("bad", [0, 2.5, True])
+def test_the_filter_loop_refuses_a_bad_cov_every(bad):
+    from pgr.library.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="cov_every"):
+        filter_loop(EKFSlam((0.0, 0.0, 0.0), np.diag([1e-4] * 3)), _inputs(), cov_every=bad)
 
 
 def test_a_cov_every_beyond_the_run_records_only_the_start():
     ekf = EKFSlam((0.0, 0.0, 0.0), np.diag([1e-4] * 3))
-    out = filter_loop(
-        ekf,
-        np.arange(10.0) * 0.1,
-        np.ones((10, 2)),
-        StepModel("unicycle"),
-        np.diag([0.01, 0.01]),
-        np.zeros((3, 3)),
-        np.empty(0),
-        [],
-        lambda z: None,
-        cov_every=2**70,
-    )
-    assert out[2].shape == (1,) and out[3].shape == (1, 3, 3) and ekf.kernel_use["odometry"] == "C"
+    out = filter_loop(ekf, _inputs(), cov_every=2**70)
+    assert out.cov_t.shape == (1,) and out.pose_covs.shape == (1, 3, 3) and ekf.kernel_use["odometry"] == "C"
 
 
 @pytest.mark.parametrize("first", ["batch", "filter"])

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from pgr.library.estimation.association import AssociationConfig
+from pgr.library.estimation.inputs import SlamInputs
 from pgr.library.estimation.motion import unicycle_motion
+from pgr.library.estimation.result import Estimate
 from pgr.library.geometry.pose import wrap
 
 gtsam = pytest.importorskip("gtsam")
@@ -70,6 +72,22 @@ M = np.diag([0.05**2, 0.02**2])  # per odometry step
 Q = np.diag([1e-4, 1e-2, 1e-4])  # anisotropic pose noise per second
 R = np.diag([0.05**2, 0.01**2])  # range, bearing: the order the smoother must swap for GTSAM
 P0 = np.diag([1e-6, 1e-6, 1e-6])
+
+
+def _inputs(x0, odo_t, controls, scan_t, scans, labels) -> SlamInputs:
+    return SlamInputs(
+        x0=x0,
+        P0=P0,
+        odo_t=odo_t,
+        controls=controls,
+        motion=unicycle_motion,
+        M=M,
+        Q_rate=Q,
+        scan_t=scan_t,
+        scans=scans,
+        R_of=lambda z: R,
+        labels=labels,
+    )
 
 
 def _least_squares(x0, odo_t, controls, scan_t, scans, labels):
@@ -142,7 +160,10 @@ def test_isam2_matches_an_independent_least_squares_solution():
     cfg = SmootherConfig(
         robust="none", relinearize_threshold=0.0, final_iterations=10, node_interval=1e3, odometry_floor=0.0
     )
-    r = smoother_loop(x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels, cfg)
+    r = smoother_loop(_inputs(x0, odo_t, controls, scan_t, scans, labels), cfg)
+    assert r.success and r.backend == "isam2" and r.outcome == "finished" and isinstance(r, Estimate)
+    fig = r.plot()  # the plotter of its base class, Estimate
+    assert "online estimate" in [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     X, L, node_k, names = _least_squares(x0, odo_t, controls, scan_t, scans, labels)
     assert r.labels == names and len(r.node_t) == len(node_k)
     # the landmarks and the poses at the nodes (records at scan times are nodes)
@@ -164,9 +185,9 @@ def test_final_batch_solves_the_graph_that_a_lazy_isam2_left_unconverged():
     x0, odo_t, controls, scan_t, scans, labels, scan_k, lms, truth = _problem()
     X, L, node_k, names = _least_squares(x0, odo_t, controls, scan_t, scans, labels)
     kw = dict(robust="none", relinearize_threshold=10.0, final_iterations=0, node_interval=1e3, odometry_floor=0.0)
-    run = (x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels)
-    lazy = smoother_loop(*run, SmootherConfig(**kw))
-    batch = smoother_loop(*run, SmootherConfig(**kw, final_batch=True))
+    run = _inputs(x0, odo_t, controls, scan_t, scans, labels)
+    lazy = smoother_loop(run, SmootherConfig(**kw))
+    batch = smoother_loop(run, SmootherConfig(**kw, final_batch=True))
     assert np.max(np.abs(lazy.landmarks - L)) > 3e-4  # left unconverged (7e-4)
     assert np.max(np.abs(batch.landmarks - L)) < 5e-5  # 1.4e-5
     got = batch.poses[node_k]
@@ -184,14 +205,14 @@ def test_a_misread_is_gated_and_a_robust_kernel_bounds_an_ungated_one():
     bad = [z.copy() for z in scans]
     bad[2][1, 1] = wrap(bad[2][1, 1] + math.radians(150))  # a barcode misread: landmark 11, 150 deg off
     base = SmootherConfig(robust="none", final_iterations=5, node_interval=1e3)
-    clean = smoother_loop(x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels, base)
-    gated = smoother_loop(x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, bad, lambda z: R, labels, base)
+    clean = smoother_loop(_inputs(x0, odo_t, controls, scan_t, scans, labels), base)
+    gated = smoother_loop(_inputs(x0, odo_t, controls, scan_t, bad, labels), base)
     assert gated.counts["rejected"] == 1 and clean.counts["rejected"] == 0
     assert np.max(np.abs(gated.landmarks - clean.landmarks)) < 0.02
     plain = replace(base, gate=False)
     cauchy = replace(base, gate=False, robust="cauchy", robust_k=2.5)
-    ls = smoother_loop(x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, bad, lambda z: R, labels, plain)
-    rb = smoother_loop(x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, bad, lambda z: R, labels, cauchy)
+    ls = smoother_loop(_inputs(x0, odo_t, controls, scan_t, bad, labels), plain)
+    rb = smoother_loop(_inputs(x0, odo_t, controls, scan_t, bad, labels), cauchy)
     err_ls = np.max(np.linalg.norm(ls.landmarks - lms, axis=1))
     err_rb = np.max(np.linalg.norm(rb.landmarks - lms, axis=1))
     assert err_rb < 0.2 < err_ls
@@ -201,27 +222,13 @@ def test_localisation_holds_the_map_and_unknown_association_finds_each_landmark_
     x0, odo_t, controls, scan_t, scans, labels, scan_k, lms, truth = _problem(seed=3)
     known = {10 + j: lms[j] for j in range(len(lms))}
     cfg = SmootherConfig(final_iterations=5, node_interval=1e3)
-    loc = smoother_loop(
-        x0, P0, odo_t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels, cfg, known_map=known
-    )
+    loc = smoother_loop(_inputs(x0, odo_t, controls, scan_t, scans, labels), cfg, known_map=known)
     assert loc.labels == [10, 11, 12, 13] and np.max(np.abs(loc.landmarks - lms)) < 1e-3
     assert np.max(np.linalg.norm(loc.poses[scan_k, :2] - truth[scan_k, :2], axis=1)) < 0.1
     assoc = AssociationConfig(confirm_count=2, confirm_window=5.0)
     for how in ("ekf", "marginals"):
         unk = smoother_loop(
-            x0,
-            P0,
-            odo_t,
-            controls,
-            unicycle_motion,
-            M,
-            Q,
-            scan_t,
-            scans,
-            lambda z: R,
-            None,
-            replace(cfg, unknown_association=how),
-            assoc,
+            _inputs(x0, odo_t, controls, scan_t, scans, None), replace(cfg, unknown_association=how), assoc
         )
         assert unk.landmarks.shape == (4, 2), how
         d = np.linalg.norm(unk.landmarks[:, None, :] - lms[None, :, :], axis=2)

@@ -13,6 +13,7 @@ from pgr.library.geometry.pose import wrap
 
 gtsam = pytest.importorskip("gtsam")
 
+from pgr.library.estimation.inputs import SlamInputs  # noqa: E402
 from pgr.library.estimation.smoothing import SmootherConfig, calibrated_between_error, smoother_loop  # noqa: E402
 
 
@@ -108,9 +109,21 @@ def test_a_known_turn_scale_and_bias_are_recovered():
     Q = np.diag([1e-6, 1e-6, 1e-6])
     R = np.diag([0.05**2, 0.01**2])
     P0 = np.diag([1e-6, 1e-6, 1e-6])
-    common = (truth[0], P0, t, controls, unicycle_motion, M, Q, scan_t, scans, lambda z: R, labels)
-    plain = smoother_loop(*common, cfg=SmootherConfig())
-    cal = smoother_loop(*common, cfg=SmootherConfig(turn_scale_std=0.2, turn_bias_std=0.1))
+    common = SlamInputs(
+        x0=truth[0],
+        P0=P0,
+        odo_t=t,
+        controls=controls,
+        motion=unicycle_motion,
+        M=M,
+        Q_rate=Q,
+        scan_t=scan_t,
+        scans=scans,
+        R_of=R,
+        labels=labels,
+    )
+    plain = smoother_loop(common, cfg=SmootherConfig())
+    cal = smoother_loop(common, cfg=SmootherConfig(turn_scale_std=0.2, turn_bias_std=0.1))
     assert plain.calibration == {}
     c_w, sd_w = cal.calibration["turn_scale"]
     b_w, sd_b = cal.calibration["turn_bias"]

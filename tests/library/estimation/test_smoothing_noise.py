@@ -114,6 +114,7 @@ def test_factor_noise_scales_are_validated_and_default_to_the_readings_noise():
 def _drive(cfg):
     """A unicycle on a circle among three landmarks for 60 odometry intervals, a scan every 5 with known
     labels, smoothed by ISAM2Slam with ``cfg``; returns its graph and estimate."""
+    from pgr.library.estimation.inputs import SlamInputs
     from pgr.library.estimation.motion import unicycle_motion
     from pgr.library.estimation.smoothing import ISAM2Slam
 
@@ -121,7 +122,19 @@ def _drive(cfg):
     M = np.diag([0.05**2, 0.02**2])
     Q = np.diag([1e-4, 4e-4, 9e-4])  # unequal on every axis, so that a scale on the wrong one shows
     R = np.array([[0.1**2, 0.0], [0.0, 0.02**2]])
-    slam = ISAM2Slam(np.zeros(3), np.diag([1e-6] * 3), unicycle_motion, M, Q, cfg=cfg)
+    start = SlamInputs(
+        x0=np.zeros(3),
+        P0=np.diag([1e-6] * 3),
+        odo_t=[0.0],
+        controls=np.empty((0, 2)),
+        motion=unicycle_motion,
+        M=M,
+        Q_rate=Q,
+        scan_t=[],
+        scans=[],
+        R_of=R,
+    )  # the belief, the motion model and its noise; the odometry and the scans are fed below
+    slam = ISAM2Slam(start, cfg=cfg)
     pose, dt = np.zeros(3), 0.1
     for k in range(60):
         slam.advance(1.0, 0.3, dt)

@@ -63,7 +63,17 @@ def _robot(seed: int, x0, v: float, w: float, t0: float, n: int = 61, bias_until
         scans.append(np.array(z))
         labels.append(list(LMS))
     stream = RobotStream(
-        truth[0], P0, odo_t, controls, unicycle_motion, M, Q, odo_t[scan_k], scans, lambda z: R, labels
+        x0=truth[0],
+        P0=P0,
+        odo_t=odo_t,
+        controls=controls,
+        motion=unicycle_motion,
+        M=M,
+        Q_rate=Q,
+        scan_t=odo_t[scan_k],
+        scans=scans,
+        R_of=lambda z: R,
+        labels=labels,
     )
     return stream, truth
 
@@ -76,9 +86,7 @@ def test_a_second_robots_heading_error_is_corrected_by_the_first_robots_landmark
     a, truth_a = _robot(1, (0.0, 0.0, 0.1), 0.8, 0.3, t0=0.0)
     b, truth_b = _robot(2, (3.0, 0.5, 2.0), 0.8, -0.2, t0=0.45, bias_until=12, bias=0.15)  # 0.18 rad by record 12
     cfg = SmootherConfig()
-    alone = smoother_loop(
-        b.x0, b.P0, b.odo_t, b.controls, b.motion, b.M, b.Q_rate, b.scan_t, b.scans, b.R_of, b.labels, cfg
-    )
+    alone = smoother_loop(b, cfg)
     ra, rb = team_smoother_loop([a, b], cfg)
     e_alone, e_team = _rms(alone.poses, truth_b), _rms(rb.poses, truth_b)
     assert e_alone > 0.2  # alone, the map turns with the heading error: nothing observes it
@@ -106,11 +114,13 @@ def test_bad_team_input_is_one_clear_error(tmp_path):
     with pytest.raises(ParameterError, match="known association"):
         team_smoother_loop([a, replace(a, labels=None)])
     sh = SharedGraph()
-    ISAM2Slam(a.x0, P0, unicycle_motion, M, Q, shared=sh, robot=0)
+    ISAM2Slam(a, shared=sh, robot=0)
     with pytest.raises(ParameterError, match="not yet in the team"):
-        ISAM2Slam(a.x0, P0, unicycle_motion, M, Q, shared=sh, robot=0)
+        ISAM2Slam(a, shared=sh, robot=0)
     with pytest.raises(ParameterError, match="known map"):
-        ISAM2Slam(a.x0, P0, unicycle_motion, M, Q, known_map={1: (0.0, 0.0)}, shared=sh, robot=1)
+        ISAM2Slam(a, known_map={1: (0.0, 0.0)}, shared=sh, robot=1)
+    with pytest.raises(ParameterError, match="SlamInputs"):
+        team_smoother_loop([a, (a.x0, a.P0)])
 
     from pgr.library.datasets.loaders import load_mrclam
     from pgr.studies.dataset_runs import run_mrclam_team
@@ -167,6 +177,15 @@ def test_cli_team_writes_a_folder_per_robot_and_a_team_summary(tmp_path):
     a = load_mrclam(d, 1)
     with pytest.raises(ParameterError, match="distinct"):
         run_mrclam_team([a, a])
+    team = run_mrclam_team(d, [1, 2])  # a TeamRun of the result family, which draws itself
+    assert team.success and team.robots == [1, 2] and team.message.startswith("a team of 2 in one smoother")
+    assert [r.dataset for r in team.runs] == ["mrclam-team-robot1-known", "mrclam-team-robot2-known"]
+    assert json.loads(json.dumps(team.to_dict()))["runs"][1]["backend"] == "isam2"
+    fig = team.plot()
+    assert fig.axes[0].get_title().startswith("2 robots in one smoother")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
     out = tmp_path / "o"
     assert (
         main(["slam", "mrclam", str(d), "--robot", "all", "--backend", "isam2", "--out", str(out), "--no-figure"]) == 0
@@ -195,8 +214,6 @@ def test_the_team_takes_the_final_batch_solution_for_every_robot():
     for got, truth in ((ba, truth_a), (bb, truth_b)):
         assert _rms(got.poses, truth) < 0.05
     np.testing.assert_array_equal(bb.online, lb.online)  # the online estimate is iSAM2's, as it ran
-    alone = smoother_loop(
-        b.x0, b.P0, b.odo_t, b.controls, b.motion, b.M, b.Q_rate, b.scan_t, b.scans, b.R_of, b.labels, batch
-    )
+    alone = smoother_loop(b, batch)
     (solo,) = team_smoother_loop([b], batch)
     np.testing.assert_allclose(solo.poses, alone.poses, atol=1e-9)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pgr.app.cli._common import _Parser
+from pgr.app.cli._common import _Parser, use_agg
 
 _BACKEND_HELP = (
     "ekf: pgr's EKF-SLAM (the default); isam2: every pose and reading smoothed incrementally by iSAM2 "
@@ -83,6 +83,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rb.set_defaults(func=_cmd_slam_rosbag)
 
 
+def _draw(run, path: Path) -> None:
+    """``slam.png``: the run against its reference (:func:`pgr.app.plotting.slam.slam_figure`, what
+    ``run.plot()`` draws)."""
+    use_agg()
+    from pgr.app.plotting.slam import slam_figure
+
+    slam_figure(run, path)
+
+
 def _cmd_slam(args: argparse.Namespace) -> int:
     """``pgr slam victoria-park`` and ``pgr slam mrclam``."""
     from pgr.app.writers.atomic import output_folder
@@ -99,7 +108,6 @@ def _cmd_slam(args: argparse.Namespace) -> int:
     with output_folder(args.out) as out:
         if args.dataset == "victoria-park":
             run = run_victoria_park(load_victoria_park(args.data_dir), backend=args.backend)
-            label = "GPS"
         else:
             run = run_mrclam(
                 load_mrclam(args.data_dir, args.robot),
@@ -107,12 +115,9 @@ def _cmd_slam(args: argparse.Namespace) -> int:
                 backend=args.backend,
                 mode=args.mode,
             )
-            label = "Vicon ground truth"
         s = write_slam_outputs(run, out)
         if not args.no_figure:
-            from pgr.app.plotting.slam import slam_figure
-
-            slam_figure(run, out / "slam.png", reference_label=label)
+            _draw(run, out / "slam.png")
     out = Path(args.out)
     line = (
         f"{run.dataset} ({run.backend}): position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
@@ -149,9 +154,7 @@ def _cmd_slam_team(args: argparse.Namespace) -> int:
             sub.mkdir()
             s = write_slam_outputs(run, sub)
             if not args.no_figure:
-                from pgr.app.plotting.slam import slam_figure
-
-                slam_figure(run, sub / "slam.png", reference_label="Vicon ground truth")
+                _draw(run, sub / "slam.png")
             per.append({"robot": k, "folder": sub.name, **s})
         write_summary(
             out / "summary.json", {"dataset": "mrclam-team-known", "backend": "isam2", **team.metrics, "per_robot": per}
@@ -173,8 +176,8 @@ def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
     from pgr.library.errors import require_extra
 
     require_extra("rosbags", "ros", "pgr slam rosbag")  # before any work: one line without the extra
-    from pgr.app.writers.rosbag import slam_from_bag
     from pgr.app.writers.slam_outputs import write_slam_outputs
+    from pgr.studies.dataset_runs import slam_from_bag
 
     if args.backend == "isam2":
         from pgr.library.estimation.smoothing import require_gtsam
@@ -184,9 +187,7 @@ def _cmd_slam_rosbag(args: argparse.Namespace) -> int:
         run = slam_from_bag(args.bag, args.scan_topic, args.odom_topic, backend=args.backend)
         s = write_slam_outputs(run, out)
         if not args.no_figure:
-            from pgr.app.plotting.slam import slam_figure
-
-            slam_figure(run, out / "slam.png", reference_label=run.metrics["reference"])
+            _draw(run, out / "slam.png")
     out = Path(args.out)
     print(
         f"rosbag ({run.backend}): position RMS error {s['position_rmse_m']:.3f} m against {run.metrics['reference']} "

@@ -1,20 +1,34 @@
-"""EKF-SLAM figures: the estimated path over the reference (GPS or ground truth), dead reckoning,
-the map with its covariance ellipses, and the error along the run."""
+"""SLAM figures: the estimated path over the reference (GPS or ground truth), dead reckoning, the map with its
+covariance ellipses, and the error along the run; Fig. 6.11's closed loop.
+
+The plotters of the estimation results (the entry points ``pgr.plotters``, what ``result.plot()`` draws):
+:func:`plot_slam_run` (:class:`pgr.studies.dataset_runs.SlamRun`), :func:`plot_team_run`
+(:class:`pgr.studies.dataset_runs.TeamRun`) and :func:`plot_estimate` (a back end's
+:class:`pgr.library.estimation.result.Estimate`, and the smoother's ``SmootherResult``). No backend is chosen
+here (the CLI chooses Agg).
+"""
 
 from __future__ import annotations
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Ellipse
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Ellipse  # noqa: E402
+from pgr.app.plotting import labels
 
-from pgr.app.plotting import labels  # noqa: E402
+__all__ = [
+    "slam_figure",
+    "slam_run_figure",
+    "covariance_ellipse",
+    "closed_loop_figure",
+    "plot_slam_run",
+    "plot_team_run",
+    "plot_estimate",
+]
 
-__all__ = ["slam_figure", "covariance_ellipse"]
+_NAMES = {"isam2": "iSAM2 (smoothed)", "ekf": "EKF-SLAM"}
 
 
 def covariance_ellipse(ax, mean, cov, k: float = 3.0, **kw) -> None:
@@ -25,12 +39,10 @@ def covariance_ellipse(ax, mean, cov, k: float = 3.0, **kw) -> None:
     ax.add_patch(Ellipse(mean, 2 * k * math.sqrt(vals[1]), 2 * k * math.sqrt(vals[0]), angle=ang, fill=False, **kw))
 
 
-def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -> None:
-    """Two panels: paths and map (left), position error against time (right)."""
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(14, 6.2), gridspec_kw={"width_ratios": [1.6, 1]})
+def _aligned(run, aligned: bool):
+    """The run's path, map and landmark covariances, moved by its alignment (Victoria Park's rigid fit)."""
     al = run.alignment
     poses = run.poses[:, :2]
-    dr = run.dead_reckoning[:, :2]
     lms = run.landmarks[:, :2] if run.landmarks.size else np.empty((0, 2))
     covs = run.landmark_covs
     if aligned and "rotation" in al:
@@ -39,11 +51,17 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
         poses = poses @ Rm.T + tv
         lms = lms @ Rm.T + tv
         covs = np.array([Rm @ c[:2, :2] @ Rm.T for c in covs]) if len(covs) else covs
+    return poses, lms, covs
+
+
+def _map_panel(ax, run, poses, lms, covs, reference_label: str) -> None:
+    """The reference, dead reckoning, the estimate and the map with 3-sigma ellipses, on the view of the
+    reference, the estimate and the landmarks near them."""
     ref = run.reference
+    dr = run.dead_reckoning[:, :2]
     ax.plot(ref[:, 0], ref[:, 1], ".", color="#999999", ms=2, label=reference_label)
     ax.plot(dr[:, 0], dr[:, 1], "-", color="#e41a1c", lw=0.8, alpha=0.7, label="dead reckoning")
-    name = {"isam2": "iSAM2 (smoothed)"}.get(getattr(run, "backend", "ekf"), "EKF-SLAM")
-    ax.plot(poses[:, 0], poses[:, 1], "-", color="#377eb8", lw=1.0, label=name)
+    ax.plot(poses[:, 0], poses[:, 1], "-", color="#377eb8", lw=1.0, label=_NAMES.get(run.backend, "EKF-SLAM"))
     if len(lms):
         ax.plot(lms[:, 0], lms[:, 1], "+", color="#4daf4a", ms=5, label=f"map ({len(lms)} landmarks)")
         for m, c in zip(lms, covs, strict=False):
@@ -75,6 +93,17 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     ax.set_aspect("equal")
     ax.set_xlabel(labels.position("x"))
     ax.set_ylabel(labels.position("y"))
+
+
+def slam_run_figure(run, reference_label: str | None = None, aligned: bool = True):
+    """A SLAM run on a dataset (:class:`pgr.studies.dataset_runs.SlamRun`), two panels: paths and map (left),
+    position error against time (right). ``reference_label``: the reference's name (default the run's own,
+    ``GPS``, ``Vicon ground truth``, a bag's topic); ``aligned``: the path and map moved by the run's
+    alignment (Victoria Park's rigid fit onto GPS)."""
+    label = run.reference_label if reference_label is None else reference_label
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(14, 6.2), gridspec_kw={"width_ratios": [1.6, 1]})
+    poses, lms, covs = _aligned(run, aligned)
+    _map_panel(ax, run, poses, lms, covs, label)
     m = run.metrics
     ax.set_title(
         f"{run.dataset}: RMS error {m['position_rmse_m']:.2f} m (dead reckoning {m['dead_reckoning_rmse_m']:.2f} m)"
@@ -86,15 +115,91 @@ def slam_figure(run, path, reference_label: str = "GPS", aligned: bool = True) -
     est = np.column_stack(
         [np.interp(run.reference_t, run.t, poses[:, 0]), np.interp(run.reference_t, run.t, poses[:, 1])]
     )
-    err = np.linalg.norm(est - ref, axis=1)
+    err = np.linalg.norm(est - run.reference, axis=1)
     ax2.plot(run.reference_t - run.t[0], err, "-", color="#377eb8", lw=0.8)
     ax2.set_xlabel(labels.TIME)
-    ax2.set_ylabel(f"position error against {reference_label} (m)")
+    ax2.set_ylabel(f"position error against {label} (m)")
     ax2.set_title(f"median {np.median(err):.2f} m, 95th percentile {np.percentile(err, 95):.2f} m", fontsize=10)
     ax2.grid(alpha=0.3)
     fig.tight_layout()
+    return fig
+
+
+def slam_figure(run, path, reference_label: str | None = None, aligned: bool = True) -> None:
+    """:func:`slam_run_figure` saved as ``path`` (``slam.png``)."""
+    fig = slam_run_figure(run, reference_label, aligned)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def plot_slam_run(run, **options):
+    """The plotter of :class:`pgr.studies.dataset_runs.SlamRun` (``run.plot()``): :func:`slam_run_figure`;
+    ``options``: ``reference_label``, ``aligned``."""
+    return slam_run_figure(run, **options)
+
+
+def plot_team_run(team, title: str = ""):
+    """The plotter of :class:`pgr.studies.dataset_runs.TeamRun` (``team.plot()``): every robot's path over its
+    ground truth, the shared map with 3-sigma ellipses and the surveyed landmarks."""
+    fig, ax = plt.subplots(figsize=(9, 7.5))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (k, run) in enumerate(zip(team.robots, team.runs, strict=True)):
+        c = colours[i % len(colours)]
+        ax.plot(run.reference[:, 0], run.reference[:, 1], ".", color="#bbbbbb", ms=1.5)
+        ax.plot(
+            run.poses[:, 0],
+            run.poses[:, 1],
+            "-",
+            color=c,
+            lw=0.9,
+            label=f"robot {k}: {run.metrics['position_rmse_m']:.3f} m",
+        )
+    first = team.runs[0] if team.runs else None
+    if first is not None and len(first.landmarks):
+        lms = first.landmarks
+        ax.plot(lms[:, 0], lms[:, 1], "+", color="#4daf4a", ms=7, label=f"shared map ({len(lms)} landmarks)")
+        for m, C in zip(lms, first.landmark_covs, strict=False):
+            covariance_ellipse(ax, m[:2], C[:2, :2], 3.0, color="#4daf4a", lw=0.6)
+    if first is not None and first.reference_landmarks:
+        pts = np.array(list(first.reference_landmarks.values()))
+        ax.plot(pts[:, 0], pts[:, 1], "ks", ms=4, mfc="none", label="surveyed landmarks")
+    ax.plot([], [], ".", color="#bbbbbb", label="Vicon ground truth")
+    ax.set_aspect("equal")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
+    mean = team.metrics.get("position_rmse_mean_m", math.nan)
+    ax.set_title(
+        title or f"{len(team.robots)} robots in one smoother: mean position RMS error {mean:.3f} m", fontsize=10
+    )
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_estimate(est, title: str = ""):
+    """The plotter of a back end's :class:`pgr.library.estimation.result.Estimate` (``est.plot()``; the
+    smoother's ``SmootherResult`` too): the estimated path (and the smoother's online estimate), dead reckoning
+    and the map with 3-sigma ellipses, in the estimate's own frame (no reference)."""
+    fig, ax = plt.subplots(figsize=(8.5, 7))
+    dr = est.dead_reckoning
+    ax.plot(dr[:, 0], dr[:, 1], "-", color="#e41a1c", lw=0.8, alpha=0.7, label="dead reckoning")
+    if est.online is not None:
+        ax.plot(est.online[:, 0], est.online[:, 1], "-", color="#ff7f00", lw=0.7, alpha=0.8, label="online estimate")
+    ax.plot(est.poses[:, 0], est.poses[:, 1], "-", color="#377eb8", lw=1.0, label=_NAMES.get(est.backend, est.backend))
+    lms = est.landmarks
+    if len(lms):
+        ax.plot(lms[:, 0], lms[:, 1], "+", color="#4daf4a", ms=6, label=f"map ({len(lms)} landmarks)")
+        for m, C in zip(lms, est.landmark_covs, strict=False):
+            covariance_ellipse(ax, m[:2], C[:2, :2], 3.0, color="#4daf4a", lw=0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel(labels.position("x"))
+    ax.set_ylabel(labels.position("y"))
+    ax.set_title(title or f"{est.message}; ellipses 3 sigma", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
 
 
 def closed_loop_figure(result, title: str = "", *, goal=(0.0, 0.0, 0.0), kind: str = "car"):

@@ -49,35 +49,22 @@ Times: simulated runs keep their seconds from 0; ``pgr slam`` folders keep the d
 Park's seconds as in ``aa3_dr.mat``). The odometry of ``pgr slam`` folders holds the covariance of
 the latest pose covariance the filter kept (``pose_cov.csv``, every 200 odometry records).
 
-``slam_from_bag`` goes the other way: it runs pgr's EKF-SLAM (circle features from the scans, unicycle
-motion from the odometry twist, JCBB) offline on a bag with ``sensor_msgs/LaserScan`` and
-``nav_msgs/Odometry``.
+Bags are read back by :func:`pgr.library.datasets.rosbag.read_bag` (a dataset reader, with the message types
+this module writes: :func:`pgr.library.datasets.rosbag.typestore`); ``pgr slam rosbag`` runs SLAM on one
+(:func:`pgr.studies.dataset_runs.slam_from_bag`).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import time as _time
 from pathlib import Path
 
 import numpy as np
 
-from pgr.library.errors import PgrError
+from pgr.library.datasets.rosbag import BagError, read_bag, typestore
 
-__all__ = ["export_run", "read_bag", "slam_from_bag", "BagError", "TOPICS", "LATCHED_TOPICS"]
-
-_ACKERMANN = """
-float32 steering_angle
-float32 steering_angle_velocity
-float32 speed
-float32 acceleration
-float32 jerk
-"""
-_ACKERMANN_STAMPED = """
-std_msgs/Header header
-ackermann_msgs/AckermannDrive drive
-"""
+__all__ = ["export_run", "read_bag", "BagError", "TOPICS", "LATCHED_TOPICS"]
 
 #: every topic an export may write, with its message type
 TOPICS = {
@@ -100,21 +87,6 @@ GROUND_TRUTH_FRAME = "base_link_ground_truth"
 DEAD_RECKONING_FRAME = "base_link_dead_reckoning"
 #: the rosbag2 metadata version written (Iron/Jazzy read it; QoS as integers, as Humble writes them)
 BAG_VERSION = 8
-
-
-class BagError(PgrError):
-    pass
-
-
-def _typestore():
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    ts = get_typestore(Stores.ROS2_HUMBLE)
-    types = {}
-    types.update(get_types_from_msg(_ACKERMANN, "ackermann_msgs/msg/AckermannDrive"))
-    types.update(get_types_from_msg(_ACKERMANN_STAMPED, "ackermann_msgs/msg/AckermannDriveStamped"))
-    ts.register(types)
-    return ts
 
 
 def _qos(latched: bool):
@@ -420,7 +392,7 @@ def export_run(run_dir, bag_dir) -> dict:
     has_traj, has_path = (run / "trajectory.csv").is_file(), (run / "path.csv").is_file()
     if not (has_traj or has_path):
         raise BagError(f"{run}: neither trajectory.csv nor path.csv: nothing to export")
-    ts = _typestore()
+    ts = typestore()
     counts: dict[str, int] = {}
     robot = summary.get("robot") or {}
     is_car = robot.get("model", "car" if "mission" in summary else "") == "car"
@@ -482,183 +454,3 @@ def _landmarks(run: Path, summary: dict):
     if "map" in est:
         return [(float(m[0]), float(m[1])) for m in est["map"]]
     return None
-
-
-def read_bag(bag_dir) -> dict[str, list]:
-    """All messages of a bag: topic -> list of (time s, message)."""
-    from rosbags.rosbag2 import Reader
-
-    p = Path(bag_dir)
-    if not p.exists():
-        raise BagError(f"{p}: no such bag")
-    ts = _typestore()
-    out: dict[str, list] = {}
-    try:
-        with Reader(p) as r:
-            for conn, stamp, raw in r.messages():
-                try:
-                    msg = ts.deserialize_cdr(raw, conn.msgtype)
-                except KeyError:
-                    continue  # a message type this typestore does not know
-                out.setdefault(conn.topic, []).append((stamp * 1e-9, msg))
-    except BagError:
-        raise
-    except Exception as exc:  # rosbags raises its own errors for foreign folders and broken files
-        raise BagError(f"{p}: not a readable ROS 2 bag ({type(exc).__name__}: {exc})") from None
-    return out
-
-
-def _yaw(q) -> float:
-    return 2.0 * math.atan2(q.z, q.w)
-
-
-def _laser_mount(msgs) -> tuple[float, float, float]:
-    """The base_link -> laser transform of /tf_static (zero without one)."""
-    mount = (0.0, 0.0, 0.0)
-    for _, tfm in msgs.get("/tf_static", []):
-        for tr in tfm.transforms:
-            if tr.child_frame_id == "laser":
-                mount = (tr.transform.translation.x, tr.transform.translation.y, _yaw(tr.transform.rotation))
-    return mount
-
-
-def _bag_laser(bag_dir, scan_topic: str, first):
-    """The laser of the bag's first scan (the beam count from the ranges: the float32 angle fields round)."""
-    from pgr.library.estimation.laser import LaserParams
-
-    n_first = len(first.ranges)
-    if n_first < 2 or not first.angle_increment > 0:
-        raise BagError(
-            f"{bag_dir}: {scan_topic} holds scans of {n_first} beams with angle_increment "
-            f"{first.angle_increment}: not a planar laser scan"
-        )
-    return LaserParams(
-        fov=float(first.angle_increment) * (n_first - 1) * (1.0 + 1e-9),
-        step=float(first.angle_increment),
-        range_min=float(first.range_min),
-        range_max=float(first.range_max),
-        scan_period=max(first.scan_time, 1e-3),
-    )
-
-
-def _bag_features(bag_dir, scan_topic: str, scans_in, lp, mount):
-    """(times, features (range, bearing from the heading), their covariances by id, bad scans)."""
-    from pgr.library.estimation.features import CircleExtractor, extract_circles
-    from pgr.library.estimation.measurement import MeasurementNoise
-
-    ex = CircleExtractor(known_radius=None)
-    floor = MeasurementNoise(0.01, math.radians(0.5)).matrix(False)
-    scan_t, scans, covs = [], [], {}
-    bad = 0
-    for t, m in scans_in:
-        r = np.asarray(m.ranges, dtype=float)
-        if r.size != lp.n_beams:
-            bad += 1
-            continue
-        f = extract_circles(r, lp, ex)
-        z = f.z()[:, :2].copy()
-        z[:, 1] += mount[2]
-        scan_t.append(t)
-        scans.append(z)
-        covs[id(z)] = f.covs()[:, :2, :2] + floor[None]
-    if not scans:
-        raise BagError(f"{bag_dir}: none of the {bad} scans on {scan_topic} has {lp.n_beams} beams like the first")
-    return scan_t, scans, covs, bad
-
-
-def _bag_reference(msgs, truth_topic: str, odo, ot, mount):
-    """(times, positions) the path is compared with: the truth's laser point, else the odometry."""
-    if truth_topic not in msgs:
-        xy = np.column_stack([[m.pose.pose.position.x for _, m in odo], [m.pose.pose.position.y for _, m in odo]])
-        return ot, xy
-    gt = msgs[truth_topic]
-    rt = np.array([t for t, _ in gt])
-    ref = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in gt])
-    # the filter tracks the laser; compare the laser point of the truth
-    yaw = np.array([_yaw(m.pose.pose.orientation) for _, m in gt])
-    c, s = np.cos(yaw), np.sin(yaw)
-    return rt, ref + np.column_stack([c * mount[0] - s * mount[1], s * mount[0] + c * mount[1]])
-
-
-def slam_from_bag(
-    bag_dir,
-    scan_topic: str = "/scan",
-    odom_topic: str = "/odom",
-    truth_topic: str = "/ground_truth",
-    backend: str = "ekf",
-):
-    """Run pgr's EKF-SLAM (or ``backend="isam2"``, the smoother) offline on a bag of LaserScan and
-    Odometry messages; returns a SlamRun."""
-    from pgr.library.estimation.association import AssociationConfig
-    from pgr.library.estimation.motion import StepModel, unicycle_motion
-    from pgr.studies.dataset_runs import SlamRun, estimate, interp_xy, rmse
-
-    msgs = read_bag(bag_dir)
-    for topic in (scan_topic, odom_topic):
-        if topic not in msgs:
-            raise BagError(f"{bag_dir}: no messages on {topic} (topics: {', '.join(sorted(msgs)) or 'none'})")
-    start = _time.perf_counter()
-    odo = msgs[odom_topic]
-    ot = np.array([t for t, _ in odo])
-    controls = np.array([[m.twist.twist.linear.x, m.twist.twist.angular.z] for _, m in odo])
-    m0 = odo[0][1].pose.pose
-    yaw0 = _yaw(m0.orientation)
-    mount = _laser_mount(msgs)
-    c, s = math.cos(yaw0), math.sin(yaw0)
-    x0 = (m0.position.x + c * mount[0] - s * mount[1], m0.position.y + s * mount[0] + c * mount[1], yaw0 + mount[2])
-    lp = _bag_laser(bag_dir, scan_topic, msgs[scan_topic][0][1])
-    scan_t, scans, covs, bad = _bag_features(bag_dir, scan_topic, msgs[scan_topic], lp, mount)
-
-    def motion(pose, v, w, dt):
-        return unicycle_motion(pose, v, w, dt, mount[0], mount[1], midpoint=True)
-
-    M = np.diag([0.01**2, math.radians(1.0) ** 2])
-    Q = np.eye(3) * 0.002**2
-    res = estimate(
-        backend,
-        x0,
-        np.eye(3) * 1e-8,
-        AssociationConfig(),
-        ot,
-        controls,
-        motion,
-        M,
-        Q,
-        np.asarray(scan_t),
-        scans,
-        lambda z: covs[id(z)],
-        step=StepModel("unicycle", a=mount[0], b=mount[1], midpoint=True),  # the same model in floats
-    )
-    poses, dr = res.poses, res.dead_reckoning
-    seconds = _time.perf_counter() - start
-    rt, ref = _bag_reference(msgs, truth_topic, odo, ot, mount)
-    metrics = {
-        "position_rmse_m": rmse(interp_xy(ot, poses, rt), ref),
-        "dead_reckoning_rmse_m": rmse(interp_xy(ot, dr, rt), ref),
-        "reference": truth_topic if truth_topic in msgs else odom_topic,
-    }
-    if res.online is not None:
-        metrics["position_rmse_online_m"] = rmse(interp_xy(ot, res.online, rt), ref)
-    counts = dict(res.counts)
-    counts.update({"scans": len(msgs[scan_topic]), "scans_with_features": res.scans_used, "scans_bad": bad})
-    alignment = {"method": "none: the filter starts at the first odometry pose"}
-    return SlamRun(
-        "rosbag",
-        ot,
-        poses,
-        dr,
-        res.landmarks,
-        res.landmark_covs,
-        res.labels,
-        res.pose_covs,
-        res.cov_t,
-        rt,
-        ref,
-        metrics,
-        counts,
-        alignment,
-        seconds,
-        backend=backend,
-        online=res.online,
-        kernel=res.kernel,
-    )

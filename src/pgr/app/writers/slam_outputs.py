@@ -14,14 +14,14 @@ __all__ = ["write_slam_outputs"]
 
 def _filter_kernel(run) -> dict:
     """``filter_kernel``: where the EKF's parts ran, ``{"scans": "C" | "NumPy: why", "odometry": "C" | "Python:
-    why"}`` (:mod:`pgr.library.estimation.kernel`; the seconds depend on it: the whole Victoria Park run 3.5-6.4 s
-    against 7.2-7.4 s, BENCHMARKS.md); empty for a smoother, whose summary has every key of the EKF's."""
+    why"}`` (:mod:`pgr.library.estimation.kernel`; the run's seconds depend on it, so the summary says which ran);
+    empty for a smoother, whose summary has every key of the EKF's."""
     return {"filter_kernel": dict(getattr(run, "kernel", None) or {})}
 
 
 def write_slam_outputs(run, out: Path) -> dict:
     """summary.json, path.csv, pose_cov.csv and map.csv of a dataset run
-    (:class:`pgr.studies.dataset_runs.SlamRun`); returns the summary.
+    (:class:`pgr.studies.dataset_runs.SlamRun`, :class:`pgr.library.results.Result`); returns the summary.
 
     ``path.csv`` times are the dataset's seconds less ``summary["time_origin_s"]`` (MRCLAM: the Unix
     time of the first odometry record; Victoria Park and bags: 0, their times are kept as they are).

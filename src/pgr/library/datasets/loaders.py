@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from pgr.library.errors import PgrError
+from pgr.library.estimation.motion import VICTORIA_PARK_VEHICLE  # info.txt's vehicle, with the model that uses it
 
 __all__ = [
     "DatasetError",
@@ -84,10 +85,6 @@ def _check_gaps(path: Path, t: np.ndarray, line_of) -> None:
             f"{path}: {line_of(i)}the odometry jumps {d[i - 1]:.6g} s forward (from {t[i - 1]:.6g} to {t[i]:.6g} s), "
             f"more than {MAX_ODOMETRY_GAP:g} s: a record from another time?"
         )
-
-
-#: info.txt: a = 0.95 m ahead of the front axle (3.78 m from the rear axle), b = 0.5 m, H = 0.76 m, L = 2.83 m.
-VICTORIA_PARK_VEHICLE = {"wheelbase": 2.83, "a": 0.95 + 2.83, "b": 0.5, "encoder_offset": 0.76}
 
 
 class DatasetError(PgrError):

@@ -42,8 +42,7 @@ import numpy as np
 
 from pgr.library.errors import ParameterError
 from pgr.library.estimation import kernel as _kernel
-from pgr.library.estimation.measurement import stacked_jacobian
-from pgr.library.geometry.pose import wrap
+from pgr.library.estimation.measurement import residual, stacked_jacobian
 from pgr.library.params import param, positive, real, validate_fields
 
 __all__ = ["AssociationConfig", "AssociationResult", "associate", "chi2_quantile", "METHODS"]
@@ -181,9 +180,7 @@ def individual_d2(ekf, z: np.ndarray, R: np.ndarray, cand: np.ndarray) -> np.nda
     if ekf.d == 2:
         return _point_d2(ekf, z, R, cand, zh, Hl)
     S = _innovation_cov(ekf, Hr, Hl, cand)[None, :, :, :] + R[:, None, :, :]  # (k, Nc, m, m)
-    nu = z[:, None, :] - zh[None, :, :]
-    nu[..., 1] = wrap(nu[..., 1])
-    return _solve_quadratic(S, nu)
+    return _solve_quadratic(S, residual(z[:, None, :], zh[None, :, :]))
 
 
 def _point_d2(ekf, z, R, cand, zh, Hl) -> np.ndarray:
@@ -208,8 +205,8 @@ def _point_d2(ekf, z, R, cand, zh, Hl) -> np.ndarray:
     S00 = s00[None, :] + R[:, 0, 0, None]
     S10 = s10[None, :] + (0.5 * (R[:, 1, 0] + R[:, 0, 1]))[:, None]
     S11 = s11[None, :] + R[:, 1, 1, None]
-    x = z[:, 0, None] - zh[None, :, 0]
-    y = wrap(z[:, 1, None] - zh[None, :, 1])
+    nu = residual(z[:, None, :], zh[None, :, :])  # (k, Nc, 2)
+    x, y = nu[..., 0], nu[..., 1]
     det = S00 * S11 - S10 * S10
     q = S11 * x * x - 2.0 * S10 * x * y + S00 * y * y
     return np.divide(q, det, out=np.full(q.shape, np.inf), where=det > 0.0)
@@ -228,8 +225,7 @@ def joint_d2(ekf, pairs: list[tuple[int, int]], z: np.ndarray, R: np.ndarray, ke
     fi = np.array([p[0] for p in pairs])
     lj = np.array([p[1] for p in pairs])
     zh, Hr, Hl = ekf.predicted(lj)
-    nu = z[fi] - zh
-    nu[:, 1] = wrap(nu[:, 1])
+    nu = residual(z[fi], zh)
     if d == 2:  # ekf.c: S and its Cholesky factor from the joint block (inf where S is not positive definite)
         jk = _kernel.point_joint(ekf.lower_sigma(), lj, Hr, Hl, R[fi], nu.reshape(-1), False)
         if jk is not None:

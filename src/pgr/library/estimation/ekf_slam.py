@@ -49,12 +49,15 @@ import numpy as np
 
 from pgr.library.errors import ParameterError
 from pgr.library.estimation import kernel as _kernel
-from pgr.library.estimation.association import AssociationConfig, associate, chi2_quantile
+from pgr.library.estimation.association import AssociationConfig, associate, chi2_quantile, individual_d2
+from pgr.library.estimation.candidates import NewLandmarks
+from pgr.library.estimation.inputs import check_belief, check_covariance, check_features, check_labels
 from pgr.library.estimation.measurement import (
     MeasurementNoise,
     inverse_measurement,
     measurement_jacobians,
     predict_measurement,
+    residual,
     stacked_jacobian,
 )
 from pgr.library.geometry.pose import wrap
@@ -143,14 +146,6 @@ class _JointTerms:
     nis: float  # nu^T S^-1 nu
 
 
-@dataclass
-class _Candidate:
-    position: np.ndarray  # map-frame landmark (d,)
-    cov: np.ndarray  # (d, d), approximate
-    seen: int
-    last_t: float
-
-
 class EKFSlam:
     """An EKF-SLAM estimator: predict with a motion model, update with range-bearing features.
 
@@ -171,17 +166,10 @@ class EKFSlam:
         signature: bool = False,
         association: AssociationConfig | None = None,
     ) -> None:
-        p = np.asarray(pose, dtype=float).reshape(-1)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ParameterError("pose", pose, "[x, y, phi] of finite numbers")
+        self._x, self._P = check_belief(pose, pose_cov)
         self.signature = bool(signature)
         self.d = 3 if self.signature else 2
         self.association = association or AssociationConfig()
-        self._x = p.copy()
-        self._P = np.zeros((3, 3)) if pose_cov is None else np.array(pose_cov, dtype=float).reshape(3, 3)
-        if not np.all(np.isfinite(self._P)) or np.any(np.linalg.eigvalsh(0.5 * (self._P + self._P.T)) < -1e-12):
-            raise ParameterError("pose_cov", pose_cov, "a finite, symmetric positive semi-definite 3 x 3 matrix")
-        self._P = 0.5 * (self._P + self._P.T)
         self._prr: tuple | None = None  # the pose block (p00, p10, p11, p20, p21, p22) while not in _P
         self._phi: tuple | None = None  # the product of the G's not yet applied to the cross-covariance
         self._version = 0  # counts the changes of the mean (the key of the predicted readings' cache)
@@ -189,11 +177,11 @@ class EKFSlam:
         self._joint: tuple | None = None
         self.labels: list[object] = []  # external label per landmark (known association) or its index
         self.first_seen: list[float] = []
-        self._candidates: list[_Candidate] = []
+        self._candidates = NewLandmarks(self.association)
         #: False holds the map: features of landmarks not on it are counted (``unmapped``), never added
         self.grow_map = True
         self.counts = {"predictions": 0, "updates": 0, "features": 0, "associated": 0, "new": 0, "rejected": 0}
-        #: where the dataset loop (pgr.studies.dataset_runs.filter_loop) ran the filter's parts: {"scans": "C" or
+        #: where the filter loop (pgr.library.estimation.loop.filter_loop) ran the filter's parts: {"scans": "C" or
         #: "NumPy: why", "odometry": "C" or "Python: why"} (pgr.library.estimation.kernel); empty before a loop
         self.kernel_use: dict[str, str] = {}
 
@@ -455,8 +443,7 @@ class EKFSlam:
         fi = np.array([p[0] for p in pairs])
         lj = np.array([p[1] for p in pairs])
         zh, Hr, Hl = self.predicted(lj)
-        nu = z[fi] - zh
-        nu[:, 1] = wrap(nu[:, 1])
+        nu = residual(z[fi], zh)
         nu_flat = nu.reshape(-1)
         jk = None if d != 2 else _kernel.point_joint(self._P, lj, Hr, Hl, R[fi], nu_flat, True)
         if jk is not None:
@@ -511,16 +498,14 @@ class EKFSlam:
         """
         d = self.d
         m = np.asarray(position, dtype=float).reshape(-1)
-        C = np.zeros((d, d)) if cov is None else np.asarray(cov, dtype=float).reshape(d, d)
         if m.shape != (d,) or not np.all(np.isfinite(m)):
             raise ParameterError("position", position, f"{d} finite numbers")
-        if not np.all(np.isfinite(C)) or np.any(np.linalg.eigvalsh(0.5 * (C + C.T)) < -1e-12):
-            raise ParameterError("cov", cov, f"a finite, symmetric positive semi-definite {d} x {d} matrix")
+        C = check_covariance("cov", cov, d)
         self._sync()
         n = self._x.size
         newP = np.zeros((n + d, n + d))
         newP[:n, :n] = self._P
-        newP[n:, n:] = 0.5 * (C + C.T)
+        newP[n:, n:] = C
         self._P = newP
         self._x = np.concatenate([self._x, m])
         self._version += 1
@@ -550,25 +535,6 @@ class EKFSlam:
         self.counts["new"] += 1
         return self.n_landmarks - 1
 
-    def _check_features(self, z, R):
-        m = self.d
-        if not (isinstance(z, np.ndarray) and z.dtype == np.float64 and z.ndim == 2):
-            z = np.atleast_2d(np.asarray(z, dtype=float))
-        if z.size == 0:
-            return np.empty((0, m)), np.empty((0, m, m))
-        if z.shape[1] != m:
-            raise ParameterError(
-                "z", z.shape, f"features with {m} columns (range, bearing{', signature' if m == 3 else ''})"
-            )
-        if not np.all(np.isfinite(z)):
-            raise ParameterError("z", "non-finite values", "finite ranges and bearings (drop bad readings first)")
-        R = np.asarray(R, dtype=float)
-        if R.ndim == 2 and R.shape == (m, m):
-            R = np.repeat(R[None], z.shape[0], axis=0)
-        if R.shape != (z.shape[0], m, m):
-            raise ParameterError("R", R.shape, f"({m}, {m}) or ({z.shape[0]}, {m}, {m})")
-        return z, R
-
     def update(self, z, R, *, labels=None, t: float = 0.0) -> UpdateReport:
         """Update with the features of one scan.
 
@@ -578,7 +544,7 @@ class EKFSlam:
         :func:`pgr.library.estimation.association.associate` (gating, NN or JCBB), unmatched ones become
         candidates and enter the map after ``confirm_count`` sightings; ambiguous ones are rejected.
         """
-        z, R = self._check_features(z, R)
+        z, R = check_features(z, R, self.d)
         rep = UpdateReport()
         k = z.shape[0]
         if k == 0:
@@ -586,9 +552,7 @@ class EKFSlam:
         self._sync()
         self.counts["features"] += k
         if labels is not None:
-            labels = list(labels)
-            if len(labels) != k:
-                raise ParameterError("labels", len(labels), f"one label per feature ({k})")
+            labels = check_labels(labels, k)
             index = {lab: j for j, lab in enumerate(self.labels)}
             fresh: list[int] = []
             known: list[tuple[int, int]] = []
@@ -599,8 +563,6 @@ class EKFSlam:
                     fresh.append(i)
             if known and self.association.known_gate:
                 # the identity is known, the reading may still be an outlier: gate it
-                from pgr.library.estimation.association import individual_d2
-
                 cand = np.array([j for _, j in known])
                 fi = np.array([i for i, _ in known])
                 d2 = individual_d2(self, z[fi], R[fi], cand)[np.arange(len(known)), np.arange(len(known))]
@@ -635,53 +597,14 @@ class EKFSlam:
 
     # ------------------------------------------------------------------ new-landmark confirmation
     def _candidates_step(self, z, R, unmatched: list[int], t: float, rep: UpdateReport) -> None:
-        cfg = self.association
-        self._candidates = [c for c in self._candidates if t - c.last_t <= cfg.confirm_window]
-        if not unmatched:
-            return
-        gate = chi2_quantile(2, cfg.gate_probability)
-        pose = self._x[:3]
-        Prr = self.pose_cov
-        used: set[int] = set()
-        for i in unmatched:
-            lm, Gr, Gz = inverse_measurement(pose, z[i], self.signature)
-            C = Gr @ Prr @ Gr.T + Gz @ R[i] @ Gz.T
-            C2 = C[:2, :2]
-            lx, ly = float(lm[0]), float(lm[1])
-            if cfg.confirm_count <= 1:
-                self._augment(z[i], R[i], None, t)
-                rep.new.append(i)
-                continue
-            best, best_d2 = -1, math.inf
-            for ci, c in enumerate(self._candidates):
-                if ci in used:
-                    continue
-                ex, ey = lx - float(c.position[0]), ly - float(c.position[1])
-                (s00, s01), (s10, s11) = (c.cov[:2, :2] + C2).tolist()
-                det = s00 * s11 - s01 * s10
-                if not det > 0.0:
-                    continue
-                d2 = (s11 * ex * ex - (s01 + s10) * ex * ey + s00 * ey * ey) / det
-                if d2 < best_d2:
-                    best, best_d2 = ci, d2
-            if best >= 0 and best_d2 < gate:
-                c = self._candidates[best]
-                used.add(best)
-                c.seen += 1
-                c.last_t = t
-                if c.seen >= cfg.confirm_count:
-                    self._augment(z[i], R[i], None, t)
-                    rep.new.append(i)
-                    self._candidates.pop(best)
-                    used = {u if u < best else u - 1 for u in used if u != best}
-                else:
-                    # keep the latest sighting: the pose has moved on since the first
-                    c.position, c.cov = lm, C
-                    rep.tentative.append(i)
-            else:
-                self._candidates.append(_Candidate(lm, C, 1, t))
-                used.add(len(self._candidates) - 1)
-                rep.tentative.append(i)
+        """The unmatched features through the new-landmark candidates (:mod:`pgr.library.estimation.candidates`);
+        a confirmed one enters the map from this sighting (6-22), in the order of the features."""
+        confirmed, rep.tentative = self._candidates.step(
+            self._x[:3].copy(), self.pose_cov, z, R, unmatched, t, self.signature
+        )
+        for i, _ in confirmed:
+            self._augment(z[i], R[i], None, t)
+            rep.new.append(i)
 
     # ------------------------------------------------------------------ diagnostics
     def pose_nees(self, true_pose) -> float:

@@ -12,8 +12,8 @@ pieces of that code:
 ``point_d2``                ``pgr.library.estimation.association._point_d2``
 ``point_joint``             :meth:`pgr.library.estimation.ekf_slam.EKFSlam.joint_terms`, the joint block of
                             :func:`pgr.library.estimation.association.joint_d2`
-``odometry_runs``           the filter loop of :mod:`pgr.studies.dataset_runs` between two scans: the
-                            motion model (:class:`pgr.library.estimation.motion.StepModel`),
+``odometry_runs``           the filter loop (:func:`pgr.library.estimation.loop.filter_loop`) between two
+                            scans: the motion model (:class:`pgr.library.estimation.motion.StepModel`),
                             :meth:`EKFSlam.predict`, the dead reckoning and the records
 ==========================  ====================================================================
 
@@ -24,7 +24,7 @@ Python code's bits (the same expressions in the same order, built without ``-ffa
 ``-ffp-contract=off`` and without vectorisation), where the elementary functions are the same: always
 for the odometry (Python's :mod:`math` is libm, as ``ekf.c``'s calls are), for the readings' bearing
 except where NumPy runs its own SVML ``arctan2`` (AVX-512 machines; within an ulp there). The joint
-terms agree with BLAS and LAPACK's to rounding. ``tests/test_filter_kernel.py`` pins them.
+terms agree with BLAS and LAPACK's to rounding. ``tests/library/estimation/test_filter_kernel.py`` pins them.
 :func:`pgr.library.native.load_library` builds and caches the library as it does the batch engine's.
 """
 
@@ -241,24 +241,31 @@ def point_joint(P: np.ndarray, lj, Hr: np.ndarray, Hl: np.ndarray, Rf: np.ndarra
 
 
 class OdometryRuns:
-    """The filter loop's odometry in ``ekf.c`` (``pgr_odometry_run``), for one loop over a dataset: what
-    ``_filter_loop`` does step by step in floats between two scans, with the same bits. ``model`` is a
-    :class:`pgr.library.estimation.motion.StepModel`, ``odo`` the odometry times (K,), ``ctl`` the controls (K, 2)
-    (float64, C order, kept), ``M`` the control noise (2 x 2, or a :class:`pgr.library.estimation.ekf_slam.StepNoise`),
-    ``Q`` the pose noise per second (3 x 3) or None; the records go to ``poses`` and ``dr`` (K, 3) (interval k
-    to row k + 1), ``cov_t`` and ``covs`` (every ``cov_every``-th interval). The addresses are taken once here:
-    a run between two scans of Victoria Park is a few steps, where ctypes' conversions would cost more than the
-    steps."""
+    """The filter loop's odometry in ``ekf.c`` (``pgr_odometry_run``), for one loop over a run: what the loop
+    does step by step in floats between two scans, with the same bits. ``inputs`` is the run
+    (:class:`pgr.library.estimation.inputs.SlamInputs`) whose ``motion`` is a
+    :class:`pgr.library.estimation.motion.StepModel`, whose control noise ``M`` is a 2 x 2 matrix or a
+    :class:`pgr.library.estimation.ekf_slam.StepNoise` and whose pose noise ``Q_rate`` is 3 x 3 (or zeros:
+    none); ``records`` the loop's arrays (:class:`pgr.library.estimation.loop.FilterRecords`: ``poses`` and
+    ``dead_reckoning`` (K, 3), interval k to row k + 1; ``cov_t`` and ``pose_covs``, every ``cov_every``-th
+    interval), written in place. The addresses are taken once here: a run between two scans of Victoria Park is
+    a few steps, where ctypes' conversions would cost more than the steps."""
 
-    def __init__(self, lib, model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every: int) -> None:
+    def __init__(self, lib, inputs, records) -> None:
         self._fn = lib.pgr_odometry_run
-        self._kind, prm = model.settings()
+        self._kind, prm = inputs.motion.settings()
+        M = inputs.M
         density = getattr(M, "density", None)  # a StepNoise: its step floor and densities
         step = M.step if density is not None else M
+        Q = inputs.Q_rate if np.any(inputs.Q_rate) else None
         self._keep = [np.array(prm), np.ascontiguousarray(step, dtype=np.float64).reshape(2, 2)]
         self._keep.append(None if density is None else np.array(density, dtype=np.float64))
         self._keep.append(None if Q is None else np.ascontiguousarray(Q, dtype=np.float64).reshape(3, 3))
         self._st = np.zeros(25)
+        odo = np.array(inputs.odo_t, dtype=np.float64)  # copies: C order, writable, kept while the loop runs
+        ctl = np.array(inputs.controls[:, :2], dtype=np.float64)
+        poses, dr, cov_t, covs = records.poses, records.dead_reckoning, records.cov_t, records.pose_covs
+        cov_every = records.cov_every
         self._arrays = (odo, ctl, poses, dr, cov_t, covs)
         for a in self._arrays:
             if not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
@@ -342,7 +349,7 @@ class OdometryRuns:
         return out[19], tuple(out[20:23]), int(out[24])
 
 
-def odometry_runs(model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every: int) -> OdometryRuns | None:
-    """An :class:`OdometryRuns` for one filter loop; None without the kernel."""
+def odometry_runs(inputs, records) -> OdometryRuns | None:
+    """An :class:`OdometryRuns` for one filter loop over ``inputs`` into ``records``; None without the kernel."""
     lib = _lib()
-    return None if lib is None else OdometryRuns(lib, model, odo, ctl, M, Q, poses, dr, cov_t, covs, cov_every)
+    return None if lib is None else OdometryRuns(lib, inputs, records)

@@ -4,6 +4,9 @@
 (6-20)-(6-21), corrected (the printed bearing row has sign slips; tests compare with central
 differences); ``inverse_measurement`` is (6-22), a landmark from a pose and a feature. Bearings are
 measured from the heading, counter-clockwise, wrapped to (-pi, pi] (see :mod:`pgr.library.estimation.ekf_slam`).
+``residual`` is the innovation ``z - h(X, j)`` with its bearing wrapped: the one place a bearing
+difference is formed (the gate, the joint test, the update and the dense reference all call it; ``ekf.c``'s
+``pgr_point_d2`` is its C copy, pinned by ``tests/library/estimation/test_filter_kernel.py``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ __all__ = [
     "measurement_jacobians",
     "inverse_measurement",
     "stacked_jacobian",
+    "residual",
 ]
 
 
@@ -76,6 +80,15 @@ def predict_measurement(pose, landmarks: np.ndarray, signature: bool):
         z[:, 2] = lm[:, 2]
         Hl[:, 2, 2] = 1.0
     return z, Hr, Hl
+
+
+def residual(z, z_hat) -> np.ndarray:
+    """The innovation ``z - z_hat`` of range-bearing(-signature) readings (..., m), the bearing (column 1)
+    wrapped to (-pi, pi]: a measurement model's residual hook (filterpy's ``residual_z``), so that no caller
+    subtracts two bearings itself. Broadcasts over the leading axes; returns a new array."""
+    nu = np.subtract(z, z_hat)
+    nu[..., 1] = wrap(nu[..., 1])
+    return nu
 
 
 def stacked_jacobian(Hr: np.ndarray, Hl: np.ndarray) -> np.ndarray:

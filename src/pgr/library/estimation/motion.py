@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -51,6 +52,8 @@ __all__ = [
     "car_step",
     "unicycle_step",
     "victoria_park_step",
+    "as_arrays",
+    "VICTORIA_PARK_VEHICLE",
 ]
 
 # Each model is written once, in floats (``*_step``: ``(pose', G, V)`` as tuples, for the filter loops
@@ -61,6 +64,23 @@ __all__ = [
 def _arrays(out):
     new, G, V = out
     return np.array(new), np.array(G), np.array(V)
+
+
+def as_arrays(motion):
+    """``motion`` (a :class:`StepModel`, a ``*_step`` or a ``*_motion`` function) as a function that returns
+    ``(pose', G, V)`` as new NumPy arrays, with the same numbers: for the code that does matrix algebra on them
+    (the smoother's preintegration)."""
+
+    def arrays(pose, u0: float, u1: float, dt: float):
+        return _arrays(motion(pose, u0, u1, dt))
+
+    return arrays
+
+
+#: The Victoria Park vehicle (the dataset's ``info.txt``): wheelbase L = 2.83 m; the laser a = 0.95 m ahead of
+#: the front axle (a = 0.95 + L from the rear axle) and b = 0.5 m to the left; the speed encoder on the rear-left
+#: wheel, H = 0.76 m left of the centreline. The defaults of :func:`victoria_park_step`.
+VICTORIA_PARK_VEHICLE = MappingProxyType({"wheelbase": 2.83, "a": 0.95 + 2.83, "b": 0.5, "encoder_offset": 0.76})
 
 
 def offset_point_step(pose, v: float, omega: float, dt: float, a: float = 0.0, b: float = 0.0, midpoint: bool = False):
@@ -127,10 +147,10 @@ def victoria_park_step(
     encoder_speed: float,
     steer: float,
     dt: float,
-    wheelbase: float = 2.83,
-    a: float = 3.78,
-    b: float = 0.5,
-    encoder_offset: float = 0.76,
+    wheelbase: float = VICTORIA_PARK_VEHICLE["wheelbase"],
+    a: float = VICTORIA_PARK_VEHICLE["a"],
+    b: float = VICTORIA_PARK_VEHICLE["b"],
+    encoder_offset: float = VICTORIA_PARK_VEHICLE["encoder_offset"],
 ):
     """:func:`victoria_park_motion` in floats."""
     t = math.tan(steer)
@@ -149,16 +169,16 @@ def victoria_park_motion(
     encoder_speed: float,
     steer: float,
     dt: float,
-    wheelbase: float = 2.83,
-    a: float = 3.78,
-    b: float = 0.5,
-    encoder_offset: float = 0.76,
+    wheelbase: float = VICTORIA_PARK_VEHICLE["wheelbase"],
+    a: float = VICTORIA_PARK_VEHICLE["a"],
+    b: float = VICTORIA_PARK_VEHICLE["b"],
+    encoder_offset: float = VICTORIA_PARK_VEHICLE["encoder_offset"],
 ):
     """The Victoria Park vehicle: (6-10) with the laser offsets ``a``, ``b`` and the encoder offset ``H``.
 
     ``a`` is measured from the rear axle (info.txt gives 0.95 m ahead of the front axle, so
-    ``a = 0.95 + L = 3.78`` m). Returns ``(pose', G, V)`` with ``V`` with respect to
-    ``(encoder_speed, steer)``.
+    ``a = 0.95 + L = 3.78`` m; the defaults are :data:`VICTORIA_PARK_VEHICLE`). Returns ``(pose', G, V)``
+    with ``V`` with respect to ``(encoder_speed, steer)``.
     """
     return _arrays(victoria_park_step(pose, encoder_speed, steer, dt, wheelbase, a, b, encoder_offset))
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgr.library.estimation.measurement import predict_measurement
+from pgr.library.estimation.measurement import predict_measurement, residual
 from pgr.library.geometry.pose import wrap
 
 __all__ = ["dense_predict", "dense_update"]
@@ -41,9 +41,7 @@ def dense_update(mean, cov, pairs, z, R, signature: bool):
         Fxj[:3, :3] = np.eye(3)
         Fxj[3:, 3 + d * j : 3 + d * j + d] = np.eye(d)
         H[a * m : (a + 1) * m] = np.concatenate([Hr[0], Hl[0]], axis=1) @ Fxj
-        v = z[i] - zh[0]
-        v[1] = wrap(v[1])
-        nu[a * m : (a + 1) * m] = v
+        nu[a * m : (a + 1) * m] = residual(z[i], zh[0])
         Rb[a * m : (a + 1) * m, a * m : (a + 1) * m] = R[i]
     S = H @ cov @ H.T + Rb
     K = cov @ H.T @ np.linalg.inv(S)
