@@ -128,6 +128,7 @@ def test_mrclam_known_association_beats_dead_reckoning():
     assert m["landmark_rmse_m"] < 0.6 and r.landmarks.shape[0] == 15
 
 
+@pytest.mark.slow
 @need_mr
 def test_mrclam_unknown_association_keeps_robot_3_on_its_map():
     """Robot 3 of Dataset 6 with unknown association: after a 24 s turn without readings a reading fits its

@@ -64,6 +64,7 @@ def test_covariance_of_the_rear_axle_from_the_sensor_pose(closed_loop_bag):
         assert abs(cov[0, 1]) > 0  # the cross terms are there, not only the diagonal
 
 
+@pytest.mark.slow
 def test_plain_run_bag_reads_back_independently(tmp_path):
     assert main(["run", str(builtin_scenario_path("fig2-4")), "--out", str(tmp_path / "r"), "--no-figure"]) == 0
     assert main(["export", str(tmp_path / "r"), "--out", str(tmp_path / "b")]) == 0
@@ -160,6 +161,7 @@ def test_exported_bag_offline_slam_reads_the_new_frames(closed_loop_bag, tmp_pat
     assert s["time_origin_s"] == 0.0
 
 
+@pytest.mark.slow
 def test_an_exported_bag_reads_as_a_slam_dataset(closed_loop_bag, tmp_path):
     """pgr.library.datasets.rosbag reads the export back as a dataset: the odometry, the laser 0.2 m ahead
     (/tf_static), every scan, the ground truth's laser point; SLAM on it is a SlamRun of the result family."""

@@ -156,6 +156,7 @@ def _simulate(seed, association, steps=1000):
     return simulate_landmark_run(seed, association, steps)
 
 
+@pytest.mark.slow
 def test_filter_is_consistent_nees():
     """Average pose NEES over 12 Monte-Carlo runs lies in the two-sided 99 % chi-square band."""
     runs = [_simulate(s, "known")[0] for s in range(12)]

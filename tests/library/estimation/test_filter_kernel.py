@@ -116,6 +116,7 @@ def test_the_kernel_can_be_switched_off(monkeypatch):
     assert K.point_readings((0.0, 0.0, 0.0), np.zeros((1, 2)), [0]) is None
 
 
+@pytest.mark.slow
 def test_victoria_park_is_the_same_without_the_kernel(monkeypatch):
     """The first 200 s of the real run (JCBB over a growing map of trees): the same decisions, the same path."""
     import os
@@ -315,6 +316,7 @@ def test_a_cov_every_beyond_the_run_records_only_the_start():
     assert out.cov_t.shape == (1,) and out.pose_covs.shape == (1, 3, 3) and ekf.kernel_use["odometry"] == "C"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("first", ["batch", "filter"])
 def test_the_batch_kernel_and_the_filters_load_side_by_side(first, tmp_path):
     """Both libraries are loaded through /proc/self/fd/N: the second must not get the first's (the dynamic

@@ -255,6 +255,7 @@ def test_bad_settings_are_one_clear_error():
         SmootherConfig(node_interval=-1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (MR / "Barcodes.dat").is_file(), reason="MRCLAM Dataset 6 not present")
 def test_mrclam_slice_isam2_summary_has_the_ekf_fields(tmp_path):
     """The first 150 s of robot 3: both back ends, the same summary fields (plus ``backend``)."""

@@ -65,6 +65,7 @@ def test_redundancy_sums_to_the_degrees_of_freedom():
     assert r_o.sum() + r_b.sum() == pytest.approx(90 + 186 - 93 - 6 + 3, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_variance_components_recover_the_noise_that_made_the_data():
     # the models 3x too loose on the odometry, 2x too tight on the readings: iterated, the corrected
     # step finds the noise that made the data; the residuals alone (no redundancy) do not

@@ -167,6 +167,7 @@ def test_cli_team_bad_input_is_one_line(tmp_path, capsys):
     assert len(err) == 1 and "robot" in err[0]  # no robots in that folder
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (DATA / "Barcodes.dat").is_file(), reason="MRCLAM Dataset 6 not present")
 def test_cli_team_writes_a_folder_per_robot_and_a_team_summary(tmp_path):
     from pgr.app.cli import main
