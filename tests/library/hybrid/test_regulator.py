@@ -38,7 +38,7 @@ def test_the_contract_of_the_issue():
     cmd = reg.step(0.0, (1.0 - 4.0, 2.0 + 3.0, 2.0))
     assert isinstance(cmd.u1, float) and isinstance(cmd.u2, float)
     assert abs(cmd.u2) <= math.pi / 6 + 1e-15
-    assert cmd.status == "driving" and cmd.events == []
+    assert cmd.status == "driving" and cmd.events == ()
     reg.reset(goal=(0.0, 0.0, 0.0))
     assert reg.goal == (0.0, 0.0, 0.0) and reg.gains == reg.initial_gains
 
@@ -51,7 +51,7 @@ def test_a_goal_pose_is_the_origin_run_in_the_goal_frame():
     cmds, end = drive(Regulator(CAR, G, switching=sw, goal=goal, timeout=300.0), CAR, start)
     ref = simulate(CAR, PGROrigin(G, CAR), start_local, duration=300.0, control_period=0.01, switching=sw)
     assert cmds[-1].status == ref.outcome == "converged"
-    assert [e.type for c in cmds for e in c.records] == [e.type for e in ref.events]
+    assert [e.type for c in cmds for e in c.events] == [e.type for e in ref.events]
     local = to_frame(end, goal)
     assert math.hypot(local[0] - ref.final_pose[0], local[1] - ref.final_pose[1]) < 1e-6
     assert len(cmds) == len(ref.t)
@@ -70,11 +70,12 @@ def test_statuses_and_the_latched_stop():
     cmds, _ = drive(reg, CAR, FIG55)
     last = cmds[-1]
     assert last.status == "stopped" and reg.status == "stopped" and "singular point" in last.message
-    kinds = [e["type"] for e in last.events]
+    kinds = [e.type for e in last.events]
     assert kinds == ["singular_stop"]
-    assert last.events[0]["gains"] == G.to_dict() and last.u1 == 0.0 and last.u2 == 0.0
+    assert last.u1 == 0.0 and last.u2 == 0.0
     again = reg.step(100.0, (0.0, 0.0, 0.0))  # latched until a reset
-    assert again.status == "stopped" and again.u1 == 0.0 and again.events == [] and again.t == 100.0
+    assert again.status == "stopped" and again.u1 == 0.0 and again.events == () and again.t == 100.0
+    assert last.events[0].data["gains"] == G.to_dict()
 
     reg = Regulator(Unicycle(), PGROriginGains(2, 0.1, 0.1, 0.1), timeout=1.0)
     cmds, _ = drive(reg, Unicycle(), (-0.7, 0.3, math.pi))
@@ -88,9 +89,9 @@ def test_switch_events_carry_the_restart_and_the_prediction():
     sc = load_scenario(builtin_scenario_path("fig6-condition3"))
     reg = Regulator(sc.model, sc.gains, switching=SwitchingConfig("extended", 0.02), termination=sc.termination)
     cmds, _ = drive(reg, sc.model, sc.start)
-    switches = [e for c in cmds for e in c.events if e["type"] == "gain_switch"]
+    switches = [e for c in cmds for e in c.events if e.type == "gain_switch"]
     assert switches, "condition 3 stops and is restarted"
-    sw = switches[0]
+    sw = switches[0].to_dict()
     assert {"lambda1", "lambda2", "u1_restart", "strategy", "reason", "prediction", "t", "pose"} <= set(sw)
     assert abs(sw["u1_restart"]) == pytest.approx(0.02)
     assert reg.switches == len(switches)
@@ -184,7 +185,7 @@ def test_termination_capture_radius_counts_a_stall_as_arrival():
     reg = Regulator(CAR, G, termination=term)
     # 3 cm from the goal, heading off by 0.3 rad: the car's u1 ~ lambda1 x is below the stop speed
     cmd = reg.step(0.0, (0.003, 0.001, 0.3))
-    assert cmd.status == "converged" and cmd.events[0].get("stalled") is True and "capture radius" in cmd.message
+    assert cmd.status == "converged" and cmd.events[0].data.get("stalled") is True and "capture radius" in cmd.message
     # without a capture radius the same pose is neither converged (heading) nor a stop (inside the tolerance)
     assert Regulator(CAR, G).step(0.0, (0.003, 0.001, 0.3)).status == "driving"
 

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from pgr.library.hybrid.rules import Termination
+from pgr.library.hybrid.state import KERNEL_ARGS
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car, Unicycle
@@ -146,6 +147,7 @@ def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register
         rows = np.zeros(14, dtype=np.int32)
         lib.pgr_state_rows(rows)
         assert tuple(rows) == KERNEL_ROWS
+        assert K.state_names(lib) == KERNEL_ARGS  # the C names are the field list's (pgr.library.hybrid.state)
         stride = int(lib.pgr_state_stride())
         # a row starts on a cache line, and the rows are 5 cache lines apart modulo 4 KiB (lane_rows)
         assert stride % 8 == 0 and stride * 8 % 4096 == 320
@@ -157,7 +159,7 @@ def test_the_kernel_s_rows_are_the_engine_s_and_its_state_takes_the_one_register
         big = _Lanes(2 * LANES, LANES, gains, np.zeros((1, _Lanes.RESULTS)), stride)
         assert big.stride != stride and _layout(lib, big.addresses) == 0
         a = lane_rows(len(_Lanes.ARRAYS) + 1, 64, stride)
-        shifted = [a[k + (k == KERNEL_ROWS[-1])].ctypes.data for k in KERNEL_ROWS]  # cross_base one row down
+        shifted = [a[k + (k == KERNEL_ROWS[-1])].ctypes.data for k in KERNEL_ROWS]  # crossings_base one row down
         assert _layout(lib, shifted) == 0
 
 

@@ -29,19 +29,28 @@ At each step (see :mod:`pgr.library.hybrid.rules` for the rules and their order)
 
 A terminal status (``converged``, ``stopped``, ``timeout``) is latched: the command is u1 = u2 = 0
 (the robot stands) until :meth:`Regulator.reset` gives a new goal. ``cmd.events`` are the events of
-the step as ``summary.json`` writes them (``t``, ``type``, ``pose``: the pose given to ``step``).
+the step (:class:`pgr.library.hybrid.events.Event`: ``t``, ``type``, ``pose``, the pose given to ``step``,
+and ``data``; ``event.to_dict()`` is what ``summary.json`` writes).
+
+**Explicit state.** The controller is two records and a pure function: :class:`RegulatorConfig` (the
+robot, the law with its initial gains, the switching strategy, the tolerances: fixed while it drives),
+:class:`pgr.library.hybrid.state.RegulatorState` (what it remembers between samples: the goal, the gains
+in force, the heading's branch, the clock, the counts, a manoeuvre under way, a latched end) and
+:func:`regulator_step` ``(config, state, t, pose) -> (state, command)``. :class:`Regulator` wraps them for a
+robot loop; ``reg.state`` is its state, and assigning a saved one restores it exactly (the same commands
+to the bit from there on).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from numbers import Real
 
 from pgr.library.errors import ParameterError, PgrError
 from pgr.library.geometry.pose import TWO_PI, Pose, as_pose, to_frame, wrap
 from pgr.library.hybrid.events import Event, EventKind, Status, StatusCode
-from pgr.library.hybrid.manoeuvre import Manoeuvre, command_at, plan_manoeuvre
+from pgr.library.hybrid.manoeuvre import command_at, plan_manoeuvre
 from pgr.library.hybrid.rules import (
     Termination,
     chattering,
@@ -51,15 +60,18 @@ from pgr.library.hybrid.rules import (
     timed_out,
     y_axis_crossing,
 )
+from pgr.library.hybrid.state import RegulatorState, initial_state
 from pgr.library.hybrid.switching import SwitchingConfig, check_restart_speed, restart_at_stop
 from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car, Unicycle
 
-__all__ = ["Regulator", "Command", "HEADINGS"]
+__all__ = ["Regulator", "RegulatorConfig", "RegulatorState", "Command", "regulator_step", "HEADINGS"]
 
 _K = EventKind
+#: a record from its values in field order, without the keyword machinery of RegulatorState(...)
+_new_state = tuple.__new__
 _STATUS = tuple(StatusCode(c).status for c in range(4))  # by status code
-_STOPPED = int(StatusCode.STOPPED)
+_DRIVING, _STOPPED = int(StatusCode.DRIVING), int(StatusCode.STOPPED)
 
 
 @dataclass(slots=True)
@@ -68,8 +80,9 @@ class Command:
 
     ``u1`` (m/s) and ``u2`` (car: steering angle within ``max_steer``; two-wheeled: turn rate, rad/s)
     are the inputs to apply; ``u2_command`` is the law's output before saturation; ``turn_rate`` the
-    resulting theta'. ``local_pose`` is the pose in the goal's frame, ``lyapunov`` V (2-11) there
-    (a diagnostic: it overflows to inf beyond about 1e154 m, where the commands stay finite).
+    resulting theta'. ``events`` are the events of the step (:class:`pgr.library.hybrid.events.Event`).
+    ``local_pose`` is the pose in the goal's frame, ``lyapunov`` V (2-11) there (a diagnostic: it
+    overflows to inf beyond about 1e154 m, where the commands stay finite).
     """
 
     t: float
@@ -77,16 +90,28 @@ class Command:
     u2: float
     u2_command: float
     status: Status
-    records: tuple[Event, ...] = ()
+    events: tuple[Event, ...] = ()
     local_pose: Pose = (0.0, 0.0, 0.0)
     turn_rate: float = 0.0
     lyapunov: float = math.nan
     message: str = ""
 
-    @property
-    def events(self) -> list[dict]:
-        """The events of this step, the same dicts as in ``summary.json``."""
-        return [e.to_dict() for e in self.records]
+    def to_dict(self) -> dict:
+        """The command as JSON-ready values (its events by :meth:`Event.to_dict`)."""
+        from pgr.library.results import jsonable
+
+        return {
+            "t": self.t,
+            "u1": self.u1,
+            "u2": self.u2,
+            "u2_command": self.u2_command,
+            "status": str(self.status),
+            "events": [e.to_dict() for e in self.events],
+            "local_pose": list(self.local_pose),
+            "turn_rate": self.turn_rate,
+            "lyapunov": jsonable(self.lyapunov),
+            "message": self.message,
+        }
 
 
 def _timeout(value) -> float:
@@ -130,8 +155,218 @@ def _pose(pose) -> Pose:
     return as_pose(pose, "pose")
 
 
+@dataclass(frozen=True)
+class RegulatorConfig:
+    """What the controller is, fixed while it drives: the robot, the law with its initial gains (a
+    :class:`pgr.library.laws.pgr_origin.PGROrigin`, or a subclass that changes ``evaluate``), what to do at
+    a singular stop, the tolerances, and how the heading is measured (:data:`HEADINGS`)."""
+
+    model: Unicycle | Car
+    law: PGROrigin
+    switching: SwitchingConfig = field(default_factory=SwitchingConfig)
+    termination: Termination = field(default_factory=Termination)
+    heading: str = "measured"
+    #: the law with switched gains, made once per gains (a cache, not state: the same law for the same gains)
+    _laws: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    #: what every sample reads, looked up once: (the law, its gains, the chatter rule's limit or None, the
+    #: tolerances, heading "measured")
+    _fast: tuple = field(default=(), init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.model, Unicycle | Car):
+            raise PgrError(f"model = {self.model!r}: expected pgr.Unicycle or pgr.Car")
+        if not isinstance(self.law, PGROrigin) or self.law.model != self.model:
+            raise PgrError(f"law = {self.law!r}: expected a pgr.PGROrigin for the model {self.model!r}")
+        for name, value, cls in (
+            ("switching", self.switching, SwitchingConfig),
+            ("termination", self.termination, Termination),
+        ):
+            if not isinstance(value, cls):
+                raise PgrError(f"{name} = {value!r}: expected a pgr.{cls.__name__}")
+        if self.heading not in HEADINGS:
+            raise ParameterError("heading", self.heading, " / ".join(f'"{h}"' for h in HEADINGS))
+        check_restart_speed(self.switching, self.termination)
+        chatter = self.switching.max_crossings if self.switching.manoeuvres else None
+        fast = (self.law, self.law.gains, chatter, self.termination, self.heading == "measured")
+        object.__setattr__(self, "_fast", fast)
+
+    @property
+    def gains(self) -> PGROriginGains:
+        """The initial gains (a reset restores them)."""
+        return self.law.gains
+
+    def law_for(self, gains: PGROriginGains) -> PGROrigin:
+        """The law with ``gains`` in force."""
+        law, law_gains = self._fast[:2]
+        if gains is law_gains:
+            return law
+        law = self._laws.get(gains)
+        if law is None:
+            law = self._laws[gains] = replace(self.law, gains=gains)
+        return law
+
+
+def _local(pose: Pose, s: RegulatorState) -> Pose:
+    """``pose`` (map frame) in the goal's frame, on the branch of the heading the law follows."""
+    xl, yl, thl = to_frame(pose, s.goal)
+    return xl, yl, thl - TWO_PI * s.turns
+
+
+def regulator_step(config: RegulatorConfig, state: RegulatorState, t: float, pose) -> tuple[RegulatorState, Command]:
+    """One control sample of the hybrid controller: the next state and the command for the pose (x, y,
+    theta) measured or estimated at time ``t`` (s), in the map frame. Pure: ``state`` is not changed, and the
+    same (config, state, t, pose) give the same result to the bit (the module docstring lists the steps).
+
+    The usual sample (driving on, no manoeuvre) keeps the state in local variables and builds the next
+    record once; a rare sample (a manoeuvre, a stop, the end) works on the record (``s``) through the
+    functions below."""
+    if type(t) is not float or not t - t == 0.0:  # noqa: E721 (the fast path is exact floats)
+        t = _time("t", t)
+    (status, crossings, turns, sign, crossings_base, goal, timeout, gains, message, t0, t_last, last_heading, prev_x,
+     stops, switches, manoeuvres, plan, plan_t0, final) = state  # fmt: skip
+    if t < t_last:
+        raise ParameterError("t", t, f">= the time of the previous step ({t_last:g} s)")
+    if final is not None:
+        return state._replace(t_last=t), replace(final, t=t, events=())
+    pose = _pose(pose)
+    law0, gains0, max_crossings, termination, measured = config._fast
+    if t0 is None:
+        t0 = t
+    # 1. the goal's frame, on the heading's branch: the start rule at the first step, wraps of a measurement
+    theta = pose[2]
+    if last_heading is None:
+        turns = int(heading_turns(theta - goal[2]))
+    elif measured and abs(theta - last_heading) > math.pi:
+        turns += round((theta - last_heading) / TWO_PI)
+    xl, yl, thl = to_frame(pose, goal)
+    thl -= TWO_PI * turns
+    if not (xl - xl) + (yl - yl) == 0.0:
+        raise ParameterError("pose", pose, f"a pose at a finite distance from the goal {goal}")
+    events: list[Event] = []
+    if prev_x is not None and y_axis_crossing(prev_x, xl, yl, termination):
+        events.append(Event(t, _K.Y_AXIS_CROSSING, pose))
+        crossings += 1
+    elapsed = t - t0
+    s = None  # the record, once a rare sample needs it
+    if plan is not None:  # a manoeuvre under way: its command, or PGR-O again once it is over
+        s = state._replace(t0=t0, t_last=t, turns=turns, last_heading=theta, prev_x=xl, crossings=crossings)
+        s, cmd = _manoeuvre_command(config, s, t, pose, events, elapsed)
+        if cmd is not None:
+            return s, cmd
+        gains, crossings_base, (xl, yl, thl) = s.gains, s.crossings_base, _local(pose, s)
+    model, complete = config.model, max_crossings is not None
+    while True:  # 2.-3. the law and the rules; again after a switch or an empty manoeuvre
+        u1, u2c, rho, V = (law0 if gains is gains0 else config.law_for(gains)).evaluate(xl, yl, thl)
+        u2 = model.apply_limits(u2c)
+        w = model.turn_rate(u1, u2)
+        chatter = complete and chattering(crossings - crossings_base, max_crossings)
+        code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, timeout, termination, complete, chatter)
+        if code != _STOPPED:
+            break
+        if s is None:
+            s = state._replace(t0=t0, t_last=t, turns=turns, last_heading=theta, prev_x=xl, crossings=crossings)
+        local = (xl, yl, thl)
+        if complete:  # the complete strategy: a manoeuvre into PGR-O's funnel
+            s, message = _plan_manoeuvre(config, s, t, pose, local, u1, events)
+            if message:
+                break
+            s, cmd = _manoeuvre_command(config, s, t, pose, events, elapsed)
+            if cmd is not None:
+                return s, cmd
+        else:  # Chapter 5's switching: new gains, and the rules again from the same pose
+            s, message = _singular_stop(config, s, t, pose, local, u1, events)
+            if message:
+                break
+        gains, crossings_base, (xl, yl, thl) = s.gains, s.crossings_base, _local(pose, s)
+    local = (xl, yl, thl)
+    if code == _DRIVING:
+        rev, sign = reversal(s.sign if s is not None else sign, u1)  # 4. a reversal
+        if rev:
+            events.append(Event(t, _K.REVERSAL, pose, {"u1": u1}))
+        if s is None:  # the usual sample: the next record from the local variables
+            s = _new_state(RegulatorState, (status, crossings, turns, sign, crossings_base, goal, timeout, gains,
+                           message, t0, t, theta, xl, stops, switches, manoeuvres, plan, plan_t0, final))  # fmt: skip
+        else:
+            s = s._replace(sign=sign)
+        return s, Command(t, u1, u2, u2c, Status.DRIVING, tuple(events), local, w, V)
+    if s is None:
+        s = state._replace(t0=t0, t_last=t, turns=turns, last_heading=theta, prev_x=xl, crossings=crossings)
+    status = _STATUS[code]
+    if status is Status.CONVERGED:
+        events.append(Event(t, _K.CONVERGED, pose, {} if at_goal else {"stalled": True}))
+        message = arrival_message(t, local, at_goal, termination.capture_radius)
+    elif status is Status.TIMEOUT:
+        events.append(Event(t, _K.TIMEOUT, pose))
+        message = f"not converged after {elapsed:.2f} s"
+    return _end(s, t, status, message, u2c, local, V, events)
+
+
+def _end(s: RegulatorState, t: float, status: Status, message: str, u2c: float, local: Pose, V: float, events):
+    """A terminal status: the command u1 = u2 = 0, latched until a reset."""
+    final = Command(t, 0.0, 0.0, u2c, status, tuple(events), local, 0.0, V, message)
+    return s._replace(status=status, message=message, final=final), final
+
+
+def _plan_manoeuvre(config: RegulatorConfig, s: RegulatorState, t: float, pose, local: Pose, u1: float, events):
+    """A stall with the complete strategy: (the state with the manoeuvre planned, ""), or (the state, why the
+    run ends here) (:mod:`pgr.library.hybrid.manoeuvre`)."""
+    sw = config.switching
+    s = s._replace(stops=s.stops + 1)
+    events.append(Event(t, _K.SINGULAR_STOP, pose, {"u1": u1, "gains": s.gains.to_dict()}))
+    if s.manoeuvres >= sw.max_manoeuvres:
+        return s, f"stuck at t = {t:.2f} s (after {s.manoeuvres} manoeuvres, the maximum)"
+    plan = plan_manoeuvre(local, config.model, sw.staging_distance, sw.manoeuvre_speed)
+    events.append(Event(t, _K.MANOEUVRE, pose, plan.to_dict()))
+    return s._replace(manoeuvres=s.manoeuvres + 1, plan=plan, plan_t0=t), ""
+
+
+def _manoeuvre_command(config: RegulatorConfig, s: RegulatorState, t: float, pose, events, elapsed: float):
+    """(the state, the manoeuvre's command at ``t``), or (the state, ``None``) when the manoeuvre is over: PGR-O
+    takes over from the heading's new branch, and the chatter rule counts crossings from here."""
+    model = config.model
+    uu = command_at(s.plan, model, t - s.plan_t0)
+    if uu is None:
+        s = s._replace(plan=None, crossings_base=s.crossings)
+        return s._replace(turns=s.turns + int(heading_turns(_local(pose, s)[2]))), None
+    u1, u2 = uu
+    local = _local(pose, s)
+    V = config.law_for(s.gains).evaluate(*local)[3]
+    if timed_out(elapsed, s.timeout):
+        events.append(Event(t, _K.TIMEOUT, pose))
+        return _end(s, t, Status.TIMEOUT, f"not converged after {elapsed:.2f} s (in a manoeuvre)", u2, local, V, events)
+    rev, sign = reversal(s.sign, u1)
+    if rev:
+        events.append(Event(t, _K.REVERSAL, pose, {"u1": u1}))
+    cmd = Command(t, u1, u2, u2, Status.DRIVING, tuple(events), local, model.turn_rate(u1, u2), V)
+    return s._replace(sign=sign), cmd
+
+
+def _singular_stop(config: RegulatorConfig, s: RegulatorState, t: float, pose, local: Pose, u1: float, events):
+    """A singular stop: (the state with the gains switched, "") and the caller evaluates the rules again, or
+    (the state, why the run ends here)."""
+    sw = config.switching
+    s = s._replace(stops=s.stops + 1)
+    events.append(Event(t, _K.SINGULAR_STOP, pose, {"u1": u1, "gains": s.gains.to_dict()}))
+    dec = restart_at_stop(
+        local, s.gains, u1, s.sign, sw, s.switches, config.model, config.termination.stop_speed, config.gains
+    )
+    if dec is None:
+        extra = f" (after {s.switches} switches, the maximum)" if sw.strategy != "none" else ""
+        return s, f"stuck at a singular point at t = {t:.2f} s{extra}"
+    if not dec.ok:
+        events.append(Event(t, _K.SWITCH_FAILED, pose, {"reason": dec.reason}))
+        return s, f"stuck at a singular point at t = {t:.2f} s; {dec.reason}"
+    u1r = config.law_for(dec.gains).command(*local)[0]
+    data = {**dec.gains.to_dict(), "u1_restart": u1r, "strategy": sw.strategy, "reason": dec.reason}
+    if dec.prediction:
+        data["prediction"] = dec.prediction
+    events.append(Event(t, _K.GAIN_SWITCH, pose, data))
+    return s._replace(switches=s.switches + 1, gains=dec.gains, sign=1.0 if u1r > 0 else -1.0), ""
+
+
 class Regulator:
-    """The hybrid PGR-O controller for one robot (see the module docstring).
+    """The hybrid PGR-O controller for one robot (see the module docstring): :func:`regulator_step` with its
+    state kept between samples.
 
     Parameters
     ----------
@@ -153,7 +388,7 @@ class Regulator:
         integrates it: every change is real). Either way the first heading after a reset is taken
         within [-pi, pi] of the goal heading (:func:`pgr.library.hybrid.rules.start_heading`).
     law:
-        the law object (default ``PGROrigin(gains, model)``; a subclass may change ``evaluate``).
+        the law object (default ``PGROrigin(model, gains)``; a subclass may change ``evaluate``).
     """
 
     def __init__(
@@ -173,223 +408,76 @@ class Regulator:
         if law is None:
             if not isinstance(gains, PGROriginGains):
                 raise PgrError(f"gains = {gains!r}: expected pgr.PGROriginGains")
-            law = PGROrigin(gains, model)
-        elif not isinstance(law, PGROrigin) or law.model != model:
-            raise PgrError(f"law = {law!r}: expected a pgr.PGROrigin for the model {model!r}")
-        elif gains is not None and gains != law.gains:
+            law = PGROrigin(model, gains)
+        elif isinstance(law, PGROrigin) and gains is not None and gains != law.gains:
             raise PgrError("gains and law.gains differ: give one of them")
-        for name, value, cls in (("switching", switching, SwitchingConfig), ("termination", termination, Termination)):
-            if value is not None and not isinstance(value, cls):
-                raise PgrError(f"{name} = {value!r}: expected a pgr.{cls.__name__}")
-        if heading not in HEADINGS:
-            raise ParameterError("heading", heading, " / ".join(f'"{h}"' for h in HEADINGS))
-        self.model = model
-        self.switching = SwitchingConfig() if switching is None else switching
-        self.termination = Termination() if termination is None else termination
-        check_restart_speed(self.switching, self.termination)
-        self._law0 = law
-        self.heading = heading
-        self.timeout = _timeout(timeout)
-        self.goal: Pose = as_pose(goal, "goal")
-        self.reset()
+        self.config = RegulatorConfig(
+            model,
+            law,
+            SwitchingConfig() if switching is None else switching,
+            Termination() if termination is None else termination,
+            heading,
+        )
+        self._state = initial_state(as_pose(goal, "goal"), _timeout(timeout), self.config.gains)
 
     # -- state -------------------------------------------------------------------------------------
+
+    @property
+    def state(self) -> RegulatorState:
+        """The hybrid state (a frozen record). Assigning a state saved earlier from this controller restores
+        it: the steps from there give the same commands to the bit."""
+        return self._state
+
+    @state.setter
+    def state(self, value: RegulatorState) -> None:
+        if not isinstance(value, RegulatorState):
+            raise PgrError(f"state = {value!r}: expected a pgr.RegulatorState (a saved reg.state)")
+        self._state = value
+
+    def step(self, t: float, pose) -> Command:
+        """The command for the pose (x, y, theta) measured or estimated at time ``t`` (s)."""
+        self._state, cmd = regulator_step(self.config, self._state, t, pose)
+        return cmd
 
     def reset(self, goal=None, *, timeout: float | None = None, t0: float | None = None) -> None:
         """Start over towards ``goal`` (default: the same goal): the scenario's gains, no switches, the
         clock restarted at ``t0`` (default: the time of the next step); ``timeout`` (s, ``math.inf`` for
         none) replaces the time allowed."""
-        if goal is not None:
-            self.goal = as_pose(goal, "goal")
-        if timeout is not None:
-            self.timeout = _timeout(timeout)
-        if t0 is not None:
-            t0 = _time("t0", t0)
-        self.law = self._law0
-        self.switches = 0
-        self.stops = 0
-        self.status = Status.DRIVING
-        self.message = ""
-        self._t0: float | None = t0
-        self._t_last = -math.inf if t0 is None else t0
-        self._turns = 0
-        self._last_heading: float | None = None
-        self._prev_x: float | None = None
-        self._sign = 0.0
-        self._final: Command | None = None
-        self.manoeuvres = 0
-        self._crossings = 0  # y-axis crossings since the start or the last manoeuvre
-        self._plan: Manoeuvre | None = None
-        self._plan_t0 = 0.0
+        s = self._state
+        self._state = initial_state(
+            s.goal if goal is None else as_pose(goal, "goal"),
+            s.timeout if timeout is None else _timeout(timeout),
+            self.config.gains,
+            None if t0 is None else _time("t0", t0),
+        )
 
     def retarget(self, goal) -> None:
         """Move the goal (a pose in the map frame) without starting over: the gains, the switches,
         the clock, a manoeuvre under way and the heading's branch stay. For a goal that is refined as
         it is approached (a landmark's estimate); the heading should change by little."""
-        self.goal = as_pose(goal, "goal")
-
-    @property
-    def gains(self) -> PGROriginGains:
-        """The gains in force (switched at stops)."""
-        return self.law.gains
-
-    @property
-    def initial_gains(self) -> PGROriginGains:
-        """The gains a reset restores."""
-        return self._law0.gains
+        self._state = self._state._replace(goal=as_pose(goal, "goal"))
 
     def to_goal_frame(self, pose) -> Pose:
         """``pose`` (map frame) in the goal's frame, with the heading on the branch the controller follows."""
-        xl, yl, thl = to_frame(pose, self.goal)
-        return xl, yl, thl - TWO_PI * self._turns
+        return _local(pose, self._state)
 
-    def _follow_heading(self, theta: float) -> None:
-        """Keep the branch of the heading: the start rule at the first step, wraps of a measurement."""
-        if self._last_heading is None:
-            rel = theta - self.goal[2]
-            self._turns = int(heading_turns(rel))
-        elif self.heading == "measured":
-            jump = theta - self._last_heading
-            if abs(jump) > math.pi:
-                self._turns += round(jump / TWO_PI)
-        self._last_heading = theta
+    # -- what the state holds, by name -------------------------------------------------------------
 
-    # -- the step ----------------------------------------------------------------------------------
+    model = property(lambda self: self.config.model, doc="the robot model")
+    switching = property(lambda self: self.config.switching, doc="what the controller does at a singular stop")
+    termination = property(lambda self: self.config.termination, doc="the tolerances of the rules")
+    heading = property(lambda self: self.config.heading, doc="how the heading is measured (HEADINGS)")
+    goal = property(lambda self: self._state.goal, doc="the goal pose in the map frame")
+    timeout = property(lambda self: self._state.timeout, doc="seconds allowed from the first step after a reset")
+    status = property(lambda self: self._state.status, doc="the status after the last step")
+    message = property(lambda self: self._state.message, doc="why the run ended, once it has")
+    stops = property(lambda self: self._state.stops, doc="singular stops since the reset")
+    switches = property(lambda self: self._state.switches, doc="gain switches since the reset")
+    manoeuvres = property(lambda self: self._state.manoeuvres, doc="manoeuvres since the reset")
+    gains = property(lambda self: self._state.gains, doc="the gains in force (switched at stops)")
+    initial_gains = property(lambda self: self.config.gains, doc="the gains a reset restores")
 
-    def step(self, t: float, pose) -> Command:
-        """The command for the pose (x, y, theta) measured or estimated at time ``t`` (s)."""
-        if type(t) is not float or not t - t == 0.0:  # noqa: E721 (the fast path is exact floats)
-            t = _time("t", t)
-        if t < self._t_last:
-            raise ParameterError("t", t, f">= the time of the previous step ({self._t_last:g} s)")
-        self._t_last = t
-        if self._final is not None:
-            return replace(self._final, t=t, records=())
-        pose = _pose(pose)
-        if self._t0 is None:
-            self._t0 = t
-        self._follow_heading(pose[2])
-        xl, yl, thl = self.to_goal_frame(pose)
-        if not (xl - xl) + (yl - yl) == 0.0:
-            raise ParameterError("pose", pose, f"a pose at a finite distance from the goal {self.goal}")
-        tol, model = self.termination, self.model
-        records: list[Event] = []
-        if self._prev_x is not None and y_axis_crossing(self._prev_x, xl, yl, tol):
-            records.append(Event(t, _K.Y_AXIS_CROSSING, pose))
-            self._crossings += 1
-        self._prev_x = xl
-        elapsed = t - self._t0
-        message = ""
-        if self._plan is not None:
-            cmd = self._manoeuvre_step(t, pose, elapsed, records)
-            if cmd is not None:
-                return cmd
-            xl, yl, thl = self.to_goal_frame(pose)  # PGR-O takes over, on the heading's new branch
-        complete = self.switching.manoeuvres
-        while True:
-            u1, u2c, rho, V = self.law.evaluate(xl, yl, thl)
-            u2 = model.apply_limits(u2c)
-            w = model.turn_rate(u1, u2)
-            chatter = complete and chattering(self._crossings, self.switching.max_crossings)
-            code, at_goal = evaluate(xl, yl, thl, u1, w, rho, elapsed, self.timeout, tol, complete, chatter)
-            if code != _STOPPED:
-                break
-            if complete:
-                message = self._plan_manoeuvre(t, pose, (xl, yl, thl), u1, records)
-                if message:
-                    break
-                cmd = self._manoeuvre_step(t, pose, elapsed, records)
-                if cmd is not None:
-                    return cmd
-                xl, yl, thl = self.to_goal_frame(pose)  # an empty manoeuvre: PGR-O again
-                continue
-            message = self._singular_stop(t, pose, (xl, yl, thl), u1, records)
-            if message:
-                break
-        status = _STATUS[code]
-        if status is Status.DRIVING:
-            rev, self._sign = reversal(self._sign, u1)
-            if rev:
-                records.append(Event(t, _K.REVERSAL, pose, {"u1": u1}))
-            return Command(t, u1, u2, u2c, status, tuple(records), (xl, yl, thl), w, V)
-        if status is Status.CONVERGED:
-            records.append(Event(t, _K.CONVERGED, pose, {} if at_goal else {"stalled": True}))
-            message = arrival_message(t, (xl, yl, thl), at_goal, tol.capture_radius)
-        elif status is Status.TIMEOUT:
-            records.append(Event(t, _K.TIMEOUT, pose))
-            message = f"not converged after {elapsed:.2f} s"
-        self.status, self.message = status, message
-        self._final = Command(t, 0.0, 0.0, u2c, status, tuple(records), (xl, yl, thl), 0.0, V, message)
-        return self._final
-
-    def _plan_manoeuvre(self, t: float, pose, local, u1: float, records: list) -> str:
-        """A stall with the complete strategy: plan the manoeuvre (:mod:`pgr.library.hybrid.manoeuvre`) and
-        return "", or return why the run ends here."""
-        self.stops += 1
-        records.append(Event(t, _K.SINGULAR_STOP, pose, {"u1": u1, "gains": self.law.gains.to_dict()}))
-        sw = self.switching
-        if self.manoeuvres >= sw.max_manoeuvres:
-            return f"stuck at t = {t:.2f} s (after {self.manoeuvres} manoeuvres, the maximum)"
-        self.manoeuvres += 1
-        self._plan = plan_manoeuvre(local, self.model, sw.staging_distance, sw.manoeuvre_speed)
-        self._plan_t0 = t
-        records.append(Event(t, _K.MANOEUVRE, pose, self._plan.to_dict()))
-        return ""
-
-    def _manoeuvre_step(self, t: float, pose, elapsed: float, records: list) -> Command | None:
-        """The manoeuvre's command at ``t``, or ``None`` when it is over (PGR-O takes over)."""
-        plan = self._plan
-        uu = command_at(plan, self.model, t - self._plan_t0)
-        if uu is None:
-            self._plan = None
-            self._crossings = 0
-            xl, yl, thl = self.to_goal_frame(pose)
-            self._turns += int(heading_turns(thl))
-            return None
-        u1, u2 = uu
-        xl, yl, thl = self.to_goal_frame(pose)
-        if timed_out(elapsed, self.timeout):
-            records.append(Event(t, _K.TIMEOUT, pose))
-            self.status, self.message = Status.TIMEOUT, f"not converged after {elapsed:.2f} s (in a manoeuvre)"
-            V = self.law.evaluate(xl, yl, thl)[3]
-            self._final = Command(t, 0.0, 0.0, u2, Status.TIMEOUT, tuple(records), (xl, yl, thl), 0.0, V, self.message)
-            return self._final
-        rev, self._sign = reversal(self._sign, u1)
-        if rev:
-            records.append(Event(t, _K.REVERSAL, pose, {"u1": u1}))
-        w = self.model.turn_rate(u1, u2)
-        V = self.law.evaluate(xl, yl, thl)[3]
-        return Command(t, u1, u2, u2, Status.DRIVING, tuple(records), (xl, yl, thl), w, V)
-
-    def _singular_stop(self, t: float, pose, local, u1: float, records: list) -> str:
-        """A singular stop at ``local``: switch the gains (the caller evaluates the rules again) and
-        return "", or return why the run ends here."""
-        self.stops += 1
-        gains = self.law.gains
-        records.append(Event(t, _K.SINGULAR_STOP, pose, {"u1": u1, "gains": gains.to_dict()}))
-        dec = restart_at_stop(
-            local,
-            gains,
-            u1,
-            self._sign,
-            self.switching,
-            self.switches,
-            self.model,
-            self.termination.stop_speed,
-            self._law0.gains,
-        )
-        if dec is None:
-            extra = f" (after {self.switches} switches, the maximum)" if self.switching.strategy != "none" else ""
-            return f"stuck at a singular point at t = {t:.2f} s{extra}"
-        if not dec.ok:
-            records.append(Event(t, _K.SWITCH_FAILED, pose, {"reason": dec.reason}))
-            return f"stuck at a singular point at t = {t:.2f} s; {dec.reason}"
-        self.switches += 1
-        self.law = replace(self.law, gains=dec.gains)
-        u1r = self.law.command(*local)[0]
-        data = {**dec.gains.to_dict(), "u1_restart": u1r, "strategy": self.switching.strategy, "reason": dec.reason}
-        if dec.prediction:
-            data["prediction"] = dec.prediction
-        records.append(Event(t, _K.GAIN_SWITCH, pose, data))
-        self._sign = 1.0 if u1r > 0 else -1.0
-        return ""
+    @property
+    def law(self) -> PGROrigin:
+        """The law with the gains in force."""
+        return self.config.law_for(self._state.gains)

@@ -353,22 +353,23 @@ def restart_at_stop(
 # -- many robots (the batch engine) ------------------------------------------------------------------
 
 
-def switch_stopped(
-    st, x, y, th, lambda1, lambda2, switches, u1_at_stop, u1_sign, first: PGROriginGains, config, model, stop_speed
-):
+def switch_stopped(st, rows, switches, first: PGROriginGains, config, model, stop_speed):
     """Switch the gains of the stopped robots ``st`` (indices) in place; returns a mask over ``st`` of
-    the robots that restart. ``switches[k]`` is robot ``st[k]``'s count and is incremented here.
+    the robots that restart. ``rows`` holds the robots' hybrid state by the names of
+    :data:`pgr.library.hybrid.state.ROWS` (``x``, ``y``, ``theta``, ``lambda1``, ``lambda2``, ``u1_at_stop``,
+    ``sign``: arrays); ``switches[k]`` is robot ``st[k]``'s count and is incremented here.
 
     ``lambda2`` and ``lambda1`` are evaluated on the arrays with the formulas above; ``extended``
     runs :func:`switch_gains` robot by robot (its restart analysis is scalar and runs only at stops).
     """
+    x, y, th, lambda1, lambda2 = rows.x, rows.y, rows.theta, rows.lambda1, rows.lambda2
     restart = np.zeros(len(st), dtype=bool)
     ok = np.asarray(may_switch(switches, config), dtype=bool)
     if not ok.any():
         return restart
     pos = np.flatnonzero(ok)
     idx = st[ok]
-    before = sign_before_stop(u1_sign[idx], u1_at_stop[idx])
+    before = sign_before_stop(rows.sign[idx], rows.u1_at_stop[idx])
     u1p = -before * config.restart_speed
     xs, ys, ts = x[idx], y[idx], th[idx]
     if not _extends(config, model):

@@ -58,6 +58,7 @@ import math
 from dataclasses import dataclass, replace
 
 from pgr.library._backend import ops
+from pgr.library.errors import PgrError
 from pgr.library.models import Car, Unicycle
 from pgr.library.params import Param, param, param_of, validate_fields
 
@@ -237,8 +238,19 @@ class PGROrigin:
     :class:`pgr.Regulator`.
     """
 
-    gains: PGROriginGains
     model: Unicycle | Car
+    gains: PGROriginGains
+
+    def __post_init__(self) -> None:
+        if isinstance(self.model, PGROriginGains) and isinstance(self.gains, Unicycle | Car):
+            # TRANSITIONAL: PGROrigin(gains, model), the 0.2 order, until every call site says (model, gains)
+            model, gains = self.gains, self.model
+            object.__setattr__(self, "model", model)
+            object.__setattr__(self, "gains", gains)
+        if not isinstance(self.model, Unicycle | Car):
+            raise PgrError(f"model = {self.model!r}: expected pgr.Unicycle or pgr.Car")
+        if not isinstance(self.gains, PGROriginGains):
+            raise PgrError(f"gains = {self.gains!r}: expected pgr.PGROriginGains")
 
     def evaluate(self, x, y, theta):
         """(u1, u2 commanded, rho, V) in one pass: the command, the singular index and V (2-11)."""

@@ -188,8 +188,8 @@ long pgr_state_stride(void) { return PGR_STATE_STRIDE; }
 /* The kernel's 14 arrays in the order of its arguments, each with its row in the engine's state (_Lanes.ARRAYS; x's
  * is row 0): the one list of them, from which pgr_rows, the layout's test and run_block's addresses are made. */
 #define PGR_STATE_ROWS(A)                                                                                              \
-    A(x, 0) A(y, 1) A(th, 2) A(lambda1, 3) A(lambda2, 4) A(status, 5) A(steps, 6) A(crossings, 7) A(u1_at_stop, 12)          \
-    A(u1_sign, 13) A(reversals, 8) A(path, 9) A(kappa, 10) A(cross_base, 14)
+    A(x, 0) A(y, 1) A(theta, 2) A(lambda1, 3) A(lambda2, 4) A(status, 5) A(steps, 6) A(crossings, 7)                   \
+    A(u1_at_stop, 12) A(sign, 13) A(reversals, 8) A(path, 9) A(kappa, 10) A(crossings_base, 14)
 #define PGR_ROW_OF(name, row) row,
 static const int32_t pgr_rows[14] = {PGR_STATE_ROWS(PGR_ROW_OF)};
 #undef PGR_ROW_OF
@@ -197,6 +197,10 @@ void pgr_state_rows(int32_t *out)
 {
     for (int k = 0; k < 14; k++) out[k] = pgr_rows[k];
 }
+/* the arguments' names, in their order, comma-separated: pgr.library.hybrid.state.KERNEL_ARGS (a test compares) */
+#define PGR_NAME_STRING(name, row) #name ","
+const char *pgr_state_names(void) { return PGR_STATE_ROWS(PGR_NAME_STRING); }
+#undef PGR_NAME_STRING
 /* 1 where the 14 arrays (a[k]: pgr_batch_chunk's arguments, in their order) lie so; compared as integers: the
  * addresses are formed only where they are in one buffer */
 int32_t pgr_state_layout(const double *const *a)
@@ -214,7 +218,7 @@ typedef struct {
     double n_steps; /* the first sample index that is timed out (pgr.library.hybrid.rules.steps_until_timeout) */
     double pos_tol2, head_tol, stop_speed, stop_turn, stop_ratio2, capture2;
     double stall_at_goal; /* 1: a stall inside the position tolerance is a stop too (the complete strategy) */
-    double max_crossings; /* the complete strategy's chatter rule: a stop at this many crossings since cross_base;
+    double max_crossings; /* the complete strategy's chatter rule: a stop at this many crossings since crossings_base;
                              inf: off */
 } pgr_params;
 
@@ -276,7 +280,7 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
  * clamp: u1, omega and half = omega h / 2) and pgr_move (sin(half), the sample's last vector call, and the arc).
  * Between them the hybrid loop finds whether the rules can be left out (pgr_maybe). */
 static inline __attribute__((always_inline)) void pgr_law(long g, int nv, const double *x, const double *y,
-                                                          const double *th, const double *lambda1, const double *lambda2,
+                                                          const double *theta, const double *lambda1, const double *lambda2,
                                                           int per_robot, double n, double lambda, double T, double L,
                                                           double h, int car, V *xi, V *yi, V *ti, V *c, V *s, V *u1,
                                                           V *omega, V *half)
@@ -285,7 +289,7 @@ static inline __attribute__((always_inline)) void pgr_law(long g, int nv, const 
         const long gj = g + (long)j * PGR_LANES;
         xi[j] = VLD(x + gj);
         yi[j] = VLD(y + gj);
-        ti[j] = VLD(th + gj);
+        ti[j] = VLD(theta + gj);
         c[j] = VSIN(ti[j] + HALF_PI);
     }
     PGR_UNROLL for (int j = 0; j < nv; j++) s[j] = VSIN(ti[j]);
@@ -308,13 +312,13 @@ static inline __attribute__((always_inline)) void pgr_move(int nv, const V *xi, 
         pgr_arc(xi[j], yi[j], ti[j], c[j], s[j], u1[j], half[j], sh[j], h, &xn[j], &yn[j], &tn[j]);
 }
 static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, const double *x, const double *y,
-                                                               const double *th, const double *lambda1,
+                                                               const double *theta, const double *lambda1,
                                                                const double *lambda2, int per_robot, double n,
                                                                double lambda, double T, double L, double h, int car,
                                                                V *u1, V *omega, V *xn, V *yn, V *tn)
 {
     V xi[PGR_PAIR], yi[PGR_PAIR], ti[PGR_PAIR], c[PGR_PAIR], s[PGR_PAIR], half[PGR_PAIR];
-    pgr_law(g, nv, x, y, th, lambda1, lambda2, per_robot, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
+    pgr_law(g, nv, x, y, theta, lambda1, lambda2, per_robot, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
     pgr_move(nv, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
 }
 
@@ -344,18 +348,18 @@ static inline __attribute__((always_inline)) void pgr_commit_counts(long g, M go
     PGR_VST(kappa + g, go, VMAX(VLD(kappa + g), ratio));
 }
 static inline __attribute__((always_inline)) void pgr_commit_pose(long g, M go, V xn, V yn, V tn, double *x,
-                                                                  double *y, double *th, const int full)
+                                                                  double *y, double *theta, const int full)
 {
     PGR_VST(x + g, go, xn);
     PGR_VST(y + g, go, yn);
-    PGR_VST(th + g, go, tn);
+    PGR_VST(theta + g, go, tn);
 }
 static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M moving, V xn, V yn, V tn, V stp, V au1,
-                                                             V omega, double h, double *x, double *y, double *th,
+                                                             V omega, double h, double *x, double *y, double *theta,
                                                              double *steps, double *path, double *kappa,
                                                              const int full)
 {
-    pgr_commit_pose(g, go, xn, yn, tn, x, y, th, full);
+    pgr_commit_pose(g, go, xn, yn, tn, x, y, theta, full);
     pgr_commit_counts(g, go, moving, stp, au1, omega, h, steps, path, kappa, full);
 }
 #undef PGR_VST
@@ -380,22 +384,22 @@ static inline __attribute__((always_inline)) V pgr_norm2(V a, V b) { return PGR_
  * 3 time-out. steps[i] is the robot's own sample index (its clock). */
 /* The state arrays and the settings of a block's loop, in one place for the two functions below. */
 #define PGR_STATE_ARGS                                                                                                 \
-    double *restrict x, double *restrict y, double *restrict th, const double *restrict lambda1,                         \
+    double *restrict x, double *restrict y, double *restrict theta, const double *restrict lambda1,                         \
         const double *restrict lambda2, double *restrict status, double *restrict steps, double *restrict crossings,     \
-        double *restrict u1_at_stop, double *restrict u1_sign, double *restrict reversals, double *restrict path,      \
-        double *restrict kappa, const double *restrict cross_base
+        double *restrict u1_at_stop, double *restrict sign, double *restrict reversals, double *restrict path,      \
+        double *restrict kappa, const double *restrict crossings_base
 #define PGR_STATE                                                                                                      \
-    x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop, u1_sign, reversals, path, kappa, cross_base
+    x, y, theta, lambda1, lambda2, status, steps, crossings, u1_at_stop, sign, reversals, path, kappa, crossings_base
 
 /* The terms of a vector's `maybe` (the lanes where a rule might fire or a count change) that pgr_rules and pgr_maybe
  * share: the time-out (in copies that can reach it) and the complete strategy's chatter limit. */
 static inline __attribute__((always_inline)) M pgr_maybe_late(long g, const pgr_params *q, const int complete,
                                                               const int timing_out, V stp, const double *crossings,
-                                                              const double *cross_base)
+                                                              const double *crossings_base)
 {
     M m = MALL(0);
     if (timing_out) m |= VGE(stp, VB(q->n_steps));
-    if (complete) m |= VGE(VLD(crossings + g) - VLD(cross_base + g), VB(q->max_crossings));
+    if (complete) m |= VGE(VLD(crossings + g) - VLD(crossings_base + g), VB(q->max_crossings));
     return m;
 }
 
@@ -414,7 +418,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     /* the rules at this sample, in the order of pgr.library.hybrid.rules.evaluate. The state is read again: with
        explicit vectors a load costs less than a value kept alive across the vector calls, which is
        spilled (gcc's vectoriser merges the loads) */
-    const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(th + g), prev = VLD(u1_sign + g), stp = VLD(steps + g);
+    const V xi = VLD(x + g), yi = VLD(y + g), ti = VLD(theta + g), prev = VLD(sign + g), stp = VLD(steps + g);
     const V r2 = pgr_norm2(xi, yi);
     const V au1 = VABS(u1);
     const M near = VLE(r2, VB(pos_tol2));
@@ -425,15 +429,15 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
            any of these, each takes the plain step (what the rules below do there). (One test on the least of
            r2 - pos_tol2, |u1| - stop_speed, xi xn and prev u1 was 1 % slower.) */
         M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
-        if (timing_out || complete) maybe |= pgr_maybe_late(g, p, complete, timing_out, stp, crossings, cross_base);
+        if (timing_out || complete) maybe |= pgr_maybe_late(g, p, complete, timing_out, stp, crossings, crossings_base);
         /* u1 != 0 in every running lane below (prev * u1 > 0). The usual case first, in one test: every lane runs
            and none can meet a rule */
         if (PGR_BLEND && MFULL(active & MNOT(maybe))) {
-            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 1);
+            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, theta, steps, path, kappa, 1);
             return;
         }
         if (!MANY(active & maybe)) {
-            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 0);
+            pgr_commit(g, active, active, xn, yn, tn, stp, au1, omega, h, x, y, theta, steps, path, kappa, 0);
             return;
         }
     }
@@ -448,7 +452,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     const M stall = MNOT(conv) & slow & VLT(VABS(omega), VB(stop_turn)) &
                     (complete ? (M)(away | (MALL(stall_at_goal != 0.0) & near)) : away);
     const V cr = VLD(crossings + g);
-    const M chatter = complete ? VGE(cr - VLD(cross_base + g), VB(max_crossings)) : MALL(0);
+    const M chatter = complete ? VGE(cr - VLD(crossings_base + g), VB(max_crossings)) : MALL(0);
     const M stop = complete ? (M)(stall | (MNOT(conv) & chatter)) : stall;
     const M tout = timing_out ? (M)(MNOT(conv) & MNOT(stop) & VGE(stp, VB(n_steps))) : MALL(0);
     const M go = active & MNOT(conv) & MNOT(stop) & MNOT(tout);
@@ -461,8 +465,8 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
     /* the status changes at most once: conv, stop and tout exclude each other */
     VST(status + g, active & (conv | stop | tout), VSEL(conv, one, VSEL(stop, VB(2.0), VB(3.0))));
     VST(u1_at_stop + g, active & stop, u1);
-    pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, th, steps, path, kappa, 0);
-    VST(u1_sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
+    pgr_commit(g, go, moving, xn, yn, tn, stp, au1, omega, h, x, y, theta, steps, path, kappa, 0);
+    VST(sign + g, go & moving, VSEL(VLT(u1, zero), VB(-1.0), one));
     VST(crossings + g, go & cross, cr + 1.0);
     VST(reversals + g, go & rev, VLD(reversals + g) + 1.0);
 }
@@ -480,19 +484,19 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
 static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_params *q, const int complete,
                                                           const int timing_out, V u1, const double *x,
                                                           const double *y, const double *steps,
-                                                          const double *crossings, const double *u1_sign,
-                                                          const double *cross_base)
+                                                          const double *crossings, const double *sign,
+                                                          const double *crossings_base)
 {
     const V zero = VB(0.0);
     const V xi = VLD(x + g), yi = VLD(y + g), au1 = VABS(u1);
     M maybe = VLE(xi * xi + yi * yi, VB(q->pos_tol2 * (1.0 + 1e-9) + 1e-300)) | VLT(au1, VB(q->stop_speed)) |
-              VLE(VABS(xi), VFMA(au1, VB(q->h * (1.0 + 1e-6)), VB(1e-150))) | VLE(VLD(u1_sign + g) * u1, zero);
+              VLE(VABS(xi), VFMA(au1, VB(q->h * (1.0 + 1e-6)), VB(1e-150))) | VLE(VLD(sign + g) * u1, zero);
     if (timing_out || complete)
-        maybe |= pgr_maybe_late(g, q, complete, timing_out, VLD(steps + g), crossings, cross_base);
+        maybe |= pgr_maybe_late(g, q, complete, timing_out, VLD(steps + g), crossings, crossings_base);
     return maybe;
 }
 /* pgr_maybe inside run_block_as, with its settings and state */
-#define PGR_MAYBE(g, u1) pgr_maybe((g), &q, complete, timing_out, (u1), x, y, steps, crossings, u1_sign, cross_base)
+#define PGR_MAYBE(g, u1) pgr_maybe((g), &q, complete, timing_out, (u1), x, y, steps, crossings, sign, crossings_base)
 
 /* car, complete and timing_out are constants in each copy (see run_block): each copy leaves out the work
  * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
@@ -518,7 +522,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
             V u1[2], omega[2], xn[2], yn[2], tn[2];
             if (MANY(on0 | on1)) {
                 V xi[2], yi[2], ti[2], c[2], s[2], half[2];
-                pgr_law(g, 2, x, y, th, lambda1, lambda2, 1, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
+                pgr_law(g, 2, x, y, theta, lambda1, lambda2, 1, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
                 /* the usual case: every robot of the two vectors runs and takes the plain step (pgr_maybe), its
                    counts now, its pose after the arc. The arc is written out in each branch: computed once before
                    them, its results spill (instr.sh: 95.9 instructions a robot-step against 92.8); the two copies
@@ -536,7 +540,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
                 if (plain) {
                     pgr_move(2, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
                     PGR_UNROLL for (int j = 0; j < 2; j++)
-                        pgr_commit_pose(g + (long)j * PGR_LANES, MALL(1), xn[j], yn[j], tn[j], x, y, th, 1);
+                        pgr_commit_pose(g + (long)j * PGR_LANES, MALL(1), xn[j], yn[j], tn[j], x, y, theta, 1);
                 } else {
                     pgr_move(2, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
                     pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
@@ -553,7 +557,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
             const M on = VEQ(VLD(status + g), VB(0.0));
             if (MANY(on)) {
                 V u1, omega, xn, yn, tn;
-                pgr_dynamics(g, 1, x, y, th, lambda1, lambda2, 1, n, lambda, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+                pgr_dynamics(g, 1, x, y, theta, lambda1, lambda2, 1, n, lambda, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
                 pgr_rules(g, &q, complete, timing_out, on, u1, omega, xn, yn, tn, PGR_STATE);
             }
         }
@@ -562,7 +566,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
 #pragma omp simd
         for (long g = lo; g < hi; g++) {
             V u1, omega, xn, yn, tn;
-            pgr_dynamics(g, 1, x, y, th, lambda1, lambda2, 1, n, lambda, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
+            pgr_dynamics(g, 1, x, y, theta, lambda1, lambda2, 1, n, lambda, T, L, h, car, &u1, &omega, &xn, &yn, &tn);
             pgr_rules(g, &q, complete, timing_out, status[g] == 0.0, u1, omega, xn, yn, tn, PGR_STATE);
         }
 #endif
@@ -632,10 +636,10 @@ static long pgr_gather(long lo, long hi, const double *status, const pgr_reserve
 #ifndef PGR_SEGMENT
 #define PGR_SEGMENT 16
 #endif
-static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
+static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, double *x, double *y, double *theta,
                       const double *lambda1, const double *lambda2, double *status, double *steps, double *crossings,
-                      double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
-                      const double *cross_base, const pgr_reserve *reserve)
+                      double *u1_at_stop, double *sign, double *reversals, double *path, double *kappa,
+                      const double *crossings_base, const pgr_reserve *reserve)
 {
     /* not isfinite(): finite-math-only folds it to 1. A count never exceeds 2^53, so a larger max_crossings (inf:
        off) never fires */
@@ -679,8 +683,8 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
         if (fixed)                                                                                                     \
             run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT PGR_STATE_ROWS(PGR_FIXED_ARG));               \
         else                                                                                                           \
-            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, th, lambda1, lambda2, status, steps, crossings, \
-                         u1_at_stop, u1_sign, reversals, path, kappa, cross_base);                                     \
+            run_block_as(lo, end, p, seg, CAR, COMPLETE, TIMING_OUT, x, y, theta, lambda1, lambda2, status, steps, crossings, \
+                         u1_at_stop, sign, reversals, path, kappa, crossings_base);                                     \
     } while (0)
         if (p->is_car) {
             if (complete) {
@@ -707,22 +711,22 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
  * robot, 640 samples). PGR_VEC = 8, the doubles of one 512-bit vector, a multiple of every narrower width. */
 #define PGR_VEC 8
 _Static_assert(PGR_VEC % PGR_LANES == 0, "the tail's vector is a whole number of the build's");
-static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, double *x, double *y, double *th,
+static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, double *x, double *y, double *theta,
                      const double *lambda1, const double *lambda2, double *status, double *steps, double *crossings,
-                     double *u1_at_stop, double *u1_sign, double *reversals, double *path, double *kappa,
-                     const double *cross_base)
+                     double *u1_at_stop, double *sign, double *reversals, double *path, double *kappa,
+                     const double *crossings_base)
 {
     const long n = count - lo;
     double b[14][PGR_VEC];
-    double *arr[14] = {x, y, th, (double *)lambda1, (double *)lambda2, status, steps, crossings, u1_at_stop, u1_sign,
-                       reversals, path, kappa, (double *)cross_base};
+    double *arr[14] = {x, y, theta, (double *)lambda1, (double *)lambda2, status, steps, crossings, u1_at_stop, sign,
+                       reversals, path, kappa, (double *)crossings_base};
     for (int a = 0; a < 14; a++)
         for (long j = 0; j < PGR_VEC; j++) b[a][j] = arr[a][lo + (j < n ? j : 0)];
     for (long j = n; j < PGR_VEC; j++) b[5][j] = 1.0; /* padding: converged, never moves */
     run_block(0, PGR_VEC, p, chunk, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10], b[11], b[12],
               b[13], NULL); /* no reserve: its columns are in the arrays, not in these buffers */
     for (int a = 0; a < 14; a++) {
-        if (a == 3 || a == 4 || a == 13) continue; /* lambda1, lambda2, cross_base: read only */
+        if (a == 3 || a == 4 || a == 13) continue; /* lambda1, lambda2, crossings_base: read only */
         for (long j = 0; j < n; j++) arr[a][lo + j] = b[a][j];
     }
 }
@@ -746,9 +750,9 @@ static inline void pgr_clocks(double *wall, double *cpu)
  * in the reserve's column for the driver; lanes left idle then take the block's last running robots (pgr_gather,
  * explicit builds). The robots past the last whole vector take none. */
 void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
-                            double *x, double *y, double *th, const double *lambda1, const double *lambda2,
-                            double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
-                            double *reversals, double *path, double *kappa, const double *cross_base, double *busy,
+                            double *x, double *y, double *theta, const double *lambda1, const double *lambda2,
+                            double *status, double *steps, double *crossings, double *u1_at_stop, double *sign,
+                            double *reversals, double *path, double *kappa, const double *crossings_base, double *busy,
                             double *state, long stride, int32_t rows, const int64_t *ready, int64_t *nready)
 {
     const pgr_reserve reserve = {state, stride, rows, ready, nready};
@@ -760,8 +764,8 @@ void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int3
     if (whole < count) {
         double w0 = 0.0, c0 = 0.0, w1, c1;
         if (busy) pgr_clocks(&w0, &c0);
-        run_tail(whole, count, p, chunk, x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop, u1_sign,
-                 reversals, path, kappa, cross_base);
+        run_tail(whole, count, p, chunk, x, y, theta, lambda1, lambda2, status, steps, crossings, u1_at_stop, sign,
+                 reversals, path, kappa, crossings_base);
         if (busy) {
             pgr_clocks(&w1, &c1);
             busy[0] += w1 - w0;
@@ -776,8 +780,8 @@ void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int3
 #pragma omp for schedule(dynamic, 1) nowait
         for (long b = 0; b < nblocks; b++) {
             const long lo = b * block, hi = (lo + block < whole) ? lo + block : whole;
-            run_block(lo, hi, p, chunk, x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop, u1_sign,
-                      reversals, path, kappa, cross_base, r);
+            run_block(lo, hi, p, chunk, x, y, theta, lambda1, lambda2, status, steps, crossings, u1_at_stop, sign,
+                      reversals, path, kappa, crossings_base, r);
             mine++;
         }
         if (busy) {
@@ -793,12 +797,12 @@ void pgr_batch_chunk_refill(long count, const pgr_params *p, int32_t chunk, int3
 
 /* pgr_batch_chunk_refill without a reserve. */
 void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nthreads,
-                     double *x, double *y, double *th, const double *lambda1, const double *lambda2,
-                     double *status, double *steps, double *crossings, double *u1_at_stop, double *u1_sign,
-                     double *reversals, double *path, double *kappa, const double *cross_base, double *busy)
+                     double *x, double *y, double *theta, const double *lambda1, const double *lambda2,
+                     double *status, double *steps, double *crossings, double *u1_at_stop, double *sign,
+                     double *reversals, double *path, double *kappa, const double *crossings_base, double *busy)
 {
-    pgr_batch_chunk_refill(count, p, chunk, nthreads, x, y, th, lambda1, lambda2, status, steps, crossings, u1_at_stop,
-                           u1_sign, reversals, path, kappa, cross_base, busy, NULL, 0, 0, NULL, NULL);
+    pgr_batch_chunk_refill(count, p, chunk, nthreads, x, y, theta, lambda1, lambda2, status, steps, crossings, u1_at_stop,
+                           sign, reversals, path, kappa, crossings_base, busy, NULL, 0, 0, NULL, NULL);
 }
 
 /* The complete strategy's manoeuvres (pgr.library.hybrid.manoeuvre): robot i (lane[i] in the kernel's arrays) plays
@@ -811,7 +815,7 @@ void pgr_batch_chunk(long count, const pgr_params *p, int32_t chunk, int32_t nth
 __attribute__((optimize("fp-contract=off"))) void pgr_manoeuvre_chunk(long count, const pgr_params *p, int32_t chunk, int32_t width, double v,
                          const double *lane, const double *k0, const double *ends, const double *pu1,
                          const double *pom, const double *npieces, double *state,
-                         double *x, double *y, double *th, double *steps, double *crossings, double *u1_sign,
+                         double *x, double *y, double *theta, double *steps, double *crossings, double *sign,
                          double *reversals, double *path, double *kappa, int32_t nthreads)
 {
     const double h = p->h, n_steps = p->n_steps, pos_tol2 = p->pos_tol2;
@@ -825,7 +829,7 @@ __attribute__((optimize("fp-contract=off"))) void pgr_manoeuvre_chunk(long count
             if (k >= (int32_t)npieces[i]) { state[i] = 1.0; break; }
             if (steps[l] >= n_steps) { state[i] = 2.0; break; }
             const double u1 = pu1[i * width + k], omega = pom[i * width + k];
-            const double xi = x[l], yi = y[l], ti = th[l];
+            const double xi = x[l], yi = y[l], ti = theta[l];
             /* exact arc over h (pgr.library.models.arc_step) */
             const double half = 0.5 * omega * h;
             const double hs = half * half;
@@ -835,16 +839,16 @@ __attribute__((optimize("fp-contract=off"))) void pgr_manoeuvre_chunk(long count
             const double cross = (((xi < 0.0) && (xn > 0.0)) || ((xi > 0.0) && (xn < 0.0))) &&
                                  (xn * xn + yn * yn > pos_tol2);
             const double sg = u1 > 0.0 ? 1.0 : (u1 < 0.0 ? -1.0 : 0.0);
-            const double prev = u1_sign[l];
+            const double prev = sign[l];
             reversals[l] += (prev != 0.0 && sg != 0.0 && sg != prev) ? 1.0 : 0.0;
-            if (sg != 0.0) u1_sign[l] = sg;
+            if (sg != 0.0) sign[l] = sg;
             const double au1 = fabs(u1);
             if (au1 != 0.0) kappa[l] = fmax(kappa[l], fabs(omega) / au1);
             path[l] += au1 * h;
             crossings[l] += cross;
             x[l] = xn;
             y[l] = yn;
-            th[l] = ti + 2.0 * half;
+            theta[l] = ti + 2.0 * half;
             steps[l] += 1.0;
         }
     }
@@ -854,7 +858,7 @@ __attribute__((optimize("fp-contract=off"))) void pgr_manoeuvre_chunk(long count
  * arc of the kernel above (the same functions, flags and blocks), every lane active, no rules, no events, no
  * per-robot gains. */
 void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nthreads,
-                    double *x, double *y, double *th, double l1, double l2)
+                    double *x, double *y, double *theta, double l1, double l2)
 {
     const long block = PGR_BLOCK;
     const long whole = count - count % PGR_LANES; /* with explicit vectors the rest runs in a vector of its own */
@@ -870,32 +874,32 @@ void pgr_bare_steps(long count, const pgr_params *p, int32_t n_steps, int32_t nt
                 V u1[2], omega[2], xn[2], yn[2], tn[2];
                 /* each case with its own stores: a store loop over a variable count puts the results on the stack */
                 if (g + PGR_LANES < hi) {
-                    pgr_dynamics(g, 2, x, y, th, &l1, &l2, 0, n, lambda, T, L, h, 1, u1, omega, xn, yn, tn);
+                    pgr_dynamics(g, 2, x, y, theta, &l1, &l2, 0, n, lambda, T, L, h, 1, u1, omega, xn, yn, tn);
                     VSTA(x + g + PGR_LANES, xn[1]);
                     VSTA(y + g + PGR_LANES, yn[1]);
-                    VSTA(th + g + PGR_LANES, tn[1]);
+                    VSTA(theta + g + PGR_LANES, tn[1]);
                 } else {
-                    pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lambda, T, L, h, 1, u1, omega, xn, yn, tn);
+                    pgr_dynamics(g, 1, x, y, theta, &l1, &l2, 0, n, lambda, T, L, h, 1, u1, omega, xn, yn, tn);
                 }
                 VSTA(x + g, xn[0]);
                 VSTA(y + g, yn[0]);
-                VSTA(th + g, tn[0]);
+                VSTA(theta + g, tn[0]);
             }
 #else
 #pragma omp simd
             for (long g = lo; g < hi; g++) {
                 V u1, omega, xn, yn, tn;
-                pgr_dynamics(g, 1, x, y, th, &l1, &l2, 0, n, lambda, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
+                pgr_dynamics(g, 1, x, y, theta, &l1, &l2, 0, n, lambda, T, L, h, 1, &u1, &omega, &xn, &yn, &tn);
                 VSTA(x + g, xn);
                 VSTA(y + g, yn);
-                VSTA(th + g, tn);
+                VSTA(theta + g, tn);
             }
 #endif
         }
     }
     if (whole < count) {
         double b[3][PGR_LANES];
-        double *arr[3] = {x, y, th};
+        double *arr[3] = {x, y, theta};
         for (int a = 0; a < 3; a++)
             for (long j = 0; j < PGR_LANES; j++) b[a][j] = arr[a][whole + (whole + j < count ? j : 0)];
         for (int32_t k = 0; k < n_steps; k++) {

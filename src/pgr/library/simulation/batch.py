@@ -67,6 +67,7 @@ from pgr.library.hybrid.rules import (
     timed_out,
     y_axis_crossing,
 )
+from pgr.library.hybrid.state import KERNEL_ARGS, RESULT_ROWS, ROWS
 from pgr.library.hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
 from pgr.library.laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
 from pgr.library.models import Car, Unicycle, arc_step
@@ -181,44 +182,12 @@ class _Lanes:
     left idle. A column without a robot has status ``_EMPTY``. When the queue is empty the set is compacted as
     robots finish."""
 
-    ARRAYS = (
-        "x",
-        "y",
-        "th",
-        "lambda1",
-        "lambda2",
-        "status",
-        "steps",
-        "crossings",
-        "reversals",
-        "path",
-        "kappa",
-        "turns",
-        "u1_at_stop",
-        "u1_sign",
-        "cross_base",
-        "id",
-    )
-    #: the arrays written back into the results (the rest is working state)
-    RESULTS = 12
-
+    #: the rows, one a per-robot array, declared by the hybrid state's field list (pgr.library.hybrid.state)
+    ARRAYS = ROWS
+    #: the rows written back into the results (the first ones; the rest is working state)
+    RESULTS = len(RESULT_ROWS)
     #: the kernel's arrays, in the order of pgr_batch_chunk's arguments
-    KERNEL = (
-        "x",
-        "y",
-        "th",
-        "lambda1",
-        "lambda2",
-        "status",
-        "steps",
-        "crossings",
-        "u1_at_stop",
-        "u1_sign",
-        "reversals",
-        "path",
-        "kappa",
-        "cross_base",
-    )
+    KERNEL = KERNEL_ARGS
 
     def __init__(
         self, width: int, reserve: int, gains: PGROriginGains, out: np.ndarray, stride: int | None = None
@@ -328,20 +297,20 @@ def numpy_chunk(
         for _ in range(chunk):
             if len(idx) == 0:
                 break
-            x, y, th, l1, l2 = s.x[idx], s.y[idx], s.th[idx], s.lambda1[idx], s.lambda2[idx]
+            x, y, th, l1, l2 = s.x[idx], s.y[idx], s.theta[idx], s.lambda1[idx], s.lambda2[idx]
             u1, u2c, rho, _ = origin_evaluate(x, y, th, n, lambda_, l1, l2, L)
             u2 = model.apply_limits(u2c)
             omega = model.turn_rate(u1, u2)
             chatter = complete & chattering(
-                s.crossings[idx] - s.cross_base[idx], config.max_crossings if complete else 0
+                s.crossings[idx] - s.crossings_base[idx], config.max_crossings if complete else 0
             )
             code, _ = evaluate(x, y, th, u1, omega, rho, s.steps[idx] * h, duration, term, complete, chatter)
             go = code == StatusCode.DRIVING
             xn, yn, tn = arc_step(x, y, th, u1, omega, h)
             s.status[idx] = code
             s.u1_at_stop[idx] = np.where(code == StatusCode.STOPPED, u1, s.u1_at_stop[idx])
-            rev, sign = reversal(s.u1_sign[idx], u1)
-            s.u1_sign[idx] = np.where(go, sign, s.u1_sign[idx])
+            rev, sign = reversal(s.sign[idx], u1)
+            s.sign[idx] = np.where(go, sign, s.sign[idx])
             gi = idx[go]
             _advance(s, gi, xn[go], yn[go], tn[go], u1[go], omega[go], rev[go], h, term, x[go])
             idx = gi
@@ -349,7 +318,7 @@ def numpy_chunk(
 
 def _advance(s: _Lanes, gi, xn, yn, tn, u1, omega, rev, h: float, term: Termination, x_before) -> None:
     """Robots ``gi`` drove one sample to (xn, yn, tn) with (u1, omega): their clocks and counters."""
-    s.x[gi], s.y[gi], s.th[gi] = xn, yn, tn
+    s.x[gi], s.y[gi], s.theta[gi] = xn, yn, tn
     s.steps[gi] += 1.0
     s.crossings[gi] += y_axis_crossing(x_before, xn, yn, term)
     s.reversals[gi] += rev
@@ -376,7 +345,7 @@ class _Manoeuvres:
     def add(self, s: _Lanes, lanes) -> None:
         """Plan a manoeuvre for the robots in ``lanes`` (stalled at their current sample), all at once."""
         cfg, model = self.config, self.model
-        local = np.column_stack([s.x[lanes], s.y[lanes], s.th[lanes]])
+        local = np.column_stack([s.x[lanes], s.y[lanes], s.theta[lanes]])
         _, letters, lengths, r = plan_manoeuvres(local, model, cfg.staging_distance)
         # the pieces of each row without the unused ones, in order (as Manoeuvre and command_at have them)
         used = lengths != 0.0
@@ -424,10 +393,10 @@ class _Manoeuvres:
                 state,
                 s.x,
                 s.y,
-                s.th,
+                s.theta,
                 s.steps,
                 s.crossings,
-                s.u1_sign,
+                s.sign,
                 s.reversals,
                 s.path,
                 s.kappa,
@@ -436,11 +405,11 @@ class _Manoeuvres:
         else:
             self._play_numpy(s, lane, state, chunk)
         over = lane[state == 1.0]
-        th = s.th[over]
+        th = s.theta[over]
         shift = heading_turns(th)
-        s.th[over] = th - TWO_PI * shift
+        s.theta[over] = th - TWO_PI * shift
         s.turns[over] += shift
-        s.cross_base[over] = s.crossings[over]
+        s.crossings_base[over] = s.crossings[over]
         s.status[over] = 0.0
         s.status[lane[state == 2.0]] = float(StatusCode.TIMEOUT)
         keep = state == 0.0
@@ -464,9 +433,9 @@ class _Manoeuvres:
                     break
                 u1, omega = self.u1[rows, k], self.omega[rows, k]
                 x = s.x[ln]
-                xn, yn, tn = arc_step(x, s.y[ln], s.th[ln], u1, omega, h)
-                rev, sign = reversal(s.u1_sign[ln], u1)
-                s.u1_sign[ln] = sign
+                xn, yn, tn = arc_step(x, s.y[ln], s.theta[ln], u1, omega, h)
+                rev, sign = reversal(s.sign[ln], u1)
+                s.sign[ln] = sign
                 _advance(s, ln, xn, yn, tn, u1, omega, rev, h, term, x)
 
 
@@ -574,7 +543,9 @@ def simulate_batch(
         stops=ctx.stops,
         switches=ctx.switches,
         crossings=out["crossings"].astype(np.int64),
-        final_pose=from_frame(np.column_stack([out["x"], out["y"], out["th"] + TWO_PI * out["turns"] + turns]), goal),
+        final_pose=from_frame(
+            np.column_stack([out["x"], out["y"], out["theta"] + TWO_PI * out["turns"] + turns]), goal
+        ),
         final_lambda1=out["lambda1"].copy(),
         final_lambda2=out["lambda2"].copy(),
         first_stop=from_frame(ctx.first_stop, goal),
@@ -697,21 +668,7 @@ def _drive_lanes(c: _Run, width: int) -> dict:
                 playing.add(s, st[can])
         elif len(st):
             count = c.switches[rid]
-            restart = switch_stopped(
-                st,
-                s.x,
-                s.y,
-                s.th,
-                s.lambda1,
-                s.lambda2,
-                count,
-                s.u1_at_stop,
-                s.u1_sign,
-                c.gains,
-                sw,
-                c.model,
-                c.term.stop_speed,
-            )
+            restart = switch_stopped(st, s, count, c.gains, sw, c.model, c.term.stop_speed)
             c.switches[rid] = count
             s.status[st] = np.where(restart, 0.0, _FINAL_STOP)
         if playing is not None:

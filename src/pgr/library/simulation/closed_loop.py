@@ -194,7 +194,7 @@ def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body
             cyt,
         )
         est.sample(k, t)
-        for ev in cmd.records:  # the controller's events, at the true pose with the estimate beside
+        for ev in cmd.events:  # the controller's events, at the true pose with the estimate beside
             log.note(Event(ev.t, ev.type, (x, y, th), {**ev.data, "estimate": [xe, ye, the], "goal": seq.index}))
         status = cmd.status
         outcome = None

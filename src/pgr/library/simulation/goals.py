@@ -233,7 +233,7 @@ class GoalSequencer:
     def reason(self, cmd: Command, t: float) -> str:
         """Why the current goal ended with ``cmd`` (a terminal command of the Regulator)."""
         if cmd.status is Status.CONVERGED:
-            stalled = any(e.data.get("stalled") for e in cmd.records)
+            stalled = any(e.data.get("stalled") for e in cmd.events)
             cap = self.reg.termination.capture_radius
             return arrival_message(t, cmd.local_pose, not stalled, cap, self.label, "the estimate")
         if cmd.status is Status.TIMEOUT:

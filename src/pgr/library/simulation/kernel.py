@@ -26,7 +26,15 @@ import numpy as np
 
 from pgr.library.native import load_library
 
-__all__ = ["Params", "declare_prototypes", "load_kernel", "kernel_available", "kernel_error", "state_stride"]
+__all__ = [
+    "Params",
+    "declare_prototypes",
+    "load_kernel",
+    "kernel_available",
+    "kernel_error",
+    "state_stride",
+    "state_names",
+]
 
 _FLAGS = [
     "-O3",
@@ -146,20 +154,26 @@ def declare_prototypes(lib) -> None:
     lib.pgr_kernel_lanes.argtypes = []
     lib.pgr_kernel_lanes.restype = ctypes.c_int32  # 8 / 4: explicit AVX-512 / AVX2; 1: per-robot lines
     # the engine's state as the kernel addresses it best: its rows this many doubles apart, the kernel's arrays in
-    # the rows pgr_state_rows gives (pgr.library.simulation.batch._Lanes)
-    if hasattr(lib, "pgr_state_stride"):
-        lib.pgr_state_stride.argtypes = []
-        lib.pgr_state_stride.restype = ctypes.c_long
-        lib.pgr_state_rows.argtypes = [np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")]
-        lib.pgr_state_rows.restype = None
-        lib.pgr_state_layout.argtypes = [ctypes.POINTER(ctypes.c_void_p)]  # the 14 arrays' addresses
-        lib.pgr_state_layout.restype = ctypes.c_int32
+    # the rows pgr_state_rows gives, named as pgr_state_names says (pgr.library.hybrid.state.KERNEL_ARGS)
+    lib.pgr_state_stride.argtypes = []
+    lib.pgr_state_stride.restype = ctypes.c_long
+    lib.pgr_state_rows.argtypes = [np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")]
+    lib.pgr_state_rows.restype = None
+    lib.pgr_state_names.argtypes = []
+    lib.pgr_state_names.restype = ctypes.c_char_p
+    lib.pgr_state_layout.argtypes = [ctypes.POINTER(ctypes.c_void_p)]  # the 14 arrays' addresses
+    lib.pgr_state_layout.restype = ctypes.c_int32
 
 
 def state_stride(lib) -> int | None:
     """The row stride (doubles) at which ``lib`` addresses the engine's state from one register; None without a
-    library, or for a build of an earlier batch.c."""
-    return int(lib.pgr_state_stride()) if lib is not None and hasattr(lib, "pgr_state_stride") else None
+    library."""
+    return int(lib.pgr_state_stride()) if lib is not None else None
+
+
+def state_names(lib) -> tuple[str, ...]:
+    """The names of the kernel's state arrays, in the order of its arguments (``pgr_state_names``)."""
+    return tuple(n for n in lib.pgr_state_names().decode().split(",") if n)
 
 
 def load_kernel():

@@ -12,11 +12,9 @@ duration has passed).
 
 from __future__ import annotations
 
-import math
-
 from pgr.library.geometry.pose import as_pose
 from pgr.library.hybrid.events import EventLog, Outcome, Status
-from pgr.library.hybrid.regulator import Regulator
+from pgr.library.hybrid.regulator import Regulator, regulator_step
 from pgr.library.hybrid.rules import Termination, steps_until_timeout
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROrigin
@@ -61,16 +59,18 @@ def simulate(
     rec = Recorder(BASE_COLUMNS)
     n_steps = steps_until_timeout(run.duration, h)
     check_recording(n_steps + 1, len(rec.names))
+    config, state, row, driving = reg.config, reg.state, rec.row, Status.DRIVING
     for k in range(n_steps + 1):
         t = k * h
-        cmd = reg.step(t, (x, y, th))
-        if cmd.records:
-            log.extend(cmd.records)
-        rec.row(t, x, y, th, cmd.u1, cmd.u2, cmd.u2_command, cmd.lyapunov)
-        if cmd.status is not Status.DRIVING:
+        state, cmd = regulator_step(config, state, t, (x, y, th))
+        if cmd.events:
+            log.extend(cmd.events)
+        row(t, x, y, th, cmd.u1, cmd.u2, cmd.u2_command, cmd.lyapunov)
+        if cmd.status is not driving:
             break
         x, y, th = arc_step(x, y, th, cmd.u1, cmd.turn_rate, h)  # = model.step(..., cmd.u2, h)
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):  # pragma: no cover
+        if not (x - x) + (y - y) + (th - th) == 0.0:  # pragma: no cover (a NaN or an infinity)
             raise FloatingPointError(f"state became non-finite at t = {t + h:g} s")
+    reg.state = state
     outcome = reg.status.outcome if reg.status is not Status.DRIVING else Outcome.TIMEOUT
     return rec.result(outcome, log, reg.message, reg.gains.to_dict(), model=model, goal=reg.goal)
