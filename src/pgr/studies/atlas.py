@@ -16,12 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pgr.library import resources as limits
-from pgr.library.hybrid.rules import Termination
-from pgr.library.hybrid.switching import SwitchingConfig
-from pgr.library.laws.pgr_origin import PGROriginGains
-from pgr.library.models import Car, Unicycle
+from pgr.library.errors import PgrError
 from pgr.library.params import Param, param_of, validate_fields
 from pgr.library.simulation.batch import ENGINES, simulate_batch
+from pgr.library.simulation.settings import RunSpec, as_spec
 
 __all__ = [
     "Grid",
@@ -115,33 +113,34 @@ class Atlas:
 
 
 def run_atlas(
-    model: Unicycle | Car,
-    gains: PGROriginGains,
+    spec: RunSpec,
     grid: Grid,
-    *,
-    duration: float,
-    control_period: float,
-    termination: Termination | None = None,
-    switching: SwitchingConfig | None = None,
+    *args,
     engine: str = "auto",
     threads: int | None = None,
     chunk_starts: int = 262_144,
     progress: Callable[[int, int, float], None] | None = None,
     executor=None,
-    goal=(0.0, 0.0, 0.0),
     profile: list | None = None,
+    **kw,
 ) -> Atlas:
-    """Simulate every start of ``grid`` to ``goal``; ``progress(done, total, elapsed)`` after each chunk.
+    """Simulate every start of ``grid`` with the controller of ``spec`` (a :class:`pgr.RunSpec`) to its goal;
+    ``progress(done, total, elapsed)`` after each chunk.
 
-    The grid and ``goal`` are in the map frame, and so are the final poses
+    The grid and the goal are in the map frame, and so are the final poses
     (:func:`pgr.library.simulation.batch.simulate_batch` takes the starts into the goal's frame).
 
-    ``profile`` (a list, optional) receives each chunk's profile of :func:`pgr.library.simulation.batch.simulate_batch`
-    (its workers' wall and CPU seconds) when the chunks run here.
-
-    ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
-    returning results in order (see :mod:`pgr.studies.cluster`); without it the chunks run here.
+    ``profile`` (a list, optional) receives each chunk's profile of
+    :func:`pgr.library.simulation.batch.simulate_batch` (its workers' wall and CPU seconds) when the chunks run
+    here. ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
+    returning results in order (see :mod:`pgr.studies.cluster`); without it the chunks run here. (The 0.2 form
+    ``run_atlas(model, gains, grid, duration=..., control_period=..., ...)`` is still taken while call sites
+    move.)
     """
+    spec, rest, kw = as_spec(spec, grid, *args, **kw)
+    grid = rest[0]
+    if kw:
+        raise PgrError(f"unexpected arguments {sorted(kw)}")
     check_memory(grid.size)
     chunk_starts, threads = limits.CHUNK_STARTS.check(chunk_starts), limits.check_threads(threads)
     xs, ys, ts = grid.axes()
@@ -169,19 +168,7 @@ def run_atlas(
     def one(ab):
         a, b = ab
         prof: dict = {}
-        r = simulate_batch(
-            model,
-            gains,
-            starts_of(a, b),
-            duration=duration,
-            control_period=control_period,
-            termination=termination,
-            switching=switching,
-            engine=engine,
-            threads=threads,
-            goal=goal,
-            profile=prof,
-        )
+        r = simulate_batch(spec, starts_of(a, b), engine=engine, threads=threads, profile=prof)
         if keep is not None:
             keep.append(prof)
         return a, b, r

@@ -26,11 +26,10 @@ import numpy as np
 
 from pgr.library.errors import PgrError
 from pgr.library.geometry.reeds_shepp import ompl_available, reeds_shepp_length
-from pgr.library.hybrid.rules import Termination
 from pgr.library.hybrid.switching import SwitchingConfig
-from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec, as_spec, check_starts
 
 __all__ = ["CONTROLLERS", "ControllerRuns", "compare_controllers", "controller_metrics", "METRICS"]
 
@@ -65,82 +64,79 @@ class ControllerRuns:
     seconds: float
 
 
-def _pgr(name, model, gains, starts, switching, duration, h, term, threads) -> ControllerRuns:
+def _pgr(name: str, spec: RunSpec, starts, threads) -> ControllerRuns:
     t0 = time.perf_counter()
-    b = simulate_batch(
-        model,
-        gains,
-        starts,
-        duration=duration,
-        control_period=h,
-        termination=term,
-        switching=switching,
-        threads=threads,
-    )
+    b = simulate_batch(spec, starts, threads=threads)
     names = b.outcome_names()
     return ControllerRuns(
-        name,
-        names == "converged",
-        names,
-        b.time,
-        b.path_length,
-        b.reversals,
-        b.peak_steer,
-        b.final_pose,
-        time.perf_counter() - t0,
+        name=name,
+        converged=names == "converged",
+        outcome=names,
+        time=b.time,
+        path_length=b.path_length,
+        reversals=b.reversals,
+        peak_steer=b.peak_steer,
+        final_pose=b.final_pose,
+        seconds=time.perf_counter() - t0,
     )
 
 
-def _baseline(name, model, starts, duration, h, term) -> ControllerRuns:
+def _baseline(name: str, spec: RunSpec, starts) -> ControllerRuns:
     from pgr.library.simulation.classical_batch import OUTCOME_CODES, simulate_baseline_batch
 
     t0 = time.perf_counter()
-    r = simulate_baseline_batch(name, model, starts, duration=duration, control_period=h, termination=term)
+    r = simulate_baseline_batch(
+        name, spec.model, starts, duration=spec.duration, control_period=spec.control_period,
+        termination=spec.termination,
+    )  # fmt: skip
     outcome = np.array([OUTCOME_CODES.get(int(c), "timeout") for c in np.asarray(r["outcome"])])
     return ControllerRuns(
-        name,
-        outcome == "converged",
-        outcome,
-        np.asarray(r["time"], dtype=float),
-        np.asarray(r["path_length"], dtype=float),
-        np.asarray(r["reversals"]),
-        np.asarray(r["peak_steer"], dtype=float),
-        np.asarray(r["final_pose"], dtype=float),
-        time.perf_counter() - t0,
+        name=name,
+        converged=outcome == "converged",
+        outcome=outcome,
+        time=np.asarray(r["time"], dtype=float),
+        path_length=np.asarray(r["path_length"], dtype=float),
+        reversals=np.asarray(r["reversals"]),
+        peak_steer=np.asarray(r["peak_steer"], dtype=float),
+        final_pose=np.asarray(r["final_pose"], dtype=float),
+        seconds=time.perf_counter() - t0,
     )
 
 
 def compare_controllers(
-    model: Car | Unicycle,
-    gains: PGROriginGains,
-    switching: SwitchingConfig,
+    spec: RunSpec,
     starts,
-    *,
-    duration: float,
-    control_period: float,
-    termination: Termination | None = None,
+    *args,
     controllers=CONTROLLERS,
     threads: int | None = None,
     progress=None,
+    **kw,
 ) -> dict[str, ControllerRuns]:
-    """Every controller of ``controllers`` from every start (an (N, 3) array); ``switching`` is the
-    scenario's strategy (``pgr-paper``); ``progress(name)`` is called before each controller."""
+    """Every controller of ``controllers`` from every start (an (N, 3) array), on the robot, the run and the
+    tolerances of ``spec`` (a :class:`pgr.RunSpec`); ``pgr-paper`` is PGR-O with the spec's own switching
+    strategy, ``pgr-complete`` with the complete strategy. ``progress(name)`` is called before each
+    controller. (The 0.2 form ``compare_controllers(model, gains, switching, starts, duration=...,
+    control_period=..., termination=...)`` is still taken while call sites move.)"""
+    if not isinstance(spec, RunSpec):  # TRANSITIONAL: the 0.2 form
+        model, gains, switching, starts, *args = (spec, starts, *args)
+        spec, _, kw = as_spec(model, gains, switching=switching, **kw)
+    if kw or args:
+        raise PgrError(f"unexpected arguments {sorted(kw) or args}")
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
         raise PgrError(f"controllers {unknown}: unknown (allowed: {', '.join(CONTROLLERS)})")
-    starts = np.asarray(starts, dtype=float)
-    term = termination or Termination()
+    starts = check_starts(starts)
     out = {}
     for name in controllers:
         if progress is not None:
             progress(name)
         if name == "pgr-paper":
-            out[name] = _pgr(name, model, gains, starts, switching, duration, control_period, term, threads)
+            out[name] = _pgr(name, spec, starts, threads)
         elif name == "pgr-complete":
-            sw = SwitchingConfig("complete") if switching.strategy != "complete" else switching
-            out[name] = _pgr(name, model, gains, starts, sw, duration, control_period, term, threads)
+            sw = spec.switching if spec.switching.strategy == "complete" else SwitchingConfig("complete")
+            out[name] = _pgr(name, spec.replace(switching=sw), starts, threads)
         else:
-            out[name] = _baseline(name, model, starts, duration, control_period, term)
+            out[name] = _baseline(name, spec, starts)
     return out
 
 

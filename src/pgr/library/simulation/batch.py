@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pgr.library.errors import PgrError
-from pgr.library.geometry.pose import TWO_PI, as_pose, from_frame, to_frame
+from pgr.library.geometry.pose import TWO_PI, from_frame, to_frame
 from pgr.library.hybrid.events import Outcome, StatusCode
 from pgr.library.hybrid.manoeuvre import piece_commands, plan_manoeuvres
 from pgr.library.hybrid.rules import (
@@ -68,13 +68,13 @@ from pgr.library.hybrid.rules import (
     y_axis_crossing,
 )
 from pgr.library.hybrid.state import KERNEL_ARGS, RESULT_ROWS, ROWS
-from pgr.library.hybrid.switching import SwitchingConfig, check_restart_speed, switch_stopped
-from pgr.library.laws.pgr_origin import PGROriginGains, origin_evaluate, speed_and_turn_demand
+from pgr.library.hybrid.switching import SwitchingConfig, switch_stopped
+from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains, origin_evaluate, speed_and_turn_demand
 from pgr.library.models import Car, Unicycle, arc_step
-from pgr.library.params import POSE_RANGE, pose_problem
 from pgr.library.resources import BATCH_CHUNK, BATCH_LANES, check_threads
+from pgr.library.results import Result
 from pgr.library.simulation.kernel import Params, kernel_available, kernel_error, load_kernel, state_stride
-from pgr.library.simulation.settings import check_run
+from pgr.library.simulation.settings import RunSpec, as_spec, check_starts
 
 __all__ = ["BatchResult", "simulate_batch", "kernel_available", "OUTCOME_CODES", "ENGINES"]
 
@@ -105,9 +105,11 @@ RESERVE = 0.5
 MIN_STARTS_PER_THREAD = 512
 
 
-@dataclass
-class BatchResult:
-    """Per-run results of a batch (arrays of length ``len(starts)``)."""
+@dataclass(kw_only=True)
+class BatchResult(Result):
+    """Per-start results of a batch (arrays of length ``len(starts)``), a :class:`pgr.library.results.Result`:
+    ``outcome`` holds the codes of :data:`OUTCOME_CODES` (``outcome_names()`` the words), ``success`` is True
+    where a start converged, ``message`` counts them. ``spec`` is the run the batch made."""
 
     outcome: np.ndarray  # uint8 codes, OUTCOME_CODES
     time: np.ndarray  # s at the end of each run
@@ -125,6 +127,18 @@ class BatchResult:
     path_length: np.ndarray | None = None  # m driven (sum of |u1| h)
     peak_steer: np.ndarray | None = None  # rad: the car's largest |u2| applied; two-wheeled: largest |theta'|/|u1|
     manoeuvres: np.ndarray | None = None  # manoeuvres of the complete strategy
+    spec: RunSpec | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.message:
+            n = len(self.outcome)
+            counts = ", ".join(f"{int(np.sum(self.outcome == c)):,} {name}" for c, name in OUTCOME_CODES.items())
+            self.message = f"{n:,} starts: {counts}"
+
+    @property
+    def success(self) -> np.ndarray:
+        """True where the start converged."""
+        return self.outcome == StatusCode.CONVERGED
 
     def outcome_names(self) -> np.ndarray:
         return np.array([OUTCOME_CODES[int(c)] for c in self.outcome])
@@ -440,25 +454,20 @@ class _Manoeuvres:
 
 
 def simulate_batch(
-    model: Unicycle | Car,
-    gains: PGROriginGains,
+    spec: RunSpec,
     starts,
-    *,
-    duration: float,
-    control_period: float,
-    termination: Termination | None = None,
-    switching: SwitchingConfig | None = None,
+    *args,
     engine: str = "auto",
     threads: int | None = None,
     chunk: int = 512,
     lanes: int = LANES,
     profile: dict | None = None,
-    goal=(0.0, 0.0, 0.0),
+    **kw,
 ) -> BatchResult:
-    """Run PGR-O from every start in ``starts`` (shape (N, 3)) to ``goal`` (default the origin); see the
-    module docstring.
+    """Run the PGR-O controller of ``spec`` (a :class:`pgr.RunSpec`) from every start in ``starts`` (shape
+    (N, 3)) to ``spec.goal``; see the module docstring.
 
-    The starts and ``goal`` are in the map frame: the starts are taken into the goal's frame
+    The starts and the goal are in the map frame: the starts are taken into the goal's frame
     (:func:`pgr.library.geometry.pose.to_frame`, the Regulator's transform), the engines run there, and the
     poses of the result (``final_pose``, ``first_stop``) come back in the map frame.
 
@@ -468,31 +477,24 @@ def simulate_batch(
     ``profile`` (a dict, optional) receives, per worker, its wall and CPU seconds (the CPU seconds of its
     thread: the time it actually ran, whatever else the machine does) and its wall and CPU seconds inside
     the kernel (``workers``: a list of dicts; ``kernel_team_cpu_seconds`` adds the CPU of the kernel's other
-    threads while the worker ran alone), and the lanes of a worker (``lanes``).
+    threads while the worker ran alone), and the lanes of a worker (``lanes``). (The 0.2 form
+    ``simulate_batch(model, gains, starts, duration=..., control_period=..., ...)`` is still taken while call
+    sites move.)
     """
+    spec, rest, kw = as_spec(spec, starts, *args, **kw)
+    starts = rest[0] if rest else starts
+    if kw:
+        raise PgrError(f"unexpected arguments {sorted(kw)}")
     if engine not in ENGINES:
         raise PgrError(f"engine = {engine!r}: unknown (allowed: {', '.join(ENGINES)})")
-    starts = np.asarray(starts, dtype=np.float64)
-    if starts.ndim != 2 or starts.shape[1] != 3:
-        raise PgrError(f"starts must have shape (N, 3), not {starts.shape}")
-    if not np.isfinite(starts).all():
-        raise PgrError("starts must be finite numbers")
-    if len(starts) and pose_problem(*np.abs(starts).max(axis=0).tolist()) is not None:
-        raise PgrError(f"starts must be within {POSE_RANGE}")
-    goal = as_pose(goal, "goal", bounded=True)
-    starts = to_frame(starts, goal)
-    term = termination or Termination()
-    sw = switching or SwitchingConfig()
-    check_restart_speed(sw, term)
-    run = check_run(duration, control_period)
-    h, duration = run.control_period, run.duration
-    n_steps = steps_until_timeout(duration, h)
+    if type(spec.law) is not PGROrigin:
+        raise PgrError("the batch engine evaluates PGR-O itself: a spec with another law runs in pgr.simulate")
+    starts = to_frame(check_starts(starts), spec.goal)
     lib = None
     if engine in ("auto", "c"):
         lib = load_kernel()
         if lib is None and engine == "c":
             raise PgrError(f"the C engine is not available here: {kernel_error()}")
-    used = "c" if lib is not None else "numpy"
     threads = check_threads(threads)  # 1 .. limits.MAX_THREADS
     chunk, lanes = int(BATCH_CHUNK.check(chunk)), int(BATCH_LANES.check(lanes))
     N = len(starts)
@@ -501,17 +503,19 @@ def simulate_batch(
     starts = starts.copy()
     starts[:, 2] -= turns
     workers = max(1, min(threads, N // MIN_STARTS_PER_THREAD))
+    h = spec.control_period
     ctx = _Run(
-        model=model,
-        gains=gains,
+        model=spec.model,
+        gains=spec.gains,
         starts=starts,
-        term=term,
-        sw=sw,
+        term=spec.termination,
+        sw=spec.switching,
         h=h,
-        duration=duration,
+        duration=spec.duration,
         chunk=chunk,
         lib=lib,
-        p=kernel_params(model, gains, h, n_steps, term, sw),
+        p=kernel_params(spec.model, spec.gains, h, steps_until_timeout(spec.duration, h), spec.termination,
+                        spec.switching),
         queue=_Queue(N, workers),
         out=np.zeros((N, _Lanes.RESULTS)),
         stops=np.zeros(N, dtype=np.int32),
@@ -522,7 +526,7 @@ def simulate_batch(
         threads=threads,
         workers=workers,
         running=workers,
-    )
+    )  # fmt: skip
     width = max(1, min(int(lanes), -(-N // workers)))
     t0 = time.perf_counter()
     if workers == 1:
@@ -534,28 +538,32 @@ def simulate_batch(
     if profile is not None:
         profile["workers"] = records
         profile["lanes"] = width
+    return _result(ctx, spec, turns, seconds, "c" if lib is not None else "numpy")
+
+
+def _result(ctx: _Run, spec: RunSpec, turns: np.ndarray, seconds: float, engine: str) -> BatchResult:
+    """The batch's results from the rows the workers wrote back, the poses in the map frame again."""
     out = dict(zip(_Lanes.ARRAYS[: _Lanes.RESULTS], ctx.out.T, strict=True))  # the columns (strided views)
-    status = out["status"]
-    steps = out["steps"]
+    status, steps, goal, model = out["status"], out["steps"], spec.goal, spec.model
+    theta = out["theta"] + TWO_PI * out["turns"] + turns
     return BatchResult(
         outcome=np.where(status == _FINAL_STOP, StatusCode.STOPPED, status).astype(np.uint8),
-        time=steps * h,
+        time=steps * spec.control_period,
         stops=ctx.stops,
         switches=ctx.switches,
         crossings=out["crossings"].astype(np.int64),
-        final_pose=from_frame(
-            np.column_stack([out["x"], out["y"], out["theta"] + TWO_PI * out["turns"] + turns]), goal
-        ),
+        final_pose=from_frame(np.column_stack([out["x"], out["y"], theta]), goal),
         final_lambda1=out["lambda1"].copy(),
         final_lambda2=out["lambda2"].copy(),
         first_stop=from_frame(ctx.first_stop, goal),
         steps=int(steps.sum()),
         seconds=seconds,
-        engine=used,
+        engine=engine,
         reversals=out["reversals"].astype(np.int64),
         path_length=out["path"].copy(),
         peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"].copy(),
         manoeuvres=ctx.manoeuvres,
+        spec=spec,
     )
 
 

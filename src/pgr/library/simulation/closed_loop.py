@@ -34,18 +34,16 @@ from dataclasses import replace
 
 import numpy as np
 
+from pgr.library.errors import PgrError
 from pgr.library.geometry.pose import as_pose, wrap
 from pgr.library.hybrid.events import Event, EventKind, EventLog, Outcome, Status
 from pgr.library.hybrid.regulator import Regulator
 from pgr.library.hybrid.rules import Termination, steps_until_timeout
-from pgr.library.hybrid.switching import SwitchingConfig
-from pgr.library.laws.pgr_origin import PGROriginGains
-from pgr.library.models import Car, Unicycle
 from pgr.library.resources import check_recording
 from pgr.library.simulation.estimators import EstimationSpec, MapWatch, PerfectEstimator, SlamEstimator
 from pgr.library.simulation.goals import Body, Goal, GoalSequencer
 from pgr.library.simulation.result import BASE_COLUMNS, ClosedLoopResult, Recorder
-from pgr.library.simulation.settings import check_run
+from pgr.library.simulation.settings import RunSpec, as_spec, check_run
 
 __all__ = ["run_goals", "simulate_closed_loop", "CLOSED_LOOP_COLUMNS"]
 
@@ -75,35 +73,26 @@ def capture_radius(termination: Termination) -> float:
     return CAPTURE_TOLERANCES * termination.position_tolerance
 
 
-def simulate_closed_loop(
-    model: Unicycle | Car,
-    gains: PGROriginGains,
-    start,
-    spec: EstimationSpec,
-    *,
-    duration: float,
-    control_period: float,
-    termination: Termination | None = None,
-    switching: SwitchingConfig | None = None,
-    goal=(0.0, 0.0, 0.0),
-) -> ClosedLoopResult:
-    """PGR-O with EKF-SLAM in the loop to ``goal`` (map frame; default the origin, as in Fig. 6.11).
+def simulate_closed_loop(spec: RunSpec, start, estimation: EstimationSpec, *args, **kw) -> ClosedLoopResult:
+    """The PGR-O controller of ``spec`` with EKF-SLAM (``estimation``) in the loop, to ``spec.goal`` (map frame;
+    the origin in Fig. 6.11).
 
     A stall within five times the position tolerance of the goal ends the run as converged (the
-    capture radius, see the module docstring)."""
-    term = termination or Termination()
+    capture radius, see the module docstring). (The 0.2 form ``simulate_closed_loop(model, gains, start,
+    estimation, duration=..., control_period=..., ...)`` is still taken while call sites move.)"""
+    spec, rest, kw = as_spec(spec, start, estimation, *args, **kw)
+    start, estimation = rest[0], rest[1]
+    if kw:
+        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    term = spec.termination
     if term.capture_radius == 0.0:
-        term = replace(term, capture_radius=capture_radius(term))
+        spec = spec.replace(termination=replace(term, capture_radius=capture_radius(term)))
+    goal = spec.goal
     res = run_goals(
-        model,
-        gains,
-        start,
         spec,
-        [Goal(as_pose(goal, "goal", bounded=True), "origin" if tuple(goal) == (0.0, 0.0, 0.0) else "goal")],
-        duration=duration,
-        control_period=control_period,
-        termination=term,
-        switching=switching,
+        start,
+        estimation,
+        [Goal(goal, "origin" if tuple(goal) == (0.0, 0.0, 0.0) else "goal")],
         scan_record_every=1,
     )
     g = res.goals[0]
@@ -113,25 +102,22 @@ def simulate_closed_loop(
 
 
 def run_goals(
-    model: Unicycle | Car,
-    gains: PGROriginGains,
+    spec: RunSpec,
     start,
-    spec: EstimationSpec | None,
+    estimation: EstimationSpec | None,
     goals: list[Goal],
-    *,
-    duration: float,
-    control_period: float,
-    termination: Termination | None = None,
-    switching: SwitchingConfig | None = None,
+    *args,
     body: Body | None = None,
     on_failure: str = "stop",
     scan_record_every: int = 0,
     estimator=None,
     watch: MapWatch | None = None,
+    **kw,
 ) -> ClosedLoopResult:
-    """Drive to each goal in turn with the estimate in the loop (one filter, one map).
+    """Drive the controller of ``spec`` to each goal in turn with the estimate in the loop (one filter, one map);
+    ``spec.goal`` is not used (the goals are).
 
-    ``spec`` describes the EKF-SLAM (:class:`SlamEstimator`); ``estimator`` replaces it by another
+    ``estimation`` describes the EKF-SLAM (:class:`SlamEstimator`); ``estimator`` replaces it by another
     adapter (``"perfect"``: :class:`PerfectEstimator`, the true pose). At each goal the gains are
     reset. ``body`` enables collision checks of the true footprint against the pipes. Every
     ``scan_record_every``-th scan is kept in ``result.estimate.scans`` (for animations and bags).
@@ -139,16 +125,21 @@ def run_goals(
     """
     from threadpoolctl import threadpool_limits
 
+    spec, rest, kw = as_spec(spec, start, estimation, goals, *args, **kw)
+    start, estimation, goals = rest[:3]
+    if kw:
+        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    model = spec.model
     pose = as_pose(start, "start", bounded=True)
-    run = check_run(duration, control_period)
-    reg = Regulator(model, gains, switching=switching, termination=termination, heading="continuous")
+    run = check_run(spec.duration, spec.control_period)
+    reg = spec.regulator(heading="continuous")
     seq = GoalSequencer(goals, reg, run.duration, on_failure)
     if estimator is None or estimator == "slam":
-        estimator = SlamEstimator(model, spec or EstimationSpec(), pose, run.control_period, scan_record_every)
+        estimator = SlamEstimator(model, estimation or EstimationSpec(), pose, run.control_period, scan_record_every)
     elif estimator == "perfect":
-        estimator = PerfectEstimator(model, pose, spec.site.pipes if spec is not None else None)
+        estimator = PerfectEstimator(model, pose, estimation.site.pipes if estimation is not None else None)
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
-        return _drive(model, pose, run, reg, seq, estimator, spec, body, watch)
+        return _drive(model, pose, run, reg, seq, estimator, estimation, body, watch)
 
 
 def _drive(model, pose, run, reg: Regulator, seq: GoalSequencer, est, spec, body, watch) -> ClosedLoopResult:

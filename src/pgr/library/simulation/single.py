@@ -12,52 +12,38 @@ duration has passed).
 
 from __future__ import annotations
 
+from pgr.library.errors import PgrError
 from pgr.library.geometry.pose import as_pose
 from pgr.library.hybrid.events import EventLog, Outcome, Status
-from pgr.library.hybrid.regulator import Regulator, regulator_step
-from pgr.library.hybrid.rules import Termination, steps_until_timeout
-from pgr.library.hybrid.switching import SwitchingConfig
-from pgr.library.laws.pgr_origin import PGROrigin
-from pgr.library.models import Car, Unicycle, arc_step
+from pgr.library.hybrid.regulator import regulator_step
+from pgr.library.hybrid.rules import steps_until_timeout
+from pgr.library.models import arc_step
 from pgr.library.resources import check_recording
 from pgr.library.simulation.result import BASE_COLUMNS, Recorder, SimulationResult
-from pgr.library.simulation.settings import check_run
+from pgr.library.simulation.settings import RunSpec, as_spec
 
 __all__ = ["simulate"]
 
 
-def simulate(
-    model: Unicycle | Car,
-    law: PGROrigin,
-    start,
-    *,
-    duration: float,
-    control_period: float,
-    termination: Termination | None = None,
-    switching: SwitchingConfig | None = None,
-    goal=(0.0, 0.0, 0.0),
-) -> SimulationResult:
-    """Run PGR-O ``law`` on ``model`` from ``start`` = (x, y, theta) for at most ``duration`` seconds.
+def simulate(spec: RunSpec, start, *args, **kw) -> SimulationResult:
+    """Run the PGR-O controller of ``spec`` (a :class:`pgr.RunSpec`) from ``start`` = (x, y, theta) for at most
+    ``spec.duration`` seconds.
 
-    Returns a :class:`SimulationResult` whose ``outcome`` is ``converged``, ``stopped`` or
-    ``timeout``. ``switching`` (a :class:`pgr.SwitchingConfig`) restarts the robot at singular stops
-    with switched gains; ``goal`` is the goal pose (default: the origin).
+    Returns a :class:`SimulationResult` whose ``outcome`` is ``converged``, ``stopped`` or ``timeout``; its
+    ``events`` say why. (The 0.2 form ``simulate(model, law, start, duration=..., control_period=...)`` is
+    still taken while call sites move.)
     """
+    spec, rest, kw = as_spec(spec, start, *args, **kw)
+    start = rest[0] if rest else start
+    if kw:
+        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    model = spec.model
     x, y, th = as_pose(start, "start", bounded=True)
-    run = check_run(duration, control_period)
-    h = run.control_period
-    reg = Regulator(
-        model,
-        law=law,
-        switching=switching,
-        termination=termination,
-        goal=goal,
-        timeout=run.duration,
-        heading="continuous",
-    )
+    h = spec.control_period
+    reg = spec.regulator(heading="continuous")
     log = EventLog()
     rec = Recorder(BASE_COLUMNS)
-    n_steps = steps_until_timeout(run.duration, h)
+    n_steps = steps_until_timeout(spec.duration, h)
     check_recording(n_steps + 1, len(rec.names))
     config, state, row, driving = reg.config, reg.state, rec.row, Status.DRIVING
     for k in range(n_steps + 1):
