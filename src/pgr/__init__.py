@@ -18,12 +18,16 @@ from pgr.library import __version__
 from pgr.library.errors import ParameterError, PgrError, ScenarioError
 from pgr.library.geometry.pose import wrap
 from pgr.library.hybrid.events import Event, EventKind, Outcome, Status
-from pgr.library.hybrid.regulator import Command, Regulator
+from pgr.library.hybrid.regulator import Command, Regulator, RegulatorConfig, regulator_step
 from pgr.library.hybrid.rules import Termination
+from pgr.library.hybrid.state import RegulatorState
 from pgr.library.hybrid.switching import SwitchingConfig
-from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains, lyapunov, pgr_origin_car, pgr_origin_unicycle
+from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
+from pgr.library.laws.registry import LAWS
 from pgr.library.models import Car, Unicycle
+from pgr.library.simulation.batch import BatchResult, simulate_batch
 from pgr.library.simulation.result import SimulationResult
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 
 
@@ -38,6 +42,12 @@ def load_scenario(source):
 
 __all__ = [
     "Regulator",
+    "RegulatorConfig",
+    "RegulatorState",
+    "regulator_step",
+    "RunSpec",
+    "simulate_batch",
+    "BatchResult",
     "Command",
     "Status",
     "Car",
@@ -55,9 +65,7 @@ __all__ = [
     "ParameterError",
     "PgrError",
     "ScenarioError",
-    "lyapunov",
-    "pgr_origin_car",
-    "pgr_origin_unicycle",
+    "LAWS",
     "wrap",
     "__version__",
 ]

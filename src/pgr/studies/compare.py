@@ -29,11 +29,14 @@ from pgr.library.geometry.reeds_shepp import ompl_available, reeds_shepp_length
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.law_batch import simulate_law_batch
 from pgr.library.simulation.settings import RunSpec, as_spec, check_starts
 
 __all__ = ["CONTROLLERS", "ControllerRuns", "compare_controllers", "controller_metrics", "METRICS"]
 
 CONTROLLERS = ("pgr-paper", "pgr-complete", "polar", "graceful", "reeds-shepp-pursuit")
+#: the law of the registry (pgr.library.laws.registry) each classical controller runs
+LAW_OF = {"polar": "polar", "graceful": "graceful", "reeds-shepp-pursuit": "pursuit"}
 
 #: the fields of each controller in ``summary.json`` (a contract)
 METRICS = (
@@ -82,23 +85,20 @@ def _pgr(name: str, spec: RunSpec, starts, threads) -> ControllerRuns:
 
 
 def _baseline(name: str, spec: RunSpec, starts) -> ControllerRuns:
-    from pgr.library.simulation.classical_batch import OUTCOME_CODES, simulate_baseline_batch
-
     t0 = time.perf_counter()
-    r = simulate_baseline_batch(
-        name, spec.model, starts, duration=spec.duration, control_period=spec.control_period,
+    r = simulate_law_batch(
+        LAW_OF[name], spec.model, starts, duration=spec.duration, control_period=spec.control_period,
         termination=spec.termination,
     )  # fmt: skip
-    outcome = np.array([OUTCOME_CODES.get(int(c), "timeout") for c in np.asarray(r["outcome"])])
     return ControllerRuns(
         name=name,
-        converged=outcome == "converged",
-        outcome=outcome,
-        time=np.asarray(r["time"], dtype=float),
-        path_length=np.asarray(r["path_length"], dtype=float),
-        reversals=np.asarray(r["reversals"]),
-        peak_steer=np.asarray(r["peak_steer"], dtype=float),
-        final_pose=np.asarray(r["final_pose"], dtype=float),
+        converged=r.success,
+        outcome=r.outcome_names(),
+        time=r.time,
+        path_length=r.path_length,
+        reversals=r.reversals,
+        peak_steer=r.peak_steer,
+        final_pose=r.final_pose,
         seconds=time.perf_counter() - t0,
     )
 

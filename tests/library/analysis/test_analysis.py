@@ -19,7 +19,6 @@ from pgr.library.analysis import (
     speed_on_circle,
     turning_circles,
 )
-from pgr.library.laws.pgr_origin import pgr_origin_car
 
 CAR = Car(0.256, math.pi / 6)
 R = min_turning_radius(CAR)
@@ -112,7 +111,7 @@ def test_speed_on_circle_is_the_law_on_the_circle_and_f_is_its_scaled_form(xc, y
     g = PGROriginGains(2, 0.5, 0.1, 0.5)
     px, py = position_on_circle(th, (xc, yc), R, "right")
     u = float(speed_on_circle(th, (xc, yc), R, g, "right"))
-    assert u == pytest.approx(pgr_origin_car(float(px), float(py), th, g, CAR.wheelbase)[0], abs=1e-12)
+    assert u == pytest.approx(PGROrigin(CAR, g).command(float(px), float(py), th)[0], abs=1e-12)
     if abs(math.sin(th) * math.cos(th)) > 1e-3:
         assert float(f_theta(th, (xc, yc), R, g)) == pytest.approx(
             -u / (math.sin(th) * math.cos(th)), rel=1e-9, abs=1e-9

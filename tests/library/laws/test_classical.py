@@ -36,7 +36,9 @@ from pgr.library.laws.classical import (
 )
 from pgr.library.models import CHAPTER6_CAR as CAR
 from pgr.library.models import Unicycle, arc_step
-from pgr.library.simulation.classical_batch import CONTROLLERS, OUTCOME_CODES, simulate_baseline_batch
+from pgr.library.simulation.law_batch import OUTCOME_CODES, simulate_law_batch
+
+CONTROLLERS = ("polar", "graceful", "pursuit")
 
 R = CAR.min_turning_radius
 TOL = 1e-9
@@ -256,7 +258,8 @@ def test_parameters_are_validated():
 
 
 def _run(name, model, starts, duration=60.0, **kw):
-    return simulate_baseline_batch(name, model, starts, duration=duration, control_period=0.05, seed=0, **kw)
+    """The law's batch: its arrays by name (the result's ``arrays()``)."""
+    return simulate_law_batch(name, model, starts, duration=duration, control_period=0.05, seed=0, **kw).arrays()
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
@@ -277,14 +280,14 @@ def test_no_car_run_is_shorter_than_reeds_shepp(name):
 
 def test_plan_then_track_reaches_the_goal():
     st = _starts(24, 9, 5.0)
-    r = _run("reeds-shepp-pursuit", CAR, st)
+    r = _run("pursuit", CAR, st)
     assert np.all(r["outcome"] == 1)
     rs = reeds_shepp_length(st, R, backend="pgr")
     ratio = r["path_length"] / rs
     assert np.median(ratio) < 1.05 and ratio.min() > 0.95
     # a Reeds-Shepp path has at most two cusps; the replans of the final alignment add some
     assert np.all(r["reversals"] <= 2 + 3 * r["replans"])
-    u = _run("reeds-shepp-pursuit", Unicycle(), st[:8])
+    u = _run("pursuit", Unicycle(), st[:8])
     assert np.all(u["outcome"] == 1)
 
 
@@ -320,4 +323,4 @@ def test_batch_bad_input():
     with pytest.raises(PgrError, match="finite"):
         _run("graceful", CAR, np.array([[np.inf, 0.0, 0.0]]))
     with pytest.raises(ParameterError):
-        simulate_baseline_batch("polar", CAR, st, duration=1.0, control_period=0.0)
+        simulate_law_batch("polar", CAR, st, duration=1.0, control_period=0.0)

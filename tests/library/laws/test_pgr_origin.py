@@ -7,16 +7,16 @@ from hypothesis import strategies as st
 
 from pgr.library.errors import ParameterError
 from pgr.library.laws.pgr_origin import (
+    PGROrigin,
     PGROriginGains,
     heading_error,
     lyapunov,
     path_coefficient,
-    pgr_origin_car,
-    pgr_origin_unicycle,
     singular_index,
     speed_and_turn_demand,
     target_angle,
 )
+from pgr.library.models import Car, Unicycle
 
 G = PGROriginGains(n=2, lambda_=0.7, lambda1=0.3, lambda2=0.2)
 
@@ -48,7 +48,9 @@ poses = st.tuples(
 @given(poses, st.sampled_from([2.0, 3.0, 1.5]))
 def test_unicycle_law_matches_the_printed_equations(p, n):
     g = PGROriginGains(n, 0.7, 0.3, 0.2)
-    assert pgr_origin_unicycle(*p, g) == pytest.approx(naive_unicycle(*p, n, 0.7, 0.3, 0.2), rel=1e-9, abs=1e-12)
+    assert PGROrigin(Unicycle(), g).command(*p) == pytest.approx(
+        naive_unicycle(*p, n, 0.7, 0.3, 0.2), rel=1e-9, abs=1e-12
+    )
 
 
 @given(poses)
@@ -59,7 +61,7 @@ def test_car_law_matches_the_printed_equations(p):
         else (None, None)
     )
     assume(u1_ref is not None)
-    u1, u2 = pgr_origin_car(*p, G, 0.256)
+    u1, u2 = PGROrigin(Car(0.256), G).command(*p)
     assert u1 == pytest.approx(u1_ref, rel=1e-12, abs=1e-15)
     assert u2 == pytest.approx(u2_ref, rel=1e-9, abs=1e-12)
 
@@ -68,7 +70,7 @@ def test_car_law_at_u1_zero_is_plus_minus_half_pi():
     # on S1: lambda1 x cos + lambda2 y sin = 0 -> u1 = 0, the steering command goes to +-pi/2
     x, y = -1.0, 1.0
     th = math.atan2(-G.lambda1 * x, G.lambda2 * y)
-    u1, u2 = pgr_origin_car(x, y, th, G, 0.256)
+    u1, u2 = PGROrigin(Car(0.256), G).command(x, y, th)
     assert abs(u1) < 1e-15
     assert abs(u2) == pytest.approx(math.pi / 2)
 
@@ -115,9 +117,9 @@ gains = st.builds(
 
 @given(coord, coord, st.floats(-1e6, 1e6), gains)
 def test_controllers_are_finite_for_every_finite_state(x, y, th, g):
-    for u in (pgr_origin_unicycle(x, y, th, g), pgr_origin_car(x, y, th, g, 0.256)):
+    for u in (PGROrigin(Unicycle(), g).command(x, y, th), PGROrigin(Car(0.256), g).command(x, y, th)):
         assert all(math.isfinite(v) for v in u), (x, y, th, g, u)
-    u1, u2 = pgr_origin_car(x, y, th, g, 0.256)
+    u1, u2 = PGROrigin(Car(0.256), g).command(x, y, th)
     assert -math.pi / 2 <= u2 <= math.pi / 2
     rho = singular_index(x, y, th, g.lambda1, g.lambda2)
     assert 0.0 <= rho <= 1.0
@@ -126,12 +128,12 @@ def test_controllers_are_finite_for_every_finite_state(x, y, th, g):
 @given(st.floats(-1e6, 1e6), gains)
 def test_controllers_are_finite_at_the_origin_and_on_the_axes(th, g):
     for x, y in ((0.0, 0.0), (0.0, 1.0), (0.0, -2.0), (3.0, 0.0), (-3.0, 0.0)):
-        for u in (pgr_origin_unicycle(x, y, th, g), pgr_origin_car(x, y, th, g, 0.3)):
+        for u in (PGROrigin(Unicycle(), g).command(x, y, th), PGROrigin(Car(0.3), g).command(x, y, th)):
             assert all(math.isfinite(v) for v in u)
 
 
 def test_at_the_origin_the_unicycle_turns_in_place_to_zero_heading():
-    u1, u2 = pgr_origin_unicycle(0.0, 0.0, 0.4, G)
+    u1, u2 = PGROrigin(Unicycle(), G).command(0.0, 0.0, 0.4)
     assert u1 == 0.0 and u2 == pytest.approx(-G.lambda_ * 0.4)
 
 
@@ -176,6 +178,6 @@ def test_gains_with_gains_revalidates():
 
 
 def test_u1_is_exact_for_huge_positions():
-    u1, _ = pgr_origin_unicycle(1e100, 0.0, 0.0, G)
+    u1, _ = PGROrigin(Unicycle(), G).command(1e100, 0.0, 0.0)
     assert u1 == pytest.approx(-G.lambda1 * 1e100)
-    assert np.isfinite(pgr_origin_car(1e100, -1e100, 1.0, G, 0.256)).all()
+    assert np.isfinite(PGROrigin(Car(0.256), G).command(1e100, -1e100, 1.0)).all()

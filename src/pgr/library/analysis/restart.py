@@ -27,7 +27,7 @@ from pgr.library.analysis.saturation import (
     turning_circles,
 )
 from pgr.library.geometry.pose import TWO_PI, wrap
-from pgr.library.laws.pgr_origin import PGROriginGains, pgr_origin_car
+from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car
 
 __all__ = ["RestartAnalysis", "analyze_restart"]
@@ -93,7 +93,7 @@ def analyze_restart(
     """
     x0, y0, th0 = (float(v) for v in pose)
     R = min_turning_radius(model)
-    u1_0, u2c_0 = pgr_origin_car(x0, y0, th0, gains, model.wheelbase)
+    u1_0, u2c_0 = PGROrigin(model, gains).command(x0, y0, th0)
     if u1_0 == 0.0:
         u1_0 = restart_speed
     lim = model.max_steer
@@ -147,7 +147,8 @@ def _march(res: RestartAnalysis, gains: PGROriginGains, model: Car, R: float, si
     n = int(math.ceil(TWO_PI / step))
     ths = th0 + res.direction * step * np.arange(1, n + 1)
     px, py = position_on_circle(ths, centre, R, side)
-    u1s, u2cs = pgr_origin_car(px, py, ths, gains, model.wheelbase)
+    law = PGROrigin(model, gains)
+    u1s, u2cs = law.command(px, py, ths)
     slow = u1s * sign_u < stop_speed
     leave = ~((np.abs(u2cs) >= lim) & (u2cs * sigma > 0))
     k_slow = int(np.argmax(slow)) if slow.any() else n
@@ -177,7 +178,7 @@ def _march(res: RestartAnalysis, gains: PGROriginGains, model: Car, R: float, si
 
         def saturated(t: float) -> bool:
             mx, my = position_on_circle(t, centre, R, side)
-            _, uc = pgr_origin_car(float(mx), float(my), t, gains, model.wheelbase)
+            _, uc = law.command(float(mx), float(my), t)
             return abs(uc) >= lim and uc * sigma > 0
 
         b = _bisect(th0 if k_leave == 0 else ths[k_leave - 1], ths[k_leave], saturated)

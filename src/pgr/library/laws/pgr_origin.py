@@ -74,8 +74,6 @@ __all__ = [
     "origin_evaluate",
     "speed_and_turn_demand",
     "car_steering",
-    "pgr_origin_unicycle",
-    "pgr_origin_car",
     "lyapunov",
     "singular_index",
 ]
@@ -198,18 +196,6 @@ def origin_evaluate(
     b = b / m
     rho = xp.minimum(1.0, abs(a * c + b * s) / (xp.sqrt(a * a + b * b) + zero)) + zero
     return u1, u2, rho, 0.5 * (e * e + lambda1 * x * x + lambda2 * y * y)
-
-
-def pgr_origin_unicycle(x, y, theta, g: PGROriginGains):
-    """(u1, u2) of the two-wheeled PGR-O (2-18), (2-19); u2 is the turn rate (rad/s)."""
-    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lambda_, g.lambda1, g.lambda2, None, diagnostics=False)
-    return u1, u2
-
-
-def pgr_origin_car(x, y, theta, g: PGROriginGains, wheelbase: float):
-    """(u1, u2) of the car-like PGR-O (4-14), (4-15); u2 is the commanded steering angle (rad)."""
-    u1, u2, _, _ = origin_evaluate(x, y, theta, g.n, g.lambda_, g.lambda1, g.lambda2, wheelbase, diagnostics=False)
-    return u1, u2
 
 
 def lyapunov(x, y, theta, g: PGROriginGains):
