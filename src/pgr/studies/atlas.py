@@ -18,7 +18,8 @@ import numpy as np
 from pgr.library import resources as limits
 from pgr.library.errors import PgrError
 from pgr.library.params import Param, param_of, validate_fields
-from pgr.library.simulation.batch import ENGINES, simulate_batch
+from pgr.library.results import Result
+from pgr.library.simulation.batch import ENGINES, OUTCOME_CODES, simulate_batch
 from pgr.library.simulation.settings import RunSpec, as_spec
 
 __all__ = [
@@ -90,8 +91,12 @@ def check_memory(n_starts: int) -> None:
     )
 
 
-@dataclass
-class Atlas:
+@dataclass(kw_only=True)
+class Atlas(Result):
+    """The outcome of every start of a grid, as arrays shaped (nx, ny, ntheta) with their axes (``grid``), a
+    :class:`pgr.library.results.Result`: ``success`` is True where the start converged; ``message`` counts the
+    outcomes. ``spec`` is the run the atlas made."""
+
     grid: Grid
     outcome: np.ndarray  # uint8, (nx, ny, ntheta), pgr.library.simulation.batch.OUTCOME_CODES
     time: np.ndarray  # float32
@@ -103,6 +108,17 @@ class Atlas:
     robot_steps: int
     engine: str
     params: dict = field(default_factory=dict)
+    spec: RunSpec | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.message:
+            counts = ", ".join(f"{int(np.sum(self.outcome == c)):,} {n}" for c, n in OUTCOME_CODES.items())
+            self.message = f"{self.outcome.size:,} starts: {counts}"
+
+    @property
+    def success(self) -> np.ndarray:
+        """True where the start converged."""
+        return self.outcome == 1
 
     @property
     def starts(self) -> int:
@@ -199,6 +215,7 @@ def run_atlas(
         seconds=seconds,
         robot_steps=steps,
         engine=used,
+        spec=spec,
     )
 
 

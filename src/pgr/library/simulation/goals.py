@@ -23,6 +23,7 @@ from pgr.library.hybrid.events import Event, EventKind, Status
 from pgr.library.hybrid.regulator import Command, Regulator, arrival_message
 from pgr.library.hybrid.rules import timed_out
 from pgr.library.params import Param, param, param_of, validate_fields
+from pgr.library.results import Result
 
 __all__ = ["Anchor", "Goal", "GoalResult", "Body", "GoalSequencer", "ON_FAILURE", "NOT_FOUND"]
 
@@ -87,9 +88,10 @@ class Goal:
         return self.pose if self.true_pose is None else self.true_pose
 
 
-@dataclass
-class GoalResult:
-    """What happened on the way to one goal."""
+@dataclass(kw_only=True)
+class GoalResult(Result):
+    """What happened on the way to one goal, a :class:`pgr.library.results.Result`: ``success`` is reaching it,
+    ``message`` is ``reason``."""
 
     name: str
     goal: tuple[float, float, float]
@@ -109,8 +111,17 @@ class GoalResult:
     landmark: int = -1  # the map landmark an anchored goal followed (-1: none)
     manoeuvres: int = 0  # manoeuvres of the complete strategy
 
-    def to_dict(self) -> dict:
-        d = asdict(self)
+    def __post_init__(self) -> None:
+        self.message = self.message or self.reason
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "reached"
+
+    def to_dict(self, arrays: bool = False) -> dict:
+        """The goal's record as ``summary.json`` and ``goals.csv`` write it (a contract: its keys are the
+        fields, with ``time_s``)."""
+        d = {k: v for k, v in asdict(self).items() if k != "message"}
         d["goal"] = list(self.goal)
         d["driven_goal"] = list(self.driven_goal) if self.driven_goal is not None else list(self.goal)
         d["time_s"] = self.t_end - self.t_start
@@ -248,23 +259,23 @@ class GoalSequencer:
         tx, ty, tth = to_frame(true_pose, g.scored_pose)
         self.results.append(
             GoalResult(
-                g.name or f"goal {self.index + 1}",
-                tuple(g.scored_pose),
-                outcome,
-                reason,
-                self.t_start,
-                t,
-                self.distance,
-                self.reg.stops,
-                self.reg.switches,
-                math.hypot(tx, ty),
-                abs(wrap(tth)),
-                math.hypot(estimate_local[0], estimate_local[1]),
-                abs(wrap(estimate_local[2])),
-                self.reg.gains.to_dict(),
-                tuple(self.reg.goal),
-                self.landmark,
-                self.reg.manoeuvres,
+                name=g.name or f"goal {self.index + 1}",
+                goal=tuple(g.scored_pose),
+                outcome=outcome,
+                reason=reason,
+                t_start=self.t_start,
+                t_end=t,
+                distance_m=self.distance,
+                stops=self.reg.stops,
+                switches=self.reg.switches,
+                position_error_m=math.hypot(tx, ty),
+                heading_error_rad=abs(wrap(tth)),
+                estimate_position_error_m=math.hypot(estimate_local[0], estimate_local[1]),
+                estimate_heading_error_rad=abs(wrap(estimate_local[2])),
+                final_gains=self.reg.gains.to_dict(),
+                driven_goal=tuple(self.reg.goal),
+                landmark=self.landmark,
+                manoeuvres=self.reg.manoeuvres,
             )
         )
         kind = EventKind.GOAL_REACHED if outcome == "reached" else EventKind.GOAL_FAILED
@@ -294,4 +305,13 @@ class GoalSequencer:
         }.get(end or "", "an earlier goal failed")
         for j in range(len(self.results), len(self.goals)):
             g = self.goals[j]
-            self.results.append(GoalResult(g.name or f"goal {j + 1}", tuple(g.scored_pose), "not_attempted", why, t, t))
+            self.results.append(
+                GoalResult(
+                    name=g.name or f"goal {j + 1}",
+                    goal=tuple(g.scored_pose),
+                    outcome="not_attempted",
+                    reason=why,
+                    t_start=t,
+                    t_end=t,
+                )
+            )
