@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.patches import Polygon
 
 from pgr.app.plotting import labels
+from pgr.app.plotting.slam import covariance_ellipse
 from pgr.library.resources import FRAMES
 
 __all__ = ["mission_figure", "mission_animation", "mission_approaches"]
@@ -50,8 +51,6 @@ def _site(ax, mission, result):
 
 def mission_figure(mission, result, summary: dict, title: str = ""):
     """The site with the true and estimated paths, the map with 3-sigma ellipses, the goals and the events."""
-    from pgr.app.plotting.slam import covariance_ellipse  # when drawn: slam.py still sets Agg at import
-
     est = result.estimate
     ex = result.extra
     fig, ax = plt.subplots(figsize=(12, 8.4))

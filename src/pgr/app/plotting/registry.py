@@ -3,7 +3,7 @@ names, and :func:`draw`, which draws one into its file.
 
 :data:`FIGURES` maps a name to a function that returns a ``matplotlib.figure.Figure`` (saved as a PNG by
 :func:`pgr.app.plotting.trajectory.save`); :data:`FILE_FIGURES` maps a name to a function that writes its own
-file, given as the keyword ``path`` (an animation, and the SLAM figure). The names say what the figure shows;
+file, given as the keyword ``path`` (an animation). The names say what the figure shows;
 each function's docstring gives its arguments.
 """
 
@@ -20,6 +20,7 @@ from pgr.app.plotting.compare import compare_distributions_figure, compare_succe
 from pgr.app.plotting.estimation import circle_features_figure, closed_loop_starts_figure, nees_figure
 from pgr.app.plotting.mission import mission_animation, mission_approaches, mission_figure
 from pgr.app.plotting.passage import passage_figure
+from pgr.app.plotting.slam import closed_loop_figure, slam_run_figure
 from pgr.app.plotting.switching import (
     condition_restarts_figure,
     extended_switching_figure,
@@ -30,20 +31,6 @@ from pgr.app.plotting.trajectory import multi_trajectory_figure, save, trajector
 from pgr.library.errors import PgrError
 
 __all__ = ["FIGURES", "FILE_FIGURES", "draw"]
-
-
-def _closed_loop(result, title: str = "", **options):
-    """Fig. 6.11's picture of a closed-loop run (:func:`pgr.app.plotting.slam.closed_loop_figure`)."""
-    from pgr.app.plotting.slam import closed_loop_figure  # when drawn: slam.py still sets Agg at import
-
-    return closed_loop_figure(result, title, **options)
-
-
-def _slam(run, *, path: Path, **options) -> None:
-    """A SLAM run on a dataset against its reference (:func:`pgr.app.plotting.slam.slam_figure`)."""
-    from pgr.app.plotting.slam import slam_figure  # when drawn: slam.py still sets Agg at import
-
-    slam_figure(run, path, **options)
 
 
 def _mission_animation(mission, result, *, path: Path, **options) -> None:
@@ -68,10 +55,11 @@ FIGURES: dict[str, Callable[..., Any]] = {
     "restart_agreement": restart_agreement_figure,
     "extended_switching": extended_switching_figure,
     # estimation (Section 6.3)
-    "closed_loop": _closed_loop,
+    "closed_loop": closed_loop_figure,
     "closed_loop_starts": closed_loop_starts_figure,
     "circle_features": circle_features_figure,
     "nees": nees_figure,
+    "slam": slam_run_figure,
     # the survey mission (Section 1.1)
     "mission": mission_figure,
     "mission_approaches": mission_approaches,
@@ -84,10 +72,7 @@ FIGURES: dict[str, Callable[..., Any]] = {
 }
 
 #: name -> a function that writes its own file (keyword ``path``)
-FILE_FIGURES: dict[str, Callable[..., None]] = {
-    "slam": _slam,
-    "mission_animation": _mission_animation,
-}
+FILE_FIGURES: dict[str, Callable[..., None]] = {"mission_animation": _mission_animation}
 
 
 def draw(name: str, path: str | Path, args: tuple = (), options: Mapping[str, Any] | None = None) -> Path:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from pgr.app.plotting.passage import passage_figure
+from pgr.app.plotting.slam import closed_loop_figure
 from pgr.app.plotting.trajectory import trajectory_figure
 
 __all__ = ["plot_simulation", "plot_closed_loop"]
@@ -44,7 +45,5 @@ def plot_closed_loop(result, title: str = "", **options):
     """A closed-loop run with EKF-SLAM (:class:`pgr.library.simulation.result.ClosedLoopResult`): Fig. 6.11's
     picture (:func:`pgr.app.plotting.slam.closed_loop_figure`): the site, the true and estimated paths, the
     map with 3-sigma ellipses, the errors."""
-    from pgr.app.plotting.slam import closed_loop_figure  # when drawn: slam.py still sets Agg at import
-
     options.setdefault("kind", _kind(result))
     return closed_loop_figure(result, title, goal=result.goal, **options)

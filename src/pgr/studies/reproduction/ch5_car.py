@@ -26,7 +26,7 @@ PAPER_P1 = (-3.8345, 2.3999, 1.1)
 def _stop(car, gains, start, h=0.01, stop_speed=1e-3):
     r = simulate(
         car,
-        PGROrigin(gains, car),
+        PGROrigin(car, gains),
         start,
         duration=300.0,
         control_period=h,

@@ -146,7 +146,7 @@ def closed_loop_from_stopping_starts(quick: bool) -> Study:
     sw = SwitchingConfig("lambda2", 0.03)
     term = Termination(0.01, 0.05)
     truth = [
-        simulate(CAR, PGROrigin(GAINS, CAR), s, duration=400, control_period=0.05, termination=term, switching=sw)
+        simulate(CAR, PGROrigin(CAR, GAINS), s, duration=400, control_period=0.05, termination=term, switching=sw)
         for s in starts
     ]
     site = _site_for([np.column_stack([t.x, t.y]) for t in truth])

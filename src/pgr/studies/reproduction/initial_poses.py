@@ -53,7 +53,7 @@ def starts_reaching(
     x1, y1, th1 = target
     s1, s2 = singular_surfaces(x1, y1, gains)
     th_s = s1 if abs(wrap(th1 - s1)) <= abs(wrap(th1 - s2)) else s2
-    law = PGROrigin(gains, model)
+    law = PGROrigin(model, gains)
     h = control_period
     every = max(1, int(round(sample_every / h)))
     R = model.min_turning_radius

@@ -33,7 +33,7 @@ def mm_xy(p) -> str:
 
 def simulate_car(gains, start, duration=300.0, switching=None):
     """PGR-O on :data:`CAR` with a 10 ms control period."""
-    return simulate(CAR, PGROrigin(gains, CAR), start, duration=duration, control_period=0.01, switching=switching)
+    return simulate(CAR, PGROrigin(CAR, gains), start, duration=duration, control_period=0.01, switching=switching)
 
 
 def outcome_in_words(r) -> str:
