@@ -17,6 +17,7 @@ import time
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car
+from pgr.library.simulation.settings import RunSpec
 from pgr.studies.atlas import Grid, run_atlas
 from pgr.studies.bench import _machine
 
@@ -40,7 +41,7 @@ def main() -> None:
         threads = (1, os.cpu_count() or 1) if k == n_xy else (os.cpu_count() or 1,)
         for t in threads:
             t0 = time.perf_counter()
-            a = run_atlas(car, g, grid, duration=200.0, control_period=0.01, switching=sw, threads=t)
+            a = run_atlas(RunSpec(car, g, duration=200.0, control_period=0.01, switching=sw), grid, threads=t)
             dt = time.perf_counter() - t0
             base = base or dt
             print(

@@ -16,6 +16,7 @@ import numpy as np
 import pgr
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec
 
 
 def main(nx: int = 40, nth: int = 36) -> dict:
@@ -27,7 +28,7 @@ def main(nx: int = 40, nth: int = 36) -> dict:
     out = {"starts": len(starts)}
     for strategy in ("lambda2", "complete"):
         sw = SwitchingConfig(strategy) if strategy == "complete" else SwitchingConfig(strategy, 0.02, 5)
-        b = simulate_batch(car, gains, starts, duration=300.0, control_period=0.01, switching=sw)
+        b = simulate_batch(RunSpec(car, gains, duration=300.0, control_period=0.01, switching=sw), starts)
         out[strategy] = {
             "converged": b.fraction("converged"),
             "seconds": b.seconds,

@@ -31,7 +31,7 @@ def main() -> dict:
     car = pgr.Car(0.256, math.pi / 6)
     gains = pgr.PGROriginGains(2, 0.5, 0.1, 0.1)
     law = pgr.PGROrigin(gains, car)
-    r = pgr.simulate(car, law, (-4.0, 3.0, 5 * math.pi / 6), duration=9.0, control_period=0.01)
+    r = pgr.simulate(pgr.RunSpec(car, law.gains, duration=9.0, control_period=0.01), (-4.0, 3.0, 5 * math.pi / 6))
     poses = list(zip(r.x.tolist(), r.y.tolist(), r.theta.tolist(), strict=True))[:800]
     m = len(poses)
     n = 20_000
@@ -50,7 +50,9 @@ def main() -> dict:
     def single(k):
         steps = 0
         while steps < k:
-            steps += len(pgr.simulate(car, law, (0.0, 1.0, 0.1), duration=60.0, control_period=0.01).t)
+            steps += len(
+                pgr.simulate(pgr.RunSpec(car, law.gains, duration=60.0, control_period=0.01), (0.0, 1.0, 0.1)).t
+            )
 
     out = {}
     for name, fn in (("law", bare), ("regulator_step", regulator), ("simulate_step", single)):

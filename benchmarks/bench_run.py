@@ -68,7 +68,7 @@ def main() -> None:
     rows.append(("import pgr (s)", statistics.median(imp_pgr)))
     rows.append(("import numpy (s), baseline", statistics.median(imp_np)))
 
-    from pgr import Car, PGROrigin, PGROriginGains, simulate
+    from pgr import Car, PGROrigin, PGROriginGains, RunSpec, simulate
     from pgr.library.simulation.reference import reference_simulate
 
     car = Car(0.256)
@@ -76,7 +76,7 @@ def main() -> None:
     sims = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        r = simulate(car, law, (0.0, 1.0, 0.1), duration=300.0, control_period=0.01)
+        r = simulate(RunSpec(car, law.gains, duration=300.0, control_period=0.01), (0.0, 1.0, 0.1))
         sims.append(time.perf_counter() - t0)
     sim_rate = (len(r.t) - 1) / statistics.median(sims)
     t0 = time.perf_counter()

@@ -35,6 +35,7 @@ from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec
 from pgr.studies.atlas import Grid, run_atlas
 from pgr.studies.bench import _limit, _machine
 
@@ -52,7 +53,9 @@ def _atlas(n_xy: int, n_th: int, threads: int) -> tuple[float, list[float], int]
     grid = Grid((-5, 5, n_xy), (-5, 5, n_xy), (-math.pi, math.pi * (1 - 2 / n_th), n_th))
     prof: list = []
     t0 = time.perf_counter()
-    a = run_atlas(CAR, G, grid, duration=200.0, control_period=0.01, switching=SW, threads=threads, profile=prof)
+    a = run_atlas(
+        RunSpec(CAR, G, duration=200.0, control_period=0.01, switching=SW), grid, threads=threads, profile=prof
+    )
     wall = time.perf_counter() - t0
     cpu = np.zeros(threads)
     for p in prof:
@@ -64,7 +67,9 @@ def _atlas(n_xy: int, n_th: int, threads: int) -> tuple[float, list[float], int]
 def _batch(starts: np.ndarray, duration: float, threads: int) -> tuple[float, list[float]]:
     prof: dict = {}
     t0 = time.perf_counter()
-    simulate_batch(CAR, G, starts, duration=duration, control_period=0.01, switching=SW, threads=threads, profile=prof)
+    simulate_batch(
+        RunSpec(CAR, G, duration=duration, control_period=0.01, switching=SW), starts, threads=threads, profile=prof
+    )
     return time.perf_counter() - t0, [w["cpu_seconds"] for w in prof["workers"]]
 
 

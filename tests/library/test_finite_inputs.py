@@ -17,6 +17,7 @@ from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car
 from pgr.library.params import HEADING_LIMIT, POSITION_LIMIT
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 from support import ROOT
 
@@ -45,9 +46,9 @@ def test_the_api_refuses_the_same_starts():
     car = Car(0.256, math.pi / 6)
     law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)
     with pytest.raises(ParameterError, match="start"):
-        simulate(car, law, (1e308, 1e308, 1.0), duration=1.0, control_period=0.01)
+        simulate(RunSpec(car, law.gains, duration=1.0, control_period=0.01), (1e308, 1e308, 1.0))
     with pytest.raises(PgrError, match="starts must be within"):
-        simulate_batch(car, law.gains, np.array([[0.0, 0.0, 1e17]]), duration=1.0, control_period=0.01)
+        simulate_batch(RunSpec(car, law.gains, duration=1.0, control_period=0.01), np.array([[0.0, 0.0, 1e17]]))
 
 
 @pytest.mark.parametrize("name", ["fig2-4", "fig5-5-switching", "car-arc"])

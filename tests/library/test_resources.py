@@ -15,7 +15,7 @@ from pgr.library import resources as limits
 from pgr.library.errors import ParameterError, PgrError
 from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car
-from pgr.library.simulation.settings import RunSettings
+from pgr.library.simulation.settings import RunSettings, RunSpec
 from pgr.library.simulation.single import simulate
 
 ATLAS = """name = "small"
@@ -86,7 +86,7 @@ def test_the_memory_bound_is_half_of_what_is_available(monkeypatch):
     car = Car(0.256)
     law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)
     with pytest.raises(PgrError, match="samples of 8 values"):  # the engine refuses before it runs
-        simulate(car, law, (-1.0, 0.5, 0.0), duration=1e6, control_period=0.001)
+        simulate(RunSpec(car, law.gains, duration=1e6, control_period=0.001), (-1.0, 0.5, 0.0))
     monkeypatch.setattr(limits, "available_memory", lambda: None)  # unknown: no refusal
     limits.check_recording(10**12, 8)
 
@@ -149,13 +149,13 @@ def test_the_functions_check_the_same_declarations():
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     for bad in (0, -1, 100_000, limits.MAX_THREADS + 1):
         with pytest.raises(ParameterError, match="threads"):
-            simulate_batch(car, g, np.zeros((2, 3)) + 1.0, duration=1.0, control_period=0.1, threads=bad)
+            simulate_batch(RunSpec(car, g, duration=1.0, control_period=0.1), np.zeros((2, 3)) + 1.0, threads=bad)
     grid = Grid((-1.0, 1.0, 2), (-1.0, 1.0, 2), (0.0, 1.0, 2))
     with pytest.raises(ParameterError, match="chunk_starts"):
-        run_atlas(car, g, grid, duration=1.0, control_period=0.1, chunk_starts=-5)
+        run_atlas(RunSpec(car, g, duration=1.0, control_period=0.1), grid, chunk_starts=-5)
     with pytest.raises(ParameterError, match="starts"):
         run_bench(starts=0)
-    r = simulate_batch(car, g, np.zeros((2, 3)) + 1.0, duration=1.0, control_period=0.1, threads=1)
+    r = simulate_batch(RunSpec(car, g, duration=1.0, control_period=0.1), np.zeros((2, 3)) + 1.0, threads=1)
     assert len(r.outcome) == 2
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from pgr.app.cli import main
 from pgr.app.config.mission import parse_mission
+from pgr.library.simulation.settings import RunSpec
 from pgr.studies.mission import MissionError, plan_order
 from support import ROOT
 
@@ -267,15 +268,12 @@ def test_an_anchored_goal_follows_its_landmark_not_the_surveyed_position():
     assert goals[0].pose != goals[0].true_pose and goals[0].anchor.surveyed == wrong
     # with the true pose and the true map the anchored goal is the goal beside the true pipe
     res = run_goals(
-        m.model,
-        m.gains,
+        RunSpec(
+            m.model, m.gains, duration=400.0, control_period=0.05, termination=m.termination, switching=m.switching
+        ),
         m.start,
         m.spec,
         goals,
-        duration=400.0,
-        control_period=0.05,
-        termination=m.termination,
-        switching=m.switching,
         estimator="perfect",
     )
     g = res.goals[0]

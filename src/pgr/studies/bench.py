@@ -43,6 +43,7 @@ from pgr.library.models import Car
 from pgr.library.resources import BENCH_HORIZON, BENCH_REPEATS, BENCH_STARTS, check_threads
 from pgr.library.simulation.batch import bare_numpy_steps, kernel_params, lane_rows, simulate_batch
 from pgr.library.simulation.kernel import load_kernel
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 
 __all__ = ["run_bench"]
@@ -104,12 +105,12 @@ def run_bench(
         [rng.uniform(-5, 5, starts), rng.uniform(-5, 5, starts), rng.uniform(-math.pi, math.pi, starts)]
     )
     sw = SwitchingConfig("lambda2", 0.02)
-    simulate_batch(car, g, S[:64], duration=0.1, control_period=0.01)  # build / load the kernel first
+    simulate_batch(RunSpec(car, g, duration=0.1, control_period=0.01), S[:64])  # build / load the kernel first
     limits = [_limit(car, g, S, threads)]  # (wall, CPU) before the first run and after each
     runs = []
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
-        b = simulate_batch(car, g, S, duration=horizon, control_period=0.01, switching=sw, threads=threads)
+        b = simulate_batch(RunSpec(car, g, duration=horizon, control_period=0.01, switching=sw), S, threads=threads)
         runs.append((b.steps / (time.perf_counter() - t0), b.steps / max(time.process_time() - c0, 1e-9)))
         limits.append(_limit(car, g, S, threads))
     engine, engine_cpu = (float(np.median([r[k] for r in runs])) for k in (0, 1))
@@ -125,7 +126,7 @@ def run_bench(
     limit, limit_cpu = (float(np.median([m[k] for m in limits])) if limits[0][k] else None for k in (0, 1))
     law = PGROrigin(g, Car(0.256))
     t0 = time.perf_counter()
-    r = simulate(Car(0.256), law, (0.0, 1.0, 0.1), duration=300.0, control_period=0.01)
+    r = simulate(RunSpec(Car(0.256), law.gains, duration=300.0, control_period=0.01), (0.0, 1.0, 0.1))
     single = (len(r.t) - 1) / (time.perf_counter() - t0)
     return {
         "engine": engine,

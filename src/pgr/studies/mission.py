@@ -53,6 +53,7 @@ from pgr.library.params import param, param_of, validate_fields
 from pgr.library.simulation.closed_loop import capture_radius, run_goals
 from pgr.library.simulation.estimators import EstimationSpec, MapWatch
 from pgr.library.simulation.goals import ON_FAILURE, SEARCH_RADIUS, Anchor, Body, Goal
+from pgr.library.simulation.settings import RunSpec
 
 __all__ = [
     "Mission",
@@ -404,15 +405,17 @@ def check_mission(m: Mission) -> None:
 def run_mission(m: Mission, scan_record_every: int = 1):
     """Drive the mission; returns the :class:`pgr.library.simulation.result.ClosedLoopResult` with ``goals``."""
     return run_goals(
-        m.model,
-        m.gains,
+        RunSpec(
+            m.model,
+            m.gains,
+            duration=m.duration,
+            control_period=m.control_period,
+            termination=replace(m.termination, capture_radius=m.capture_radius),
+            switching=m.switching,
+        ),
         m.start,
         m.spec,
         m.goals(),
-        duration=m.duration,
-        control_period=m.control_period,
-        termination=replace(m.termination, capture_radius=m.capture_radius),
-        switching=m.switching,
         body=m.body,
         on_failure=m.on_failure,
         scan_record_every=scan_record_every,

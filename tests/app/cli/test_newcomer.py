@@ -20,6 +20,7 @@ from pgr.app.config.scenario import json_schema, parse_scenario
 from pgr.library.errors import PgrError, ScenarioError
 from pgr.library.geometry.pose import from_frame, to_frame
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec
 
 CAR = Car(0.256, math.pi / 6)
 GAINS = PGROriginGains(n=2, lambda_=0.5, lambda1=0.1, lambda2=0.1)
@@ -122,8 +123,8 @@ def test_a_run_to_a_goal_is_the_run_to_the_origin_seen_from_the_goal():
     law = PGROrigin(GAINS, CAR)
     goal, start = (1.5, -2.0, 2.2), (-1.0, 0.6, 0.3)
     sw = SwitchingConfig("lambda2", 0.02)
-    a = simulate(CAR, law, start, duration=60.0, control_period=0.02, switching=sw, goal=goal)
-    b = simulate(CAR, law, to_frame(start, goal), duration=60.0, control_period=0.02, switching=sw)
+    a = simulate(RunSpec(CAR, law.gains, duration=60.0, control_period=0.02, switching=sw, goal=goal), start)
+    b = simulate(RunSpec(CAR, law.gains, duration=60.0, control_period=0.02, switching=sw), to_frame(start, goal))
     assert a.outcome == b.outcome and len(a.t) == len(b.t)
     np.testing.assert_allclose(to_frame(a.final_pose, goal), b.final_pose, atol=1e-9)
 
@@ -150,10 +151,12 @@ def test_the_batch_engine_drives_to_the_goal_as_the_regulator_does(engine):
     goal = (2.0, 1.0, math.pi / 2)
     starts = np.array([[0.0, 0.0, 0.0], [-1.0, 3.0, 2.0], [4.0, -1.0, -1.0], [2.5, 2.5, 3.0]])
     sw = SwitchingConfig("lambda2", 0.02)
-    b = simulate_batch(CAR, GAINS, starts, duration=80.0, control_period=0.02, switching=sw, engine=engine, goal=goal)
+    b = simulate_batch(
+        RunSpec(CAR, GAINS, duration=80.0, control_period=0.02, switching=sw, goal=goal), starts, engine=engine
+    )
     law = PGROrigin(GAINS, CAR)
     for i, s in enumerate(starts):
-        r = simulate(CAR, law, tuple(s), duration=80.0, control_period=0.02, switching=sw, goal=goal)
+        r = simulate(RunSpec(CAR, law.gains, duration=80.0, control_period=0.02, switching=sw, goal=goal), tuple(s))
         assert b.outcome_names()[i] == r.outcome, i
         np.testing.assert_allclose(b.final_pose[i], r.final_pose, atol=1e-6)
         assert b.time[i] == pytest.approx(r.time, abs=1e-9)
@@ -271,7 +274,7 @@ def test_trajectory_figure_says_speed_and_steering_and_draws_the_goal_and_the_li
     from pgr.app.plotting import trajectory_figure
 
     goal = (1.0, 2.0, 0.5)
-    r = simulate(CAR, PGROrigin(GAINS, CAR), (-1.0, 0.6, 0.3), duration=30.0, control_period=0.02, goal=goal)
+    r = simulate(RunSpec(CAR, GAINS, duration=30.0, control_period=0.02, goal=goal), (-1.0, 0.6, 0.3))
     fig = trajectory_figure(r, "t", goal=goal, steer_limit=CAR.max_steer, kind="car")
     path_ax, speed_ax, steer_ax = fig.axes
     assert path_ax.get_xlabel() == "position x (m)" and speed_ax.get_ylabel() == "speed u1 (m/s)"

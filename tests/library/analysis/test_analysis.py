@@ -19,6 +19,7 @@ from pgr.library.analysis import (
     speed_on_circle,
     turning_circles,
 )
+from pgr.library.simulation.settings import RunSpec
 
 CAR = Car(0.256, math.pi / 6)
 R = min_turning_radius(CAR)
@@ -142,7 +143,7 @@ def test_condition_3_paper_gains_second_stop_and_extended_fix():
         assert a.prediction == expected
         assert len(a.roots_positive) == roots_pos
         assert (a.landmarks["f"] > 0) == (expected == "second_stop")
-        r = simulate(CAR, PGROrigin(g, CAR), p, duration=200, control_period=0.01)
+        r = simulate(RunSpec(CAR, g, duration=200, control_period=0.01), p)
         assert r.outcome == sim_outcome
 
 
@@ -151,6 +152,6 @@ def test_restart_prediction_uses_the_stop_threshold():
     p = (-1.5753, -0.0812, 1.71)
     g = PGROriginGains(2, 0.5, 0.165, 0.6972)
     a = analyze_restart(p, g, CAR, 0.02)
-    r = simulate(CAR, PGROrigin(g, CAR), p, duration=200, control_period=0.01)
+    r = simulate(RunSpec(CAR, g, duration=200, control_period=0.01), p)
     assert a.prediction == "second_stop" and r.outcome == "stopped"
     assert "near-double root" in a.reason

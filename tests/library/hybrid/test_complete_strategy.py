@@ -13,13 +13,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pgr import Car, PGROrigin, PGROriginGains, Regulator, Unicycle, simulate
+from pgr import Car, PGROriginGains, Regulator, Unicycle, simulate
 from pgr.app.config.scenario import parse_scenario
 from pgr.library.errors import PgrError
 from pgr.library.geometry.reeds_shepp import ompl_available, path_poses, reeds_shepp_length
 from pgr.library.hybrid.manoeuvre import plan_manoeuvre
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.simulation.batch import kernel_available, simulate_batch
+from pgr.library.simulation.settings import RunSpec
 
 CAR = Car(0.256, math.pi / 6)
 R = CAR.min_turning_radius
@@ -77,10 +78,12 @@ def test_manoeuvre_goes_to_the_nearer_staging_pose():
 
 
 def _twin(model, gains, starts, duration, engine):
-    b = simulate_batch(model, gains, starts, duration=duration, control_period=0.01, switching=COMPLETE, engine=engine)
+    b = simulate_batch(
+        RunSpec(model, gains, duration=duration, control_period=0.01, switching=COMPLETE), starts, engine=engine
+    )
     names = b.outcome_names()
     for i, s in enumerate(starts):
-        r = simulate(model, PGROrigin(gains, model), s, duration=duration, control_period=0.01, switching=COMPLETE)
+        r = simulate(RunSpec(model, gains, duration=duration, control_period=0.01, switching=COMPLETE), s)
         assert r.outcome == names[i], (i, s)
         assert r.event_counts.get("manoeuvre", 0) == b.manoeuvres[i]
         assert r.event_counts.get("reversal", 0) == b.reversals[i]
@@ -123,11 +126,9 @@ def test_engines_match_the_single_run_unicycle(engine, duration):
 
 def test_car_at_the_goal_position_with_the_wrong_heading_arrives():
     start = (0.0, 0.0, 2.0)
-    paper = simulate(
-        CAR, PGROrigin(G, CAR), start, duration=100, control_period=0.01, switching=SwitchingConfig("lambda2")
-    )
+    paper = simulate(RunSpec(CAR, G, duration=100, control_period=0.01, switching=SwitchingConfig("lambda2")), start)
     assert paper.outcome == "timeout"  # u1 = 0 for any gains
-    r = simulate(CAR, PGROrigin(G, CAR), start, duration=300, control_period=0.01, switching=COMPLETE)
+    r = simulate(RunSpec(CAR, G, duration=300, control_period=0.01, switching=COMPLETE), start)
     assert r.outcome == "converged"
     assert math.hypot(*r.final_pose[:2]) <= 0.01 and abs(math.remainder(r.final_pose[2], 2 * math.pi)) <= 0.05
     ev = [e.to_dict() for e in r.events if e.type == "manoeuvre"]
@@ -136,9 +137,9 @@ def test_car_at_the_goal_position_with_the_wrong_heading_arrives():
 
 def test_starts_the_paper_loses_are_reached():
     S = _starts(300, 21)
-    kw = dict(duration=300.0, control_period=0.01)
-    paper = simulate_batch(CAR, G, S, switching=SwitchingConfig("lambda2"), **kw)
-    done = simulate_batch(CAR, G, S, switching=COMPLETE, **kw)
+    spec = RunSpec(CAR, G, 300.0, 0.01, switching=SwitchingConfig("lambda2"))
+    paper = simulate_batch(spec, S)
+    done = simulate_batch(spec.replace(switching=COMPLETE), S)
     assert paper.fraction("converged") < 0.8
     assert done.fraction("converged") == 1.0
     ok = done.outcome_names() == "converged"
@@ -157,12 +158,8 @@ def test_regulator_complete_commands_are_finite(x, y, th, t):
 
 def test_max_manoeuvres_zero_stops_at_the_first_stall():
     r = simulate(
-        CAR,
-        PGROrigin(G, CAR),
+        RunSpec(CAR, G, duration=50, control_period=0.01, switching=SwitchingConfig("complete", max_manoeuvres=0)),
         (0.0, 0.0, 2.0),
-        duration=50,
-        control_period=0.01,
-        switching=SwitchingConfig("complete", max_manoeuvres=0),
     )
     assert r.outcome == "stopped" and "manoeuvres" in r.message
 

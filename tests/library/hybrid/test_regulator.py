@@ -14,6 +14,7 @@ from pgr import Car, PGROrigin, PGROriginGains, Regulator, SwitchingConfig, Term
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario
 from pgr.library.errors import ParameterError, PgrError
 from pgr.library.geometry.pose import from_frame, to_frame, wrap
+from pgr.library.simulation.settings import RunSpec
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -49,7 +50,7 @@ def test_a_goal_pose_is_the_origin_run_in_the_goal_frame():
     start = from_frame(start_local, goal)
     sw = SwitchingConfig("lambda2", 0.03)
     cmds, end = drive(Regulator(CAR, G, switching=sw, goal=goal, timeout=300.0), CAR, start)
-    ref = simulate(CAR, PGROrigin(G, CAR), start_local, duration=300.0, control_period=0.01, switching=sw)
+    ref = simulate(RunSpec(CAR, G, duration=300.0, control_period=0.01, switching=sw), start_local)
     assert cmds[-1].status == ref.outcome == "converged"
     assert [e.type for c in cmds for e in c.events] == [e.type for e in ref.events]
     local = to_frame(end, goal)
@@ -256,8 +257,8 @@ def test_continuous_headings_keep_real_turns_of_more_than_pi():
 
     u, g = Unicycle(), PGROriginGains(2, 15, 0.1, 0.1)
     for start in ((1.0, 0.01, 2.6), (-1.0, 0.5, -2.9)):
-        r = simulate(u, PGROrigin(g, u), start, duration=100.0, control_period=0.1)
-        b = simulate_batch(u, g, np.array([start]), duration=100.0, control_period=0.1, engine="numpy")
+        r = simulate(RunSpec(u, g, duration=100.0, control_period=0.1), start)
+        b = simulate_batch(RunSpec(u, g, duration=100.0, control_period=0.1), np.array([start]), engine="numpy")
         assert r.outcome == "converged" and b.outcome_names()[0] == "converged" and r.time == b.time[0]
 
 
@@ -267,9 +268,9 @@ def test_a_start_heading_beyond_pi_is_taken_into_the_goal_frame_by_every_engine(
     from pgr.library.simulation.batch import simulate_batch
 
     u, g = Unicycle(), PGROriginGains(2, 0.5, 0.1, 0.1)
-    r = simulate(u, PGROrigin(g, u), (1.0, 1.0, 4.0), duration=100.0, control_period=0.05)
-    r2 = simulate(u, PGROrigin(g, u), (1.0, 1.0, 4.0 - 2 * math.pi), duration=100.0, control_period=0.05)
-    b = simulate_batch(u, g, np.array([[1.0, 1.0, 4.0]]), duration=100.0, control_period=0.05)
+    r = simulate(RunSpec(u, g, duration=100.0, control_period=0.05), (1.0, 1.0, 4.0))
+    r2 = simulate(RunSpec(u, g, duration=100.0, control_period=0.05), (1.0, 1.0, 4.0 - 2 * math.pi))
+    b = simulate_batch(RunSpec(u, g, duration=100.0, control_period=0.05), np.array([[1.0, 1.0, 4.0]]))
     assert r.time == r2.time == b.time[0]
     assert r.final_pose[2] == pytest.approx(r2.final_pose[2] + 2 * math.pi)
     assert b.final_pose[0, 2] == pytest.approx(r.final_pose[2])

@@ -2,10 +2,11 @@ import math
 
 import pytest
 
-from pgr import Car, PGROrigin, PGROriginGains, Unicycle, simulate
+from pgr import Car, PGROriginGains, Unicycle, simulate
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from pgr.library.errors import ParameterError
 from pgr.library.hybrid.switching import SwitchingConfig, switch_gains
+from pgr.library.simulation.settings import RunSpec
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -56,12 +57,8 @@ def test_fig_5_5_with_switching_converges():
 
 def test_max_switches_zero_means_stop():
     r = simulate(
-        CAR,
-        PGROrigin(G, CAR),
+        RunSpec(CAR, G, duration=60, control_period=0.01, switching=SwitchingConfig("lambda2", 0.03, max_switches=0)),
         (-4.0, 3.0, 5 * math.pi / 6),
-        duration=60,
-        control_period=0.01,
-        switching=SwitchingConfig("lambda2", 0.03, max_switches=0),
     )
     assert r.outcome == "stopped" and "maximum" in r.message
 
@@ -71,8 +68,8 @@ def test_extended_raises_lambda1_where_lambda2_alone_stops_again():
     d2 = switch_gains(p, G, -1.0, SwitchingConfig("lambda2", 0.02), CAR)
     de = switch_gains(p, G, -1.0, SwitchingConfig("extended", 0.02), CAR)
     assert de.gains.lambda1 > G.lambda1 and "extended" in de.reason
-    r2 = simulate(CAR, PGROrigin(d2.gains, CAR), p, duration=200, control_period=0.01)
-    re = simulate(CAR, PGROrigin(de.gains, CAR), p, duration=200, control_period=0.01)
+    r2 = simulate(RunSpec(CAR, d2.gains, duration=200, control_period=0.01), p)
+    re = simulate(RunSpec(CAR, de.gains, duration=200, control_period=0.01), p)
     assert r2.outcome == "stopped" and re.outcome == "converged"
 
 

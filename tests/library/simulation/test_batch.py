@@ -9,11 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from pgr import Car, PGROrigin, PGROriginGains, Unicycle, simulate
+from pgr import Car, PGROriginGains, Unicycle, simulate
 from pgr.library.errors import PgrError
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.simulation.batch import OUTCOME_CODES, kernel_available, simulate_batch
 from pgr.library.simulation.kernel import load_kernel
+from pgr.library.simulation.settings import RunSpec
 from pgr.studies.atlas import Grid, check_memory, load_atlas, run_atlas, save_atlas
 
 CAR = Car(0.256, math.pi / 6)
@@ -29,16 +30,16 @@ def _starts(n, seed, span=5.0):
 
 
 def _compare(model, gains, starts, sw, duration, engine="auto"):
-    b = simulate_batch(model, gains, starts, duration=duration, control_period=0.01, switching=sw, engine=engine)
+    b = simulate_batch(
+        RunSpec(model, gains, duration=duration, control_period=0.01, switching=sw), starts, engine=engine
+    )
     names = b.outcome_names()
     for i, s in enumerate(starts):
         r = simulate(
-            model,
-            PGROrigin(gains, model),
+            RunSpec(
+                model, gains, duration=duration, control_period=0.01, switching=sw if sw.strategy != "none" else None
+            ),
             s,
-            duration=duration,
-            control_period=0.01,
-            switching=sw if sw.strategy != "none" else None,
         )
         assert r.outcome == names[i], (i, s, r.outcome, names[i])
         assert r.event_counts.get("gain_switch", 0) == b.switches[i]
@@ -69,8 +70,8 @@ def test_numpy_engine_equals_c_engine():
         pytest.skip("no C compiler here: only the NumPy engine")
     S = _starts(800, 7)
     sw = SwitchingConfig("lambda2", 0.02)
-    a = simulate_batch(CAR, G, S, duration=60, control_period=0.01, switching=sw, engine="c")
-    b = simulate_batch(CAR, G, S, duration=60, control_period=0.01, switching=sw, engine="numpy")
+    a = simulate_batch(RunSpec(CAR, G, duration=60, control_period=0.01, switching=sw), S, engine="c")
+    b = simulate_batch(RunSpec(CAR, G, duration=60, control_period=0.01, switching=sw), S, engine="numpy")
     assert a.engine == "c" and b.engine == "numpy"
     assert np.array_equal(a.outcome, b.outcome) and np.array_equal(a.switches, b.switches)
     assert np.abs(a.final_pose - b.final_pose).max() < 1e-9
@@ -104,8 +105,8 @@ def test_the_kernel_s_plain_step_misses_no_rule_at_its_edges():
     ]
     S = np.array(axis + ring)
     sw = SwitchingConfig("lambda2", 0.02)
-    a = simulate_batch(CAR, G, S, duration=20, control_period=0.01, switching=sw, engine="c")
-    b = simulate_batch(CAR, G, S, duration=20, control_period=0.01, switching=sw, engine="numpy")
+    a = simulate_batch(RunSpec(CAR, G, duration=20, control_period=0.01, switching=sw), S, engine="c")
+    b = simulate_batch(RunSpec(CAR, G, duration=20, control_period=0.01, switching=sw), S, engine="numpy")
     for k in ("outcome", "crossings", "reversals", "stops", "switches", "time"):
         assert np.array_equal(getattr(a, k), getattr(b, k)), (k, np.flatnonzero(getattr(a, k) != getattr(b, k))[:5])
     assert np.abs(a.final_pose - b.final_pose).max() < 1e-9
@@ -113,7 +114,7 @@ def test_the_kernel_s_plain_step_misses_no_rule_at_its_edges():
 
 
 def test_result_fields_and_fractions():
-    b = simulate_batch(CAR, G, _starts(100, 8), duration=30, control_period=0.01)
+    b = simulate_batch(RunSpec(CAR, G, duration=30, control_period=0.01), _starts(100, 8))
     assert set(np.unique(b.outcome)) <= set(OUTCOME_CODES)
     assert math.isclose(sum(b.fraction(k) for k in ("converged", "stopped", "timeout")), 1.0)
     assert b.final_pose.shape == (100, 3) and b.steps == int(round(b.time.sum() / 0.01))
@@ -129,10 +130,9 @@ def test_result_fields_and_fractions():
     ],
 )
 def test_bad_batch_input(starts, kw, match):
-    args = dict(duration=1.0, control_period=0.01)
-    args.update(kw)
     with pytest.raises(PgrError, match=match):
-        simulate_batch(CAR, G, starts, **args)
+        spec = RunSpec(CAR, G, 1.0, kw.pop("control_period", 0.01))
+        simulate_batch(spec, starts, **kw)
 
 
 @pytest.mark.parametrize(
@@ -156,9 +156,11 @@ def test_a_grid_too_large_for_memory_is_refused_with_its_size():
 def test_atlas_roundtrip_and_chunking(tmp_path):
     grid = Grid((-3, 3, 7), (-3, 3, 6), (-3, 3, 5))
     a = run_atlas(
-        CAR, G, grid, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02), chunk_starts=37
+        RunSpec(CAR, G, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02)),
+        grid,
+        chunk_starts=37,
     )
-    b = run_atlas(CAR, G, grid, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02))
+    b = run_atlas(RunSpec(CAR, G, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02)), grid)
     assert a.outcome.shape == (7, 6, 5) and np.array_equal(a.outcome, b.outcome)
     assert np.allclose(a.final_pose, b.final_pose)
     a.params = {"k": 1}
@@ -169,12 +171,8 @@ def test_atlas_roundtrip_and_chunking(tmp_path):
     # the grid is laid out x, y, theta: a start's result is where its axes say
     xs, ys, ts = grid.axes()
     r = simulate(
-        CAR,
-        PGROrigin(G, CAR),
+        RunSpec(CAR, G, duration=30, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02)),
         (xs[2], ys[4], ts[1]),
-        duration=30,
-        control_period=0.01,
-        switching=SwitchingConfig("lambda2", 0.02),
     )
     assert OUTCOME_CODES[int(a.outcome[2, 4, 1])] == r.outcome
 
@@ -184,17 +182,15 @@ def test_atlas_on_a_local_dask_cluster_equals_the_local_run():
     from pgr.studies.cluster import DaskExecutor
 
     grid = Grid((-3, 3, 6), (-3, 3, 6), (-3, 3, 4))
-    local = run_atlas(CAR, G, grid, duration=20, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02))
+    local = run_atlas(
+        RunSpec(CAR, G, duration=20, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02)), grid
+    )
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc:
         ex = DaskExecutor(lc.scheduler_address)
         try:
             remote = run_atlas(
-                CAR,
-                G,
+                RunSpec(CAR, G, duration=20, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02)),
                 grid,
-                duration=20,
-                control_period=0.01,
-                switching=SwitchingConfig("lambda2", 0.02),
                 chunk_starts=40,
                 executor=ex,
             )
@@ -224,11 +220,11 @@ def test_without_a_compiler_the_numpy_engine_runs(tmp_path):
 
     code = (
         "import math, numpy as np\n"
-        "from pgr import Car, PGROriginGains\n"
+        "from pgr import Car, PGROriginGains, RunSpec\n"
         "from pgr.library.simulation.batch import kernel_available, simulate_batch\n"
         "ok, why = kernel_available()\n"
-        "b = simulate_batch(Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), np.array([[-4.0, 3.0, 2.6]]),"
-        " duration=20, control_period=0.01)\n"
+        "spec = RunSpec(Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), duration=20, control_period=0.01)\n"
+        "b = simulate_batch(spec, np.array([[-4.0, 3.0, 2.6]]))\n"
         "print(ok, b.engine, b.outcome_names()[0])\n"
         "print(why)\n"
     )
@@ -246,10 +242,10 @@ def test_switches_cannot_compound_into_a_runaway():
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     S = np.array([[-2.15432075, -0.42847853, -3.04387608], [4.02698238, 0.23251065, -2.13611621]])
     sw = SwitchingConfig("lambda2", 0.02)
-    b = simulate_batch(car, g, S, duration=200.0, control_period=0.01, switching=sw)
+    b = simulate_batch(RunSpec(car, g, duration=200.0, control_period=0.01, switching=sw), S)
     assert np.isfinite(b.final_pose).all() and (b.final_lambda2 <= 100 * g.lambda2 + 1e-12).all()
     for s, out in zip(S, b.outcome, strict=True):
-        r = simulate(car, PGROrigin(g, car), tuple(s), duration=200.0, control_period=0.01, switching=sw)
+        r = simulate(RunSpec(car, g, duration=200.0, control_period=0.01, switching=sw), tuple(s))
         assert np.isfinite(r.final_pose).all() and r.final_gains["lambda2"] <= 100 * g.lambda2 + 1e-12
         assert {"converged": 1, "stopped": 2, "timeout": 3}[r.outcome] == out
 
@@ -262,14 +258,10 @@ def test_a_robot_gives_the_same_bits_in_any_lane(threads):
     loop, with other sin and atan: 45 of 50 random starts differed in the last bits between lanes)."""
     sw = SwitchingConfig("lambda2", 0.02)
     for s in _starts(6, 11):
-        alone = simulate_batch(CAR, G, s[None, :], duration=3.0, control_period=0.01, switching=sw, engine="c")
+        alone = simulate_batch(RunSpec(CAR, G, duration=3.0, control_period=0.01, switching=sw), s[None, :], engine="c")
         many = simulate_batch(
-            CAR,
-            G,
+            RunSpec(CAR, G, duration=3.0, control_period=0.01, switching=sw),
             np.tile(s, (2 * 1024 + 13, 1)),
-            duration=3.0,
-            control_period=0.01,
-            switching=sw,
             engine="c",
             threads=threads,
         )

@@ -10,6 +10,7 @@ import pytest
 from pgr import Car, PGROriginGains, Unicycle
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.simulation.batch import MIN_STARTS_PER_THREAD, simulate_batch
+from pgr.library.simulation.settings import RunSpec
 
 CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
@@ -24,15 +25,10 @@ def _starts(n, seed):
 def test_two_workers_with_refilled_lanes_give_the_one_thread_result(strategy, engine):
     n = 2 * MIN_STARTS_PER_THREAD + 37 if engine != "numpy" else 2 * MIN_STARTS_PER_THREAD
     S = _starts(n, 11)
-    kw = dict(
-        duration=12.0 if engine != "numpy" else 4.0,
-        control_period=0.01,
-        switching=SwitchingConfig(strategy, 0.02),
-        engine=engine,
-    )
-    one = simulate_batch(CAR, G, S, threads=1, **kw)
+    spec = RunSpec(CAR, G, 12.0 if engine != "numpy" else 4.0, 0.01, switching=SwitchingConfig(strategy, 0.02))
+    one = simulate_batch(spec, S, threads=1, engine=engine)
     prof: dict = {}
-    two = simulate_batch(CAR, G, S, threads=2, lanes=96, profile=prof, **kw)  # many refills
+    two = simulate_batch(spec, S, threads=2, lanes=96, profile=prof, engine=engine)  # many refills
     assert len(prof["workers"]) == 2 and prof["lanes"] == 96
     assert all(w["cpu_seconds"] >= 0 and w["seconds"] > 0 for w in prof["workers"])
     # robots end at different samples, or take different manoeuvres
@@ -47,9 +43,9 @@ def test_two_workers_with_refilled_lanes_give_the_one_thread_result(strategy, en
 
 def test_a_small_batch_runs_on_one_thread():
     prof: dict = {}
-    b = simulate_batch(CAR, G, _starts(5, 2), duration=5.0, control_period=0.01, threads=2, profile=prof)
+    b = simulate_batch(RunSpec(CAR, G, duration=5.0, control_period=0.01), _starts(5, 2), threads=2, profile=prof)
     assert len(prof["workers"]) == 1 and len(b.outcome) == 5
-    empty = simulate_batch(CAR, G, np.zeros((0, 3)), duration=5.0, control_period=0.01, threads=2)
+    empty = simulate_batch(RunSpec(CAR, G, duration=5.0, control_period=0.01), np.zeros((0, 3)), threads=2)
     assert len(empty.outcome) == 0 and empty.steps == 0
 
 
@@ -62,19 +58,12 @@ def test_the_reserve_changes_no_result(monkeypatch, strategy, model):
     if not E.kernel_available():
         pytest.skip("needs the C kernel")
     S = _starts(900, 5)
-    kw = dict(
-        duration=8.0,
-        control_period=0.01,
-        switching=SwitchingConfig(strategy, 0.02),
-        engine="c",
-        threads=1,
-        lanes=64,
-        chunk=96,
-    )
+    kw = dict(engine="c", threads=1, lanes=64, chunk=96)
     robot, gains = (CAR, G) if model == "car" else (Unicycle(), PGROriginGains(2, 1.0, 1.0, 0.5))
-    with_reserve = simulate_batch(robot, gains, S, **kw)
+    spec = RunSpec(robot, gains, 8.0, 0.01, switching=SwitchingConfig(strategy, 0.02))
+    with_reserve = simulate_batch(spec, S, **kw)
     monkeypatch.setattr(E, "RESERVE", 0.0)
-    without = simulate_batch(robot, gains, S, **kw)
+    without = simulate_batch(spec, S, **kw)
     # robots end at different clocks (many lanes refilled), or take different manoeuvres; the car stops
     assert len(set(without.outcome.tolist())) >= 2 or len(set(without.manoeuvres.tolist())) >= 2
     assert model != "car" or without.stops.sum() > 20
@@ -94,7 +83,7 @@ def test_a_bad_chunk_or_lane_count_is_a_clear_error(key, value, why):
     from pgr.library.errors import PgrError
 
     with pytest.raises(PgrError, match=rf"{key} = {value}: .*{why}"):
-        simulate_batch(CAR, G, _starts(3, 1), duration=1.0, control_period=0.01, **{key: value})
+        simulate_batch(RunSpec(CAR, G, 1.0, 0.01), _starts(3, 1), **{key: value})
 
 
 @pytest.mark.parametrize("strategy", ["lambda2", "complete"])
@@ -106,11 +95,11 @@ def test_a_worker_whose_kernel_runs_on_every_thread_gives_the_one_thread_result(
     import pgr.library.simulation.batch as E
 
     S = _starts(3 * 4096 + 5, 13)
-    kw = dict(duration=8.0, control_period=0.01, switching=SwitchingConfig(strategy, 0.02))
-    one = simulate_batch(CAR, G, S, threads=1, **kw)
+    spec = RunSpec(CAR, G, 8.0, 0.01, switching=SwitchingConfig(strategy, 0.02))
+    one = simulate_batch(spec, S, threads=1)
     monkeypatch.setattr(E._Run, "alone", lambda self: self.threads > 1)
     prof: dict = {}
-    two = simulate_batch(CAR, G, S, threads=2, profile=prof, **kw)
+    two = simulate_batch(spec, S, threads=2, profile=prof)
     assert len(prof["workers"]) == 2
     assert one.stops.sum() > 0 and (len(set(one.outcome.tolist())) >= 2 or one.manoeuvres.sum() > 0)
     for k in ("outcome", "stops", "switches", "crossings", "reversals", "manoeuvres", "time"):

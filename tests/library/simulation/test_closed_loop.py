@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from pgr import Car, PGROrigin, PGROriginGains, SwitchingConfig, simulate
+from pgr import Car, PGROriginGains, SwitchingConfig, simulate
 from pgr.app.cli import main
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, parse_scenario, run_scenario
 from pgr.library.errors import ScenarioError
 from pgr.library.simulation.closed_loop import run_goals
 from pgr.library.simulation.goals import Goal
+from pgr.library.simulation.settings import RunSpec
 
 
 def test_closed_loop_reaches_the_goal_after_a_switch():
@@ -93,16 +94,12 @@ def test_closed_loop_with_a_perfect_estimator_is_the_single_run(start, strategy)
     car = Car(0.256, math.pi / 6)
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     sw = SwitchingConfig(strategy, 0.03)
-    ref = simulate(car, PGROrigin(g, car), start, duration=120.0, control_period=0.01, switching=sw)
+    ref = simulate(RunSpec(car, g, duration=120.0, control_period=0.01, switching=sw), start)
     res = run_goals(
-        car,
-        g,
+        RunSpec(car, g, duration=120.0, control_period=0.01, switching=sw),
         start,
         None,
         [Goal((0.0, 0.0, 0.0), "origin")],
-        duration=120.0,
-        control_period=0.01,
-        switching=sw,
         estimator="perfect",
     )
     ev = [(e.type, e.t, e.pose) for e in res.events if e.type in HYBRID]
@@ -121,8 +118,12 @@ def test_closed_loop_and_single_run_end_at_the_same_sample_for_any_duration():
     car = Car(0.256, math.pi / 6)
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     start = (-1.0, 1.0, 0.3)
-    ref = simulate(car, PGROrigin(g, car), start, duration=1.000000000005, control_period=0.1)
+    ref = simulate(RunSpec(car, g, duration=1.000000000005, control_period=0.1), start)
     res = run_goals(
-        car, g, start, None, [Goal((0.0, 0.0, 0.0))], duration=1.000000000005, control_period=0.1, estimator="perfect"
+        RunSpec(car, g, duration=1.000000000005, control_period=0.1),
+        start,
+        None,
+        [Goal((0.0, 0.0, 0.0))],
+        estimator="perfect",
     )
     assert len(res.t) == len(ref.t) and res.goals[0].outcome == "timeout" and ref.outcome == "timeout"

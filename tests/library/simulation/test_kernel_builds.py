@@ -23,6 +23,7 @@ from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation import kernel as K
 from pgr.library.simulation.batch import LANES, RESERVE, _Lanes, kernel_params, lane_rows
+from pgr.library.simulation.settings import RunSpec
 
 CC = shutil.which("cc") or shutil.which("gcc")
 pytestmark = pytest.mark.skipif(CC is None or K.load_kernel() is None, reason="needs the C kernel")
@@ -178,8 +179,8 @@ def test_the_engine_s_workers_run_their_state_on_the_one_register_path(monkeypat
 
     monkeypatch.setattr(E._Lanes, "_use", recording)
     sw = SwitchingConfig("lambda2", 0.02)
-    simulate_batch(Car(0.256, math.pi / 6), G, _starts(6, 5000, 3.0), duration=20.0, control_period=0.01,
-                   switching=sw, threads=2)  # fmt: skip
+    spec = RunSpec(Car(0.256, math.pi / 6), G, duration=20.0, control_period=0.01, switching=sw)
+    simulate_batch(spec, _starts(6, 5000, 3.0), threads=2)
     assert len(seen) > 2 and all(ok == 1 for _, ok in seen), seen  # the workers' first states and compactions
 
 

@@ -23,11 +23,11 @@ pytestmark = pytest.mark.skipif(not CC or not hasattr(os, "getuid"), reason="nee
 
 PROBE = (
     "import math, numpy as np\n"
-    "from pgr import Car, PGROriginGains\n"
+    "from pgr import Car, PGROriginGains, RunSpec\n"
     "from pgr.library.simulation.batch import kernel_available, simulate_batch\n"
     "ok, why = kernel_available()\n"
-    "b = simulate_batch(Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), np.array([[-4.0, 3.0, 2.6]]),"
-    " duration=20, control_period=0.01)\n"
+    "spec = RunSpec(Car(0.256, math.pi / 6), PGROriginGains(2, 0.5, 0.1, 0.1), duration=20, control_period=0.01)\n"
+    "b = simulate_batch(spec, np.array([[-4.0, 3.0, 2.6]]))\n"
     "print(ok, b.engine, b.outcome_names()[0])\n"
 )
 

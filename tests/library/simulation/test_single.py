@@ -10,6 +10,7 @@ from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_sc
 from pgr.library.errors import ParameterError
 from pgr.library.geometry.pose import wrap as wrap_angle
 from pgr.library.simulation.reference import reference_simulate
+from pgr.library.simulation.settings import RunSpec
 
 FIG24 = PGROriginGains(2, 0.1, 0.1, 0.1)
 
@@ -49,7 +50,15 @@ def test_simulator_matches_solve_ivp_reference(name):
     sc = load_scenario(builtin_scenario_path(name))
     dur = 10.0
     r = simulate(
-        sc.model, sc.controller(), sc.start, duration=dur, control_period=sc.control_period, termination=sc.termination
+        RunSpec(
+            sc.model,
+            sc.controller().gains,
+            duration=dur,
+            control_period=sc.control_period,
+            termination=sc.termination,
+            law=sc.controller(),
+        ),
+        sc.start,
     )
     ref = reference_simulate(sc.model, sc.controller(), sc.start, duration=r.time, control_period=sc.control_period)
     assert np.allclose(np.column_stack([r.x, r.y, r.theta]), ref[: len(r.x)], atol=1e-9)
@@ -58,8 +67,8 @@ def test_simulator_matches_solve_ivp_reference(name):
 def test_result_depends_on_control_period_not_on_integration():
     # the same run with a halved period differs (sampling), but by a small amount
     law = PGROrigin(FIG24, Unicycle())
-    a = simulate(Unicycle(), law, (-0.7, 0.3, math.pi), duration=20, control_period=0.02)
-    b = simulate(Unicycle(), law, (-0.7, 0.3, math.pi), duration=20, control_period=0.01)
+    a = simulate(RunSpec(Unicycle(), law.gains, duration=20, control_period=0.02), (-0.7, 0.3, math.pi))
+    b = simulate(RunSpec(Unicycle(), law.gains, duration=20, control_period=0.01), (-0.7, 0.3, math.pi))
     da = np.hypot(a.x[-1] - b.x[-1], a.y[-1] - b.y[-1])
     assert 0 < da < 1e-3
 
@@ -87,7 +96,7 @@ def lyapunov_excess(r, h):
 def test_lyapunov_does_not_increase_beyond_discretisation_error(x, y, th, gains):
     """(2-11) along two-wheeled runs: dV/dt = -lambda e^2 - u1^2 <= 0."""
     g = PGROriginGains(*gains)
-    r = simulate(Unicycle(), PGROrigin(g, Unicycle()), (x, y, th), duration=8.0, control_period=0.01)
+    r = simulate(RunSpec(Unicycle(), g, duration=8.0, control_period=0.01), (x, y, th))
     assert lyapunov_excess(r, 0.01) <= 0.0
 
 
@@ -100,22 +109,22 @@ def test_a_sign_error_in_the_law_would_break_the_lyapunov_test():
             return -u1, u2, rho, v
 
     law = Flipped(FIG24, Unicycle())
-    r = simulate(Unicycle(), law, (-1.0, 0.5, 0.3), duration=5.0, control_period=0.01)
+    r = simulate(RunSpec(Unicycle(), law.gains, duration=5.0, control_period=0.01, law=law), (-1.0, 0.5, 0.3))
     assert lyapunov_excess(r, 0.01) > 1e-5
 
 
 def test_events_and_outcomes():
     u = Unicycle()
-    r = simulate(u, PGROrigin(FIG24, u), (-0.7, 0.3, math.pi), duration=1.0, control_period=0.01)
+    r = simulate(RunSpec(u, FIG24, duration=1.0, control_period=0.01), (-0.7, 0.3, math.pi))
     assert r.outcome == "timeout" and r.events[-1].type == "timeout"
     assert r.time == pytest.approx(1.0)
-    r = simulate(u, PGROrigin(FIG24, u), (0.001, 0.0, 0.01), duration=1.0, control_period=0.01)
+    r = simulate(RunSpec(u, FIG24, duration=1.0, control_period=0.01), (0.001, 0.0, 0.01))
     assert r.outcome == "converged" and r.time == 0.0
 
 
 def test_y_axis_oscillation_is_reported_not_hidden():
     u = Unicycle()
-    r = simulate(u, PGROrigin(PGROriginGains(2, 4, 2, 1), u), (0.0, 1.0, 0.0), duration=5.0, control_period=0.01)
+    r = simulate(RunSpec(u, PGROriginGains(2, 4, 2, 1), duration=5.0, control_period=0.01), (0.0, 1.0, 0.0))
     assert r.outcome == "timeout"
     assert r.event_counts["y_axis_crossing"] > 20
     assert len(r.events_of("y_axis_crossing")) <= 100  # capped list, full count kept
@@ -124,13 +133,13 @@ def test_y_axis_oscillation_is_reported_not_hidden():
 def test_slow_final_approach_is_not_a_singular_stop():
     # lambda1 = 0.1: at 1 cm from the goal u1 ~ 1 mm/s, the stop speed; the singular index tells
     u = Unicycle()
-    r = simulate(u, PGROrigin(FIG24, u), (0.05, 0.25, 2.81), duration=300, control_period=0.01)
+    r = simulate(RunSpec(u, FIG24, duration=300, control_period=0.01), (0.05, 0.25, 2.81))
     assert r.outcome == "converged"
 
 
 def test_saturated_car_stall_is_a_singular_stop_with_its_pose():
     car = Car(0.256, math.pi / 6)
-    r = simulate(car, PGROrigin(FIG24, car), (-4.0, 3.0, 5 * math.pi / 6), duration=60, control_period=0.01)
+    r = simulate(RunSpec(car, FIG24, duration=60, control_period=0.01), (-4.0, 3.0, 5 * math.pi / 6))
     assert r.outcome == "stopped"
     ev = r.events[-1]
     assert ev.type == "singular_stop" and ev.pose == r.final_pose
@@ -147,16 +156,16 @@ def test_deterministic():
 def test_bad_start_is_rejected(start):
     u = Unicycle()
     with pytest.raises(ParameterError):
-        simulate(u, PGROrigin(FIG24, u), start, duration=1, control_period=0.01)
+        simulate(RunSpec(u, FIG24, duration=1, control_period=0.01), start)
 
 
 def test_bad_periods_are_rejected():
     u = Unicycle()
     law = PGROrigin(FIG24, u)
     with pytest.raises(ParameterError):
-        simulate(u, law, (1, 1, 0), duration=1, control_period=0)
+        simulate(RunSpec(u, law.gains, duration=1, control_period=0), (1, 1, 0))
     with pytest.raises(ParameterError):
-        simulate(u, law, (1, 1, 0), duration=1, control_period=2)
+        simulate(RunSpec(u, law.gains, duration=1, control_period=2), (1, 1, 0))
     with pytest.raises(ParameterError):
         Termination(stop_ratio=1.5)
 

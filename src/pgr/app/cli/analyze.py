@@ -14,6 +14,7 @@ from typing import Any
 from pgr.app.cli._common import _car_with_limit, _Parser, declared, finite
 from pgr.library.errors import PgrError
 from pgr.library.resources import EXTENT, SEED, SURFACE_STARTS
+from pgr.library.simulation.settings import RunSpec
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -191,16 +192,17 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any, out: Path | None) 
     if out is not None:
         from pgr.app.plotting import save
         from pgr.app.plotting.analysis import restart_figure
-        from pgr.library.laws.pgr_origin import PGROrigin
         from pgr.library.simulation.single import simulate
 
         sim = simulate(
-            car,
-            PGROrigin(dec.gains, car),
+            RunSpec(
+                car,
+                dec.gains,
+                duration=scenario.duration,
+                control_period=scenario.control_period,
+                termination=scenario.termination,
+            ),
             args.at,
-            duration=scenario.duration,
-            control_period=scenario.control_period,
-            termination=scenario.termination,
         )
         d["simulated_outcome"] = sim.outcome
         d["simulated_final_pose"] = list(sim.final_pose)
@@ -234,12 +236,15 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str
     rows = []
     for s in starts:
         r = simulate(
-            scenario.model,
-            law,
+            RunSpec(
+                scenario.model,
+                law.gains,
+                duration=scenario.duration,
+                control_period=scenario.control_period,
+                termination=scenario.termination,
+                law=law,
+            ),
             s,
-            duration=scenario.duration,
-            control_period=scenario.control_period,
-            termination=scenario.termination,
         )
         rows.append((*s, classify_pose(*s, scenario.gains), r.outcome, *r.final_pose))
     stopped = np.array([row[4] == "stopped" for row in rows])

@@ -32,10 +32,11 @@ from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.laws.pgr_straight import PGRSParams
 from pgr.library.models import MODEL_PARAM, Car, Unicycle
 from pgr.library.params import Param
+from pgr.library.simulation.closed_loop import simulate_closed_loop
 from pgr.library.simulation.estimators import EstimationSpec, EstimatorConfig
 from pgr.library.simulation.passage import Disturbance, PassageMetricsSpec, simulate_passage
 from pgr.library.simulation.result import SimulationResult
-from pgr.library.simulation.settings import GOAL, START, RunSettings
+from pgr.library.simulation.settings import GOAL, START, RunSettings, RunSpec
 from pgr.library.simulation.single import simulate
 from pgr.studies.atlas import ATLAS_PARAMS
 
@@ -181,20 +182,29 @@ class Scenario:
             raise PgrError(f"{self.source}: law {self.law!r} is not PGR-O to the origin")
         return PGROrigin(self.gains, self.model)
 
+    @property
+    def spec(self) -> RunSpec:
+        """The PGR-O run this scenario describes (a :class:`pgr.RunSpec`): what ``pgr run`` simulates, what
+        the batch engine and ``pgr atlas`` take."""
+        if self.gains is None:
+            raise PgrError(f"{self.source}: law {self.law!r} is not PGR-O; a RunSpec is a PGR-O run")
+        return RunSpec(
+            self.model,
+            self.gains,
+            self.duration,
+            self.control_period,
+            self.termination,
+            self.switching,
+            self.goal,
+        )
+
     def regulator(self, goal=None, *, timeout: float | None = None) -> Regulator:
         """The controller this scenario describes, for a robot loop: its robot, gains, ``[switching]`` and
         tolerances. ``goal`` defaults to the scenario's ``[run] goal`` (the origin where it has none),
         ``timeout`` to its ``[run] duration``."""
         if self.gains is None:
             raise PgrError(f"{self.source}: law {self.law!r} is not PGR-O; the Regulator drives PGR-O")
-        return Regulator(
-            self.model,
-            self.gains,
-            switching=self.switching,
-            termination=self.termination,
-            goal=self.goal if goal is None else goal,
-            timeout=self.duration if timeout is None else timeout,
-        )
+        return self.spec.regulator(goal, timeout=timeout)
 
 
 def _build_route(path: str, law: str, p: dict) -> tuple[Route, str]:
@@ -386,7 +396,7 @@ def load_scenario_or_builtin(path: str | Path) -> Scenario:
 
 
 def run_scenario(scenario: Scenario) -> SimulationResult:
-    """Simulate a scenario."""
+    """Simulate a scenario: passage tracking, the closed loop with EKF-SLAM, or PGR-O (its :attr:`Scenario.spec`)."""
     if scenario.passage is not None:
         return simulate_passage(
             scenario.model,
@@ -397,29 +407,8 @@ def run_scenario(scenario: Scenario) -> SimulationResult:
             disturbance=scenario.passage.disturbance,
         )
     if scenario.estimation is not None:
-        from pgr.library.simulation.closed_loop import simulate_closed_loop
-
-        return simulate_closed_loop(
-            scenario.model,
-            scenario.gains,
-            scenario.start,
-            scenario.estimation,
-            duration=scenario.duration,
-            control_period=scenario.control_period,
-            termination=scenario.termination,
-            switching=scenario.switching,
-            goal=scenario.goal,
-        )
-    return simulate(
-        scenario.model,
-        scenario.controller(),
-        scenario.start,
-        duration=scenario.duration,
-        control_period=scenario.control_period,
-        termination=scenario.termination,
-        switching=scenario.switching,
-        goal=scenario.goal,
-    )
+        return simulate_closed_loop(scenario.spec, scenario.start, scenario.estimation)
+    return simulate(scenario.spec, scenario.start)
 
 
 def builtin_scenarios() -> list[str]:

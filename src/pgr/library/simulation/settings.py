@@ -93,19 +93,20 @@ class RunSpec:
 
     ``model``, ``gains`` and, where not the defaults, ``termination`` (the tolerances), ``switching`` (what to
     do at a singular stop) and ``goal`` (the goal pose in the map frame) make the controller; ``duration`` and
-    ``control_period`` the run. ``law`` replaces the evaluation of PGR-O (a subclass of
-    :class:`pgr.library.laws.pgr_origin.PGROrigin`; default ``PGROrigin(model, gains)``). The same spec runs
-    one robot (:func:`pgr.library.simulation.single.simulate`), many (:func:`pgr.library.simulation.batch.
-    simulate_batch`), an atlas and a comparison, and builds the controller of a robot loop
-    (:meth:`regulator`). Checked when made: a bad value is one :class:`ParameterError`.
+    ``control_period`` the run. ``None`` for ``termination`` or ``switching`` means the defaults. ``law``
+    replaces the evaluation of PGR-O (a subclass of :class:`pgr.library.laws.pgr_origin.PGROrigin`; default
+    ``PGROrigin(model, gains)``). The same spec runs one robot (:func:`pgr.library.simulation.single.simulate`),
+    many (:func:`pgr.library.simulation.batch.simulate_batch`), an atlas and a comparison, and builds the
+    controller of a robot loop (:meth:`regulator`). Checked when made: a bad value is one
+    :class:`ParameterError`.
     """
 
     model: Unicycle | Car
     gains: PGROriginGains
     duration: float
     control_period: float
-    termination: Termination = field(default_factory=Termination)
-    switching: SwitchingConfig = field(default_factory=SwitchingConfig)
+    termination: Termination | None = field(default_factory=Termination)
+    switching: SwitchingConfig | None = field(default_factory=SwitchingConfig)
     goal: Pose = (0.0, 0.0, 0.0)
     law: PGROrigin | None = None
 
@@ -115,6 +116,8 @@ class RunSpec:
         if not isinstance(self.gains, PGROriginGains):
             raise PgrError(f"gains = {self.gains!r}: expected pgr.PGROriginGains")
         for name, cls in (("termination", Termination), ("switching", SwitchingConfig)):
+            if getattr(self, name) is None:  # the defaults
+                object.__setattr__(self, name, cls())
             if not isinstance(getattr(self, name), cls):
                 raise PgrError(f"{name} = {getattr(self, name)!r}: expected a pgr.{cls.__name__}")
         run = check_run(self.duration, self.control_period)
