@@ -122,19 +122,7 @@ def _runner(sc: Any, engine: str, threads: int | None) -> Callable[..., Any]:
     from pgr.studies.atlas import run_atlas
 
     def atlas_of(model, switching, g, **extra):
-        return run_atlas(
-            model,
-            sc.gains,
-            g,
-            duration=sc.duration,
-            control_period=sc.control_period,
-            termination=sc.termination,
-            switching=switching,
-            engine=engine,
-            threads=threads,
-            goal=sc.goal,
-            **extra,
-        )
+        return run_atlas(sc.spec.replace(model=model, switching=switching), g, engine=engine, threads=threads, **extra)
 
     return atlas_of
 

@@ -62,13 +62,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
         local = to_frame(starts, sc.goal)  # every controller drives to the origin of the goal's frame
         runs = compare_controllers(
-            sc.model,
-            sc.gains,
-            sc.switching,
+            sc.spec.replace(goal=(0.0, 0.0, 0.0)),  # the starts are in the goal's frame already
             local,
-            duration=sc.duration,
-            control_period=sc.control_period,
-            termination=sc.termination,
             controllers=names,
             threads=args.threads,
             progress=lambda n: print(f"pgr compare: {n} on {len(starts):,} starts", file=sys.stderr),
