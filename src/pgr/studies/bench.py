@@ -18,8 +18,8 @@ measurements of the limit (limit, engine, limit, engine, ..., limit): ``engine``
 runs, ``limit`` the median of the measurements, and ``ratio_engine_limit`` the median of each run's
 ratio to the mean of the limits measured just before and just after it (``ratios_engine_limit_cpu``
 lists them per CPU second). The machine's speed drifts by more than the engine's overhead over a
-minute (BENCHMARKS.md: the limit alone moved 40-51 M per CPU second within an hour), so a ratio is
-only as good as the closeness in time of its two terms.
+minute (docs/performance.md, "pgr bench: the limit timed around each run"), so a ratio is only as good
+as the closeness in time of its two terms.
 
 ``engine_per_cpu_second`` and ``limit_per_cpu_second`` divide by the CPU seconds of the process
 instead of the wall time: on a machine shared with other work they stay put while the wall rates

@@ -71,7 +71,8 @@ def plan_manoeuvres(local, model: Car | Unicycle, staging_distance: float):
     r = manoeuvre_radius(model, staging_distance)
     n, d = len(local), staging_distance
     # the path to (sx, 0, 0) is the path to the origin from the pose shifted by -sx along x; both staging poses in
-    # one call of the solver (for a few robots its cost is mostly per call; BENCHMARKS.md)
+    # one call of the solver: for a few robots its cost is mostly per call (docs/performance.md, "Both staging
+    # poses in one call of the Reeds-Shepp solver")
     th = wrap(local[:, 2])
     shifted = np.concatenate([np.column_stack([local[:, 0] + d, local[:, 1], th]),
                               np.column_stack([local[:, 0] - d, local[:, 1], th])])  # fmt: skip

@@ -12,7 +12,7 @@
  * else (or with -DPGR_NO_EXPLICIT, which PGR_KERNEL_PORTABLE=1 sets) the same lines run per robot in branch-free
  * `omp simd` loops that gcc vectorises with libmvec (AVX-512 / AVX2 / ...), to the same bits as the loop of pgr
  * 0.2. The explicit builds gave the same events and counts as the portable one on every start tested, the poses
- * agree to rounding (tests/test_kernel_builds.py).
+ * agree to rounding (tests/library/simulation/test_kernel_builds.py).
  * cos(x) is written sin(x + pi/2): gcc would otherwise fuse sin and cos into sincos, which has no vector
  * variant. Gain switching at a stop is done by the Python driver between chunks (pgr.library.simulation); inside a chunk a
  * lane whose robot ended or stopped takes a ready robot of the driver's reserve, and where none is ready the block's
@@ -97,8 +97,8 @@ extern __m256d _ZGVdN4v_atan(__m256d);
 #define PGR_CMP(a, b, op) _mm256_castpd_si256(_mm256_cmp_pd((a), (b), (op)))
 #define VB(a) _mm256_set1_pd(a)
 #define VLD(p) _mm256_loadu_pd(p)
-/* a store under a test is a load, a blend and a whole store (vmaskmovpd measured 10 % slower in the hybrid loop,
-   BENCHMARKS.md): it rewrites the lanes where the test fails with their own numbers, so nothing else may write any
+/* a store under a test is a load, a blend and a whole store (a masked store, vmaskmovpd, is slower in the hybrid
+   loop: docs/performance.md, "Stores: a blend under a test, whole where every lane runs"): it rewrites the lanes where the test fails with their own numbers, so nothing else may write any
    lane of the vector during the call. That holds: a block's lanes are its thread's, the reserve's columns lie past
    the lanes, and the tail's vector runs before the threads start */
 #define VST(p, m, v) _mm256_storeu_pd((p), _mm256_blendv_pd(_mm256_loadu_pd(p), (v), PGR_MD(m)))
@@ -174,13 +174,14 @@ _Static_assert(!PGR_EXPLICIT || PGR_PAIR == 2, "the explicit loops step two vect
 int32_t pgr_kernel_lanes(void) { return PGR_LANES; }
 
 /* The engine's state (pgr.library.simulation.batch._Lanes): the rows of one buffer PGR_STATE_STRIDE doubles apart, the kernel's 14
- * arrays among them in the rows of pgr_state_rows (those of _Lanes.ARRAYS: tests/test_kernel_builds.py checks that
- * the two agree and that the engine's state takes this path). Room for 24,576 robots (16,384 lanes and a
+ * arrays among them in the rows of pgr_state_rows, named by pgr_state_names (pgr.library.hybrid.state declares
+ * them; tests/library/simulation/test_kernel_builds.py checks that the two agree and that the engine's state takes
+ * this path). Room for 24,576 robots (16,384 lanes and a
  * reserve of 8,192, pgr.library.simulation.batch.LANES and RESERVE) and 40 doubles more: rows 320 bytes apart modulo 4 KiB (rows a
  * multiple of 4 KiB apart alias a vector's loads with its stores, lane_rows). Where the arrays lie so, run_block
  * addresses all of them from x at constant offsets: one register for 14 rows, where separate addresses leave the loop
- * short of registers (the libmvec calls clobber all but five), which then reloads them from the stack (instr.sh: 100.0
- * -> 95.0 instructions a robot-step). Elsewhere the same loop takes the addresses it is given. */
+ * short of registers (the libmvec calls clobber all but five), which then reloads them from the stack at every
+ * sample. Elsewhere the same loop takes the addresses it is given. */
 #ifndef PGR_STATE_STRIDE
 #define PGR_STATE_STRIDE 24616L
 #endif
@@ -270,11 +271,10 @@ static inline __attribute__((always_inline)) void pgr_arc(V xi, V yi, V ti, V c,
  * (lambda1[g], lambda2[g]) or the same for all (*lambda1, *lambda2). The nv vectors go through each stage side by side:
  * one vector's step is a chain of dependent operations (sin, the law, atan, the clamp, sin, the arc) that the
  * processor cannot overlap with the next vector's (it is longer than the reorder window), two chains side by
- * side keep its units busy (measured: the bare step 1.2 times faster with two vectors than with one, no faster
- * with four; BENCHMARKS.md). Each lane's operations are the same, so are its bits. The loops over the nv vectors
- * are unrolled (PGR_UNROLL): gcc 12 left the law's loop rolled, its values in stack arrays indexed by j (rolled, the
- * bare step 4-12 % slower and the hybrid loop 4-5 % in two absnap runs; 7 and 12 instructions a robot-step more,
- * instr.sh; BENCHMARKS.md). */
+ * side keep its units busy (two are faster than one, four no faster than two: docs/performance.md, "Two vectors
+ * side by side"). Each lane's operations are the same, so are its bits. The loops over the nv vectors are unrolled
+ * (PGR_UNROLL): gcc 12 left the law's loop rolled, its values in stack arrays indexed by j, which costs instructions
+ * and time (docs/performance.md, "The pair's loops unrolled"). */
 #define PGR_UNROLL _Pragma("GCC unroll 2")
 /* pgr_dynamics in its two stages: pgr_law (the loads, the cos and sin of the heading, the law with its atan, the
  * clamp: u1, omega and half = omega h / 2) and pgr_move (sin(half), the sample's last vector call, and the arc).
@@ -325,7 +325,7 @@ static inline __attribute__((always_inline)) void pgr_dynamics(long g, int nv, c
 /* A step taken where `go` is set: the new pose, the clock, the path length and the peak curvature |theta'| / |u1|
  * (divided where `moving`, |u1| != 0, is set; 0 elsewhere). full (a constant): `go` and `moving` are known to be set
  * in every lane, and the stores are whole (where a store under a test is a blend with the old numbers, PGR_BLEND, a whole
- * store saves a load and a blend: the plain step 1.5-2.5 % faster on AVX2, BENCHMARKS.md). */
+ * store saves a load and a blend: docs/performance.md, "Stores: a blend under a test, whole where every lane runs"). */
 #define PGR_VST(p, m, v)                                                                                               \
     do {                                                                                                               \
         if (full) VSTA((p), (v));                                                                                      \
@@ -366,7 +366,7 @@ static inline __attribute__((always_inline)) void pgr_commit(long g, M go, M mov
 
 /* x * x + y * y rounded as pgr.library.hybrid.rules rounds it: each product on its own, then the sum. gcc would fuse one
  * product into the sum (a multiply-add rounds once), and a robot exactly on a tolerance (|(x, y)| = 0.01 m) would
- * then meet the rule in one engine and not in the other (tests/test_batch.py). With explicit vectors an empty asm
+ * then meet the rule in one engine and not in the other (tests/library/simulation/test_batch.py). With explicit vectors an empty asm
  * keeps the products apart (no instruction); the portable build's vectorised loop cannot hold one, and may fuse. */
 #if PGR_EXPLICIT
 #define PGR_APART(v)                                                                                                   \
@@ -427,7 +427,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
         /* a rule can fire or a count change only near the goal, slow (a capture too), across x = 0, with
            u1 off its last sign, at the time-out or at the chatter limit: where no running lane of the vector is
            any of these, each takes the plain step (what the rules below do there). (One test on the least of
-           r2 - pos_tol2, |u1| - stop_speed, xi xn and prev u1 was 1 % slower.) */
+           r2 - pos_tol2, |u1| - stop_speed, xi xn and prev u1 is slower than the four.) */
         M maybe = near | slow | VLE(xi * xn, zero) | VLE(prev * u1, zero);
         if (timing_out || complete) maybe |= pgr_maybe_late(g, p, complete, timing_out, stp, crossings, crossings_base);
         /* u1 != 0 in every running lane below (prev * u1 > 0). The usual case first, in one test: every lane runs
@@ -476,7 +476,7 @@ pgr_rules(long g, const pgr_params *p, const int complete, const int timing_out,
  * run, the rules would take the plain step (pgr_commit with full = 1 on AVX2; AVX-512's masked stores with every lane
  * set, the same numbers). The hybrid loop then takes that step's counts at once and its pose after the arc, stored as
  * the bare step stores it: the same numbers, without the values the rules keep alive across the arc's vector call
- * (instr.sh: 94.6 -> 92.5 instructions a robot-step; 90.5 with the pair stepped whole and pgr_norm2). The arc's x is
+ * (they would spill to the stack around it). The arc's x is
  * not known yet, so its crossing of x = 0 is bounded: the arc moves x by |ds cos(theta + half)| <= |u1| h (|ds| =
  * |u1| h |sin(half) / half|), and xi xn <= 0 (a change of sign, a zero, or a product that underflows) needs |xi| <=
  * |u1| h (1 + 1e-6) + 1e-150 (the margins cover rounding). near is taken with a margin too: this r2 may be fused
@@ -502,9 +502,9 @@ static inline __attribute__((always_inline)) M pgr_maybe(long g, const pgr_param
  * whose result it knows (the turn-rate clamp of a two-wheeled robot, the complete strategy's rules, a time-out
  * no robot of the block can reach in this chunk), with the same results to the last bit. With explicit vectors
  * two vectors are stepped side by side (pgr_dynamics), two whose robots have all ended are skipped (a pair with one
- * such vector is stepped whole, its idle lanes' results not stored: the test for it cost 1.8 instructions a
- * robot-step, instr.sh, and in the engine such pairs are rare, its running robots gather in a block's first lanes at
- * each segment), and an odd vector at the end runs alone. */
+ * such vector is stepped whole, its idle lanes' results not stored: a test for it costs more than it saves, since in
+ * the engine such pairs are rare, its running robots gather in a block's first lanes at each segment), and an odd
+ * vector at the end runs alone. */
 static inline __attribute__((always_inline)) void run_block_as(long lo, long hi, const pgr_params *p,
                                                                int32_t chunk, const int car, const int complete,
                                                                const int timing_out, PGR_STATE_ARGS)
@@ -525,9 +525,9 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
                 pgr_law(g, 2, x, y, theta, lambda1, lambda2, 1, n, lambda, T, L, h, car, xi, yi, ti, c, s, u1, omega, half);
                 /* the usual case: every robot of the two vectors runs and takes the plain step (pgr_maybe), its
                    counts now, its pose after the arc. The arc is written out in each branch: computed once before
-                   them, its results spill (instr.sh: 95.9 instructions a robot-step against 92.8); the two copies
-                   are the same lines on the same values (tests/test_kernel_builds.py checks a robot's bits beside
-                   robots that take either) */
+                   them, its results spill to the stack; the two copies are the same lines on the same values
+                   (tests/library/simulation/test_kernel_builds.py checks a robot's bits beside robots that take
+                   either) */
                 const int plain = MFULL(on0 & on1 & MNOT(PGR_MAYBE(g, u1[0]) | PGR_MAYBE(g + PGR_LANES, u1[1])));
                 if (plain) {
                     PGR_UNROLL for (int j = 0; j < 2; j++) {
@@ -536,7 +536,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
                                           path, kappa, 1);
                     }
                 }
-                /* (two tests of plain, not one: with one, gcc's allocation costs 0.6 instructions a robot-step more) */
+                /* (two tests of plain, not one: with one, gcc allocates the registers worse) */
                 if (plain) {
                     pgr_move(2, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
                     PGR_UNROLL for (int j = 0; j < 2; j++)
@@ -545,8 +545,7 @@ static inline __attribute__((always_inline)) void run_block_as(long lo, long hi,
                     pgr_move(2, xi, yi, ti, c, s, u1, half, h, xn, yn, tn);
                     pgr_rules(g, &q, complete, timing_out, on0, u1[0], omega[0], xn[0], yn[0], tn[0], PGR_STATE);
                     /* the first vector's rules before the second's: left to itself gcc interleaves the two, and the
-                       values the two keep alive at once spill (callgrind: 4 instructions a vector fewer with the
-                       barrier) */
+                       values the two keep alive at once spill */
                     __asm__ volatile("" ::: "memory");
                     pgr_rules(g + PGR_LANES, &q, complete, timing_out, on1, u1[1], omega[1], xn[1], yn[1], tn[1],
                               PGR_STATE);
@@ -707,8 +706,7 @@ static void run_block(long lo, long hi, const pgr_params *p, int32_t chunk, doub
 /* The robots past the last whole vector (count % PGR_VEC of them) run in a vector of their own: copied into
  * PGR_VEC-lane buffers padded with inactive lanes (status 1), run by the same loop, copied back. Left in place
  * they would run in gcc's scalar remainder loop, with glibc's scalar sin and atan instead of libmvec's, and a
- * robot's last bits would depend on the lane it runs in (measured: 45 of 50 random starts, 13 copies of one
- * robot, 640 samples). PGR_VEC = 8, the doubles of one 512-bit vector, a multiple of every narrower width. */
+ * robot's last bits would depend on the lane it runs in (a test checks they do not). PGR_VEC = 8, the doubles of one 512-bit vector, a multiple of every narrower width. */
 #define PGR_VEC 8
 _Static_assert(PGR_VEC % PGR_LANES == 0, "the tail's vector is a whole number of the build's");
 static void run_tail(long lo, long count, const pgr_params *p, int32_t chunk, double *x, double *y, double *theta,

@@ -96,12 +96,10 @@ _COMPACT_BELOW = 0.85
 LANES = 16384
 #: a worker's reserve (robots ready to take a lane inside the kernel), as a share of its lanes: the robots that
 #: started together tend to end together (most of pgr bench's time out at the same clock), so the reserve must
-#: cover many lanes at once (BENCHMARKS.md, "A reserve of ready robots")
+#: cover many lanes at once (docs/performance.md, "A reserve of ready robots")
 RESERVE = 0.5
-#: starts a worker needs at least: a smaller batch runs on fewer threads (measured with
-#: benchmarks/bench_scaling.py, BENCHMARKS.md: two workers forced on 1 024 starts 1.26-1.70 times faster than one,
-#: the medians of four runs of 2026-12-17, on 512 1.00-1.43, on 256 0.83-1.33, on 128 0.71-1.15; 1 024 until then,
-#: when two workers were slower up to 1 024 starts)
+#: starts a worker needs at least: a smaller batch runs on fewer threads, since below it a second worker costs
+#: more than it brings (benchmarks/bench_scaling.py; docs/performance.md, "A second worker from 1,024 starts")
 MIN_STARTS_PER_THREAD = 512
 
 
@@ -267,7 +265,7 @@ class _Lanes:
 class _Queue:
     """The starts not yet given to a worker, handed out under a lock in a fixed shuffled order: neighbours
     in a grid of starts end alike (a region of slow robots), so each worker gets a sample of the whole
-    batch, not a region of it (measured: BENCHMARKS.md)."""
+    batch, not a region of it (docs/performance.md, "The shuffled queue and the fair share")."""
 
     def __init__(self, n: int, workers: int = 1) -> None:
         self.n, self.next, self.workers = n, 0, workers
@@ -276,7 +274,7 @@ class _Queue:
 
     def take(self, k: int) -> np.ndarray:
         """Up to ``k`` starts, and at most a fair share of what is left: the first worker whose lanes
-        empty must not take all the rest while the others' lanes empty too (measured: BENCHMARKS.md)."""
+        empty must not take all the rest while the others' lanes empty too (docs/performance.md, idem)."""
         with self.lock:
             a = self.next
             share = -(-(self.n - a) // self.workers)
@@ -598,7 +596,7 @@ class _Run:
     def alone(self) -> bool:
         """Every start handed out and the other workers ended: the last worker's kernel may take every thread. The
         workers end at different times (their last robots started at different times); until then the CPUs of
-        the workers that ended idled (a long-tailed batch: up to a third of its run, BENCHMARKS.md). A batch that
+        the workers that ended idled (docs/performance.md, "The last worker on every thread"). A batch that
         started one worker (too few starts for more) keeps to one thread."""
         return self.workers > 1 and self.running == 1 and self.queue.empty()
 

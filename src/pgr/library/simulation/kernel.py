@@ -45,9 +45,9 @@ _FLAGS = [
     "-fopenmp",
     "-fPIC",
 ]
-# x86: gcc prefers 256-bit vectors even where the CPU has AVX-512; the kernel's loop runs about 1.5 times
-# faster in 512-bit vectors (libmvec's AVX-512 sin and atan), measured in BENCHMARKS.md. The option is
-# x86-only (ignored by the CPUs without AVX-512).
+# x86: gcc prefers 256-bit vectors even where the CPU has AVX-512; the kernel's loop is faster in 512-bit
+# vectors (libmvec's AVX-512 sin and atan; docs/performance.md, "512-bit vectors"). The option is x86-only
+# (ignored by the CPUs without AVX-512).
 if platform.machine().lower() in ("x86_64", "amd64"):
     _FLAGS.insert(2, "-mprefer-vector-width=512")
 #: linked WITHOUT -ffast-math (see the module docstring)
