@@ -28,6 +28,7 @@ from pgr.library.errors import PgrError
 from pgr.library.geometry.reeds_shepp import ompl_available, reeds_shepp_length
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.models import Car, Unicycle
+from pgr.library.results import Result
 from pgr.library.simulation.batch import simulate_batch
 from pgr.library.simulation.law_batch import simulate_law_batch
 from pgr.library.simulation.settings import RunSpec, as_spec, check_starts
@@ -52,9 +53,10 @@ METRICS = (
 )
 
 
-@dataclass
-class ControllerRuns:
-    """Per-start results of one controller (arrays over the starts)."""
+@dataclass(kw_only=True)
+class ControllerRuns(Result):
+    """Per-start results of one controller (arrays over the starts), a :class:`pgr.library.results.Result`:
+    ``success`` is ``converged``; ``message`` counts the starts that arrive."""
 
     name: str
     converged: np.ndarray  # bool
@@ -65,6 +67,14 @@ class ControllerRuns:
     peak_steer: np.ndarray  # rad (car) or |theta'|/|u1| (two-wheeled)
     final_pose: np.ndarray  # (N, 3)
     seconds: float
+
+    def __post_init__(self) -> None:
+        if not self.message:
+            self.message = f"{self.name}: {int(self.converged.sum()):,} of {len(self.converged):,} starts converged"
+
+    @property
+    def success(self) -> np.ndarray:
+        return self.converged
 
 
 def _pgr(name: str, spec: RunSpec, starts, threads) -> ControllerRuns:
