@@ -124,6 +124,7 @@ def test_version_from_the_installed_metadata(monkeypatch, capsys):
     assert e.value.code == 0 and capsys.readouterr().out == "pgr 9.8.7\n"
 
 
+@pytest.mark.slow
 def test_wheel_and_sdist_install_and_run_in_a_fresh_venv():
     """``.ci/smoke-wheel``: python -m build, each artifact into a fresh venv with the base dependencies
     from the registry, pgr --version, pgr run of a shipped scenario, the package data, the one-line

@@ -119,6 +119,7 @@ def mission_run(tmp_path_factory):
     return code, out
 
 
+@pytest.mark.slow
 def test_example_mission_completes_with_the_estimate_in_the_loop(mission_run):
     code, out = mission_run
     s = json.loads((out / "summary.json").read_text())
@@ -146,6 +147,7 @@ def test_a_failed_goal_is_reported_and_the_log_kept(tmp_path):
     assert (tmp_path / "o" / "trajectory.csv").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_export_to_mcap_and_read_back(mission_run, tmp_path):
     from pgr.app.writers.rosbag import read_bag
 
@@ -180,6 +182,7 @@ def test_export_to_mcap_and_read_back(mission_run, tmp_path):
     assert sum(f.stat().st_size for f in bag.glob("*.mcap")) < 10e6  # zstd chunks (24 MB uncompressed)
 
 
+@pytest.mark.slow
 def test_slam_offline_on_the_bag(mission_run, tmp_path):
     _, out = mission_run
     bag = tmp_path / "bag"
@@ -224,6 +227,7 @@ def _small(d, names, tmp_path, **mission):
     return _write(d, tmp_path / "m.toml")
 
 
+@pytest.mark.slow
 def test_a_pipe_that_is_not_there_fails_and_the_mission_goes_on(tmp_path):
     from pgr.library.simulation.goals import NOT_FOUND
 

@@ -51,6 +51,7 @@ def _compare(model, gains, starts, sw, duration, engine="auto"):
 
 # a few thousand varied starts in all: 4 x 600 (car, no switching / lambda2 / extended) + 300 (lambda1)
 # + 400 unicycle or unsaturated car
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "seed, strategy, n",
     [(1, "none", 600), (2, "lambda2", 600), (3, "lambda2", 600), (4, "extended", 600), (9, "lambda1", 300)],
@@ -60,6 +61,7 @@ def test_engine_matches_single_run_car(seed, strategy, n):
     assert len(set(b.outcome.tolist())) >= 2  # the sample is varied: several outcomes
 
 
+@pytest.mark.slow
 def test_engine_matches_single_run_unicycle_and_unsaturated_car():
     _compare(Unicycle(), PGROriginGains(2, 4, 2, 1), _starts(200, 5, 2.0), SwitchingConfig(), 20.0)
     _compare(Car(0.256), G, _starts(200, 6), SwitchingConfig("lambda2", 0.02), 30.0)

@@ -26,7 +26,7 @@ from pgr.library.simulation.batch import LANES, RESERVE, _Lanes, kernel_params, 
 from pgr.library.simulation.settings import RunSpec
 
 CC = shutil.which("cc") or shutil.which("gcc")
-pytestmark = pytest.mark.skipif(CC is None or K.load_kernel() is None, reason="needs the C kernel")
+pytestmark = [pytest.mark.skipif(CC is None or K.load_kernel() is None, reason="needs the C kernel"), pytest.mark.slow]
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 EVENTS = (5, 6, 7, 9, 10)  # status, steps, crossings, sign of u1, reversals
 ROUNDED = (0, 1, 2, 8, 11, 12)  # x, y, theta, u1 at a stop, path, peak curvature

@@ -19,7 +19,10 @@ from support import ROOT
 
 SRC = ROOT / "src"
 CC = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-pytestmark = pytest.mark.skipif(not CC or not hasattr(os, "getuid"), reason="needs a C compiler and POSIX")
+pytestmark = [
+    pytest.mark.skipif(not CC or not hasattr(os, "getuid"), reason="needs a C compiler and POSIX"),
+    pytest.mark.slow,
+]
 
 PROBE = (
     "import math, numpy as np\n"
