@@ -420,7 +420,7 @@ def mrclam_dataset6(mr: Path, quick: bool) -> Study | None:
         " later at 0.92 of the speed and 0.97 of the turn rate, range-bearing readings of the 15 landmarks"
         " (readings of the other robots are skipped and counted), started at the Vicon pose (so the map frame"
         " is the ground-truth frame, no fit), errors against Vicon over the whole run; localisation holds the"
-        " surveyed map. Settings chosen on Dataset 6 (`pgr.studies.dataset_runs`, `BENCHMARKS.md`)."
+        " surveyed map. Settings chosen on Dataset 6 (`pgr.studies.dataset_runs`, `docs/performance.md`)."
         + (
             ""
             if smoother
