@@ -101,3 +101,13 @@ def test_bad_laser_parameters():
         LaserParams(dropout=1.0)
     with pytest.raises(ParameterError, match="radius"):
         Site(pipes=[[0, 0, -1]])
+
+
+def test_bearings_from_the_laser_axis_become_bearings_from_the_heading_wrapped():
+    from pgr.library.estimation.laser import heading_bearings
+
+    b = np.array([-2.0, 0.0, 2.0])
+    np.testing.assert_array_equal(heading_bearings(b, 0.0), b)
+    got = heading_bearings(b, 1.5)  # a laser turned 1.5 rad left: 2 + 1.5 leaves (-pi, pi]
+    np.testing.assert_allclose(got, [-0.5, 1.5, 3.5 - 2 * np.pi], rtol=0, atol=1e-15)
+    assert heading_bearings(np.empty(0), 1.0).shape == (0,)

@@ -16,7 +16,7 @@ def _filter_kernel(run) -> dict:
     """``filter_kernel``: where the EKF's parts ran, ``{"scans": "C" | "NumPy: why", "odometry": "C" | "Python:
     why"}`` (:mod:`pgr.library.estimation.kernel`; the run's seconds depend on it, so the summary says which ran);
     empty for a smoother, whose summary has every key of the EKF's."""
-    return {"filter_kernel": dict(getattr(run, "kernel", None) or {})}
+    return {"filter_kernel": dict(run.kernel)}
 
 
 def write_slam_outputs(run, out: Path) -> dict:
@@ -32,8 +32,8 @@ def write_slam_outputs(run, out: Path) -> dict:
     m = run.metrics
     summary = {
         "dataset": run.dataset,
-        "backend": getattr(run, "backend", "ekf"),
-        "mode": getattr(run, "mode", "slam"),
+        "backend": run.backend,
+        "mode": run.mode,
         "position_rmse_m": m["position_rmse_m"],
         "dead_reckoning_rmse_m": m["dead_reckoning_rmse_m"],
         "landmarks": int(run.landmarks.shape[0]),
@@ -42,7 +42,7 @@ def write_slam_outputs(run, out: Path) -> dict:
         "scans": int(run.counts.get("scans", 0)),
         "seconds": run.seconds,
         **_filter_kernel(run),
-        "time_origin_s": float(getattr(run, "time_origin", 0.0)),
+        "time_origin_s": float(run.time_origin),
         **{k: v for k, v in m.items() if k not in ("position_rmse_m", "dead_reckoning_rmse_m")},
         "alignment": run.alignment.get("method", ""),
         "counts": run.counts,
@@ -50,7 +50,7 @@ def write_slam_outputs(run, out: Path) -> dict:
     write_summary(out / "summary.json", summary)
     cols = [run.t, run.poses, run.dead_reckoning]
     header = "t,x,y,phi,dr_x,dr_y,dr_phi"
-    online = getattr(run, "online", None)
+    online = run.online
     if online is not None:  # the smoother's estimate as the data arrived, beside the smoothed path
         cols.append(online)
         header += ",online_x,online_y,online_phi"

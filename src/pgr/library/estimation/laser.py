@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pgr.library.errors import ParameterError
+from pgr.library.geometry.pose import wrap
 from pgr.library.params import Param, param, validate_fields
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "SITE_PARAMS",
     "scan",
     "sensor_pose",
+    "heading_bearings",
     "vehicle_pose_cov",
     "beam_angles",
     "URG_04LX",
@@ -180,6 +182,12 @@ def sensor_pose(vehicle_pose, p: LaserParams) -> np.ndarray:
     mx, my, myaw = p.mount
     c, s = math.cos(th), math.sin(th)
     return np.array([x + c * mx - s * my, y + s * mx + c * my, th + myaw])
+
+
+def heading_bearings(bearings, mount_yaw: float) -> np.ndarray:
+    """Bearings measured from the laser's axis as bearings from the vehicle's heading (the laser mounted
+    ``mount_yaw`` rad from it, counter-clockwise), wrapped to (-pi, pi]: the frame the filter measures in."""
+    return wrap(np.asarray(bearings, dtype=float) + mount_yaw)
 
 
 def vehicle_pose_cov(sensor_cov, vehicle_heading: float, mount) -> np.ndarray:

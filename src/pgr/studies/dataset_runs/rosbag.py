@@ -16,7 +16,7 @@ from pgr.library.datasets.rosbag import RosBag, load_rosbag
 from pgr.library.estimation.association import AssociationConfig
 from pgr.library.estimation.features import CircleExtractor, extract_circles
 from pgr.library.estimation.inputs import SlamInputs
-from pgr.library.estimation.laser import sensor_pose
+from pgr.library.estimation.laser import heading_bearings, sensor_pose
 from pgr.library.estimation.loop import check_backend, estimate
 from pgr.library.estimation.measurement import MeasurementNoise
 from pgr.library.estimation.motion import StepModel
@@ -29,7 +29,7 @@ BAG_NOISE_FLOOR = MeasurementNoise(0.01, math.radians(0.5))
 
 
 def bag_inputs(bag: RosBag) -> SlamInputs:
-    """The bag as the back ends take it: the features of each scan (range, bearing from the heading) with their
+    """The bag as the back ends take it: the features of each scan (range, bearing from the heading, wrapped) with their
     covariances plus :data:`BAG_NOISE_FLOOR`, unicycle motion of the laser point from the twist (midpoint
     steps), a tight start at the laser's first pose."""
     lp, mount = bag.laser, bag.laser.mount
@@ -39,7 +39,7 @@ def bag_inputs(bag: RosBag) -> SlamInputs:
     for r in bag.ranges:
         f = extract_circles(r, lp, ex)
         z = f.z()[:, :2].copy()
-        z[:, 1] += mount[2]
+        z[:, 1] = heading_bearings(z[:, 1], mount[2])
         scans.append(z)
         covs.append(f.covs()[:, :2, :2] + floor[None])
     return SlamInputs(
