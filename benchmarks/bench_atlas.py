@@ -3,8 +3,8 @@
 Run with ``python benchmarks/bench_atlas.py`` (``--quick`` for a smaller standard grid). The standard
 atlas: the robot car of Chapter 6 (L = 256 mm, u2max = pi/6), lambda1 = lambda2 = 0.1, lambda2
 switching at u1' = 20 mm/s, 100 x 100 positions in [-5, 5] m x [-5, 5] m x 72 headings, 200 s at
-10 ms. Prints Markdown rows for BENCHMARKS.md; the ratio column is against the one-thread run of
-the same grid, measured in the same run.
+10 ms. Prints Markdown rows (the table of docs/performance.md, "Today's figures"); the ratio column is
+against the one-thread run of the same grid, measured in the same run.
 """
 
 from __future__ import annotations

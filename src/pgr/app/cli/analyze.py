@@ -11,7 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from pgr.app.cli._common import _car_with_limit, _Parser, declared, finite
+from pgr.app.cli._common import _car_with_limit, _Parser, declared, finite, use_agg
 from pgr.library.errors import PgrError
 from pgr.library.resources import EXTENT, SEED, SURFACE_STARTS
 from pgr.library.simulation.settings import RunSpec
@@ -190,6 +190,7 @@ def _analyze_restart(args: argparse.Namespace, scenario: Any, out: Path | None) 
         }
     )
     if out is not None:
+        use_agg()  # the CLI draws into files
         from pgr.app.plotting import save
         from pgr.app.plotting.analysis import restart_figure
         from pgr.library.simulation.single import simulate
@@ -217,6 +218,7 @@ def _analyze_surfaces(args: argparse.Namespace, scenario: Any, out: Path) -> str
     """``pgr analyze surfaces``: random starts without switching, which stop on S1 or S2."""
     import numpy as np
 
+    use_agg()  # the CLI draws into files
     from pgr.app.plotting import save
     from pgr.app.plotting.analysis import surfaces_figure
     from pgr.app.writers.outputs import write_csv, write_summary
@@ -273,6 +275,7 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze ftheta``: F(theta) on a minimum turning circle, its roots, CSV, JSON and figure."""
     import numpy as np
 
+    use_agg()  # the CLI draws into files
     from pgr.app.plotting import save
     from pgr.app.plotting.analysis import ftheta_figure
     from pgr.app.writers.outputs import write_csv, write_summary
@@ -325,6 +328,7 @@ def _analyze_ftheta(args: argparse.Namespace, scenario: Any, out: Path) -> str:
 
 def _analyze_regions(args: argparse.Namespace, scenario: Any, out: Path) -> str:
     """``pgr analyze regions``: the regions I-IV of a circle centre, with the marked poses."""
+    use_agg()  # the CLI draws into files
     from pgr.app.plotting import save
     from pgr.app.plotting.analysis import regions_figure
     from pgr.app.writers.outputs import write_summary

@@ -13,7 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from pgr.app.cli._common import _progress_printer, declared
+from pgr.app.cli._common import _progress_printer, declared, use_agg
 from pgr.app.writers.summaries import switching_block
 from pgr.library.errors import PgrError
 from pgr.library.resources import CHUNK_STARTS, CONNECT_TIMEOUT, THREADS
@@ -168,6 +168,7 @@ def _figures(
     comparisons, whose numbers go into ``summary["comparison"]``."""
     import numpy as np
 
+    use_agg()  # the CLI draws into files
     from pgr.app.plotting import save
     from pgr.app.plotting.atlas import fraction_vs_heading, outcome_maps
     from pgr.library.models import Car
@@ -202,6 +203,7 @@ def _comparisons(sc: Any, atlas_of: Callable[..., Any], axes: tuple, series: dic
     a curve each strategy in ``series``, and the numbers returned."""
     import numpy as np
 
+    use_agg()  # the CLI draws into files
     from pgr.app.plotting import save
     from pgr.app.plotting.atlas import comparison_figure
     from pgr.library.models import Car

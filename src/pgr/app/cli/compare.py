@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pgr.app.cli._common import declared
+from pgr.app.cli._common import declared, use_agg
 from pgr.library.resources import THREADS
 
 
@@ -97,6 +97,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             },
         )
         if not args.no_figures:
+            use_agg()  # the CLI draws into files
             from pgr.app.plotting.compare import save_compare_figures
 
             save_compare_figures(

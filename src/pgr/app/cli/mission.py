@@ -9,7 +9,7 @@ import argparse
 import time
 from pathlib import Path
 
-from pgr.app.cli._common import declared
+from pgr.app.cli._common import declared, use_agg
 from pgr.library.resources import FRAMES
 
 #: the columns of goals.csv
@@ -85,6 +85,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
             ],
         )
         if not args.no_figure:
+            use_agg()  # the CLI draws into files
             from pgr.app.plotting import save
             from pgr.app.plotting.mission import mission_animation, mission_approaches, mission_figure
 
@@ -94,8 +95,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
                 mission_animation(mission, res, out / "mission.gif", frames=args.frames)
     out = Path(args.out)
     worst = max(g["position_error_m"] for g in summary["goals"])
+    n = len(summary["goals"])
     line = (
-        f"{mission.name}: {'success' if summary['success'] else 'FAILED'}; {len(summary['goals'])} goals, "
+        f"{mission.name}: {'success' if summary['success'] else 'FAILED'}; {n} goal{'s' if n != 1 else ''}, "
         f"{summary['total_time_s']:.1f} s, worst true error {worst * 1e3:.1f} mm"
     )
     if summary["failed_goal"]:

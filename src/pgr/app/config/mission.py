@@ -65,7 +65,7 @@ MISSION_SCHEMA: dict[str, dict[str, Key]] = {
         **keys_of(MapWatch),
     },
 }
-# the table order of the README: start, order, control_period, goal_timeout, duration, ...
+# the table order of docs/missions.md: start, order, control_period, goal_timeout, duration, ...
 _m = MISSION_SCHEMA["mission"]
 MISSION_SCHEMA["mission"] = {
     k: _m[k]
@@ -98,7 +98,7 @@ PIPE_KEYS = {
 
 
 def mission_schema_table() -> str:
-    """The mission keys as a Markdown table (the README's)."""
+    """The mission keys as a Markdown table (docs/missions.md's)."""
     return key_table({**MISSION_SCHEMA, "[pipes]": PIPE_KEYS}, with_required=False)
 
 

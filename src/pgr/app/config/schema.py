@@ -1,5 +1,5 @@
 """The machinery of scenario and mission files: keys derived from the declarations, type checks,
-tables with defaults, and the key tables of ``pgr scenarios keys`` and the README.
+tables with defaults, and the key tables of ``pgr scenarios keys`` and docs/scenarios.md.
 
 A :class:`Key` is a declared parameter (:class:`pgr.library.params.Param`) placed in a table of a file, with
 what the file kind adds: whether it is required, its default there (a mission defaults to the
@@ -110,7 +110,7 @@ def build(cls: type, table: Mapping[str, Any], **extra: Any):
 
 
 def key_table(schema: Mapping[str, Mapping[str, Key]], with_required: bool = True) -> str:
-    """The keys as a Markdown table: the README's and ``pgr scenarios keys``."""
+    """The keys as a Markdown table: docs/scenarios.md's and ``pgr scenarios keys``."""
     head = (
         "| key | type | required | default | allowed | meaning |"
         if with_required
