@@ -30,7 +30,7 @@ def _per_call(fn, n: int) -> float:
 def main() -> dict:
     car = pgr.Car(0.256, math.pi / 6)
     gains = pgr.PGROriginGains(2, 0.5, 0.1, 0.1)
-    law = pgr.PGROrigin(gains, car)
+    law = pgr.PGROrigin(car, gains)
     r = pgr.simulate(pgr.RunSpec(car, law.gains, duration=9.0, control_period=0.01), (-4.0, 3.0, 5 * math.pi / 6))
     poses = list(zip(r.x.tolist(), r.y.tolist(), r.theta.tolist(), strict=True))[:800]
     m = len(poses)

@@ -72,7 +72,7 @@ def main() -> None:
     from pgr.library.simulation.reference import reference_simulate
 
     car = Car(0.256)
-    law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)
+    law = PGROrigin(car, PGROriginGains(2, 0.5, 0.1, 0.1))
     sims = []
     for _ in range(repeat):
         t0 = time.perf_counter()

@@ -44,7 +44,7 @@ def test_a_start_outside_the_range_is_one_line(tmp_path, capsys, start):
 
 def test_the_api_refuses_the_same_starts():
     car = Car(0.256, math.pi / 6)
-    law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)
+    law = PGROrigin(car, PGROriginGains(2, 0.5, 0.1, 0.1))
     with pytest.raises(ParameterError, match="start"):
         simulate(RunSpec(car, law.gains, duration=1.0, control_period=0.01), (1e308, 1e308, 1.0))
     with pytest.raises(PgrError, match="starts must be within"):

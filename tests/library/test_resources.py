@@ -84,7 +84,7 @@ def test_the_memory_bound_is_half_of_what_is_available(monkeypatch):
     with pytest.raises(PgrError, match=r"1\.0 GiB, more than half of the 2\.0 GiB available"):
         limits.check_recording(n + 1, 8)
     car = Car(0.256)
-    law = PGROrigin(PGROriginGains(2, 0.5, 0.1, 0.1), car)
+    law = PGROrigin(car, PGROriginGains(2, 0.5, 0.1, 0.1))
     with pytest.raises(PgrError, match="samples of 8 values"):  # the engine refuses before it runs
         simulate(RunSpec(car, law.gains, duration=1e6, control_period=0.001), (-1.0, 0.5, 0.0))
     monkeypatch.setattr(limits, "available_memory", lambda: None)  # unknown: no refusal

@@ -290,7 +290,7 @@ def test_an_anchored_goal_follows_its_landmark_not_the_surveyed_position():
 
 
 def test_the_seeds_table_counts_missions_goals_and_failures():
-    from pgr.app.report.ch1_mission import LASERS, _groups, _seeds_table
+    from pgr.studies.reproduction.ch1_mission import LASERS, _groups, _seeds_table
 
     def summary(laser, anchor, errs, outcome="reached"):
         goals = [

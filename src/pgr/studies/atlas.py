@@ -16,11 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pgr.library import resources as limits
-from pgr.library.errors import PgrError
 from pgr.library.params import Param, param_of, validate_fields
 from pgr.library.results import Result
 from pgr.library.simulation.batch import ENGINES, OUTCOME_CODES, simulate_batch
-from pgr.library.simulation.settings import RunSpec, as_spec
+from pgr.library.simulation.settings import RunSpec, require_spec
 
 __all__ = [
     "Grid",
@@ -131,14 +130,13 @@ class Atlas(Result):
 def run_atlas(
     spec: RunSpec,
     grid: Grid,
-    *args,
+    *,
     engine: str = "auto",
     threads: int | None = None,
     chunk_starts: int = 262_144,
     progress: Callable[[int, int, float], None] | None = None,
     executor=None,
     profile: list | None = None,
-    **kw,
 ) -> Atlas:
     """Simulate every start of ``grid`` with the controller of ``spec`` (a :class:`pgr.RunSpec`) to its goal;
     ``progress(done, total, elapsed)`` after each chunk.
@@ -149,14 +147,9 @@ def run_atlas(
     ``profile`` (a list, optional) receives each chunk's profile of
     :func:`pgr.library.simulation.batch.simulate_batch` (its workers' wall and CPU seconds) when the chunks run
     here. ``executor`` (optional) maps chunks of starts to workers: anything with ``map_chunks(fn, list)``
-    returning results in order (see :mod:`pgr.studies.cluster`); without it the chunks run here. (The 0.2 form
-    ``run_atlas(model, gains, grid, duration=..., control_period=..., ...)`` is still taken while call sites
-    move.)
+    returning results in order (see :mod:`pgr.studies.cluster`); without it the chunks run here.
     """
-    spec, rest, kw = as_spec(spec, grid, *args, **kw)
-    grid = rest[0]
-    if kw:
-        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    spec = require_spec(spec, "run_atlas")
     check_memory(grid.size)
     chunk_starts, threads = limits.CHUNK_STARTS.check(chunk_starts), limits.check_threads(threads)
     xs, ys, ts = grid.axes()

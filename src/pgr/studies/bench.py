@@ -124,7 +124,7 @@ def run_bench(
     bare_numpy_steps(car, g, x, y, th, 0.01, 200)
     numpy_rate = n_np * 200 / (time.perf_counter() - t0)
     limit, limit_cpu = (float(np.median([m[k] for m in limits])) if limits[0][k] else None for k in (0, 1))
-    law = PGROrigin(g, Car(0.256))
+    law = PGROrigin(Car(0.256), g)
     t0 = time.perf_counter()
     r = simulate(RunSpec(Car(0.256), law.gains, duration=300.0, control_period=0.01), (0.0, 1.0, 0.1))
     single = (len(r.t) - 1) / (time.perf_counter() - t0)

@@ -31,7 +31,7 @@ from pgr.library.models import Car, Unicycle
 from pgr.library.results import Result
 from pgr.library.simulation.batch import simulate_batch
 from pgr.library.simulation.law_batch import simulate_law_batch
-from pgr.library.simulation.settings import RunSpec, as_spec, check_starts
+from pgr.library.simulation.settings import RunSpec, check_starts, require_spec
 
 __all__ = ["CONTROLLERS", "ControllerRuns", "compare_controllers", "controller_metrics", "METRICS"]
 
@@ -116,22 +116,16 @@ def _baseline(name: str, spec: RunSpec, starts) -> ControllerRuns:
 def compare_controllers(
     spec: RunSpec,
     starts,
-    *args,
+    *,
     controllers=CONTROLLERS,
     threads: int | None = None,
     progress=None,
-    **kw,
 ) -> dict[str, ControllerRuns]:
     """Every controller of ``controllers`` from every start (an (N, 3) array), on the robot, the run and the
     tolerances of ``spec`` (a :class:`pgr.RunSpec`); ``pgr-paper`` is PGR-O with the spec's own switching
     strategy, ``pgr-complete`` with the complete strategy. ``progress(name)`` is called before each
-    controller. (The 0.2 form ``compare_controllers(model, gains, switching, starts, duration=...,
-    control_period=..., termination=...)`` is still taken while call sites move.)"""
-    if not isinstance(spec, RunSpec):  # TRANSITIONAL: the 0.2 form
-        model, gains, switching, starts, *args = (spec, starts, *args)
-        spec, _, kw = as_spec(model, gains, switching=switching, **kw)
-    if kw or args:
-        raise PgrError(f"unexpected arguments {sorted(kw) or args}")
+    controller."""
+    spec = require_spec(spec, "compare_controllers")
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
         raise PgrError(f"controllers {unknown}: unknown (allowed: {', '.join(CONTROLLERS)})")

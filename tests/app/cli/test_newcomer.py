@@ -120,7 +120,7 @@ def test_goal_key_is_parsed_and_checked(tmp_path):
 def test_a_run_to_a_goal_is_the_run_to_the_origin_seen_from_the_goal():
     """PGR-O in the goal's frame: the kinematics do not care where the frame is, so a start S to the goal
     G is the start to_frame(S, G) to the origin, moved by G (to rounding)."""
-    law = PGROrigin(GAINS, CAR)
+    law = PGROrigin(CAR, GAINS)
     goal, start = (1.5, -2.0, 2.2), (-1.0, 0.6, 0.3)
     sw = SwitchingConfig("lambda2", 0.02)
     a = simulate(RunSpec(CAR, law.gains, duration=60.0, control_period=0.02, switching=sw, goal=goal), start)
@@ -154,7 +154,7 @@ def test_the_batch_engine_drives_to_the_goal_as_the_regulator_does(engine):
     b = simulate_batch(
         RunSpec(CAR, GAINS, duration=80.0, control_period=0.02, switching=sw, goal=goal), starts, engine=engine
     )
-    law = PGROrigin(GAINS, CAR)
+    law = PGROrigin(CAR, GAINS)
     for i, s in enumerate(starts):
         r = simulate(RunSpec(CAR, law.gains, duration=80.0, control_period=0.02, switching=sw, goal=goal), tuple(s))
         assert b.outcome_names()[i] == r.outcome, i

@@ -232,9 +232,9 @@ def test_wrong_objects_are_clear_errors():
     with pytest.raises(PgrError, match="termination"):
         Regulator(CAR, G, termination={})
     with pytest.raises(PgrError, match="law"):
-        Regulator(CAR, law=PGROrigin(G, Unicycle()))
+        Regulator(CAR, law=PGROrigin(Unicycle(), G))
     with pytest.raises(PgrError, match="differ"):
-        Regulator(CAR, PGROriginGains(2, 1, 1, 1), law=PGROrigin(G, CAR))
+        Regulator(CAR, PGROriginGains(2, 1, 1, 1), law=PGROrigin(CAR, G))
     with pytest.raises(PgrError, match="scenario"):
         pgr.load_scenario(42)
     with pytest.raises(ParameterError, match="heading"):

@@ -66,7 +66,7 @@ def test_simulator_matches_solve_ivp_reference(name):
 
 def test_result_depends_on_control_period_not_on_integration():
     # the same run with a halved period differs (sampling), but by a small amount
-    law = PGROrigin(FIG24, Unicycle())
+    law = PGROrigin(Unicycle(), FIG24)
     a = simulate(RunSpec(Unicycle(), law.gains, duration=20, control_period=0.02), (-0.7, 0.3, math.pi))
     b = simulate(RunSpec(Unicycle(), law.gains, duration=20, control_period=0.01), (-0.7, 0.3, math.pi))
     da = np.hypot(a.x[-1] - b.x[-1], a.y[-1] - b.y[-1])
@@ -108,7 +108,7 @@ def test_a_sign_error_in_the_law_would_break_the_lyapunov_test():
             u1, u2, rho, v = super().evaluate(x, y, theta)
             return -u1, u2, rho, v
 
-    law = Flipped(FIG24, Unicycle())
+    law = Flipped(Unicycle(), FIG24)
     r = simulate(RunSpec(Unicycle(), law.gains, duration=5.0, control_period=0.01, law=law), (-1.0, 0.5, 0.3))
     assert lyapunov_excess(r, 0.01) > 1e-5
 
@@ -161,7 +161,7 @@ def test_bad_start_is_rejected(start):
 
 def test_bad_periods_are_rejected():
     u = Unicycle()
-    law = PGROrigin(FIG24, u)
+    law = PGROrigin(u, FIG24)
     with pytest.raises(ParameterError):
         simulate(RunSpec(u, law.gains, duration=1, control_period=0), (1, 1, 0))
     with pytest.raises(ParameterError):

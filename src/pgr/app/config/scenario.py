@@ -1,6 +1,6 @@
 """Scenario files: one TOML file describes one run completely.
 
-The keys are an interface that users' scripts rely on; they are documented in the README and
+The keys are an interface that users' scripts rely on; they are documented in docs/scenarios.md and
 printed by ``pgr scenarios keys``. Each key is the declaration of the parameter it sets
 (:mod:`pgr.library.params`), placed in a table (:data:`SCHEMA`), and the objects are built from the tables by
 those declarations (:func:`pgr.app.config.schema.build`), so no key can be forgotten on the way. Every key
@@ -131,7 +131,7 @@ _REQUIRED_TABLES = ("robot", "controller", "run")
 
 
 def schema_table() -> str:
-    """The scenario keys as a Markdown table (the README's and ``pgr scenarios keys``)."""
+    """The scenario keys as a Markdown table (docs/scenarios.md's and ``pgr scenarios keys``)."""
     return key_table(SCHEMA)
 
 
@@ -180,7 +180,7 @@ class Scenario:
     def controller(self) -> PGROrigin:
         if self.gains is None:
             raise PgrError(f"{self.source}: law {self.law!r} is not PGR-O to the origin")
-        return PGROrigin(self.gains, self.model)
+        return PGROrigin(self.model, self.gains)
 
     @property
     def spec(self) -> RunSpec:

@@ -99,9 +99,6 @@ class Event:
             d.update(self.data)
         return d
 
-    def __getitem__(self, key: str):  # TRANSITIONAL: the docs' loops read event["t"]; removed when they say event.t
-        return self.to_dict()[key]
-
 
 class EventLog:
     """Events of a run in order, at most :data:`MAX_EVENTS_PER_TYPE` of a kind, every one counted."""

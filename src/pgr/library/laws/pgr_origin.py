@@ -228,11 +228,6 @@ class PGROrigin:
     gains: PGROriginGains
 
     def __post_init__(self) -> None:
-        if isinstance(self.model, PGROriginGains) and isinstance(self.gains, Unicycle | Car):
-            # TRANSITIONAL: PGROrigin(gains, model), the 0.2 order, until every call site says (model, gains)
-            model, gains = self.gains, self.model
-            object.__setattr__(self, "model", model)
-            object.__setattr__(self, "gains", gains)
         if not isinstance(self.model, Unicycle | Car):
             raise PgrError(f"model = {self.model!r}: expected pgr.Unicycle or pgr.Car")
         if not isinstance(self.gains, PGROriginGains):

@@ -74,7 +74,7 @@ from pgr.library.models import Car, Unicycle, arc_step
 from pgr.library.resources import BATCH_CHUNK, BATCH_LANES, check_threads
 from pgr.library.results import Result
 from pgr.library.simulation.kernel import Params, kernel_available, kernel_error, load_kernel, state_stride
-from pgr.library.simulation.settings import RunSpec, as_spec, check_starts
+from pgr.library.simulation.settings import RunSpec, check_starts, require_spec
 
 __all__ = ["BatchResult", "simulate_batch", "kernel_available", "OUTCOME_CODES", "ENGINES"]
 
@@ -454,13 +454,12 @@ class _Manoeuvres:
 def simulate_batch(
     spec: RunSpec,
     starts,
-    *args,
+    *,
     engine: str = "auto",
     threads: int | None = None,
     chunk: int = 512,
     lanes: int = LANES,
     profile: dict | None = None,
-    **kw,
 ) -> BatchResult:
     """Run the PGR-O controller of ``spec`` (a :class:`pgr.RunSpec`) from every start in ``starts`` (shape
     (N, 3)) to ``spec.goal``; see the module docstring.
@@ -475,14 +474,9 @@ def simulate_batch(
     ``profile`` (a dict, optional) receives, per worker, its wall and CPU seconds (the CPU seconds of its
     thread: the time it actually ran, whatever else the machine does) and its wall and CPU seconds inside
     the kernel (``workers``: a list of dicts; ``kernel_team_cpu_seconds`` adds the CPU of the kernel's other
-    threads while the worker ran alone), and the lanes of a worker (``lanes``). (The 0.2 form
-    ``simulate_batch(model, gains, starts, duration=..., control_period=..., ...)`` is still taken while call
-    sites move.)
+    threads while the worker ran alone), and the lanes of a worker (``lanes``).
     """
-    spec, rest, kw = as_spec(spec, starts, *args, **kw)
-    starts = rest[0] if rest else starts
-    if kw:
-        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    spec = require_spec(spec, "simulate_batch")
     if engine not in ENGINES:
         raise PgrError(f"engine = {engine!r}: unknown (allowed: {', '.join(ENGINES)})")
     if type(spec.law) is not PGROrigin:

@@ -34,7 +34,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from pgr.library.errors import PgrError
 from pgr.library.geometry.pose import as_pose, wrap
 from pgr.library.hybrid.events import Event, EventKind, EventLog, Outcome, Status
 from pgr.library.hybrid.regulator import Regulator
@@ -43,7 +42,7 @@ from pgr.library.resources import check_recording
 from pgr.library.simulation.estimators import EstimationSpec, MapWatch, PerfectEstimator, SlamEstimator
 from pgr.library.simulation.goals import Body, Goal, GoalSequencer
 from pgr.library.simulation.result import BASE_COLUMNS, ClosedLoopResult, Recorder
-from pgr.library.simulation.settings import RunSpec, as_spec, check_run
+from pgr.library.simulation.settings import RunSpec, check_run, require_spec
 
 __all__ = ["run_goals", "simulate_closed_loop", "CLOSED_LOOP_COLUMNS"]
 
@@ -73,17 +72,13 @@ def capture_radius(termination: Termination) -> float:
     return CAPTURE_TOLERANCES * termination.position_tolerance
 
 
-def simulate_closed_loop(spec: RunSpec, start, estimation: EstimationSpec, *args, **kw) -> ClosedLoopResult:
+def simulate_closed_loop(spec: RunSpec, start, estimation: EstimationSpec) -> ClosedLoopResult:
     """The PGR-O controller of ``spec`` with EKF-SLAM (``estimation``) in the loop, to ``spec.goal`` (map frame;
     the origin in Fig. 6.11).
 
     A stall within five times the position tolerance of the goal ends the run as converged (the
-    capture radius, see the module docstring). (The 0.2 form ``simulate_closed_loop(model, gains, start,
-    estimation, duration=..., control_period=..., ...)`` is still taken while call sites move.)"""
-    spec, rest, kw = as_spec(spec, start, estimation, *args, **kw)
-    start, estimation = rest[0], rest[1]
-    if kw:
-        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    capture radius, see the module docstring)."""
+    spec = require_spec(spec, "simulate_closed_loop")
     term = spec.termination
     if term.capture_radius == 0.0:
         spec = spec.replace(termination=replace(term, capture_radius=capture_radius(term)))
@@ -106,13 +101,12 @@ def run_goals(
     start,
     estimation: EstimationSpec | None,
     goals: list[Goal],
-    *args,
+    *,
     body: Body | None = None,
     on_failure: str = "stop",
     scan_record_every: int = 0,
     estimator=None,
     watch: MapWatch | None = None,
-    **kw,
 ) -> ClosedLoopResult:
     """Drive the controller of ``spec`` to each goal in turn with the estimate in the loop (one filter, one map);
     ``spec.goal`` is not used (the goals are).
@@ -125,10 +119,7 @@ def run_goals(
     """
     from threadpoolctl import threadpool_limits
 
-    spec, rest, kw = as_spec(spec, start, estimation, goals, *args, **kw)
-    start, estimation, goals = rest[:3]
-    if kw:
-        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    spec = require_spec(spec, "run_goals")
     model = spec.model
     pose = as_pose(start, "start", bounded=True)
     run = check_run(spec.duration, spec.control_period)

@@ -22,7 +22,7 @@ from pgr.library.models import Car, Unicycle
 from pgr.library.params import POSE_RANGE, Param, param, pose_problem, validate_fields
 from pgr.library.resources import MAX_SAMPLES_PER_RUN
 
-__all__ = ["RunSettings", "RunSpec", "check_run", "check_starts", "START", "GOAL"]
+__all__ = ["RunSettings", "RunSpec", "check_run", "check_starts", "require_spec", "START", "GOAL"]
 
 #: the start pose of a run
 START = Param("start", "initial pose [x m, y m, theta rad]", kind="pose", note=POSE_RANGE)
@@ -152,23 +152,12 @@ class RunSpec:
         return dataclasses.replace(self, **changes)
 
 
-def as_spec(spec, *args, **kw) -> tuple[RunSpec, tuple, dict]:
-    """TRANSITIONAL, until every call site passes a :class:`RunSpec`: ``(spec, the other positional
-    arguments, the other keywords)`` from a call of the 0.2 form ``f(model, law_or_gains, *others,
-    duration=..., control_period=..., termination=..., switching=..., goal=..., **others)``; a spec passes
-    through."""
-    if isinstance(spec, RunSpec):
-        return spec, args, kw
-    model, law, *others = (spec, *args)
-    keys = ("duration", "control_period", "termination", "switching", "goal")
-    given = {k: v for k in keys if k in kw and (v := kw.pop(k)) is not None}
-    if isinstance(law, PGROrigin):
-        given["law"], gains = law, law.gains
-    else:
-        gains = law
-    missing = [k for k in ("duration", "control_period") if k not in given]
-    if missing:
+def require_spec(spec, where: str) -> RunSpec:
+    """``spec`` if it is a :class:`RunSpec`, else one line that says how ``where`` is called (pgr 0.2 took the
+    robot, the gains and the run as separate arguments)."""
+    if not isinstance(spec, RunSpec):
         raise PgrError(
-            f"missing {', '.join(missing)}: pass a pgr.RunSpec(model, gains, duration=..., control_period=...)"
+            f"{where} takes a pgr.RunSpec, not {type(spec).__name__}: "
+            f"{where}(RunSpec(model, gains, duration=..., control_period=...), ...) (CHANGELOG.md, 0.3)"
         )
-    return RunSpec(model, gains, **given), tuple(others), kw
+    return spec

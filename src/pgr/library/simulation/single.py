@@ -12,7 +12,6 @@ duration has passed).
 
 from __future__ import annotations
 
-from pgr.library.errors import PgrError
 from pgr.library.geometry.pose import as_pose
 from pgr.library.hybrid.events import EventLog, Outcome, Status
 from pgr.library.hybrid.regulator import regulator_step
@@ -20,23 +19,19 @@ from pgr.library.hybrid.rules import steps_until_timeout
 from pgr.library.models import arc_step
 from pgr.library.resources import check_recording
 from pgr.library.simulation.result import BASE_COLUMNS, Recorder, SimulationResult
-from pgr.library.simulation.settings import RunSpec, as_spec
+from pgr.library.simulation.settings import RunSpec, require_spec
 
 __all__ = ["simulate"]
 
 
-def simulate(spec: RunSpec, start, *args, **kw) -> SimulationResult:
+def simulate(spec: RunSpec, start) -> SimulationResult:
     """Run the PGR-O controller of ``spec`` (a :class:`pgr.RunSpec`) from ``start`` = (x, y, theta) for at most
     ``spec.duration`` seconds.
 
     Returns a :class:`SimulationResult` whose ``outcome`` is ``converged``, ``stopped`` or ``timeout``; its
-    ``events`` say why. (The 0.2 form ``simulate(model, law, start, duration=..., control_period=...)`` is
-    still taken while call sites move.)
+    ``events`` say why.
     """
-    spec, rest, kw = as_spec(spec, start, *args, **kw)
-    start = rest[0] if rest else start
-    if kw:
-        raise PgrError(f"unexpected arguments {sorted(kw)}")
+    spec = require_spec(spec, "simulate")
     model = spec.model
     x, y, th = as_pose(start, "start", bounded=True)
     h = spec.control_period

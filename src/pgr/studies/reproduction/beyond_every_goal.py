@@ -22,6 +22,7 @@ from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec
 from pgr.studies.compare import CONTROLLERS, compare_controllers, controller_metrics, reeds_shepp_lengths
 from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
@@ -108,7 +109,7 @@ def car_atlases(quick: bool) -> Study:
         res = {}
         for strat in ("lambda2", "complete"):
             sw = SwitchingConfig(strat) if strat == "complete" else SwitchingConfig(strat, 0.02, 5)
-            res[strat] = simulate_batch(CAR, G, starts, duration=DURATION, control_period=H, switching=sw)
+            res[strat] = simulate_batch(RunSpec(CAR, G, duration=DURATION, control_period=H, switching=sw), starts)
         for strat, b in res.items():
             body.append(
                 f"| {label} | {strat} | {_pct(b.outcome == 1)} | {_pct(b.outcome == 2)} | {_pct(b.outcome == 3)} | "
@@ -163,7 +164,9 @@ def two_wheeled_starts(quick: bool) -> Study:
     uni = Unicycle()
     for label, g in (("Fig. 2.2", PGROriginGains(2, 4.0, 2.0, 1.0)), ("Fig. 2.4", PGROriginGains(2, 0.1, 0.1, 0.1))):
         res = {
-            s: simulate_batch(uni, g, starts, duration=DURATION, control_period=H, switching=SwitchingConfig(s))
+            s: simulate_batch(
+                RunSpec(uni, g, duration=DURATION, control_period=H, switching=SwitchingConfig(s)), starts
+            )
             for s in ("none", "complete")
         }
         for s, b in res.items():
@@ -191,13 +194,7 @@ def classical_laws(quick: bool) -> Study:
     xs = np.linspace(-5, 5, n_xy)
     starts = _grid(n_xy, n_th)
     runs = compare_controllers(
-        CAR,
-        G,
-        SwitchingConfig("lambda2", 0.02, 5),
-        starts,
-        duration=DURATION,
-        control_period=H,
-        controllers=CONTROLLERS,
+        RunSpec(CAR, G, DURATION, H, switching=SwitchingConfig("lambda2", 0.02, 5)), starts, controllers=CONTROLLERS
     )
     yard = reeds_shepp_lengths(CAR, starts)
     m = {k: controller_metrics(r, yard) for k, r in runs.items()}

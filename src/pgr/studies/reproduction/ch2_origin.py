@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
+from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car, Unicycle
 from pgr.library.simulation.reference import reference_simulate
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
@@ -43,13 +44,12 @@ def lyapunov_study(gains: PGROriginGains, starts: np.ndarray, h: float, duration
     jumps with it; they are excluded and counted).
     """
     model = Unicycle()
-    law = PGROrigin(model, gains)
     worst = -math.inf
     steps = 0
     crossings = 0
     jump_max = 0.0
     for s in starts:
-        r = simulate(model, law, s, duration=duration, control_period=h)
+        r = simulate(RunSpec(model, gains, duration=duration, control_period=h), s)
         dv = np.diff(r.lyapunov)
         cross = (r.x[:-1] * r.x[1:]) < 0.0
         crossings += int(cross.sum())
@@ -264,7 +264,7 @@ def y_axis_oscillation(quick: bool, fig24_gains: PGROriginGains, fig22_gains: PG
     u = Unicycle()
     ys = []
     for h in (0.01, 0.001):
-        ry = simulate(u, PGROrigin(u, fig22_gains), (0.0, 1.0, 0.0), duration=30.0, control_period=h)
+        ry = simulate(RunSpec(u, fig22_gains, duration=30.0, control_period=h), (0.0, 1.0, 0.0))
         ys.append((h, ry))
     figure = Figure(
         "figures/yaxis-sliding.png",
@@ -319,7 +319,7 @@ def _random_start_convergence(
         conv_n = 0
         osc = 0
         for s0 in starts:
-            rr = simulate(u, PGROrigin(u, g), s0, duration=dur, control_period=0.01)
+            rr = simulate(RunSpec(u, g, duration=dur, control_period=0.01), s0)
             conv_n += rr.success
             osc += (not rr.success) and rr.event_counts.get("y_axis_crossing", 0) > 10
         stats.append((label, dur, conv_n, osc))
@@ -329,7 +329,7 @@ def _random_start_convergence(
 def car_without_steering_limit(fig24: Any, unicycle_time: float) -> Study:
     """The car-like law (4-14), (4-15) without a steering limit from Fig. 2.4's start: the unicycle's loop."""
     car = Car(0.256)
-    rc = simulate(car, PGROrigin(car, fig24.gains), fig24.start, duration=300.0, control_period=0.01)
+    rc = simulate(RunSpec(car, fig24.gains, duration=300.0, control_period=0.01), fig24.start)
     body = [
         "The car-like law (4-14), (4-15) without a steering limit gives theta' = -lambda e + "
         "(d theta_r/ds) u1, the two-wheeled closed loop: from Fig. 2.4's start the car "

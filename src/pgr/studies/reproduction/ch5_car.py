@@ -13,7 +13,8 @@ from typing import Any
 
 from pgr.library.analysis import singular_surfaces
 from pgr.library.hybrid.rules import Termination
-from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
+from pgr.library.laws.pgr_origin import PGROriginGains
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
@@ -25,12 +26,7 @@ PAPER_P1 = (-3.8345, 2.3999, 1.1)
 
 def _stop(car, gains, start, h=0.01, stop_speed=1e-3):
     r = simulate(
-        car,
-        PGROrigin(car, gains),
-        start,
-        duration=300.0,
-        control_period=h,
-        termination=Termination(stop_speed=stop_speed),
+        RunSpec(car, gains, duration=300.0, control_period=h, termination=Termination(stop_speed=stop_speed)), start
     )
     return r
 

@@ -25,10 +25,11 @@ from pgr.library.estimation.features import evaluate_extractor
 from pgr.library.estimation.laser import LaserParams, Site
 from pgr.library.hybrid.rules import Termination
 from pgr.library.hybrid.switching import SwitchingConfig
-from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
+from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car
 from pgr.library.simulation.closed_loop import simulate_closed_loop
 from pgr.library.simulation.estimators import EstimationSpec, EstimatorConfig
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 from pgr.studies.consistency import simulate_landmark_run
 from pgr.studies.dataset_runs import run_mrclam, run_mrclam_team, run_victoria_park
@@ -146,7 +147,7 @@ def closed_loop_from_stopping_starts(quick: bool) -> Study:
     sw = SwitchingConfig("lambda2", 0.03)
     term = Termination(0.01, 0.05)
     truth = [
-        simulate(CAR, PGROrigin(CAR, GAINS), s, duration=400, control_period=0.05, termination=term, switching=sw)
+        simulate(RunSpec(CAR, GAINS, duration=400, control_period=0.05, termination=term, switching=sw), s)
         for s in starts
     ]
     site = _site_for([np.column_stack([t.x, t.y]) for t in truth])
@@ -161,7 +162,7 @@ def closed_loop_from_stopping_starts(quick: bool) -> Study:
     runs = []
     for s, tr in zip(starts, truth, strict=True):
         rr = simulate_closed_loop(
-            CAR, GAINS, s, spec, duration=400, control_period=0.05, termination=term, switching=sw
+            RunSpec(CAR, GAINS, duration=400, control_period=0.05, termination=term, switching=sw), s, spec
         )
         runs.append(rr)
         mm = rr.estimate.metrics
@@ -282,7 +283,7 @@ def datasets_missing() -> Study:
             "### Real datasets",
             "",
             "Not found: pass `--data DIR` (a folder with `victoria_park/` and `mrclam/MRCLAM_Dataset6/`) or"
-            " set `PGR_DATA_DIR`; see the README for where to obtain them.",
+            " set `PGR_DATA_DIR`; see docs/data.md for where to obtain them.",
             "",
         ]
     )

@@ -20,6 +20,7 @@ from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car
 from pgr.library.simulation.batch import simulate_batch
+from pgr.library.simulation.settings import RunSpec
 from pgr.studies.atlas import Grid, run_atlas
 from pgr.studies.reproduction.study import Context, Figure, Row, Section, Study, section
 
@@ -44,13 +45,17 @@ def fig5_2_convergence_atlas(quick: bool, grid: Grid) -> Study:
     lambda2 against extended switching on a coarser grid."""
     res = {}
     for st in ("none", "lambda2"):
-        res[st] = run_atlas(CAR, G, grid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
+        res[st] = run_atlas(
+            RunSpec(CAR, G, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5)), grid
+        )
     # extended switching runs the restart analysis (Python) at every stop, and searches lambda1' where a second
     # stop is predicted: it gets a coarser grid, and lambda2 switching is run on the same grid for comparison
     n_c, n_tc = (8, 8) if quick else (20, 18)
     cgrid = Grid((-5.0, 5.0, n_c), (-5.0, 5.0, n_c), (-math.pi, math.pi * (1 - 2 / n_tc), n_tc))
     coarse = {
-        st: run_atlas(CAR, G, cgrid, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5))
+        st: run_atlas(
+            RunSpec(CAR, G, duration=200.0, control_period=0.01, switching=SwitchingConfig(st, 0.02, 5)), cgrid
+        )
         for st in ("lambda2", "extended")
     }
     n_xy, _, n_th = grid.shape
@@ -154,7 +159,7 @@ def region_findings_at_scale(grid: Grid) -> Study:
     xs, ys, ts = grid.axes()
     starts = np.stack(np.meshgrid(xs, ys, ts, indexing="ij"), axis=-1).reshape(-1, 3)
     b = simulate_batch(
-        CAR, G, starts, duration=200.0, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02, 1)
+        RunSpec(CAR, G, duration=200.0, control_period=0.01, switching=SwitchingConfig("lambda2", 0.02, 1)), starts
     )
     stopped_once = np.isfinite(b.first_stop[:, 0])
     R = CAR.min_turning_radius

@@ -20,6 +20,7 @@ from pgr.library.geometry.pose import wrap
 from pgr.library.hybrid.rules import Termination
 from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 
 __all__ = ["Candidate", "starts_reaching"]
@@ -57,6 +58,7 @@ def starts_reaching(
     h = control_period
     every = max(1, int(round(sample_every / h)))
     R = model.min_turning_radius
+    spec = RunSpec(model, gains, duration=300.0, control_period=h, termination=termination)
     out: list[Candidate] = []
     for d in perturbations:
         x, y, th = x1, y1, th_s + d
@@ -65,7 +67,7 @@ def starts_reaching(
             x, y, th = model.step(x, y, th, u1, model.apply_limits(u2c), -h)
             if k % every or abs(th) > math.pi or math.hypot(x - x1, y - y1) < min_distance:
                 continue
-            r = simulate(model, law, (x, y, th), duration=300.0, control_period=h, termination=termination)
+            r = simulate(spec, (x, y, th))
             fx, fy, fth = r.final_pose
             out.append(
                 Candidate(

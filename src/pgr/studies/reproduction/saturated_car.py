@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 
 from pgr.library.analysis import classify_pose
-from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
+from pgr.library.laws.pgr_origin import PGROriginGains
 from pgr.library.models import Car
+from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
 
 __all__ = ["CAR", "GAINS", "U1P", "mm", "mm_xy", "outcome_in_words", "simulate_car"]
@@ -33,7 +34,7 @@ def mm_xy(p) -> str:
 
 def simulate_car(gains, start, duration=300.0, switching=None):
     """PGR-O on :data:`CAR` with a 10 ms control period."""
-    return simulate(CAR, PGROrigin(CAR, gains), start, duration=duration, control_period=0.01, switching=switching)
+    return simulate(RunSpec(CAR, gains, duration=duration, control_period=0.01, switching=switching), start)
 
 
 def outcome_in_words(r) -> str:
