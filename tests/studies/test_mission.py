@@ -149,7 +149,7 @@ def test_a_failed_goal_is_reported_and_the_log_kept(tmp_path):
 
 @pytest.mark.slow
 def test_export_to_mcap_and_read_back(mission_run, tmp_path):
-    from pgr.app.writers.rosbag import read_bag
+    from pgr.library.datasets.rosbag import read_bag
 
     _, out = mission_run
     bag = tmp_path / "bag"
@@ -194,7 +194,7 @@ def test_slam_offline_on_the_bag(mission_run, tmp_path):
 
 def test_export_of_a_plain_run(tmp_path):
     from pgr.app.config.scenario import builtin_scenario_path
-    from pgr.app.writers.rosbag import read_bag
+    from pgr.library.datasets.rosbag import read_bag
 
     assert main(["run", str(builtin_scenario_path("fig2-4")), "--out", str(tmp_path / "r"), "--no-figure"]) == 0
     assert main(["export", str(tmp_path / "r"), "--out", str(tmp_path / "b")]) == 0

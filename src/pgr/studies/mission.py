@@ -44,7 +44,6 @@ import numpy as np
 
 from pgr.library.errors import PgrError
 from pgr.library.estimation.laser import SITE_PARAMS
-from pgr.library.geometry.pose import wrap
 from pgr.library.hybrid.rules import Termination
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
@@ -326,12 +325,12 @@ def pipe_in_view(m: Mission, tg: PipeTarget) -> str:
     """Why the laser would not see pipe ``tg`` from its goal pose (so the final approach could not
     keep measuring it), or ""."""
     from pgr.library.estimation.laser import sensor_pose
+    from pgr.library.estimation.measurement import predict_measurement
 
     lp = m.spec.laser
     sx, sy, sth = sensor_pose(tg.planned_goal(m.arm_offset), lp)
-    dx, dy = tg.surveyed[0] - sx, tg.surveyed[1] - sy
-    rng = math.hypot(dx, dy)
-    bearing = wrap(math.atan2(dy, dx) - sth)
+    z = predict_measurement((sx, sy, sth), [tg.surveyed[:2]], signature=False)[0][0]  # (6-18): range, bearing
+    rng, bearing = float(z[0]), float(z[1])
     if abs(bearing) > 0.5 * lp.fov:
         return (
             f"the pipe is at bearing {math.degrees(bearing):.1f} deg from the laser at the goal, outside its field"

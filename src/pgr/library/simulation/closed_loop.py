@@ -34,6 +34,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from pgr.library.estimation.blas import one_blas_thread
 from pgr.library.geometry.pose import as_pose, wrap
 from pgr.library.hybrid.events import Event, EventKind, EventLog, Outcome, Status
 from pgr.library.hybrid.regulator import Regulator
@@ -117,8 +118,6 @@ def run_goals(
     ``scan_record_every``-th scan is kept in ``result.estimate.scans`` (for animations and bags).
     ``watch`` ends the run when the estimate is lost (module docstring); ``None``: never.
     """
-    from threadpoolctl import threadpool_limits
-
     spec = require_spec(spec, "run_goals")
     model = spec.model
     pose = as_pose(start, "start", bounded=True)
@@ -129,7 +128,7 @@ def run_goals(
         estimator = SlamEstimator(model, estimation or EstimationSpec(), pose, run.control_period, scan_record_every)
     elif estimator == "perfect":
         estimator = PerfectEstimator(model, pose, estimation.site.pipes if estimation is not None else None)
-    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one BLAS thread is faster
+    with one_blas_thread():  # small matrices: one BLAS thread is faster
         return _drive(model, pose, run, reg, seq, estimator, estimation, body, watch)
 
 

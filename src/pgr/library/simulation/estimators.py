@@ -29,7 +29,7 @@ import numpy as np
 from pgr.library.estimation.association import AssociationConfig
 from pgr.library.estimation.ekf_slam import EKFSlam
 from pgr.library.estimation.features import CircleExtractor, extract_circles
-from pgr.library.estimation.laser import LaserParams, Site, scan, sensor_pose
+from pgr.library.estimation.laser import LaserParams, Site, heading_bearings, scan, sensor_pose
 from pgr.library.estimation.measurement import BEARING_STD, RANGE_STD, SIGNATURE_STD, MeasurementNoise
 from pgr.library.estimation.motion import car_motion, unicycle_motion
 from pgr.library.geometry.pose import Pose, wrap
@@ -365,7 +365,7 @@ class SlamEstimator:
         if feats:
             z = np.array([ft.z for ft in feats])
             Rk = np.array([ft.cov for ft in feats])
-            z[:, 1] = wrap(z[:, 1] + lp.mount[2])
+            z[:, 1] = heading_bearings(z[:, 1], lp.mount[2])
             if not ec.signature:
                 z = z[:, :2]
                 Rk = Rk[:, :2, :2]
