@@ -67,6 +67,7 @@ class ControllerRuns(Result):
     peak_steer: np.ndarray  # rad (car) or |theta'|/|u1| (two-wheeled)
     final_pose: np.ndarray  # (N, 3)
     seconds: float
+    starts: np.ndarray | None = None  # (N, 3): the starts, in the goal's frame
 
     def __post_init__(self) -> None:
         if not self.message:
@@ -91,6 +92,7 @@ def _pgr(name: str, spec: RunSpec, starts, threads) -> ControllerRuns:
         peak_steer=b.peak_steer,
         final_pose=b.final_pose,
         seconds=time.perf_counter() - t0,
+        starts=starts,
     )
 
 
@@ -110,6 +112,7 @@ def _baseline(name: str, spec: RunSpec, starts) -> ControllerRuns:
         peak_steer=r.peak_steer,
         final_pose=r.final_pose,
         seconds=time.perf_counter() - t0,
+        starts=starts,
     )
 
 

@@ -125,6 +125,7 @@ class BatchResult(Result):
     path_length: np.ndarray | None = None  # m driven (sum of |u1| h)
     peak_steer: np.ndarray | None = None  # rad: the car's largest |u2| applied; two-wheeled: largest |theta'|/|u1|
     manoeuvres: np.ndarray | None = None  # manoeuvres of the complete strategy
+    starts: np.ndarray | None = None  # (N, 3): the starts, in the map frame as given
     spec: RunSpec | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -481,7 +482,8 @@ def simulate_batch(
         raise PgrError(f"engine = {engine!r}: unknown (allowed: {', '.join(ENGINES)})")
     if type(spec.law) is not PGROrigin:
         raise PgrError("the batch engine evaluates PGR-O itself: a spec with another law runs in pgr.simulate")
-    starts = to_frame(check_starts(starts), spec.goal)
+    given = check_starts(starts)
+    starts = to_frame(given, spec.goal)
     lib = None
     if engine in ("auto", "c"):
         lib = load_kernel()
@@ -530,10 +532,10 @@ def simulate_batch(
     if profile is not None:
         profile["workers"] = records
         profile["lanes"] = width
-    return _result(ctx, spec, turns, seconds, "c" if lib is not None else "numpy")
+    return _result(ctx, spec, turns, seconds, "c" if lib is not None else "numpy", given)
 
 
-def _result(ctx: _Run, spec: RunSpec, turns: np.ndarray, seconds: float, engine: str) -> BatchResult:
+def _result(ctx: _Run, spec: RunSpec, turns: np.ndarray, seconds: float, engine: str, starts) -> BatchResult:
     """The batch's results from the rows the workers wrote back, the poses in the map frame again."""
     out = dict(zip(_Lanes.ARRAYS[: _Lanes.RESULTS], ctx.out.T, strict=True))  # the columns (strided views)
     status, steps, goal, model = out["status"], out["steps"], spec.goal, spec.model
@@ -555,6 +557,7 @@ def _result(ctx: _Run, spec: RunSpec, turns: np.ndarray, seconds: float, engine:
         path_length=out["path"].copy(),
         peak_steer=np.arctan(model.wheelbase * out["kappa"]) if isinstance(model, Car) else out["kappa"].copy(),
         manoeuvres=ctx.manoeuvres,
+        starts=starts,
         spec=spec,
     )
 

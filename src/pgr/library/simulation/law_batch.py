@@ -61,6 +61,7 @@ class LawBatchResult(Result):
     final_heading_error: np.ndarray
     final_pose: np.ndarray
     replans: np.ndarray
+    starts: np.ndarray | None = None  # (N, 3), in the goal's frame
     seed: int | None = None
     robot_steps: int = 0
     seconds: float = 0.0
@@ -124,6 +125,7 @@ def simulate_law_batch(
         final_heading_error=np.abs(wrap(out["th"])),
         final_pose=final_pose,
         replans=out["replans"],
+        starts=starts,
         seed=seed,
         robot_steps=robot_steps,
         seconds=_time.perf_counter() - t0,
