@@ -19,7 +19,7 @@ from pgr.library.params import HEADING_LIMIT, POSITION_LIMIT
 from pgr.library.simulation.batch import simulate_batch
 from pgr.library.simulation.settings import RunSpec
 from pgr.library.simulation.single import simulate
-from support import ROOT
+from support import CAR, ROOT
 
 
 def _with_start(tmp_path, name: str, start: str, duration: str | None = None):
@@ -43,7 +43,7 @@ def test_a_start_outside_the_range_is_one_line(tmp_path, capsys, start):
 
 
 def test_the_api_refuses_the_same_starts():
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     law = PGROrigin(car, PGROriginGains(2, 0.5, 0.1, 0.1))
     with pytest.raises(ParameterError, match="start"):
         simulate(RunSpec(car, law.gains, duration=1.0, control_period=0.01), (1e308, 1e308, 1.0))

@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 from pgr.library.errors import ParameterError
 from pgr.library.models import Car, Unicycle, arc_step
+from support import CAR
 
 
 def _ivp(pose, v, w, h):
@@ -44,7 +45,7 @@ def test_arc_step_closes_a_full_circle():
 
 
 def test_car_turn_rate_and_saturation():
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     assert car.apply_limits(1.0) == pytest.approx(math.pi / 6)
     assert car.apply_limits(-1.0) == pytest.approx(-math.pi / 6)
     assert car.apply_limits(0.1) == 0.1
@@ -54,7 +55,7 @@ def test_car_turn_rate_and_saturation():
 
 def test_min_turning_radius_of_the_robot_car():
     # (6-1): R = L / tan(u2max) = 443.4 mm for L = 256 mm, u2max = pi/6 (Section 6.2)
-    assert Car(0.256, math.pi / 6).min_turning_radius * 1000 == pytest.approx(443.4, abs=0.05)
+    assert CAR.min_turning_radius * 1000 == pytest.approx(443.4, abs=0.05)
 
 
 def test_car_without_limit_uses_theoretical_half_pi():

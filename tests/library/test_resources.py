@@ -3,7 +3,6 @@ threads, chunks, starts, frames and time-outs are refused before any work, with 
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -17,6 +16,7 @@ from pgr.library.laws.pgr_origin import PGROrigin, PGROriginGains
 from pgr.library.models import Car
 from pgr.library.simulation.settings import RunSettings, RunSpec
 from pgr.library.simulation.single import simulate
+from support import CAR
 
 ATLAS = """name = "small"
 [robot]
@@ -145,7 +145,7 @@ def test_the_functions_check_the_same_declarations():
     from pgr.studies.atlas import Grid, run_atlas
     from pgr.studies.bench import run_bench
 
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     for bad in (0, -1, 100_000, limits.MAX_THREADS + 1):
         with pytest.raises(ParameterError, match="threads"):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import pgr
-from pgr import Car, PGROrigin, PGROriginGains, SwitchingConfig, simulate
+from pgr import PGROrigin, PGROriginGains, SwitchingConfig, simulate
 from pgr.app.cli import main
 from pgr.app.config import shipped
 from pgr.app.config.scenario import json_schema, parse_scenario
@@ -21,8 +21,8 @@ from pgr.library.errors import PgrError, ScenarioError
 from pgr.library.geometry.pose import from_frame, to_frame
 from pgr.library.simulation.batch import simulate_batch
 from pgr.library.simulation.settings import RunSpec
+from support import CAR
 
-CAR = Car(0.256, math.pi / 6)
 GAINS = PGROriginGains(n=2, lambda_=0.5, lambda1=0.1, lambda2=0.1)
 
 

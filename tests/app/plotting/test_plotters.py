@@ -13,8 +13,8 @@ import pgr
 from pgr.library.simulation.law_batch import simulate_law_batch
 from pgr.studies.atlas import Grid, run_atlas
 from pgr.studies.compare import compare_controllers
+from support import CAR
 
-CAR = pgr.Car(0.256, math.pi / 6)
 SPEC = pgr.RunSpec(CAR, pgr.PGROriginGains(2, 0.5, 0.1, 0.1), 20.0, 0.02, goal=(1.0, 0.5, 0.3))
 STARTS = np.random.default_rng(2).uniform([-3, -3, -math.pi], [3, 3, math.pi], (40, 3))
 

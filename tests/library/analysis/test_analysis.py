@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pgr import Car, PGROrigin, PGROriginGains, simulate
+from pgr import PGROrigin, PGROriginGains, simulate
 from pgr.library.analysis import (
     analyze_restart,
     circle_singular_points,
@@ -20,8 +20,8 @@ from pgr.library.analysis import (
     turning_circles,
 )
 from pgr.library.simulation.settings import RunSpec
+from support import CAR
 
-CAR = Car(0.256, math.pi / 6)
 R = min_turning_radius(CAR)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pgr import Car, PGROriginGains, Regulator, Unicycle, simulate
+from pgr import PGROriginGains, Regulator, Unicycle, simulate
 from pgr.app.config.scenario import parse_scenario
 from pgr.library.errors import PgrError
 from pgr.library.geometry.reeds_shepp import ompl_available, path_poses, reeds_shepp_length
@@ -21,18 +21,15 @@ from pgr.library.hybrid.manoeuvre import plan_manoeuvre
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.simulation.batch import kernel_available, simulate_batch
 from pgr.library.simulation.settings import RunSpec
+from support import CAR, random_starts
 
-CAR = Car(0.256, math.pi / 6)
 R = CAR.min_turning_radius
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 COMPLETE = SwitchingConfig("complete")
 
 
 def _starts(n, seed, span=5.0):
-    rng = np.random.default_rng(seed)
-    return np.column_stack(
-        [rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-math.pi, math.pi, n)]
-    )
+    return random_starts(n, seed, span)
 
 
 # -- the manoeuvre ---------------------------------------------------------------------------------

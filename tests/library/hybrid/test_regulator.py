@@ -10,13 +10,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import pgr
-from pgr import Car, PGROrigin, PGROriginGains, Regulator, SwitchingConfig, Termination, Unicycle, simulate
+from pgr import PGROrigin, PGROriginGains, Regulator, SwitchingConfig, Termination, Unicycle, simulate
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario
 from pgr.library.errors import ParameterError, PgrError
 from pgr.library.geometry.pose import from_frame, to_frame, wrap
 from pgr.library.simulation.settings import RunSpec
+from support import CAR
 
-CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 FIG55 = (-4.0, 3.0, 5 * math.pi / 6)
 

@@ -2,13 +2,13 @@ import math
 
 import pytest
 
-from pgr import Car, PGROriginGains, Unicycle, simulate
+from pgr import PGROriginGains, Unicycle, simulate
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from pgr.library.errors import ParameterError
 from pgr.library.hybrid.switching import SwitchingConfig, switch_gains
 from pgr.library.simulation.settings import RunSpec
+from support import CAR
 
-CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 P1 = (-3.8443, 2.3832, 1.0181)
 

@@ -34,9 +34,9 @@ from pgr.library.laws.classical import (
     plan_paths,
     polar_law,
 )
-from pgr.library.models import CHAPTER6_CAR as CAR
 from pgr.library.models import Unicycle, arc_step
 from pgr.library.simulation.law_batch import OUTCOME_CODES, simulate_law_batch
+from support import CAR, random_starts
 
 CONTROLLERS = ("polar", "graceful", "pursuit")
 
@@ -49,10 +49,7 @@ BACKENDS = [pytest.param("ompl", marks=needs_ompl), "pgr"]
 
 
 def _starts(n, seed, span=5.0):
-    rng = np.random.default_rng(seed)
-    return np.column_stack(
-        [rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-math.pi, math.pi, n)]
-    )
+    return random_starts(n, seed, span)
 
 
 def _in_frame(p, frame):

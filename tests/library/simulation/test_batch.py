@@ -16,17 +16,14 @@ from pgr.library.simulation.batch import OUTCOME_CODES, kernel_available, simula
 from pgr.library.simulation.kernel import load_kernel
 from pgr.library.simulation.settings import RunSpec
 from pgr.studies.atlas import Grid, check_memory, load_atlas, run_atlas, save_atlas
+from support import CAR, random_starts
 
-CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 TOL = 1e-9
 
 
 def _starts(n, seed, span=5.0):
-    rng = np.random.default_rng(seed)
-    return np.column_stack(
-        [rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-math.pi, math.pi, n)]
-    )
+    return random_starts(n, seed, span)
 
 
 def _compare(model, gains, starts, sw, duration, engine="auto"):
@@ -240,7 +237,7 @@ def test_without_a_compiler_the_numpy_engine_runs(tmp_path):
 def test_switches_cannot_compound_into_a_runaway():
     """Three lambda2 switches of about 13 x each once took lambda2 from 0.1 to 1362 and the car to
     1e204 m in 20 s (NaN by 200 s). Each new gain is now also capped at max_gain_ratio x the first."""
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     S = np.array([[-2.15432075, -0.42847853, -3.04387608], [4.02698238, 0.23251065, -2.13611621]])
     sw = SwitchingConfig("lambda2", 0.02)

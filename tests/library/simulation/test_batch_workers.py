@@ -2,23 +2,20 @@
 the robots that came and went beside it (lanes refilled from the queue, compacted once it is empty),
 and a small batch runs on one thread."""
 
-import math
-
 import numpy as np
 import pytest
 
-from pgr import Car, PGROriginGains, Unicycle
+from pgr import PGROriginGains, Unicycle
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.simulation.batch import MIN_STARTS_PER_THREAD, simulate_batch
 from pgr.library.simulation.settings import RunSpec
+from support import CAR, random_starts
 
-CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 
 
 def _starts(n, seed):
-    rng = np.random.default_rng(seed)
-    return np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), rng.uniform(-math.pi, math.pi, n)])
+    return random_starts(n, seed, 3.0)
 
 
 @pytest.mark.parametrize("strategy, engine", [("lambda2", "auto"), ("complete", "auto"), ("lambda2", "numpy")])

@@ -8,13 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from pgr import Car, PGROriginGains, SwitchingConfig, simulate
+from pgr import PGROriginGains, SwitchingConfig, simulate
 from pgr.app.cli import main
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, parse_scenario, run_scenario
 from pgr.library.errors import ScenarioError
 from pgr.library.simulation.closed_loop import run_goals
 from pgr.library.simulation.goals import Goal
 from pgr.library.simulation.settings import RunSpec
+from support import CAR
 
 
 def test_closed_loop_reaches_the_goal_after_a_switch():
@@ -91,7 +92,7 @@ HYBRID = ("converged", "singular_stop", "timeout", "reversal", "y_axis_crossing"
 def test_closed_loop_with_a_perfect_estimator_is_the_single_run(start, strategy):
     """The closed loop and the single-run simulator run one hybrid core: with the true pose as the
     estimate they give the same events (kind, time, pose) and the same final pose."""
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     sw = SwitchingConfig(strategy, 0.03)
     ref = simulate(RunSpec(car, g, duration=120.0, control_period=0.01, switching=sw), start)
@@ -115,7 +116,7 @@ def test_closed_loop_with_a_perfect_estimator_is_the_single_run(start, strategy)
 
 def test_closed_loop_and_single_run_end_at_the_same_sample_for_any_duration():
     """One time-out rule: a duration that is not a multiple of the period ends both at the same sample."""
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     g = PGROriginGains(2, 0.5, 0.1, 0.1)
     start = (-1.0, 1.0, 0.3)
     ref = simulate(RunSpec(car, g, duration=1.000000000005, control_period=0.1), start)

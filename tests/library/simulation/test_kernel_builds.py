@@ -8,7 +8,6 @@ count of robots that is not a whole number of vectors."""
 from __future__ import annotations
 
 import ctypes
-import math
 import platform
 import shutil
 import subprocess
@@ -20,10 +19,11 @@ from pgr.library.hybrid.rules import Termination
 from pgr.library.hybrid.state import KERNEL_ARGS
 from pgr.library.hybrid.switching import SwitchingConfig
 from pgr.library.laws.pgr_origin import PGROriginGains
-from pgr.library.models import Car, Unicycle
+from pgr.library.models import Unicycle
 from pgr.library.simulation import kernel as K
 from pgr.library.simulation.batch import LANES, RESERVE, _Lanes, kernel_params, lane_rows
 from pgr.library.simulation.settings import RunSpec
+from support import CAR, random_starts
 
 CC = shutil.which("cc") or shutil.which("gcc")
 pytestmark = [pytest.mark.skipif(CC is None or K.load_kernel() is None, reason="needs the C kernel"), pytest.mark.slow]
@@ -68,16 +68,15 @@ def _run(lib, p, starts, gains, chunks, cross_base=None, not_running=None):
 
 
 def _starts(seed, n, span):
-    rng = np.random.default_rng(seed)
-    return np.column_stack([rng.uniform(-span, span, n), rng.uniform(-span, span, n), rng.uniform(-3, 3, n)])
+    return random_starts(n, seed, span, 3.0)
 
 
 CASES = {
-    "car": (Car(0.256, math.pi / 6), Termination(), None, 10**9),
+    "car": (CAR, Termination(), None, 10**9),
     "two-wheeled": (Unicycle(), Termination(), None, 10**9),
-    "complete": (Car(0.256, math.pi / 6), Termination(), SwitchingConfig("complete", 0.02, max_crossings=1), 10**9),
-    "time-out": (Car(0.256, math.pi / 6), Termination(), None, 700),
-    "capture": (Car(0.256, math.pi / 6), Termination(capture_radius=0.05), None, 10**9),
+    "complete": (CAR, Termination(), SwitchingConfig("complete", 0.02, max_crossings=1), 10**9),
+    "time-out": (CAR, Termination(), None, 700),
+    "capture": (CAR, Termination(capture_radius=0.05), None, 10**9),
 }
 
 
@@ -179,7 +178,7 @@ def test_the_engine_s_workers_run_their_state_on_the_one_register_path(monkeypat
 
     monkeypatch.setattr(E._Lanes, "_use", recording)
     sw = SwitchingConfig("lambda2", 0.02)
-    spec = RunSpec(Car(0.256, math.pi / 6), G, duration=20.0, control_period=0.01, switching=sw)
+    spec = RunSpec(CAR, G, duration=20.0, control_period=0.01, switching=sw)
     simulate_batch(spec, _starts(6, 5000, 3.0), threads=2)
     assert len(seen) > 2 and all(ok == 1 for _, ok in seen), seen  # the workers' first states and compactions
 
@@ -254,7 +253,7 @@ def test_the_portable_build_calls_no_library_fma_where_the_machine_has_no_multip
 
 
 def test_the_bare_step_is_the_same_on_a_count_that_is_not_whole_vectors(builds):
-    p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 10**9, Termination())
+    p = kernel_params(CAR, G, 0.01, 10**9, Termination())
     s = _starts(5, 13, 5.0)
     out = {}
     for name, lib in builds.items():
@@ -293,7 +292,7 @@ def test_a_lane_takes_a_ready_robot_of_the_reserve_with_its_own_clock(builds, na
     samples before its time-out times out there, in a block of young robots, to the same bits as a run of it
     alone."""
     lib = builds[name]
-    p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 100, Termination())
+    p = kernel_params(CAR, G, 0.01, 100, Termination())
     a = _reserve_state()
     before = a.copy()
     ready = np.array([17, 19, 16], dtype=np.int64)  # taken from the end: 16 first
@@ -326,7 +325,7 @@ def test_the_running_robots_gather_in_the_first_lanes_when_the_reserve_has_none_
     robots sit in the first lanes, the idle ones keep their numbers, and every robot ends with the same events and
     counts as in the portable build (which runs every lane and moves no robot) and the same numbers as in a block of
     its own."""
-    p = kernel_params(Car(0.256, math.pi / 6), G, 0.01, 1000, Termination())
+    p = kernel_params(CAR, G, 0.01, 1000, Termination())
     n, idle = 32, [1, 4, 6, 9, 13, 20, 27]
     s = _starts(9, n, 3.0)
     a = lane_rows(len(_Lanes.ARRAYS), n)

@@ -11,6 +11,7 @@ from pgr.library.geometry.routes import Arc, Line, Route, s_shaped_passage
 from pgr.library.laws.pgr_arc import PassageTracker, arc_frame, to_local
 from pgr.library.laws.pgr_straight import PGRSParams, pgr_straight, target_heading, target_heading_slope
 from pgr.library.simulation.passage import Disturbance, passage_metrics, simulate_passage
+from support import CAR
 
 P = PGRSParams(lambda_=0.5)
 
@@ -165,7 +166,7 @@ def test_route_hand_over_and_completion():
 
 def test_car_on_a_tight_arc_saturates_and_fails():
     tr = PassageTracker(Route((Arc((0, 4), 4.0, "ccw"),)), PGRSParams(lambda_=0.5), "lookahead", 0.1, "inside")
-    ok = simulate_passage(Car(0.256, math.pi / 6), tr, (0.0, -1.0, -math.pi / 4), duration=40, control_period=0.01)
+    ok = simulate_passage(CAR, tr, (0.0, -1.0, -math.pi / 4), duration=40, control_period=0.01)
     bad = simulate_passage(Car(2.5, math.pi / 6), tr, (0.0, -1.0, -math.pi / 4), duration=40, control_period=0.01)
     assert passage_metrics(ok)["cross_track_max_m"] < 0.01
     assert not passage_metrics(bad)["inside_walls"]

@@ -5,12 +5,13 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from pgr import Car, PGROrigin, PGROriginGains, Termination, Unicycle, simulate
+from pgr import PGROrigin, PGROriginGains, Termination, Unicycle, simulate
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from pgr.library.errors import ParameterError
 from pgr.library.geometry.pose import wrap as wrap_angle
 from pgr.library.simulation.reference import reference_simulate
 from pgr.library.simulation.settings import RunSpec
+from support import CAR
 
 FIG24 = PGROriginGains(2, 0.1, 0.1, 0.1)
 
@@ -138,7 +139,7 @@ def test_slow_final_approach_is_not_a_singular_stop():
 
 
 def test_saturated_car_stall_is_a_singular_stop_with_its_pose():
-    car = Car(0.256, math.pi / 6)
+    car = CAR
     r = simulate(RunSpec(car, FIG24, duration=60, control_period=0.01), (-4.0, 3.0, 5 * math.pi / 6))
     assert r.outcome == "stopped"
     ev = r.events[-1]

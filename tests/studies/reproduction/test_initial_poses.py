@@ -2,11 +2,11 @@ import math
 
 import pytest
 
-from pgr import Car, PGROriginGains
+from pgr import PGROriginGains
 from pgr.app.config.scenario import builtin_scenario_path, load_scenario, run_scenario
 from pgr.studies.reproduction.initial_poses import starts_reaching
+from support import CAR
 
-CAR = Car(0.256, math.pi / 6)
 G = PGROriginGains(2, 0.5, 0.1, 0.1)
 
 

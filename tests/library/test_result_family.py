@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import math
 import pkgutil
 import subprocess
 import sys
@@ -16,6 +15,7 @@ import pytest
 import pgr
 from pgr.library.results import PLOTTERS, Result, _plotters
 from pgr.library.simulation.goals import GoalResult
+from support import CAR
 
 #: a goal's record is drawn with the closed-loop run it belongs to
 NOT_DRAWN = {GoalResult}
@@ -48,7 +48,7 @@ def test_every_result_has_a_plotter_in_the_plotting_layer():
 
 
 def test_a_result_is_json_ready_and_says_whether_it_succeeded():
-    car = pgr.Car(0.256, math.pi / 6)
+    car = CAR
     spec = pgr.RunSpec(car, pgr.PGROriginGains(2, 0.5, 0.1, 0.1), 30.0, 0.01)
     r = pgr.simulate(spec, (-1.0, 1.0, 0.2))
     d = r.to_dict()
