@@ -119,6 +119,7 @@ def test_import_pgr_is_light():
     assert r.returncode == 0 and r.stdout.strip() == ""
 
 
+@pytest.mark.slow
 def test_reproduce_quick_writes_report(tmp_path):
     assert main(["reproduce", str(tmp_path / "rep"), "--quick"]) == 0
     text = (tmp_path / "rep" / "report.md").read_text()
