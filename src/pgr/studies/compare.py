@@ -78,22 +78,25 @@ class ControllerRuns(Result):
         return self.converged
 
 
-def _pgr(name: str, spec: RunSpec, starts, threads) -> ControllerRuns:
-    t0 = time.perf_counter()
-    b = simulate_batch(spec, starts, threads=threads)
-    names = b.outcome_names()
+def _runs(name: str, result, starts, t0: float) -> ControllerRuns:
+    """One controller's per-start results from its engine's (a ``BatchResult`` or a ``LawBatchResult``)."""
     return ControllerRuns(
         name=name,
-        converged=names == "converged",
-        outcome=names,
-        time=b.time,
-        path_length=b.path_length,
-        reversals=b.reversals,
-        peak_steer=b.peak_steer,
-        final_pose=b.final_pose,
+        converged=result.success,
+        outcome=result.outcome_names(),
+        time=result.time,
+        path_length=result.path_length,
+        reversals=result.reversals,
+        peak_steer=result.peak_steer,
+        final_pose=result.final_pose,
         seconds=time.perf_counter() - t0,
         starts=starts,
     )
+
+
+def _pgr(name: str, spec: RunSpec, starts, threads) -> ControllerRuns:
+    t0 = time.perf_counter()
+    return _runs(name, simulate_batch(spec, starts, threads=threads), starts, t0)
 
 
 def _baseline(name: str, spec: RunSpec, starts) -> ControllerRuns:
@@ -102,18 +105,7 @@ def _baseline(name: str, spec: RunSpec, starts) -> ControllerRuns:
         LAW_OF[name], spec.model, starts, duration=spec.duration, control_period=spec.control_period,
         termination=spec.termination,
     )  # fmt: skip
-    return ControllerRuns(
-        name=name,
-        converged=r.success,
-        outcome=r.outcome_names(),
-        time=r.time,
-        path_length=r.path_length,
-        reversals=r.reversals,
-        peak_steer=r.peak_steer,
-        final_pose=r.final_pose,
-        seconds=time.perf_counter() - t0,
-        starts=starts,
-    )
+    return _runs(name, r, starts, t0)
 
 
 def compare_controllers(
