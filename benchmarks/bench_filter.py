@@ -4,8 +4,9 @@ cost of one scan's update against the number of landmarks.
     python benchmarks/bench_filter.py --baseline BASE_SRC [--runs 3] [--data DIR] [--sizes 50,100,200,400,800]
                                       [--skip-victoria-park] [--json FILE]
 
-``BASE_SRC`` is the ``src`` folder of another checkout (e.g. ``git archive 0602ae3 src | tar -x -C
-/tmp/base``, then ``--baseline /tmp/base/src``). Each measurement runs in a fresh process
+``BASE_SRC`` is the ``src`` folder of another checkout of pgr 0.3 or later, whose modules are where this
+script imports them (e.g. ``git archive REV src | tar -x -C /tmp/base``, then ``--baseline
+/tmp/base/src``). Each measurement runs in a fresh process
 (``PYTHONPATH`` set to the code measured), baseline and current code alternately, ``--runs`` times:
 
 * **Victoria Park**: ``run_victoria_park`` over the whole run (the filter, as ``pgr slam victoria-park``
