@@ -123,7 +123,7 @@ def _cmd_slam(args: argparse.Namespace) -> int:
         f"{run.dataset} ({run.backend}): position RMS error {s['position_rmse_m']:.3f} m (dead reckoning "
         f"{s['dead_reckoning_rmse_m']:.3f} m), {s['landmarks']} landmarks, {s['steps']} steps in {s['seconds']:.1f} s"
     )
-    if "landmark_rmse_m" in s:
+    if "landmark_rmse_m" in s and s.get("mode") != "localize":  # localisation holds the surveyed map
         line += f"; landmark RMS error {s['landmark_rmse_m']:.3f} m"
     print(line)
     print(f"wrote {out / 'summary.json'}")
