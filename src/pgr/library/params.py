@@ -11,9 +11,9 @@ as a :class:`Param` in the metadata of the frozen dataclass field it configures:
             validate_fields(self)
 
 The dataclass checks its fields against the declarations (:func:`validate_fields`); the scenario and
-mission parsers, ``pgr scenarios keys`` and the key tables of docs/scenarios.md and docs/missions.md read the same declarations
-(:func:`declared`). Ranges that involve two parameters (``control_period <= duration``) are checked by
-the object that holds both and stated in ``note``.
+mission parsers, ``pgr scenarios keys`` and the key tables of docs/scenarios.md and docs/missions.md read
+the same declarations (:func:`declared`). Ranges that involve two parameters (``control_period <=
+duration``) are checked by the object that holds both and stated in ``note``.
 
 This module is at the bottom of the package: it imports nothing of pgr but the errors.
 """
